@@ -191,10 +191,14 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
                    call: Callable[[Any, Path], RunResult], runner_options: dict[str, Any] | None = None) -> None:
     """Everything a runner command shares: load, run, write atomically, print, exit code."""
     quiet = quiet or as_json
+    spec = None
     with _interrupt_guard() as interrupted:
         try:
             source, spec = _load(scenario, sets, command, quiet)
-            result = call(spec, source.base_dir)
+            with numerical_warnings() as numerical:
+                result = call(spec, source.base_dir)
+            if numerical:
+                result = dataclasses.replace(result, warnings=[*result.warnings, *numerical])
             missing = [f"the scenario has no `{name}` section: {command} used the schema's default {name}"
                        for name in SECTIONS_USED.get(command, ()) if name not in source.data]
             if missing:
@@ -208,10 +212,15 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
                 raise KeyboardInterrupt
         except ScenarioError as exc:
             raise _bad_input(exc.lines) from None
-        except SolverError as exc:
+        except (SolverError, ArithmeticError, ValueError, MemoryError) as exc:
+            # ArithmeticError/ValueError/MemoryError: degenerate input the schema let through
+            # (e.g. 5e-324 kg) that broke a factorisation or a division: a failed simulation
+            if spec is None:
+                raise
             from drivenvh.results import RunResult
 
-            result = RunResult(command=command, datasets={}, metrics={}, success=False, message=str(exc))
+            result = RunResult(command=command, datasets={}, metrics={}, success=False,
+                               message=failure_message(exc))
             out_path = output if output is not None else _default_output(source, command)
             write_result_file(out_path, result, spec, source.base_dir, runner_options or {})
         except KeyboardInterrupt:
@@ -229,6 +238,43 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
     if not result.success:
         _err(f"error: {command} failed: {result.message}")
         raise typer.Exit(code=1)
+
+
+@contextlib.contextmanager
+def numerical_warnings() -> Iterator[list[str]]:
+    """Collect numpy's RuntimeWarnings (overflow, invalid value, ...) of a run as one line each.
+
+    Degenerate input (``5e-324 kg``) makes numpy warn before the runner reports the failure;
+    the two-line warning with a source line would look like a crash. The list fills on exit.
+    """
+    import warnings
+
+    lines: list[str] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        try:
+            yield lines
+        finally:
+            seen = set()
+            for item in caught:
+                if not issubclass(item.category, RuntimeWarning):
+                    warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
+                    continue
+                text = f"numerical: {item.message} ({Path(item.filename).name}:{item.lineno})"
+                if text not in seen:
+                    seen.add(text)
+                    lines.append(text)
+
+
+def failure_message(exc: BaseException) -> str:
+    """One line for a failed simulation: the SolverError's message, or the kind and text of an
+    unexpected numerical error (clipped)."""
+    from drivenvh.safety import clip
+
+    if isinstance(exc, SolverError):
+        return str(exc)
+    text = " ".join(str(exc).split()) or "no detail"
+    return f"simulation failed: {type(exc).__name__}: {clip(text, 200)}"
 
 
 @contextlib.contextmanager
@@ -270,7 +316,22 @@ def write_result_file(path: Path, result: RunResult, spec: Any, base_dir: Path, 
 
     scenario_yaml = yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False)
     write_result(path, result, scenario_yaml=scenario_yaml, extra_attrs={
-        "scenario_dir": str(base_dir.absolute()), "runner_options": json.dumps(runner_options)})
+        "scenario_dir": str(base_dir.absolute()), "runner_options": json.dumps(runner_options)},
+        inputs=input_files(spec, base_dir))
+
+
+def input_files(spec: Any, base_dir: Path) -> dict[str, str]:
+    """Data files the scenario read (``engine.pressure.file`` -> content), embedded in result files
+    so that ``drivenvh rerun`` does not depend on them staying where they were."""
+    pressure = getattr(getattr(spec, "engine", None), "pressure", None)
+    if getattr(pressure, "type", None) != "trace":
+        return {}
+    from drivenvh.io.pressure_trace import trace_text
+
+    try:
+        return {pressure.file: trace_text(pressure.file, base_dir)[0]}
+    except ScenarioError:
+        return {}          # the run itself reported why it could not read the trace
 
 
 # ------------------------------------------------------------------------------------------------
@@ -286,8 +347,15 @@ def _version_callback(value: bool) -> None:
 def main_callback(
     version: Annotated[bool, typer.Option("--version", help="Print the version and exit.",
                                           callback=_version_callback, is_eager=True)] = False,
+    allow_path: Annotated[list[Path] | None, typer.Option(
+        "--allow-path", help="Also read extends:, base: and data files below DIR (by default only the "
+        "folder of the given file and its project root). Repeatable.", metavar="DIR", show_default=False)] = None,
 ) -> None:
     """Driveline NVH simulator. Run `drivenvh COMMAND --help` for a command's options."""
+    if allow_path:
+        from drivenvh.safety import allow_paths
+
+        allow_paths(allow_path)
 
 
 @app.command()
@@ -432,8 +500,13 @@ def rerun(
         raise _bad_input(exc.lines) from None
     runner = RUNNERS[command]
     out_path = output or result_file.with_name(f"{result_file.stem}-rerun.h5")
+    from drivenvh.io.hdf5 import read_inputs
+    from drivenvh.io.pressure_trace import embedded_traces
+
     try:
-        new = runner(spec, base_dir=base_dir, **options)
+        inputs = read_inputs(result_file)
+        with embedded_traces(inputs):
+            new = runner(spec, base_dir=base_dir, **options)
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
     write_result_file(out_path, new, spec, base_dir, options)

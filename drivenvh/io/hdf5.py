@@ -88,12 +88,18 @@ def scenario_sha256(scenario_yaml: str) -> str:
     return hashlib.sha256(scenario_yaml.encode("utf-8")).hexdigest()
 
 
+INPUTS_GROUP = "inputs"
+"""Group holding the data files a run read: one string dataset per file, attrs ``file`` and ``sha256``."""
+
+
 def write_result(path: str | os.PathLike[str], result: RunResult, *, scenario_yaml: str,
-                 schema_version: int = 1, extra_attrs: dict[str, Any] | None = None) -> Path:
+                 schema_version: int = 1, extra_attrs: dict[str, Any] | None = None,
+                 inputs: dict[str, str] | None = None) -> Path:
     """Write ``result`` atomically to ``path``; returns the path.
 
     ``extra_attrs`` become root attributes too (the CLI stores ``scenario_dir`` and ``runner_options``
-    there so that ``drivenvh rerun`` can reproduce the run).
+    there so that ``drivenvh rerun`` can reproduce the run). ``inputs`` maps a data file reference
+    (as the scenario names it) to its content, stored under ``/inputs`` with its SHA-256.
     """
     path = Path(path)
     with atomic_h5(path) as handle:
@@ -112,7 +118,42 @@ def write_result(path: str | os.PathLike[str], result: RunResult, *, scenario_ya
         for name, dataset in result.datasets.items():
             write_dataset(group, name, dataset)
         write_summary(handle, result)
+        if inputs:
+            stored = handle.create_group(INPUTS_GROUP)
+            for i, (reference, text) in enumerate(inputs.items()):
+                ds = stored.create_dataset(f"file{i}", data=text, dtype=h5py.string_dtype())
+                ds.attrs["file"] = reference
+                ds.attrs["sha256"] = hashlib.sha256(text.encode("utf-8")).hexdigest()
     return path
+
+
+def read_inputs(path: str | os.PathLike[str]) -> dict[str, str]:
+    """The data files embedded by :func:`write_result` (reference -> content), each checked against
+    its SHA-256.
+
+    Raises
+    ------
+    ScenarioError
+        One line when an embedded file is malformed or its checksum does not match.
+    """
+    from drivenvh.errors import ScenarioError
+
+    out: dict[str, str] = {}
+    with h5py.File(path, "r") as handle:
+        group = handle.get(INPUTS_GROUP)
+        if not isinstance(group, h5py.Group):
+            return out
+        for name, ds in group.items():
+            try:
+                text = ds.asstr()[()]
+                reference, digest = str(_from_attr(ds.attrs["file"])), str(_from_attr(ds.attrs["sha256"]))
+            except (KeyError, TypeError, ValueError, AttributeError):
+                raise ScenarioError(f"{path}: /{INPUTS_GROUP}/{name}: not an embedded input file") from None
+            if not isinstance(text, str) or hashlib.sha256(text.encode("utf-8")).hexdigest() != digest:
+                raise ScenarioError(f"{path}: /{INPUTS_GROUP}/{name}: embedded copy of {reference} does not match "
+                                    "its sha256 (the result file was edited)")
+            out[reference] = text
+    return out
 
 
 def _from_attr(value: Any) -> Any:

@@ -10,13 +10,18 @@ after the last would be first + one cycle).
 
 from __future__ import annotations
 
+import hashlib
 import re
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from drivenvh.errors import ScenarioError
+from drivenvh.safety import clip, read_bounded, resolve_reference
 
 PERIODIC_TOLERANCE = 0.01
 """Largest |p_last - p_first| of a closed trace, relative to its peak pressure. [-]"""
@@ -71,12 +76,31 @@ def read_pressure_trace(path, *, strokes=4, cylinders=None):
         count, angle span not one cycle, closed trace not periodic.
     """
     path = Path(path)
+    text = read_bounded(path, "pressure trace", name=str(path))
+    return parse_pressure_trace(text, path, strokes=strokes, cylinders=cylinders)
+
+
+def parse_pressure_trace(text, path, *, strokes=4, cylinders=None):
+    """Validate the text of a pressure trace CSV (see :func:`read_pressure_trace`).
+
+    Parameters
+    ----------
+    text : str
+        The CSV content.
+    path : str or Path
+        Where it came from (named in messages).
+    strokes : {2, 4}, optional
+        Cycle length 180 deg * strokes. Default 4.
+    cylinders : int, optional
+        If given, the number of pressure columns must be 1 or `cylinders`. [-]
+
+    Returns
+    -------
+    PressureTrace
+    """
+    path = Path(path)
     name = str(path)
     cycle_deg = 180.0 * strokes
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise ScenarioError(f"{name}: cannot read pressure trace: {exc.strerror or exc}") from None
     rows: list[list[float]] = []
     lines: list[int] = []
     width = None
@@ -95,7 +119,8 @@ def read_pressure_trace(path, *, strokes=4, cylinders=None):
                 if not rows and all(_not_number(c) for c in cells):
                     values = None  # a header line before the data
                     break
-                raise ScenarioError(f"{name}: row {number}, column {column}: '{cell}' is not a finite number")
+                raise ScenarioError(f"{name}: row {number}, column {column}: '{clip(cell)}' is not a finite "
+                                    "number")
             values.append(value)
         if values is None:
             continue
@@ -146,6 +171,47 @@ def read_pressure_trace(path, *, strokes=4, cylinders=None):
             f"a trace must cover exactly one cycle of {cycle_deg:g} deg ({strokes}-stroke), the last angle "
             f"being first + {cycle_deg:g} or first + {cycle_deg:g} - one step")
     return PressureTrace(angle=np.deg2rad(angle), pressure=pressure * BAR, path=path)
+
+
+_EMBEDDED: ContextVar[dict[str, str] | None] = ContextVar("embedded_pressure_traces", default=None)
+
+
+@contextmanager
+def embedded_traces(traces: dict[str, str]) -> Iterator[None]:
+    """Within this block a trace named ``file`` in ``traces`` is taken from there, not read from disk.
+
+    ``drivenvh rerun`` uses it with the traces stored in the result file.
+    """
+    token = _EMBEDDED.set(dict(traces))
+    try:
+        yield
+    finally:
+        _EMBEDDED.reset(token)
+
+
+def trace_text(reference: str, base_dir) -> tuple[str, Path]:
+    """The content of the trace ``reference`` (as written in ``engine.pressure.file``) and its path.
+
+    An embedded trace (:func:`embedded_traces`) wins; otherwise the file is resolved against the
+    scenario folder ``base_dir`` and must stay inside the allowed folders (:mod:`drivenvh.safety`).
+    """
+    embedded = _EMBEDDED.get()
+    if embedded is not None and reference in embedded:
+        return embedded[reference], Path(reference)
+    base = Path(base_dir)
+    path = resolve_reference(reference, base, base, "engine.pressure.file")
+    return str(read_bounded(path, "pressure trace", name=str(path))), path
+
+
+def read_trace_reference(reference: str, base_dir, *, strokes=4, cylinders=None) -> PressureTrace:
+    """:func:`read_pressure_trace` of ``engine.pressure.file`` (embedded, or resolved by :func:`trace_text`)."""
+    text, path = trace_text(reference, base_dir)
+    return parse_pressure_trace(text, path, strokes=strokes, cylinders=cylinders)
+
+
+def trace_sha256(text: str) -> str:
+    """Hex SHA-256 of a trace's UTF-8 content."""
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def _not_number(cell: str) -> bool:

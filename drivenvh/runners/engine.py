@@ -14,7 +14,7 @@ import numpy as np
 
 from drivenvh import units as U
 from drivenvh.errors import ScenarioError
-from drivenvh.io.pressure_trace import read_pressure_trace
+from drivenvh.io.pressure_trace import read_trace_reference
 from drivenvh.physics import engine as E
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 from drivenvh.scenario.engine import Engine, TracePressure, WiebePressure
@@ -180,9 +180,8 @@ def build_engine(spec: Scenario, *, base_dir: Path) -> EngineModel:
     factors = np.ones(n) if engine.cylinder_factors is None else np.asarray(engine.cylinder_factors, dtype=float)
     pressure = engine.pressure
     if isinstance(pressure, TracePressure):
-        path = Path(pressure.file)
-        path = path if path.is_absolute() else Path(base_dir) / path
-        trace = read_pressure_trace(path, strokes=strokes, cylinders=n)
+        trace = read_trace_reference(pressure.file, base_dir, strokes=strokes, cylinders=n)
+        path = trace.path
         columns = [E.trace_pressure_model(trace.angle, trace.pressure[:, k], geometry, strokes)
                    for k in range(trace.pressure.shape[1])]
         models = columns * n if len(columns) == 1 else columns

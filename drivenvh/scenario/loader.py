@@ -20,6 +20,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from drivenvh.errors import ScenarioError
+from drivenvh.safety import clip, read_bounded, resolve_reference
 
 Loc = tuple[str | int, ...]
 SET_SOURCE = "--set"
@@ -56,58 +57,122 @@ def _label(path: Path) -> str:
 # --------------------------------------------------------------------------------------------
 # YAML with line numbers and duplicate-key detection
 # --------------------------------------------------------------------------------------------
+MAX_DEPTH = 64
+"""Deepest nesting of mappings and lists a scenario or sweep file may have. [-]"""
+
+MAX_NODES = 100_000
+"""Most values a file may expand to, aliases counted at every use (stops alias-expansion bombs). [-]"""
+
+MAX_INT_DIGITS = 30
+"""Longest integer literal accepted; longer ones are no meaningful input (and slow to convert). [-]"""
+
+
 class _LineLoader(yaml.SafeLoader):
-    """SafeLoader (no Python object tags) that keeps node line numbers."""
+    """SafeLoader (no Python object tags) that keeps node line numbers and refuses deep nesting."""
+
+    def __init__(self, stream: str, label: str):
+        super().__init__(stream)
+        self.depth = 0
+        self.label = label
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            mark = self.peek_event().start_mark
+            raise ScenarioError(f"{self.label}:{mark.line + 1}: nested deeper than {MAX_DEPTH} levels")
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self.depth -= 1
 
 
 def _compose(text: str, label: str) -> tuple[yaml.Node | None, _LineLoader]:
-    loader = _LineLoader(text)
     try:
+        loader = _LineLoader(text, label)      # the reader checks the characters here already
         return loader.get_single_node(), loader
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark is not None else 1
-        problem = exc.problem or exc.context or "syntax error"
+        problem = clip(exc.problem or exc.context or "syntax error", 120)
         raise ScenarioError(f"{label}:{line}: not valid YAML: {problem}") from None
+    except yaml.reader.ReaderError as exc:
+        line = text.count("\n", 0, max(exc.position, 0)) + 1
+        raise ScenarioError(f"{label}:{line}: not valid YAML: control character #x{exc.character:04x} "
+                            "(only printable text, tabs and newlines are allowed)") from None
     except yaml.YAMLError as exc:
-        raise ScenarioError(f"{label}:1: not valid YAML: {exc}") from None
+        raise ScenarioError(f"{label}:1: not valid YAML: {clip(exc, 120)}") from None
+    except RecursionError:
+        raise ScenarioError(f"{label}:1: nested too deeply") from None
 
 
 _PLAIN_COLLECTION_TAGS = ("tag:yaml.org,2002:map", "tag:yaml.org,2002:seq")
 
 
+class _Budget:
+    """Counts the values built from one file and the collections being built (alias cycles)."""
+
+    def __init__(self) -> None:
+        self.nodes = 0
+        self.active: set[int] = set()
+
+
 def _construct(node: yaml.Node, loader: _LineLoader, label: str, loc: Loc,
-               lines: dict[Loc, tuple[str, int]]) -> Any:
-    lines[loc] = (label, node.start_mark.line + 1)
-    if isinstance(node, yaml.MappingNode | yaml.SequenceNode) and node.tag not in _PLAIN_COLLECTION_TAGS:
-        raise ScenarioError(f"{label}:{node.start_mark.line + 1}: unsupported YAML tag {node.tag!r}; "
-                            "scenario files are plain data")
-    if isinstance(node, yaml.MappingNode):
-        out: dict[Any, Any] = {}
-        first_line: dict[Any, int] = {}
-        for key_node, value_node in node.value:
-            line = key_node.start_mark.line + 1
-            if key_node.tag == "tag:yaml.org,2002:merge":
-                raise ScenarioError(f"{label}:{line}: YAML merge keys '<<' are not supported; use `extends:`")
-            key = _construct(key_node, loader, label, loc, {})
-            if key is None or isinstance(key, dict | list):
-                raise ScenarioError(f"{label}:{line}: mapping keys must be plain scalars, got {key!r}")
-            key = str(key)
-            if key in out:
-                where = format_loc((*loc, key))
-                raise ScenarioError(f"{label}:{line}: {where}: duplicate key '{key}' "
-                                    f"(first given at line {first_line[key]})")
-            first_line[key] = line
-            out[key] = _construct(value_node, loader, label, (*loc, key), lines)
-            lines[(*loc, key)] = (label, line)
-        return out
-    if isinstance(node, yaml.SequenceNode):
-        return [_construct(item, loader, label, (*loc, i), lines) for i, item in enumerate(node.value)]
+               lines: dict[Loc, tuple[str, int]], budget: _Budget | None = None) -> Any:
+    budget = budget if budget is not None else _Budget()
+    budget.nodes += 1
+    line = node.start_mark.line + 1
+    if budget.nodes > MAX_NODES:
+        raise ScenarioError(f"{label}:{line}: the file expands to more than {MAX_NODES} values "
+                            "(aliases counted at every use)")
+    if len(loc) > MAX_DEPTH:
+        raise ScenarioError(f"{label}:{line}: nested deeper than {MAX_DEPTH} levels (through aliases)")
+    lines[loc] = (label, line)
+    if isinstance(node, yaml.MappingNode | yaml.SequenceNode):
+        if node.tag not in _PLAIN_COLLECTION_TAGS:
+            raise ScenarioError(f"{label}:{line}: unsupported YAML tag {clip(node.tag)!r}; "
+                                "scenario files are plain data")
+        if id(node) in budget.active:
+            raise ScenarioError(f"{label}:{line}: recursive alias: a value contains itself")
+        budget.active.add(id(node))
+        try:
+            return _construct_collection(node, loader, label, loc, lines, budget)
+        finally:
+            budget.active.discard(id(node))
+    if node.tag == "tag:yaml.org,2002:int" and len(node.value.lstrip("+-").replace("_", "")) > MAX_INT_DIGITS:
+        raise ScenarioError(f"{label}:{line}: {format_loc(loc) or '(top level)'}: an integer of "
+                            f"{len(node.value)} digits is out of range")
     try:
         return loader.construct_object(node, deep=True)
     except yaml.constructor.ConstructorError:
-        raise ScenarioError(f"{label}:{node.start_mark.line + 1}: unsupported YAML tag {node.tag!r}; "
+        raise ScenarioError(f"{label}:{line}: unsupported YAML tag {clip(node.tag)!r}; "
                             "scenario files are plain data") from None
+    except (ValueError, OverflowError) as exc:       # e.g. a malformed !!float or !!timestamp
+        raise ScenarioError(f"{label}:{line}: {format_loc(loc) or '(top level)'}: cannot read "
+                            f"{clip(node.value)!r} as {node.tag.rsplit(':', 1)[-1]} ({clip(exc)})") from None
+
+
+def _construct_collection(node: yaml.MappingNode | yaml.SequenceNode, loader: _LineLoader, label: str, loc: Loc,
+                          lines: dict[Loc, tuple[str, int]], budget: _Budget) -> Any:
+    if isinstance(node, yaml.SequenceNode):
+        return [_construct(item, loader, label, (*loc, i), lines, budget) for i, item in enumerate(node.value)]
+    out: dict[Any, Any] = {}
+    first_line: dict[Any, int] = {}
+    for key_node, value_node in node.value:
+        line = key_node.start_mark.line + 1
+        if key_node.tag == "tag:yaml.org,2002:merge":
+            raise ScenarioError(f"{label}:{line}: YAML merge keys '<<' are not supported; use `extends:`")
+        key = _construct(key_node, loader, label, loc, {}, budget)
+        if key is None or isinstance(key, dict | list):
+            raise ScenarioError(f"{label}:{line}: mapping keys must be plain scalars, got {clip(repr(key))}")
+        key = str(key)
+        if key in out:
+            where = format_loc((*loc, key))
+            raise ScenarioError(f"{label}:{line}: {clip(where)}: duplicate key '{clip(key)}' "
+                                f"(first given at line {first_line[key]})")
+        first_line[key] = line
+        out[key] = _construct(value_node, loader, label, (*loc, key), lines, budget)
+        lines[(*loc, key)] = (label, line)
+    return out
 
 
 def parse_yaml_text(text: str, label: str) -> tuple[Any, dict[Loc, tuple[str, int]]]:
@@ -131,12 +196,7 @@ def read_yaml_file(path: Path, kind: str, missing_prefix: str = "") -> tuple[Any
     label = _label(path)
     if not path.exists():
         raise ScenarioError(f"{missing_prefix}{label}: file not found")
-    if path.is_dir():
-        raise ScenarioError(f"{label}: is a directory, expected a {kind} YAML file")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{label}: cannot read file ({exc})") from None
+    text = read_bounded(path, f"{kind} YAML file")
     data, lines = parse_yaml_text(text, label)
     return data, lines, label
 
@@ -192,8 +252,12 @@ def load_yaml_document(path: str | os.PathLike[str], _chain: tuple[Path, ...] = 
     line = source.lines.get(("extends",), (source.label, 1))[1]
     if not isinstance(parent_ref, str) or not parent_ref.strip():
         raise ScenarioError(f"{source.label}:{line}: extends: expected a path to another scenario file, "
-                            f"got {parent_ref!r}")
-    parent_path = (path.parent / parent_ref).absolute()
+                            f"got {clip(repr(parent_ref))}")
+    root = (_chain[0] if _chain else path).parent
+    try:
+        parent_path = resolve_reference(parent_ref, path.parent, root, "extends").absolute()
+    except ScenarioError as exc:
+        raise ScenarioError(f"{source.label}:{line}: {exc.lines[0]}") from None
     if not parent_path.exists():
         raise ScenarioError(f"{source.label}:{line}: extends: {parent_ref}: file not found "
                             f"(looked for {_label(parent_path)})")
@@ -403,7 +467,7 @@ def _message(error: Any, source: ScenarioSource, model_cls: type[BaseModel]) -> 
     if kind == "extra_forbidden":
         parent_loc, parent_model = _walk(model_cls, tuple(error["loc"][:-1]))
         key = data_loc[-1]
-        msg = f"unknown key '{key}'"
+        msg = f"unknown key '{clip(key)}'"
         if parent_model is not None:
             close = difflib.get_close_matches(str(key), list(parent_model.model_fields), n=1, cutoff=0.6)
             if close:
@@ -417,15 +481,15 @@ def _message(error: Any, source: ScenarioSource, model_cls: type[BaseModel]) -> 
         msg = "missing `type:` key that selects the variant"
     present, raw = _raw_value(source.data, data_loc)
     if present and kind not in ("extra_forbidden", "missing") and not isinstance(raw, dict | list) \
-            and str(raw) not in msg:
-        msg += f" (got {raw!r})" if not isinstance(raw, str) else f" (got {raw})"
+            and clip(str(raw)) not in msg and str(raw) not in msg:
+        msg += f" (got {clip(repr(raw))})" if not isinstance(raw, str) else f" (got {clip(raw)})"
     unit = _unit_at(model_cls, tuple(error["loc"]))
     if unit and unit != "-" and kind in _UPPER_BOUND_ERRORS and isinstance(raw, int | float) \
             and not isinstance(raw, bool):
         # the classic slip: "bore: 86" meant in mm
         msg += f"; a plain number is in {unit}: give a unit string, e.g. '{raw} <unit>'"
-    path = format_loc(data_loc) or "(top level)"
-    return f"{_where(source, data_loc)}: {path}: {msg}"
+    path = clip(format_loc(data_loc), 120) or "(top level)"
+    return f"{_where(source, data_loc)}: {path}: {clip(msg, 300)}"
 
 
 _UPPER_BOUND_ERRORS = ("less_than", "less_than_equal")
@@ -453,7 +517,7 @@ def _check_version(source: ScenarioSource) -> None:
                             f"with 'schema_version: {SCHEMA_VERSION}'")
     if version != SCHEMA_VERSION:
         raise ScenarioError(f"{where}: schema_version: this drivenvh reads version {SCHEMA_VERSION}, got "
-                            f"{version!r}; see docs/scenario-format.md#versions for how to migrate a file")
+                            f"{clip(repr(version))}; see docs/scenario-format.md#versions for how to migrate a file")
 
 
 def validate_source(source: ScenarioSource) -> Any:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import atexit
 import json
+import math
 import os
 import re
 from functools import lru_cache
@@ -21,6 +22,7 @@ from pydantic_core import PydanticCustomError
 
 from drivenvh import __version__
 from drivenvh import units as U
+from drivenvh.safety import clip
 
 _NUMBER_THEN_UNIT = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 # pint names of the units that carry an angle (radian is dimensionless in pint)
@@ -111,22 +113,84 @@ def to_si(value: Any, unit: str) -> float:
     if not isinstance(value, str):
         raise PydanticCustomError(
             "quantity_type", "expected a number in {unit} or a string like '1.5 {unit}'", {"unit": unit})
-    match = _NUMBER_THEN_UNIT.match(value)
+    shown = clip(value)
+    match = _NUMBER_THEN_UNIT.match(value) if len(value) <= MAX_QUANTITY_CHARS else None
     if not match:
         raise PydanticCustomError(
             "quantity_parse", "expected '<number> <unit>' with a unit convertible to {unit}, got '{value}'",
-            {"unit": unit, "value": value})
+            {"unit": unit, "value": shown})
     magnitude, unit_text = float(match.group(1)), match.group(2)
+    if not math.isfinite(magnitude):
+        raise PydanticCustomError("finite_number", "must be a finite number, got '{value}'", {"value": shown})
     if not unit_text:
         return magnitude
     cached = _CACHE.get(unit_text, unit)
     if cached is not None:
-        return cached[0] * magnitude + cached[1]
-    converted = _convert_with_pint(magnitude, unit_text, unit, value)
-    at_zero = _convert_with_pint(0.0, unit_text, unit, value)
-    at_one = _convert_with_pint(1.0, unit_text, unit, value)
-    _CACHE.put(unit_text, unit, at_one - at_zero, at_zero)
-    return converted
+        return _finite(cached[0] * magnitude + cached[1], shown, unit)
+    _check_unit_text(unit_text, unit, shown)
+    converted = _convert_with_pint(magnitude, unit_text, unit, shown)
+    at_zero = _convert_with_pint(0.0, unit_text, unit, shown)
+    at_one = _convert_with_pint(1.0, unit_text, unit, shown)
+    factor = at_one - at_zero
+    if not (math.isfinite(factor) and math.isfinite(at_zero)) or factor == 0.0:
+        raise PydanticCustomError("quantity_unit", "unusable unit: cannot convert '{value}' to {unit}",
+                                  {"value": shown, "unit": unit})
+    _CACHE.put(unit_text, unit, factor, at_zero)
+    return _finite(converted, shown, unit)
+
+
+MAX_QUANTITY_CHARS = 100
+"""Longest quantity string accepted (number and unit). [-]"""
+
+MAX_EXPONENT = 12
+"""Largest |power| of a unit in a unit string (``m^3``, ``s**-2``). [-]"""
+
+# what a unit expression may contain: unit names, numbers, * / ^ ** ( ) and spaces
+_UNIT_CHARS = re.compile(r"^[\w\s*/^().°µμΩ%'\"-]+$")
+_POWER = re.compile(r"(\^|\*\*)\s*\(?\s*([-+]?[\d.]*(?:[eE][-+]?\d*)?)")
+_NUMBER_IN_UNIT = re.compile(r"(?<![A-Za-z_])\d[\d.]*")
+
+
+def _check_unit_text(unit_text: str, unit: str, shown: str) -> None:
+    """Refuse unit strings pint would choke on (or spend seconds and gigabytes on) before pint sees them.
+
+    Power towers (``m^9^9^9``), huge or non-integer-literal powers, unbalanced or deep parentheses
+    and characters that are no part of a unit expression are refused with a one-line reason.
+    """
+    def fail(reason: str) -> None:
+        raise PydanticCustomError("quantity_unit", "cannot convert '{value}' to {unit}: {reason}",
+                                  {"value": shown, "unit": unit, "reason": reason})
+
+    if not _UNIT_CHARS.match(unit_text):
+        fail("unexpected character in the unit")
+    depth = 0
+    for char in unit_text:
+        depth += {"(": 1, ")": -1}.get(char, 0)
+        if depth < 0 or depth > 3:
+            fail("unbalanced or too deeply nested parentheses")
+    if depth:
+        fail("unbalanced parentheses")
+    powers = list(_POWER.finditer(unit_text))
+    for found in powers:
+        try:
+            power = float(found.group(2))
+        except ValueError:
+            fail("a power must be a plain number, e.g. m^2 or s**-1")
+        if not abs(power) <= MAX_EXPONENT:
+            fail(f"a power beyond {MAX_EXPONENT}")
+        rest = unit_text[found.end():].lstrip(" )")
+        if rest.startswith(("^", "**")):
+            fail("chained powers (a power of a power)")
+    for number in _NUMBER_IN_UNIT.findall(unit_text):
+        if len(number) > 8:
+            fail("a number in the unit is too long")
+
+
+def _finite(value: float, shown: str, unit: str) -> float:
+    if not math.isfinite(value):
+        raise PydanticCustomError("finite_number", "'{value}' is not a finite number in {unit}",
+                                  {"value": shown, "unit": unit})
+    return value
 
 
 def _convert_with_pint(magnitude: float, unit_text: str, unit: str, value: str) -> float:
@@ -137,9 +201,13 @@ def _convert_with_pint(magnitude: float, unit_text: str, unit: str, value: str) 
     try:
         quantity = ureg.Quantity(magnitude, unit_text)
         converted = float(quantity.to(target).magnitude)
-    except (pint.UndefinedUnitError, pint.DimensionalityError, AttributeError, TypeError,
-            ValueError, AssertionError) as exc:
-        kind = "unknown unit" if isinstance(exc, pint.UndefinedUnitError) else "wrong dimension"
+    except Exception as exc:        # noqa: BLE001 - pint raises many kinds (ZeroDivisionError, SyntaxError, ...)
+        if isinstance(exc, pint.UndefinedUnitError):
+            kind = "unknown unit"
+        elif isinstance(exc, pint.DimensionalityError):
+            kind = "wrong dimension"
+        else:
+            kind = "not a unit expression"
         raise PydanticCustomError(
             "quantity_unit", "{kind}: cannot convert '{value}' to {unit}",
             {"kind": kind, "value": value, "unit": unit}) from None

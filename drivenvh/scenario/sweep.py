@@ -492,7 +492,9 @@ def load_sweep(path: str | os.PathLike[str], *, sets: typing.Iterable[str] = (),
     if errors:
         raise ScenarioError(errors)
     if isinstance(data["base"], str):
-        base_path = (path.parent / data["base"]).absolute()
+        # like the command line, `base:` may name a scenario anywhere (docs show `../x.yaml`); it is
+        # read as bounded as any scenario, and its own extends:/data files must stay in its folder tree
+        base_path = (path.parent / data["base"].replace("\x00", "")).absolute()
         if not base_path.exists():
             raise ScenarioError(f"{_where(lines, ('base',), label)}: base: {data['base']}: file not found "
                                 f"(looked for {_label(base_path)})")
