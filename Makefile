@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP_RUN := $(VENV)/.installed-run
 STAMP_DEV := $(VENV)/.installed-dev
 
-.PHONY: demo test test-fast lint bench paper golden scenarios install clean defaults
+.PHONY: demo test test-fast fuzz lint bench paper golden scenarios install clean defaults
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -38,6 +38,10 @@ test: $(STAMP_DEV)
 
 test-fast: $(STAMP_DEV)
 	$(BIN)/python -m pytest -q -m "not slow"
+
+## make fuzz: 2000 mutated scenarios validated (and run briefly when valid); prints the counts
+fuzz: $(STAMP_DEV)
+	$(BIN)/python tests/fuzzing.py --cases 2000
 
 lint: $(STAMP_DEV)
 	$(BIN)/ruff check drivenvh tests bench

@@ -168,7 +168,8 @@ def mutated_scenario(draw: Any) -> tuple[str, str, list[str]]:
         elif kind == "duplicate" and isinstance(parent, list) and parent:
             parent.append(copy.deepcopy(parent[0]))
         elif kind == "grow" and isinstance(parent, dict):
-            parent[draw(st.sampled_from(["bogus", "__class__", "0", "null"]))] = copy.deepcopy(draw(st.sampled_from(ODD_VALUES)))
+            key = draw(st.sampled_from(["bogus", "__class__", "0", "null"]))
+            parent[key] = copy.deepcopy(draw(st.sampled_from(ODD_VALUES)))
     text = yaml.safe_dump(data, sort_keys=False, allow_unicode=True, width=200)
     for i, raw in enumerate(raws):
         text = text.replace(f"'{MARK}{i}'", raw).replace(f"{MARK}{i}", raw)

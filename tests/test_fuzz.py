@@ -5,9 +5,8 @@ and memory caps of :mod:`fuzzing` (a cap, not a timing assertion). ``make fuzz``
 profile (2000 cases, runners included) and prints the counts.
 """
 
-from hypothesis import HealthCheck, given, settings
-
 from fuzzing import Tally, mutated_scenario, run_case
+from hypothesis import HealthCheck, given, settings
 
 SUITE_EXAMPLES = 50
 

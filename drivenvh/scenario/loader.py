@@ -488,7 +488,7 @@ def _message(error: Any, source: ScenarioSource, model_cls: type[BaseModel]) -> 
             and not isinstance(raw, bool):
         # the classic slip: "bore: 86" meant in mm
         msg += f"; a plain number is in {unit}: give a unit string, e.g. '{raw} <unit>'"
-    path = clip(format_loc(data_loc), 120) or "(top level)"
+    path = clip(format_loc(data_loc)) or "(top level)"
     return f"{_where(source, data_loc)}: {path}: {clip(msg, 300)}"
 
 
