@@ -19,9 +19,13 @@ import h5py
 import numpy as np
 
 from drivenvh import __version__
+from drivenvh.io.dims import DIM_MARK, attach_scales, plan_dimensions
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 
 COMPRESS_ABOVE = 1024   # elements; small arrays stay uncompressed (cheaper to read)
+# attributes HDF5 dimension scales and netCDF-4 readers maintain; not part of a Dataset's attrs
+INTERNAL_ATTRS = frozenset({"CLASS", "NAME", "DIMENSION_LIST", "REFERENCE_LIST", "_Netcdf4Dimid",
+                            "_Netcdf4Coordinates", DIM_MARK})
 
 
 @contextlib.contextmanager
@@ -111,6 +115,8 @@ def write_result(path: str | os.PathLike[str], result: RunResult, *, scenario_ya
         group = handle.create_group(result.command)
         for name, dataset in result.datasets.items():
             write_dataset(group, name, dataset)
+        attach_scales(group, plan_dimensions({name: (np.shape(d.data), d.attrs) for name, d in result.datasets.items()
+                                              if not np.asarray(d.data).dtype.names}))
         write_summary(handle, result)
     return path
 
@@ -133,11 +139,12 @@ def read_result(path: str | os.PathLike[str]) -> tuple[RunResult, dict[str, Any]
         datasets: dict[str, Dataset] = {}
         if command in handle:
             def visit(name: str, obj: Any) -> None:
-                if isinstance(obj, h5py.Dataset):
+                if isinstance(obj, h5py.Dataset) and DIM_MARK not in obj.attrs:
                     data = obj[()]
                     if obj.dtype.kind == "O":
                         data = obj.asstr()[()]
-                    extra = {k: _from_attr(v) for k, v in obj.attrs.items() if k not in ("units", "description")}
+                    extra = {k: _from_attr(v) for k, v in obj.attrs.items()
+                             if k not in ("units", "description") and k not in INTERNAL_ATTRS}
                     units = _from_attr(obj.attrs.get("units", ""))
                     if not isinstance(units, str):      # a table: one unit per column, kept as a list
                         extra["units"] = [u.decode() if isinstance(u, bytes) else str(u) for u in units]
