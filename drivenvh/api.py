@@ -92,13 +92,25 @@ def load(source: str | os.PathLike[str] | Mapping[str, Any], set: Mapping[str, A
         src = ScenarioSource(path=None, data=json.loads(json.dumps(dict(source))), lines={(): ("<data>", 0)})
         for text in _set_texts(set):
             src = apply_override(src, text)
-        return _remember(validate_source(src), folder)
+        spec = validate_source(src)
+        _warn_implausible(spec, src.data)
+        return _remember(spec, folder)
     path = Path(source)
     if not path.exists():
         raise ScenarioError(f"{path}: file not found")
     src = load_source(path, _set_texts(set))
     spec = validate_source(src)
+    _warn_implausible(spec, src.data)
     return _remember(spec, Path(base_dir) if base_dir is not None else src.base_dir)
+
+
+def _warn_implausible(spec: Any, data: dict[str, Any]) -> None:
+    import warnings
+
+    from drivenvh.scenario.plausible import implausible_numbers
+
+    for line in implausible_numbers(spec, data):
+        warnings.warn(line, UserWarning, stacklevel=3)
 
 
 def _as_scenario(scenario: Any, command: str, base_dir: str | os.PathLike[str] | None) -> tuple[Any, Path]:
