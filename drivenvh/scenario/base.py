@@ -1,9 +1,32 @@
 """The one base model every scenario section derives from."""
 
+from typing import Any
+
 from pydantic import BaseModel, ConfigDict
+
+
+def _describe_properties(schema: dict[str, Any], cls: type) -> None:
+    """Every property of the JSON Schema gets a ``description`` (editor hover help).
+
+    An optional quantity (``Q(...) | None``) carries its description and unit on the union
+    member; lift them onto the property. A variant's ``type`` tag says which variant it selects.
+    """
+    for name, prop in schema.get("properties", {}).items():
+        if "description" in prop:
+            continue
+        for member in prop.get("anyOf", []):
+            if isinstance(member, dict) and "description" in member:
+                prop["description"] = member["description"]
+                if "units" in member:
+                    prop.setdefault("units", member["units"])
+                break
+        else:
+            if name == "type" and "const" in prop:
+                prop["description"] = f"Variant tag: `type: {prop['const']}` selects {cls.__name__}."
 
 
 class StrictModel(BaseModel):
     """Unknown keys fail, values are validated (defaults too) and frozen after validation."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True,
+                              json_schema_extra=_describe_properties)

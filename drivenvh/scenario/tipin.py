@@ -92,7 +92,12 @@ Driveline = Annotated[ReducedPlant | PhysicalPlant, Field(discriminator="type")]
 class Controller(StrictModel):
     """Torque-request shaping and the engine's realisation of the request (paper sections 4.2 to 4.6)."""
 
-    shaper: Literal["none", "lowpass", "precomp", "ramp", "twostep", "feedback", "predict"] = "none"
+    shaper: Literal["none", "lowpass", "precomp", "ramp", "twostep", "feedback", "predict"] = Field(
+        "none", description="How the controller shapes the driver's torque request: none (passed through), "
+        "lowpass (Butterworth filter), precomp (notch pre-compensator), ramp (the controller's rate-limited "
+        "ramp over one shuffle period; not driver.profile: ramp, which is the pedal), twostep (two steps half "
+        "a shuffle period apart), feedback (speed feedback), predict (model-predicted feedback). "
+        "The CLI's --shaper overrides it.")
     model_error: float = Field(0.0, gt=-0.9, lt=2.0, description="Relative error of the controller's "
                                "model resonance frequency (0.1 = 10% high) [-]",
                                json_schema_extra={"units": U.DIMENSIONLESS})
@@ -136,7 +141,11 @@ class TablePoint(StrictModel):
 class Driver(StrictModel):
     """Driver torque demand on the engine."""
 
-    profile: Literal["step", "ramp", "tipout", "tipin_tipout", "table"] = "step"
+    profile: Literal["step", "ramp", "tipout", "tipin_tipout", "table"] = Field(
+        "step", description="Shape of the driver's demand: step (tip-in at start_time), ramp (the pedal "
+        "moves over pedal_time; a driver input, not controller.shaper: ramp), tipout (demand lowered by "
+        "torque_step), tipin_tipout (tip-in, then tip-out after hold_time), table (the demand points of "
+        "`table`).")
     torque_step: Q(U.NEWTON_METRE, "Size of the demanded engine torque change (tip-out lowers the "
                    "demand by this amount).", gt=0, le=1e5) = "80 N*m"
     start_time: Q(U.SECOND, "Time of the pedal event.", ge=0) = "0.1 s"
