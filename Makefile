@@ -45,6 +45,10 @@ lint: $(STAMP_DEV)
 scenarios: $(STAMP_RUN)
 	$(BIN)/drivenvh validate scenarios/*.yaml scenarios/sweeps/*.yaml scenarios/paper/*.yaml scenarios/paper/sweeps/*.yaml
 
+## make golden: rewrite tests/golden/*.json from the current code (only for a deliberate physics change)
+golden: $(STAMP_DEV)
+	$(BIN)/python -m tests.golden.cases
+
 ## make paper: run the paper's studies (scenarios/paper/), write paper/REPORT.md and paper/figures/
 paper: $(STAMP_DEV)
 	$(BIN)/python paper/make_paper.py
