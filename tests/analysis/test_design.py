@@ -44,7 +44,8 @@ def test_design_is_never_worse_than_the_fixed_shapers_it_starts_from():
     # detuning pays: the band r = 0.77..1.43 is asymmetric, the ZVD worst case drops by more than 40 %
     assert designs["zvd"].best.worst_residual < 0.6 * start["zvd"]
     # Pareto front: delay increasing, worst residual decreasing
-    assert all(a.delay <= b.delay and a.worst_residual > b.worst_residual for a, b in zip(front, front[1:]))
+    pairs = zip(front, front[1:], strict=False)
+    assert all(a.delay <= b.delay and a.worst_residual > b.worst_residual for a, b in pairs)
 
 
 def test_constraints_are_met_and_the_delay_is_the_plant_response_delay():
