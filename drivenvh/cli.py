@@ -212,7 +212,7 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
                 raise KeyboardInterrupt
         except ScenarioError as exc:
             raise _bad_input(exc.lines) from None
-        except (SolverError, ArithmeticError, ValueError, MemoryError) as exc:
+        except (SolverError, ArithmeticError, ValueError, RuntimeError, MemoryError) as exc:
             # ArithmeticError/ValueError/MemoryError: degenerate input the schema let through
             # (e.g. 5e-324 kg) that broke a factorisation or a division: a failed simulation
             if spec is None:
@@ -379,11 +379,12 @@ def validate(files: Annotated[list[Path], typer.Argument(help="Scenario or sweep
 
 def _validate_one(path: Path) -> str:
     """Validate a scenario, or a sweep file and every case it expands to; return a short description."""
+    from drivenvh.safety import read_bounded
     from drivenvh.scenario.loader import load_scenario, parse_yaml_text
 
     if path.is_file():
         try:
-            data, _ = parse_yaml_text(path.read_text(encoding="utf-8"), str(path))
+            data, _ = parse_yaml_text(str(read_bounded(path, "scenario YAML file")), str(path))
         except (ScenarioError, OSError, UnicodeDecodeError):
             data = None                      # load_scenario reports it properly
         from drivenvh.scenario.sweep import is_sweep_data

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from drivenvh.errors import ScenarioError
+from drivenvh.safety import read_bounded
 
 UNIFORM_TOLERANCE = 0.01   # largest relative deviation of a time step from the median step [-]
 MIN_ROWS = 20              # fewer data rows cannot hold a shuffle period [-]
@@ -61,10 +62,7 @@ def read_measurement(path, columns=("time", "torque", "acceleration"), min_span=
     name = str(path)
     if len(columns) != 3 or len(set(columns)) != 3:
         raise ScenarioError(f"--columns: give three different names time,torque,acceleration, got {','.join(columns)}")
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise ScenarioError(f"{name}: cannot read measurement: {exc.strerror or exc}") from None
+    text = str(read_bounded(path, "measurement", name=name))      # regular file, size-capped
     header: list[str] | None = None
     header_line = 0
     rows: list[list[float]] = []

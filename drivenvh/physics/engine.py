@@ -468,6 +468,15 @@ def _periodic_work(pressure_fn, geometry, cycle_angle):
     return float(np.sum(pressure_fn(theta) * dvolume) * (cycle_angle / WORK_QUADRATURE_POINTS))
 
 
+MAX_PRESSURE_RHS_CALLS = 50_000
+"""Cap on right-hand-side evaluations of the closed-cycle pressure ODE (a normal cycle takes ~3000;
+degenerate geometry such as a 1e-9 mm stroke would otherwise run for minutes). [-]"""
+
+
+class _TooStiff(Exception):
+    """Raised inside the ODE right-hand side to stop a runaway integration."""
+
+
 def wiebe_pressure_model(geometry, params, strokes=4):
     """Built-in cylinder pressure: polytropic compression/expansion with Wiebe heat release.
 
@@ -514,7 +523,12 @@ def wiebe_pressure_model(geometry, params, strokes=4):
     v_c = geometry.clearance_volume
     n_c, n_e = p.polytropic_compression, p.polytropic_expansion
 
+    calls = [0]
+
     def rhs(theta, y):
+        calls[0] += 1
+        if calls[0] > MAX_PRESSURE_RHS_CALLS:
+            raise _TooStiff
         volume, dvolume = geometry.volume(theta)
         x_b, dx_b = wiebe_burned_fraction(theta, p.start_of_combustion, p.combustion_duration,
                                           p.wiebe_a, p.wiebe_m)
@@ -525,8 +539,13 @@ def wiebe_pressure_model(geometry, params, strokes=4):
     breaks = sorted({-np.pi, np.pi, float(np.clip(p.start_of_combustion, -np.pi, np.pi))})
     from scipy.integrate import solve_ivp  # lazy: scipy costs ~0.2 s of CLI start-up
 
-    solution = solve_ivp(rhs, (-np.pi, np.pi), [1.0, 0.0], method="DOP853", rtol=ODE_RTOL, atol=1e-13,
-                         dense_output=True, max_step=(breaks[-1] - breaks[0]) / 200.0)
+    try:
+        solution = solve_ivp(rhs, (-np.pi, np.pi), [1.0, 0.0], method="DOP853", rtol=ODE_RTOL, atol=1e-13,
+                             dense_output=True, max_step=(breaks[-1] - breaks[0]) / 200.0)
+    except _TooStiff:
+        raise RuntimeError(f"closed-cycle pressure integration needs more than {MAX_PRESSURE_RHS_CALLS} "
+                           "evaluations: check the engine geometry (stroke, bore, compression ratio) and the "
+                           "Wiebe parameters") from None
     if not solution.success:  # pragma: no cover - a smooth linear ODE
         raise RuntimeError(f"closed-cycle pressure integration failed: {solution.message}")
     dense = solution.sol
