@@ -25,7 +25,9 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from drivenvh.assembly import tipin as A
 from drivenvh.runners import tipin as T
+from drivenvh.runners import tipin_chain
 from drivenvh.runners.tipin import run_tipin
 from drivenvh.scenario import load_scenario
 
@@ -78,14 +80,14 @@ def _simulations_only(spec):
     """The two simulations of run_tipin (shaper + engine + plant), without metrics and datasets."""
     every = max(1, int(round(spec.simulation.output_step / spec.simulation.step)))
     n = int(round(spec.simulation.duration / spec.simulation.step)) + 1
-    setup = T.Setup(spec.simulation.step, n, (n - 1) * spec.simulation.step, spec.engine.cylinders,
+    setup = A.Setup(spec.simulation.step, n, (n - 1) * spec.simulation.step, spec.engine.cylinders,
                     spec.engine.strokes, every)
 
     def run():
-        plant = T.build_plant(spec, spec.operating_point.speed)
-        tb, vb, _ = T.demand_breakpoints(spec.driver, plant.base_torque, setup.t_end)
+        plant = A.build_plant(spec, spec.operating_point.speed)
+        tb, vb, _ = A.demand_breakpoints(spec.driver, plant.base_torque, setup.t_end)
         cache: dict = {}
-        return [T.simulate(spec, setup, plant, name, 0.0, spec.controller.realisation, tb, vb, cache)
+        return [tipin_chain.simulate(spec, setup, plant, name, 0.0, spec.controller.realisation, tb, vb, cache)
                 for name in ("none", "precomp")]
 
     return run
@@ -115,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
         t2 = time.perf_counter()
         sims()
         t3 = time.perf_counter()
-        T._CACHE.clear()
+        A._CACHE.clear()
         T._GRID.clear()
         t4 = time.perf_counter()
         run_tipin(spec, base_dir=HERE)

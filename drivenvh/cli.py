@@ -464,7 +464,7 @@ def _run_rattle(spec: Any, *, base_dir: Path, **options: Any) -> RunResult:
 
 
 def _run_threshold(spec: Any, *, base_dir: Path, **options: Any) -> RunResult:
-    from drivenvh.runners.rattle import run_threshold
+    from drivenvh.runners.threshold import run_threshold
 
     return run_threshold(spec, base_dir=base_dir, **options)
 

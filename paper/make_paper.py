@@ -97,7 +97,7 @@ def _runner(command: str) -> Callable[..., Any]:
 
         return run_rattle
     if command == "threshold":
-        from drivenvh.runners.rattle import run_threshold
+        from drivenvh.runners.threshold import run_threshold
 
         return run_threshold
     if command == "tipin":

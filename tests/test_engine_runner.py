@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from drivenvh.assembly.engine import build_engine, crank_torque_harmonics
 from drivenvh.errors import ScenarioError
 from drivenvh.results import RunResult
-from drivenvh.runners.engine import build_engine, crank_torque_harmonics, run_engine
+from drivenvh.runners.engine import run_engine
 from drivenvh.scenario import load_scenario
 from drivenvh.scenario.model import Scenario
 

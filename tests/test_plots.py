@@ -35,8 +35,9 @@ pytestmark = pytest.mark.skipif(importlib.util.find_spec("matplotlib") is None, 
 def files(tmp_path_factory):
     """Small result files of every command (real runners, shortened)."""
     from drivenvh.runners.engine import run_engine
-    from drivenvh.runners.rattle import run_rattle, run_threshold
+    from drivenvh.runners.rattle import run_rattle
     from drivenvh.runners.sweep import run_sweep
+    from drivenvh.runners.threshold import run_threshold
     from drivenvh.runners.tipin import run_tipin
     from drivenvh.scenario.sweep import load_sweep
 

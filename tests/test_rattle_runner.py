@@ -13,7 +13,8 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose
 
-from drivenvh.runners.rattle import run_rattle, run_threshold
+from drivenvh.runners.rattle import run_rattle
+from drivenvh.runners.threshold import run_threshold
 from drivenvh.scenario import load_scenario
 from drivenvh.scenario.loader import load_source
 from drivenvh.scenario.model import Scenario
@@ -256,8 +257,9 @@ def test_linear_datasets_present_and_shaped():
 def test_zero_backlash_matches_linear_frequency_response():
     # b = 0 with the Kelvin-Voigt law is the linear mesh: the steady speed fluctuation of the input
     # shaft at each excitation order equals |i w H(w)| T_k of the M, C, K chain (issue: within 1 %)
+    from drivenvh.analysis.linear import linearise
+    from drivenvh.assembly.rattle import build_system
     from drivenvh.physics import torsional
-    from drivenvh.runners.rattle import build_system, linearise
     from drivenvh.solvers import simulate, static_state
 
     data = _r1_dict()

@@ -154,7 +154,7 @@ def simulate_reference(system: TorsionalSystem, y0: np.ndarray, *, t_end: float,
     from scipy.integrate import simpson, solve_ivp
     from scipy.optimize import minimize_scalar
 
-    from drivenvh.solvers import _n_out, _segment_bounds
+    from drivenvh.solvers.rattle import _n_out, _segment_bounds
 
     y = np.array(y0, dtype=np.float64)
     nb, nm, n = system.n_bodies, system.n_meshes, system.n_state

@@ -6,6 +6,8 @@ import scipy.linalg
 from numpy.testing import assert_allclose
 
 from drivenvh.physics import driveline as dl
+from drivenvh.solvers import _cascade_generated as cascade
+from drivenvh.solvers import lti
 
 
 def test_chain_mode_matches_two_inertia_closed_form():
@@ -54,13 +56,13 @@ def test_quasi_steady_state_accelerates_all_bodies_equally():
 def test_foh_discretisation_is_exact_for_a_ramp_input():
     # x' = -a x + b u with u = u0 + s t: closed-form solution at t = h
     a, b, h, x0, u0, s = 3.0, 2.0, 0.37, 0.4, 1.5, -2.0
-    phi, g0, g1 = dl.discretise_foh(np.array([[-a]]), np.array([[b]]), h)
+    phi, g0, g1 = lti.discretise_foh(np.array([[-a]]), np.array([[b]]), h)
     e = np.exp(-a * h)
     exact = x0 * e + b * u0 * (1 - e) / a + b * s * (h / a - (1 - e) / a**2)
     assert_allclose(phi[0, 0] * x0 + g0[0, 0] * u0 + g1[0, 0] * s, exact, rtol=1e-12)  # expm round-off
     # the scalar lag helper is the same formula with a = 1/tau, b = 1/tau
     lag = dl.lag_coefficients(1.0 / a, h)
-    ph2, g02, g12 = dl.discretise_foh(np.array([[-a]]), np.array([[a]]), h)
+    ph2, g02, g12 = lti.discretise_foh(np.array([[-a]]), np.array([[a]]), h)
     assert_allclose(lag, (ph2[0, 0], g02[0, 0], g12[0, 0]), rtol=1e-12)
     assert dl.lag_coefficients(0.0, h) == (0.0, 1.0, h)  # no lag: T follows the request
 
@@ -73,12 +75,12 @@ def test_kernel_reproduces_the_continuous_undamped_step_response():
     # reduced undamped plant, torque step at t = 0: a(t) = K dT (1 - cos w t), jerk = K dT w sin w t
     w, K, dT, h, n = 2 * np.pi * 4.0, 0.02, 50.0, 1e-3, 2001
     A, B = dl.reduced_state_space(w, 0.0, K, 0.0)
-    phi, g0, g1 = dl.discretise_foh(A, B, h)
+    phi, g0, g1 = lti.discretise_foh(A, B, h)
     C = np.array([[1.0, 0.0], [0.0, 1.0]])
     D = np.zeros((2, 2))
     ones = np.full(n - 1, dT)
     t = np.arange(n) * h
-    Y, req, app = dl.simulate_chain(ones, ones, h, 0.0, np.zeros(2), 0, -1e9, 1e9, False, 0.0, 1.0, h,
+    Y, req, app = lti.simulate_chain(ones, ones, h, 0.0, np.zeros(2), 0, -1e9, 1e9, False, 0.0, 1.0, h,
                                     np.pi, np.zeros(2), 100.0, 0, 0.0, *_stack(phi, g0, g1, C, D),
                                     np.zeros(2), 0.0)
     # exact discretisation: only round-off accumulates over 2000 steps
@@ -86,7 +88,7 @@ def test_kernel_reproduces_the_continuous_undamped_step_response():
     assert_allclose(Y[:, 1], K * dT * w * np.sin(w * t), atol=1e-9 * K * dT * w)
     assert_allclose(app, dT, rtol=0)
     # the lean open-loop kernel is the same recursion
-    Y2 = dl.lti_outputs(phi, g0, g1, C, D, np.zeros(2), ones, ones, h)
+    Y2 = lti.lti_outputs(phi, g0, g1, C, D, np.zeros(2), ones, ones, h)
     assert_allclose(Y2, Y, rtol=1e-13, atol=1e-15)
 
 
@@ -95,7 +97,7 @@ def test_fused_cascade_equals_filter_clip_delay_then_plant(size):
     """cascade_outputs* (one compiled pass) against the same chain computed stage by stage."""
     w, K, h, n = 2 * np.pi * 4.0, 0.02, 1e-3, 1501
     A, B = dl.reduced_state_space(w, 0.1, K, 0.0)
-    phi, g0, g1 = dl.discretise_foh(A, B, h)
+    phi, g0, g1 = lti.discretise_foh(A, B, h)
     C, D = np.eye(2), np.zeros((2, 2))
     t = np.arange(n) * h
     demand = np.where(t >= 0.1, 80.0, 0.0)
@@ -105,19 +107,19 @@ def test_fused_cascade_equals_filter_clip_delay_then_plant(size):
     fphi, fg0, fg1 = np.zeros((2, 2)), np.zeros((2, 1)), np.zeros((2, 1))
     fphi[0, 0], fg0[0, 0], fg1[0, 0] = lag_phi, lag_g0, lag_g1
     fC, fx0 = np.array([1.0, 0.0]), np.zeros(2)
-    f0, f1 = dl.lti_response2(fphi, fg0, fg1, fC, 0.0, fx0, u0, u1, h)
+    f0, f1 = lti.lti_response2(fphi, fg0, fg1, fC, 0.0, fx0, u0, u1, h)
     # stage 2: clip, stage 3: a 7-step transport delay with the input held at 0 before it
     lower, upper, delay = -10.0, 56.0, 7
     c0, c1 = np.clip(f0, lower, upper), np.clip(f1, lower, upper)
     d0, d1 = np.concatenate([np.zeros(delay), c0[:-delay]]), np.concatenate([np.zeros(delay), c1[:-delay]])
-    Y = dl.lti_outputs(phi, g0, g1, C, D, np.zeros(2), d0, d1, h)
+    Y = lti.lti_outputs(phi, g0, g1, C, D, np.zeros(2), d0, d1, h)
     # the fused kernel, zero-padded to its size
     pad = np.zeros((size, size))
     pad[:2, :2] = phi
     g0p, g1p, Cp, Dp = np.zeros((size, 2)), np.zeros((size, 2)), np.zeros((5, size)), np.zeros((5, 2))
     g0p[:2], g1p[:2], Cp[:2, :2] = g0, g1, C
     Cp[4, 0] = 1.0                                    # a decimated copy of output 0
-    kernel = dl.cascade_outputs4 if size == 4 else dl.cascade_outputs6
+    kernel = cascade.cascade_outputs4 if size == 4 else cascade.cascade_outputs6
     fast, slow, requested = kernel(pad, g0p, g1p, Cp, Dp, np.zeros(size), u0, u1, h, 5, fphi, fg0, fg1, fC, 0.0,
                                    fx0, lower, upper, delay, 0.0)
     scale = np.abs(Y).max(axis=0)
@@ -133,7 +135,7 @@ def test_expm_small_matches_scipy():
     for scale in (1e-3, 0.4, 3.0, 40.0):
         M = rng.standard_normal((6, 6)) * scale
         # both are accurate to a few ulps times the condition of the problem
-        assert_allclose(dl.expm_small(M), scipy.linalg.expm(M), rtol=1e-10,
+        assert_allclose(lti.expm_small(M), scipy.linalg.expm(M), rtol=1e-10,
                         atol=1e-13 * np.abs(scipy.linalg.expm(M)).max())
 
 
@@ -157,5 +159,5 @@ def test_lash_regimes_carry_no_torque_in_the_gap_and_offset_in_contact():
 def test_discretisation_matches_expm_of_a_free_two_inertia_system():
     # zero input: x(h) = expm(A h) x(0)
     A, B = dl.chain_state_space([0.2, 2.0], [150.0], [0.5], 0.0, 0.0)
-    phi, _, _ = dl.discretise_foh(A, B, 0.01)
+    phi, _, _ = lti.discretise_foh(A, B, 0.01)
     assert_allclose(phi, scipy.linalg.expm(A * 0.01), rtol=1e-12, atol=1e-14)

@@ -6,6 +6,7 @@ from numpy.testing import assert_allclose
 from scipy.integrate import quad
 
 from drivenvh.physics import shaping as sh
+from drivenvh.solvers import signals
 
 
 def transfer(A, B, C, D, s):
@@ -72,17 +73,17 @@ def test_ramp_spectrum_vanishes_at_the_model_frequency():
 def test_pwl_evaluate_limits_and_integral():
     tb = np.array([0.0, 1.0, 1.0, 2.0, 3.0])
     vb = np.array([1.0, 1.0, 4.0, 2.0, 2.0])   # jump 1 -> 4 at t = 1, then down to 2
-    assert_allclose(sh.pwl_evaluate(tb, vb, np.array([1.0]), "left"), [1.0])
-    assert_allclose(sh.pwl_evaluate(tb, vb, np.array([1.0]), "right"), [4.0])
-    assert_allclose(sh.pwl_evaluate(tb, vb, np.array([-1.0, 1.5, 5.0]), "right"), [1.0, 3.0, 2.0])
+    assert_allclose(signals.pwl_evaluate(tb, vb, np.array([1.0]), "left"), [1.0])
+    assert_allclose(signals.pwl_evaluate(tb, vb, np.array([1.0]), "right"), [4.0])
+    assert_allclose(signals.pwl_evaluate(tb, vb, np.array([-1.0, 1.5, 5.0]), "right"), [1.0, 3.0, 2.0])
 
     def f(s):
-        return float(sh.pwl_evaluate(tb, vb, np.array([s]), "right")[0])
+        return float(signals.pwl_evaluate(tb, vb, np.array([s]), "right")[0])
 
     for upper in (0.5, 1.0, 1.7, 2.5, 4.0):
         ref = quad(f, 0.0, upper, points=[1.0, 2.0], limit=200)[0]
-        assert_allclose(sh.pwl_integral(tb, vb, np.array([upper]))[0], ref, rtol=1e-9)  # quad tolerance
-    assert_allclose(sh.pwl_integral(tb, vb, np.array([-0.5]))[0], -0.5, rtol=1e-14)  # constant before
+        assert_allclose(signals.pwl_integral(tb, vb, np.array([upper]))[0], ref, rtol=1e-9)  # quad tolerance
+    assert_allclose(signals.pwl_integral(tb, vb, np.array([-0.5]))[0], -0.5, rtol=1e-14)  # constant before
 
 
 def test_firing_frequency_and_nyquist_speed():

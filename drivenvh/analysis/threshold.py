@@ -1,0 +1,141 @@
+"""Rattle on-set (paper section 3.3): analytic drag threshold per mesh and the drag or oil temperature
+that meets it."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from drivenvh.assembly.rattle import ChainInfo, _drag_parts
+from drivenvh.physics import gearset, torsional
+from drivenvh.scenario.transmission import (
+    OilDrag,
+)
+
+THRESHOLD_T_RANGE = (233.15, 423.15)       # oil temperatures searched by `threshold`: -40..150 degC [K]
+
+
+def _subtree(system: Any, root: int, start: int) -> list[int]:
+    """Bodies reached from ``start`` without passing through ``root``."""
+    adj: dict[int, list[int]] = {i: [] for i in range(system.n_bodies)}
+    for bodies in (system.spring_bodies, system.mesh_bodies, system.friction_bodies):
+        for a, b in bodies:
+            adj[int(a)].append(int(b))
+            adj[int(b)].append(int(a))
+    seen, stack = {root, start}, [start]
+    while stack:
+        i = stack.pop()
+        for j in adj[i]:
+            if j not in seen:
+                seen.add(j)
+                stack.append(j)
+    seen.discard(root)
+    return sorted(seen)
+
+
+def onset_analysis(system: Any, info: ChainInfo, M: np.ndarray, C: np.ndarray, K: np.ndarray
+                   ) -> dict[str, np.ndarray]:
+    """Analytic rattle on-set check (paper §3.3) for every mesh.
+
+    Returns
+    -------
+    dict
+        ``pinion_deceleration`` [rad/s^2] (largest, from the linear steady response with all
+        meshes in contact), ``inertia`` [kg*m^2] and ``drag`` [N*m] of what the wheel carries
+        (referred to the wheel; a viscous load on an engaged wheel counts as drag),
+        ``threshold`` [N*m], ``threshold_rigid`` [N*m] (the paper's formula) and ``margin`` [-].
+
+    Notes
+    -----
+    Everything beyond the wheel (for a layshaft: its loose gears, in contact) is lumped onto the
+    wheel: ``J = sum J_i (w_i/w_w)^2`` and ``T_drag = sum D_i (w_i/w_w)`` (mean drag). The paper's
+    criterion assumes a rigid contact and a constant drag: ``r_w F(t) = T_drag + J (r_p/r_w)
+    theta_p''(t) >= 0`` iff ``T_drag >= J (r_p/r_w) max(-theta_p'')``
+    (:func:`drivenvh.physics.gearset.onset_drag_torque`, reported as ``threshold_rigid``).
+    The threshold used is the same statement for the compliant linear mesh: the mesh force is the
+    static ``T_drag/r_w`` plus the steady fluctuation ``F_dyn = k x_dyn + c v_dyn`` of the linearised
+    chain, so contact holds iff ``T_drag >= T_min = r_w max_t(-F_dyn)``. It equals the rigid formula
+    when the mesh mode lies far above the excitation and the drag is constant, and also covers a
+    viscous load on an engaged wheel and a layshaft carrying loose gears.
+    """
+    nm = system.n_meshes
+    keys = ("pinion_deceleration", "inertia", "drag", "threshold", "threshold_rigid", "margin")
+    out = {k: np.zeros(nm) for k in keys}
+    # drag of every body at its nominal speed, the viscous load included (engaged wheel)
+    drag_all = system.drag_constant + system.drag_viscous * info.nominal_speed
+    args = (system.excitation_omega, system.excitation_amplitude, system.excitation_phase,
+            info.excitation_period)
+
+    def signal(dof: int, derivative: int) -> np.ndarray:
+        return torsional.steady_harmonic_signal(M, C, K, system.excitation_body, dof, *args,
+                                                n_samples=4096, derivative=derivative)[1]
+
+    for m in range(nm):
+        p, w = (int(v) for v in system.mesh_bodies[m])
+        rp, rw = system.mesh_radii[m]
+        x_dyn = rp * signal(p, 0) - rw * signal(w, 0)
+        v_dyn = rp * signal(p, 1) - rw * signal(w, 1)
+        f_dyn = system.mesh_stiffness[m] * x_dyn + system.mesh_damping[m] * v_dyn
+        acc = signal(p, 2)
+        sub = _subtree(system, p, w)
+        ratio = info.nominal_speed[sub] / info.nominal_speed[w]
+        j_eff = float(np.sum(system.inertia[sub] * ratio ** 2))
+        d_eff = float(np.sum(drag_all[sub] * ratio))
+        decel = gearset.max_deceleration(acc)
+        thr = max(0.0, float(rw * np.max(-f_dyn)))
+        out["pinion_deceleration"][m] = decel
+        out["inertia"][m] = j_eff
+        out["drag"][m] = d_eff
+        out["threshold"][m] = thr
+        out["threshold_rigid"][m] = float(gearset.onset_drag_torque(j_eff, rp, rw, decel))
+        out["margin"][m] = float(gearset.onset_margin(d_eff, thr))
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# threshold
+# --------------------------------------------------------------------------------------------
+def _scaled_drag(system: Any, info: ChainInfo, targets: dict[int, float]) -> Any:
+    """System with the drag of each wheel body set to ``targets[body]`` at its nominal speed."""
+    dc, dv = system.drag_constant.copy(), system.drag_viscous.copy()
+    for b, target in targets.items():
+        cur = info.drag_nominal[b]
+        if cur > 0:
+            dc[b] *= target / cur
+            dv[b] *= target / cur
+        else:
+            dc[b] = target
+    return replace(system, drag_constant=dc, drag_viscous=dv)
+
+
+def _own_drag_needed(system: Any, info: ChainInfo, m: int, total: float,
+                     drags: dict[int, float]) -> float:
+    """Drag the wheel of mesh ``m`` itself must have for a carried total of ``total``. [N*m]
+
+    What the wheel carries beyond it (a layshaft's loose gears) counts with ``drags`` where given,
+    else with its nominal drag, referred to the wheel by the speed ratio.
+    """
+    p, w = (int(v) for v in system.mesh_bodies[m])
+    others = 0.0
+    for b in _subtree(system, p, w):
+        if b != w:
+            others += drags.get(b, info.drag_nominal[b]) * info.nominal_speed[b] / info.nominal_speed[w]
+    return max(total - others, 0.0)
+
+
+def _oil_temperature_for(drag: OilDrag, oil_spec: Any, speed: float, target: float) -> float:
+    """Highest oil temperature with drag >= target (nan if even -40 degC is not enough). [K]"""
+    from scipy.optimize import brentq
+
+    def excess(temp: float) -> float:
+        c0, cv, _ = _drag_parts(drag, oil_spec, speed, temperature=temp)
+        return c0 + cv * speed - target
+
+    lo, hi = THRESHOLD_T_RANGE
+    if excess(lo) < 0:
+        return float("nan")
+    if excess(hi) >= 0:
+        return hi
+    return float(brentq(excess, lo, hi, xtol=1e-3))

@@ -1,0 +1,325 @@
+"""Scenario -> tip-in plant: reduced or physical driveline, its exact discretisation, the pedal events.
+
+The plant is linear and stepped exactly (:func:`drivenvh.solvers.lti.discretise_foh`); this module
+builds its matrices (:class:`Plant`, :func:`system_arrays`), the demand breakpoints of the driver's
+pedal events, the firing-pulse table of the engine, and the records one simulation uses and returns.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from drivenvh.errors import ScenarioError
+from drivenvh.physics import driveline as dl
+from drivenvh.scenario.tipin import PhysicalPlant
+from drivenvh.solvers import lti
+
+UNROLLED_STATES = (4, 6)  # cascade.cascade_outputs4 / 6 (2 or 3 inertias + lag); smaller plants are zero-padded
+CACHE_ENTRIES = 512  # plant-level arrays kept across calls (at most a few kB each); emptied when full
+
+_CACHE: dict = {}
+
+
+def _cached(key: tuple, build):
+    """``build()``, memoised across calls on ``key``, a tuple of plain values (never object ids).
+
+    Only arrays that depend on the plant, the grid and the controller's constants are kept (plant
+    matrices, discretisations, mode tables); every simulation runs anew. Callers do not mutate them.
+    """
+    value = _CACHE.get(key)
+    if value is None:
+        if len(_CACHE) >= CACHE_ENTRIES:
+            _CACHE.clear()
+        value = _CACHE[key] = build()
+    return value
+
+
+def _plain(section) -> tuple:
+    """Hashable snapshot of a frozen scenario section: its field values, lists as tuples."""
+    return tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in section.__dict__.items())
+
+
+# --------------------------------------------------------------------------------------------
+# the plant, as arrays
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Plant:
+    """Linear plant arrays for one operating speed (all SI, engine-side), one entry per lash regime."""
+
+    kind: str                # "reduced" or "physical"
+    A: tuple                 # plant system matrix per regime (no lag)
+    B: tuple                 # input matrix for [T_engine, 1] per regime
+    x0: np.ndarray           # initial state at the base torque
+    base_torque: float       # [N*m]
+    omega: float             # true shuffle natural frequency [rad/s]
+    zeta: float              # true shuffle damping [-]
+    model_omega: float       # controller model frequency (assumed payload, no model error) [rad/s]
+    model_zeta: float        # controller model damping [-]
+    accel: tuple             # per regime (C, D): a = C x + D [T, 1]  [m/s^2]
+    shaft: tuple             # per regime (C, D): driveshaft torque at the wheels [N*m] (zeros: reduced)
+    speed_index: int         # state index of the engine speed, -1 = constant speed
+    speed: float             # operating engine speed [rad/s]
+    measure_row: np.ndarray  # fed-back speed signal
+    feedback_scale: float    # J_e (physical) or 1/K (reduced), see simulate
+    dc_accel: float          # rigid-body acceleration per torque [m/s^2/(N*m)]
+    half_gap: float          # half the lash at the engine side, 0 = none [rad]
+    key: tuple = ()          # plain values it was built from (cache key of its discretisations)
+
+
+def _chain(p: PhysicalPlant, ratio: float, payload: float) -> tuple[list, list, list, float, float, float]:
+    """Inertias, stiffnesses, dampings, c_r, T_r0 and r/i of the physical driveline."""
+    r = p.wheel_radius
+    jv = dl.vehicle_inertia(p.vehicle_mass + payload, r, ratio)
+    jw = p.wheel_inertia / ratio**2
+    k_d, c_d = p.driveshaft_stiffness / ratio**2, p.driveshaft_damping / ratio**2
+    t_r0, c_r = dl.road_load_coefficients(p.road_load_constant, p.road_load_linear, r, ratio)
+    if p.tyre_stiffness is None:
+        return [p.engine_inertia, jv + jw], [k_d], [c_d], c_r, t_r0, r / ratio
+    k_t = p.tyre_stiffness * r**2 / ratio**2   # N/m at the contact patch -> N*m/rad at the engine
+    c_t = p.tyre_damping * r**2 / ratio**2
+    return [p.engine_inertia, jw, jv], [k_d, k_t], [c_d, c_t], c_r, t_r0, r / ratio
+
+
+def physical_mode(p: PhysicalPlant, ratio: float, payload: float) -> tuple[float, float]:
+    """Shuffle mode (lowest oscillatory mode, road damping left out) [rad/s], [-]."""
+    J, k, c, _, _, _ = _chain(p, ratio, payload)
+    if len(J) == 2:
+        w, z = dl.two_inertia_mode(J[0], J[1], k[0], c[0])
+        if z < 1.0:
+            return float(w), float(z)
+        omega = np.empty(0)
+    else:
+        A, _ = dl.chain_state_space(J, k, c, 0.0, 0.0)
+        omega, zeta = dl.oscillatory_modes(A)
+    if omega.size == 0:
+        raise ScenarioError("driveline: the physical plant has no oscillatory mode (overdamped "
+                            "driveshaft_damping)")
+    return float(omega[0]), float(zeta[0])
+
+
+def gear_ratio(spec) -> float:
+    """Overall ratio of the engaged gear; ScenarioError for neutral or a missing gear."""
+    p = spec.driveline
+    gear = spec.operating_point.gear
+    if not 1 <= gear <= len(p.gear_ratios):
+        raise ScenarioError(f"operating_point.gear must select one of driveline.gear_ratios "
+                            f"(1..{len(p.gear_ratios)}) for a physical tip-in plant, got {gear}")
+    return dl.overall_ratio(p.gear_ratios[gear - 1], p.final_drive)
+
+
+def build_plant(spec, speed: float) -> Plant:
+    """Plant arrays of the scenario at engine speed ``speed`` [rad/s] (memoised on the plain values)."""
+    key = ("plant", _plain(spec.driveline), _plain(spec.driver), spec.controller.assumed_payload,
+           spec.operating_point.gear, float(speed))
+    return _cached(key, lambda: _build_plant(spec, speed, key))
+
+
+def _build_plant(spec, speed: float, key: tuple) -> Plant:
+    p = spec.driveline
+    drv = spec.driver
+    if p.type == "reduced":
+        w, z = 2.0 * math.pi * p.resonance_frequency, p.damping_ratio
+        base = drv.table[0].torque if drv.profile == "table" else (drv.base_torque or 0.0)
+        A, B = dl.reduced_state_space(w, z, p.gain, base)
+        if spec.controller.assumed_payload is not None:
+            raise ScenarioError("controller.assumed_payload needs a physical driveline (the reduced "
+                                "plant has no mass)")
+        return Plant("reduced", (A,), (B,), np.zeros(2), base, w, z, w, z,
+                     ((np.array([1.0, 0.0]), np.zeros(2)),), ((np.zeros(2), np.zeros(2)),),
+                     -1, speed, np.array([0.0, 1.0]), 1.0 / p.gain, p.gain, 0.0, key)
+    ratio = gear_ratio(spec)
+    J, k, c, c_r, t_r0, r_over_i = _chain(p, ratio, p.payload)
+    road = t_r0 + c_r * speed
+    if drv.profile == "table":
+        base = drv.table[0].torque
+    else:
+        base = road if drv.base_torque is None else drv.base_torque
+    lash = p.lash * ratio   # a wheel-side angle is i times larger at the engine
+    regimes = (0, 1, 2) if lash > 0.0 else (0,)
+    systems = [dl.chain_state_space(J, k, c, c_r, t_r0, lash, r) for r in regimes]
+    x0 = dl.chain_quasi_steady_state(J, k, base, c_r, t_r0, speed, lash)
+    m = len(J) - 1
+    w, z = physical_mode(p, ratio, p.payload)
+    assumed = p.payload if spec.controller.assumed_payload is None else spec.controller.assumed_payload
+    wm, zm = physical_mode(p, ratio, assumed)
+    nx = 2 * len(J) - 1
+    accel, shaft = [], []
+    for r, (A, B) in zip(regimes, systems, strict=True):
+        accel.append((r_over_i * A[-1], r_over_i * B[-1]))
+        sc, sd = np.zeros(nx), np.zeros(2)
+        if r != 1:
+            sc[0], sc[m], sc[m + 1] = k[0], c[0], -c[0]
+            sd[1] = {0: -0.5, 2: 0.5}[r] * lash * k[0] if lash > 0 else 0.0
+        shaft.append((sc * ratio, sd * ratio))   # engine-side torque x i = torque at the wheels
+    measure = np.zeros(nx)
+    measure[m], measure[m + 1] = 1.0, -1.0   # twist rate omega_e - omega_2 (speed sensors)
+    return Plant("physical", tuple(A for A, _ in systems), tuple(B for _, B in systems), x0, base, w, z,
+                 wm, zm, tuple(accel), tuple(shaft), m, speed, measure, J[0], r_over_i / sum(J), 0.5 * lash, key)
+
+
+def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # einsum, not @: no BLAS call for these few-element products
+    return np.einsum("ij,j...->i...", a, b) if a.ndim == 2 else np.einsum("j,j...->...", a, b)
+
+
+def system_arrays(plant: Plant, tau: float, hold: bool, dt: float) -> tuple[np.ndarray, ...]:
+    """Stacked per-regime Phi, Gamma0, Gamma1 and output C, D for the kernel.
+
+    Outputs: acceleration [m/s^2], jerk [m/s^3], driveshaft torque [N*m], engine speed [rad/s],
+    engine torque acting on the driveline [N*m].
+    """
+    lagged = not hold and tau > 0.0
+    Phi, G0, G1, C, D = [], [], [], [], []
+    for A, B, (ca, da), (sc, sd) in zip(plant.A, plant.B, plant.accel, plant.shaft, strict=True):
+        n = A.shape[0]
+        if lagged:
+            As, Bs = dl.add_first_order_lag(A, B, tau)
+            ca_s, da_s = np.append(ca, da[0]), np.array([0.0, da[1]])
+            sc_s, sd_s = np.append(sc, sd[0]), np.array([0.0, sd[1]])
+            tq_c, tq_d = np.eye(n + 1)[n], np.zeros(2)
+        else:
+            As, Bs, ca_s, da_s, sc_s, sd_s = A, B, ca, da, sc, sd
+            tq_c, tq_d = np.zeros(n), np.array([1.0, 0.0])
+        ns = As.shape[0]
+        sp_c = np.zeros(ns)
+        if plant.speed_index >= 0:
+            sp_c[plant.speed_index] = 1.0
+        sp_d = np.array([0.0, 0.0 if plant.speed_index >= 0 else plant.speed])
+        # jerk = d/dt (ca x + da u) = ca (A x + B u) (da[0] = 0: torque does not act on the vehicle directly)
+        C.append(np.array([ca_s, _mm(ca_s, As), sc_s, sp_c, tq_c]))
+        D.append(np.array([da_s, _mm(ca_s, Bs), sd_s, sp_d, tq_d]))
+        phi, g0, g1 = lti.discretise_foh(As, Bs, dt)
+        Phi.append(phi)
+        G0.append(g0)
+        G1.append(g1)
+    return np.array(Phi), np.array(G0), np.array(G1), np.array(C), np.array(D)
+
+
+# --------------------------------------------------------------------------------------------
+# driver demand
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Event:
+    """One pedal event: start, signed demanded torque change, pedal duration."""
+
+    time: float
+    change: float
+    duration: float
+    name: str
+
+
+def demand_breakpoints(driver, base: float, t_end: float) -> tuple[np.ndarray, np.ndarray, list[Event]]:
+    """Piecewise-linear demanded torque (times [s], torques [N*m]) and its events."""
+    ts, dT, tp = driver.start_time, driver.torque_step, driver.pedal_time
+    if driver.profile == "table":
+        times = np.array([q.time for q in driver.table])
+        vals = np.array([q.torque for q in driver.table])
+        # one event per run of table segments that move the demand the same way
+        events: list[Event] = []
+        sign_prev = 0.0
+        for k in range(len(vals) - 1):
+            change = float(vals[k + 1] - vals[k])
+            sign = math.copysign(1.0, change) if change else 0.0
+            if sign and sign == sign_prev:
+                last = events[-1]
+                events[-1] = Event(last.time, last.change + change, float(times[k + 1]) - last.time, last.name)
+            elif sign:
+                events.append(Event(float(times[k]), change, float(times[k + 1] - times[k]),
+                                    f"event{len(events) + 1}"))
+            sign_prev = sign
+        return times, vals, events
+    if driver.profile in ("step", "ramp"):
+        dur = tp if driver.profile == "ramp" else 0.0
+        events = [Event(ts, dT, dur, "tipin")]
+    elif driver.profile == "tipout":
+        events = [Event(ts, -dT, tp, "tipout")]
+    else:
+        events = [Event(ts, dT, tp, "tipin"), Event(ts + driver.hold_time, -dT, tp, "tipout")]
+    times, vals, level = [0.0], [base], base
+    for e in events:
+        times += [e.time, e.time + e.duration]
+        vals += [level, level + e.change]
+        level += e.change
+    times.append(max(t_end, times[-1]))
+    vals.append(level)
+    return np.array(times), np.array(vals), events
+
+
+# --------------------------------------------------------------------------------------------
+# one simulation
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Setup:
+    """Everything fixed across the runs of one invocation (except speed-dependent plant)."""
+
+    dt: float
+    n: int
+    t_end: float
+    cylinders: int
+    strokes: int
+    every: int       # output decimation: stored series keep every ``every``-th step
+
+
+@dataclass(frozen=True)
+class Run:
+    """Time series of one simulation: acceleration and jerk on every step, the rest decimated."""
+
+    requested: np.ndarray                # every ``Setup.every`` steps [N*m]
+    realised: np.ndarray                 # every ``Setup.every`` steps [N*m]
+    acceleration: np.ndarray             # every step [m/s^2]
+    jerk: np.ndarray                     # every step [m/s^3]
+    shaft: np.ndarray | None             # every ``Setup.every`` steps [N*m]
+    engine_speed: np.ndarray | None      # every ``Setup.every`` steps [rad/s]
+    model_period: float      # damped period of the controller's model [s]
+    hold_period: float       # firing period when the torque is held, else 0 [s]
+    step: float = 0.0                       # time step of acceleration and jerk [s]
+    firing_time: np.ndarray | None = None   # realisation pulses: firing TDC times [s]
+    firing_imep: np.ndarray | None = None   # realisation pulses: IMEP of each firing [Pa]
+    pulse_error: float = float("nan")       # realisation pulses: RMS lowpass torque error [N*m]
+
+
+def _padded(arrays: tuple) -> tuple | None:
+    """Regime-0 Phi, Gamma0, Gamma1, C zero-padded to 4 or 6 states (None if larger)."""
+    Phi, G0, G1, C, _ = arrays
+    nx = Phi.shape[1]
+    n6 = next((u for u in UNROLLED_STATES if nx <= u), None)
+    if n6 is None:
+        return None
+    P6, G06, G16, C6 = np.zeros((n6, n6)), np.zeros((n6, 2)), np.zeros((n6, 2)), np.zeros((C.shape[1], n6))
+    P6[:nx, :nx], G06[:nx], G16[:nx], C6[:, :nx] = Phi[0], G0[0], G1[0], C[0]
+    return P6, G06, G16, C6
+
+
+def _system(plant: Plant, tau: float, hold: bool, dt: float) -> tuple:
+    """system_arrays and their padded regime 0, memoised on the plant's plain values."""
+    def build():
+        arrays = system_arrays(plant, tau, hold, dt)
+        return arrays, _padded(arrays)
+
+    return _cached(("system", plant.key, float(tau), hold, float(dt)), build) if plant.key else build()
+
+
+def pulse_table(spec, base_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float]:
+    """One cylinder's gas-torque pulse over a cycle, split into its IMEP-free part and its part per Pa.
+
+    Returns angles from firing TDC [rad], torque at IMEP 0 (extrapolated, the pulse is affine in the
+    IMEP) [N*m], torque per Pa [N*m/Pa], cycle angle [rad], displacement [m^3] and the IMEP of a
+    fuel-cut cycle (no combustion) [Pa].
+    """
+    from drivenvh.assembly.engine import build_engine
+    from drivenvh.physics import engine as E
+
+    model = build_engine(spec, base_dir=base_dir)
+    cylinder = model.models[0]
+    cycle = model.cycle_angle
+    angle = np.arange(-0.5 * cycle, 0.5 * cycle + 1e-12, spec.simulation.crank_resolution)
+    fuel_cut = cylinder.imep(0.0)                  # no combustion: the motored loop's IMEP
+    step = 1e5                                     # +1 bar: two evaluations give both affine parts
+    p0 = E.firing_torque_pulse(angle, cylinder, model.geometry, fuel_cut, model.crankcase_pressure)
+    p1 = E.firing_torque_pulse(angle, cylinder, model.geometry, fuel_cut + step, model.crankcase_pressure)
+    unit = (p1 - p0) / step
+    return angle, p0 - fuel_cut * unit, unit, cycle, model.displacement, fuel_cut

@@ -1,0 +1,126 @@
+"""Rattle metrics from the kernel's online reductions: per-pair impacts and forces, periodicity, class."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from drivenvh import units as U
+from drivenvh.assembly.rattle import ChainInfo
+from drivenvh.results import Metric
+
+MAX_PERIOD = 8                    # longest period (in excitation cycles) the Poincare check looks for
+POINCARE_TOL = 1e-6               # periodic if states repeat to this share of backlash / speed [-]
+POINCARE_CHECK = 8                # number of cycle pairs compared [-]
+TWIN_DIVERGED = 0.1               # twin run diverged if a per-cycle peak force changes by > 10 % [-]
+
+
+def _state_scale(system: Any, info: ChainInfo) -> np.ndarray:
+    """Per-state scale for comparing Poincare states (speeds, twists, mesh x, friction)."""
+    nb, ns, nm, nf = system.n_bodies, system.n_springs, system.n_meshes, system.n_friction
+    scale = np.empty(system.n_state)
+    scale[:nb] = np.maximum(info.nominal_speed, 1.0)
+    scale[nb: nb + ns] = 1e-2                       # 0.01 rad of twist
+    scale[nb + ns: nb + ns + nm] = np.maximum(system.mesh_backlash, 1e-6)
+    scale[nb + ns + nm:] = np.maximum(system.friction_torque, 1e-3) if nf else 1.0
+    return scale
+
+
+def periodicity(poincare: np.ndarray, scale: np.ndarray) -> tuple[int | None, float]:
+    """Smallest k with ``y(n) = y(n-k)`` on the Poincare section, and the residual.
+
+    Parameters
+    ----------
+    poincare : ndarray
+        (n + 1, n_state) states at cycle boundaries. [SI]
+    scale : ndarray
+        (n_state,) scale of each state component. [SI]
+
+    Returns
+    -------
+    period : int or None
+        Period in cycles (None if none up to ``MAX_PERIOD`` repeats to ``POINCARE_TOL``). [-]
+    residual : float
+        Largest scaled difference for the period found (or for the best k). [-]
+    """
+    n = poincare.shape[0]
+    best = (None, np.inf)
+    for k in range(1, MAX_PERIOD + 1):
+        m = min(POINCARE_CHECK, n - k)
+        if m < 2:
+            break
+        d = np.max(np.abs(poincare[n - m:] - poincare[n - m - k: n - k]) / scale)
+        if d < POINCARE_TOL:
+            return k, float(d)
+        if d < best[1]:
+            best = (None, float(d))
+    return best
+
+
+def _classify(impacts_drive: int, impacts_coast: int) -> str:
+    if impacts_drive + impacts_coast == 0:
+        return "no_rattle"
+    return "double_sided" if impacts_coast > 0 else "single_sided"
+
+
+def _pair_metrics(prefix: str, kr: Any, info: ChainInfo, onset: dict[str, np.ndarray], m: int,
+                  name: str) -> tuple[dict[str, Metric], list[Any]]:
+    n_fire = kr.window / info.firing_period
+    n_engine = kr.window / info.engine_cycle_period
+    imp_d, imp_c = int(kr.impacts_drive[m]), int(kr.impacts_coast[m])
+    n_imp = imp_d + imp_c
+    cls = _classify(imp_d, imp_c)
+    peaks = kr.cycle_peak_force[:, m] if kr.cycle_peak_force.size else np.zeros(1)
+    analytic = "no_rattle" if onset["margin"][m] >= 0 else "rattle"
+    agrees = (analytic == "no_rattle") == (cls == "no_rattle")
+    peak = float(max(kr.peak_force_drive[m], kr.peak_force_coast[m]))
+    p = f"{prefix}pairs.{name}."
+    mt = {
+        p + "peak_impact_force": Metric(peak, U.NEWTON, "max |F| over the window, both flanks"),
+        p + "peak_force_drive": Metric(float(kr.peak_force_drive[m]), U.NEWTON, "max |F| on the drive flank"),
+        p + "peak_force_coast": Metric(float(kr.peak_force_coast[m]), U.NEWTON,
+                                       "max |F| on the coast (back) flank"),
+        p + "rms_force": Metric(float(kr.rms_force[m]), U.NEWTON, "RMS mesh force over the window"),
+        p + "impacts_drive": Metric(imp_d, U.DIMENSIONLESS, "free flight -> drive-flank contacts"),
+        p + "impacts_coast": Metric(imp_c, U.DIMENSIONLESS, "free flight -> coast-flank contacts"),
+        p + "impacts_per_engine_cycle": Metric(n_imp / n_engine, U.PER_CYCLE, "impacts per engine "
+                                               f"cycle ({info.engine_cycle_period * info.speed / math.pi:.0f}"
+                                               " pi rad of crank angle)"),
+        p + "impacts_per_firing_cycle": Metric(n_imp / n_fire, U.PER_CYCLE, "impacts per firing "
+                                               "interval (MODEL.md impacts_per_cycle)"),
+        p + "double_sided_share": Metric(imp_c / n_imp if n_imp else 0.0, U.DIMENSIONLESS,
+                                         "coast-flank share of the impacts (MODEL.md frac_double_sided)"),
+        p + "contact_share": Metric(float(kr.contact_fraction[m]), U.DIMENSIONLESS,
+                                    "share of the window in contact (either flank)"),
+        p + "rattle_index": Metric(float(kr.impact_energy[m] / kr.window), U.WATT,
+                                   "impact energy 0.5 m_eq v^2 per second"),
+        p + "classification": Metric(cls, "", "no_rattle | single_sided | double_sided"),
+        p + "peak_force_median": Metric(float(np.median(peaks)), U.NEWTON,
+                                        "median over excitation cycles of the per-cycle peak |F|"),
+        p + "peak_force_p95": Metric(float(np.percentile(peaks, 95)), U.NEWTON,
+                                     "95th percentile over cycles of the per-cycle peak |F|"),
+        p + "peak_force_max": Metric(float(np.max(peaks)), U.NEWTON, "largest per-cycle peak |F|"),
+        p + "drag_torque": Metric(float(onset["drag"][m]), U.NEWTON_METRE,
+                                  "drag at the mean speed carried by the wheel (referred to it)"),
+        p + "onset_drag_threshold": Metric(float(onset["threshold"][m]), U.NEWTON_METRE,
+                                           "paper §3.3 for the linear compliant mesh: r_w max(-F_dyn), "
+                                           "drag needed to keep the mesh force >= 0"),
+        p + "onset_drag_threshold_rigid": Metric(float(onset["threshold_rigid"][m]), U.NEWTON_METRE,
+                                                 "paper §3.3 rigid formula J_w (r_p/r_w) "
+                                                 "max(-pinion acceleration)"),
+        p + "onset_margin": Metric(float(onset["margin"][m]), U.DIMENSIONLESS,
+                                   "T_drag/T_threshold - 1 (>= 0: analytic no rattle)"),
+        p + "analytic_prediction": Metric(analytic, "", "no_rattle if onset_margin >= 0"),
+        p + "analytic_agrees": Metric(bool(agrees), "", "analytic prediction matches the simulation"),
+    }
+    row = [name, cls, peak, float(kr.rms_force[m]), n_imp / n_fire, imp_c / n_imp if n_imp else 0.0,
+           float(kr.contact_fraction[m]), float(kr.impact_energy[m] / kr.window),
+           float(onset["margin"][m])]
+    return mt, row
+
+
+PAIR_COLUMNS = [("pair", ""), ("class", ""), ("peak", U.NEWTON), ("RMS", U.NEWTON),
+                ("impacts/firing", U.PER_CYCLE), ("coast share", U.DIMENSIONLESS),
+                ("contact", U.DIMENSIONLESS), ("rattle index", U.WATT), ("onset margin", U.DIMENSIONLESS)]

@@ -1,0 +1,254 @@
+"""One tip-in simulation: driver demand -> shaper -> torque limits -> transport delay -> lag ->
+(firing-event hold or combustion pulses) -> plant, through the fused compiled kernels."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from drivenvh.assembly.tipin import Plant, Run, Setup, _cached, _system
+from drivenvh.errors import ScenarioError
+from drivenvh.physics import driveline as dl
+from drivenvh.physics import shaping as sh
+from drivenvh.scenario.tipin import SHAPERS
+from drivenvh.solvers import _cascade_generated as cascade
+from drivenvh.solvers import lti, signals
+
+PULSE_TAIL_PERIODS = 3.0  # cut-off periods the approximation problem extends past the end of the run
+PULSE_SAMPLES_PER_FIRING = 25  # rows per firing interval of the pulse approximation problem
+PULSE_MAX_MATRIX = 20_000_000  # largest rows x firings of that problem (160 MB)
+PULSE_HARMONICS = 40  # firing-frequency harmonics in the periodic start of a pulse train
+# shaping filter y = 1 u + 0 (no state) in the padded form of _shape, for the fused kernels
+IDENTITY_FILTER = (np.zeros((2, 2)), np.zeros((2, 1)), np.zeros((2, 1)), np.zeros(2), 1.0, np.zeros(2))
+
+
+def _shape(name: str, t: np.ndarray, tb: np.ndarray, vb: np.ndarray, ctrl, w_model: float,
+           z_model: float, demand_cache: dict | None = None) -> tuple[np.ndarray, np.ndarray, tuple | None]:
+    """Shaper input at the start and end of every step, and the shaping filter still to apply to it.
+
+    The filter (None: the input is the shaped request already) is the discretised realisation
+    zero-padded to 2 states, ``(Phi, Gamma0, Gamma1, C, D, x0)``, as the fused kernels take it;
+    :func:`_filtered` applies it. Larger filters are applied here.
+    """
+    t0, t1 = t[:-1], t[1:]
+    key = ("demand", id(tb), id(vb))
+    if demand_cache is not None and key in demand_cache:
+        d0, d1 = demand_cache[key][2:]
+    else:
+        d0, d1 = signals.pwl_evaluate(tb, vb, t0, "right"), signals.pwl_evaluate(tb, vb, t1, "left")
+        if demand_cache is not None:
+            demand_cache[key] = (tb, vb, d0, d1)   # tb, vb kept alive: their ids stay unique
+    if name in ("none", "feedback"):
+        return d0, d1, None
+    if name == "ramp":
+        T = sh.ramp_shaper_duration(w_model, z_model)
+        r = (signals.pwl_integral(tb, vb, t) - signals.pwl_integral(tb, vb, t - T)) / T
+        return r[:-1], r[1:], None
+    if name == "twostep":
+        amps, delays = sh.two_step_shaper(w_model, z_model)
+        r0 = sum(a * signals.pwl_evaluate(tb, vb, t0 - tau, "right") for a, tau in zip(amps, delays, strict=True))
+        r1 = sum(a * signals.pwl_evaluate(tb, vb, t1 - tau, "left") for a, tau in zip(amps, delays, strict=True))
+        return r0, r1, None
+    dt = t[1] - t[0]
+    key = ("filter", name, w_model, z_model, ctrl.lowpass_order, ctrl.lowpass_cutoff, ctrl.target_damping,
+           ctrl.feedback_damping, float(dt), float(vb[0]))
+    filt = _cached(key, lambda: _shaping_filter(name, ctrl, w_model, z_model, dt, vb[0]))
+    if len(filt) == 6:
+        return d0, d1, filt
+    phi, g0, g1, C, D, x_ss = filt[0]    # more than 2 states: applied here
+    r0, r1 = lti.lti_response(phi, g0, g1, C, D, x_ss, d0, d1, dt)
+    return r0, r1, None
+
+
+def _shaping_filter(name: str, ctrl, w_model: float, z_model: float, dt: float, initial: float) -> tuple:
+    """Discretised shaping filter at rest on ``initial``, zero-padded to 2 states (or in a 1-tuple if larger)."""
+    if name == "lowpass":
+        A, B, C, D = sh.lowpass_filter(ctrl.lowpass_order, ctrl.lowpass_cutoff)
+    elif name == "precomp":
+        A, B, C, D = sh.precompensator(w_model, z_model, w_model, ctrl.target_damping)
+    elif name == "predict":
+        A, B, C, D = sh.predictive_feedback(w_model, z_model, ctrl.feedback_damping)
+    else:
+        raise ScenarioError(f"`shaper` must be one of {', '.join(SHAPERS)}, got '{name}'")
+    phi, g0, g1 = lti.discretise_foh(A, B, dt)
+    x_ss = -np.linalg.solve(A, B[:, 0]) * initial      # filter at rest on the initial demand
+    nf = A.shape[0]
+    if nf > 2:
+        return ((phi, g0, g1, np.asarray(C, float), float(D), x_ss),)
+    # every shaper filter: unrolled kernels, first order zero-padded
+    phi2, g02, g12, C2, x2 = np.zeros((2, 2)), np.zeros((2, 1)), np.zeros((2, 1)), np.zeros(2), np.zeros(2)
+    phi2[:nf, :nf], g02[:nf], g12[:nf], C2[:nf], x2[:nf] = phi, g0, g1, C, x_ss
+    return phi2, g02, g12, C2, float(D), x2
+
+
+def _filtered(u0: np.ndarray, u1: np.ndarray, filt: tuple | None, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The shaped request at the start and end of every step: ``filt`` of :func:`_shape` applied."""
+    if filt is None:
+        return u0, u1
+    phi2, g02, g12, C2, D, x2 = filt
+    return lti.lti_response2(phi2, g02, g12, C2, D, x2, u0, u1, dt)
+
+
+def simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float, realisation: str,
+             tb: np.ndarray, vb: np.ndarray, cache: dict) -> Run:
+    """One tip-in simulation of ``shaper`` with the controller's model off by ``model_error``."""
+    ctrl = spec.controller
+    dt, n = setup.dt, setup.n
+    if ("time", n, dt) not in cache:
+        cache[("time", n, dt)] = np.arange(n) * dt
+    t = cache[("time", n, dt)]
+    w_model = plant.model_omega * (1.0 + model_error)
+    z_model = plant.model_zeta
+    r0, r1, filt = _shape(shaper, t, tb, vb, ctrl, w_model, z_model, cache)
+    if realisation == "pulses":
+        r0, r1 = _filtered(r0, r1, filt, dt)
+        return _simulate_pulses(spec, setup, plant, shaper, r0, r1, w_model, z_model, cache)
+    hold = realisation == "zoh"
+    tau = ctrl.torque_lag
+    arrays, padded = _system(plant, tau, hold, dt)
+    Phi, G0, G1, C, D = arrays
+    nx = Phi.shape[1]
+    x0 = plant.x0
+    if nx > x0.size:
+        x0 = np.concatenate([x0, [plant.base_torque]])   # lag state
+    if shaper == "feedback":
+        # request per twist rate giving the design damping on the *model*: 2 dzeta J_e wm (physical)
+        # or 2 dzeta / (K wm) on the reduced plant's jerk (docs/tipin.md)
+        scale = w_model if plant.kind == "physical" else 1.0 / w_model
+        gain = 2.0 * ctrl.feedback_damping * plant.feedback_scale * scale
+    else:
+        gain = 0.0
+    delay = int(round(ctrl.transport_delay / dt))
+    lo, hi = -ctrl.motoring_torque, ctrl.max_torque
+    if gain == 0.0 and not hold and Phi.shape[0] == 1 and padded is not None:
+        # open loop, no firing hold, no lash, small plant: filter, clip, delay and plant in one pass
+        P6, G06, G16, C6 = padded
+        x6 = np.zeros(P6.shape[0])
+        x6[:nx] = x0
+        kernel = cascade.cascade_outputs4 if P6.shape[0] == 4 else cascade.cascade_outputs6
+        fast, slow, requested = kernel(P6, G06, G16, C6, D[0], x6, r0, r1, dt, setup.every,
+                                       *(filt or IDENTITY_FILTER), lo, hi, delay, plant.base_torque)
+        return _run(plant, setup, fast.T, slow.T, requested, w_model, z_model, hold)
+    r0, r1 = _filtered(r0, r1, filt, dt)
+    if gain == 0.0 and not hold and Phi.shape[0] == 1:
+        # open loop, no firing hold, no lash: the input is known in advance (lean kernel, any size)
+        requested, end = np.clip(r0, lo, hi), np.clip(r1, lo, hi)
+        if delay:
+            pad = np.full(min(delay, requested.size), plant.base_torque)
+            u0 = np.concatenate([pad, requested[:requested.size - pad.size]])
+            u1 = np.concatenate([pad, end[:end.size - pad.size]])
+        else:
+            u0, u1 = requested, end
+        Y = lti.lti_outputs(Phi[0], G0[0], G1[0], C[0], D[0], x0, u0, u1, dt)
+        full = np.empty(requested.size + 1)
+        full[:-1], full[-1] = requested, requested[-1]
+        return _run(plant, setup, Y[:, :2], Y[::setup.every, 2:], full[::setup.every], w_model, z_model, hold)
+    measure = np.zeros(nx)
+    measure[:plant.measure_row.size] = plant.measure_row
+    speed_row = np.zeros(nx)
+    if plant.speed_index >= 0:
+        speed_row[plant.speed_index] = 1.0
+    lag = dl.lag_coefficients(tau, dt)
+    Y, requested, _ = lti.simulate_chain(
+        r0, r1, dt, gain, measure, delay, lo, hi, hold, lag[0], lag[1], lag[2],
+        sh.firing_angle(setup.cylinders, setup.strokes), speed_row, 0.0 if plant.speed_index >= 0 else plant.speed,
+        0, plant.half_gap, Phi, G0, G1, C, D, x0, plant.base_torque)
+    return _run(plant, setup, Y[:, :2], Y[::setup.every, 2:], requested[::setup.every], w_model, z_model, hold)
+
+
+def _simulate_pulses(spec, setup: Setup, plant: Plant, shaper: str, r0: np.ndarray, r1: np.ndarray,
+                     w_model: float, z_model: float, cache: dict) -> Run:
+    """Realise the lagged request by combustion pulses with one IMEP per firing (paper section 4.6)."""
+    ctrl = spec.controller
+    if shaper == "feedback":
+        raise ScenarioError("controller.shaper 'feedback' cannot be combined with realisation 'pulses' "
+                            "(the per-firing IMEPs are planned from the whole request in advance)")
+    if "pulse_table" not in cache:
+        raise RuntimeError("pulse table missing: run_tipin builds it")
+    angle, fixed_tab, unit_tab, cycle, displacement, fuel_cut = cache["pulse_table"]
+    dt, n = setup.dt, setup.n
+    t = np.arange(n) * dt
+    lo, hi = -ctrl.motoring_torque, ctrl.max_torque
+    u0, u1 = np.clip(r0, lo, hi), np.clip(r1, lo, hi)
+    requested = np.append(u0, u0[-1])
+    delay = int(round(ctrl.transport_delay / dt))
+    if delay:
+        pad = np.full(min(delay, u0.size), plant.base_torque)
+        u0 = np.concatenate([pad, u0[:u0.size - pad.size]])
+        u1 = np.concatenate([pad, u1[:u1.size - pad.size]])
+    if ctrl.torque_lag > 0.0:
+        lag_phi, lag_g0, lag_g1 = dl.lag_coefficients(ctrl.torque_lag, dt)
+        phi2, g02, g12 = np.zeros((2, 2)), np.zeros((2, 1)), np.zeros((2, 1))
+        phi2[0, 0], g02[0, 0], g12[0, 0] = lag_phi, lag_g0, lag_g1
+        te0, te1 = lti.lti_response2(phi2, g02, g12, np.array([1.0, 0.0]), 0.0,
+                                    np.array([plant.base_torque, 0.0]), u0, u1, dt)
+    else:
+        te0, te1 = u0, u1
+    target = np.append(te0, te1[-1])
+    w = plant.speed
+    gap = cycle / setup.cylinders                 # even firing: crank angle between firings
+    cutoff = ctrl.approximation_cutoff or 2.0 * w_model / (2.0 * math.pi)
+    # the problem runs one cycle and a few cut-off periods past the end (target held), so that the
+    # last firings of the run are as well constrained as the others; it is set up on a coarser grid
+    # (PULSE_SAMPLES_PER_FIRING per firing interval), enough for an error that is lowpass-filtered
+    sub = max(1, int(gap / w / PULSE_SAMPLES_PER_FIRING / dt))
+    n_ext = n + int(np.ceil((cycle / w + PULSE_TAIL_PERIODS / cutoff) / dt))
+    t_ls = np.arange(0, n_ext, sub) * dt
+    target_ls = np.concatenate([target, np.full(n_ext - n, target[-1])])[::sub]
+    j0 = -int(np.ceil(0.5 * cycle / gap))
+    j1 = int(np.ceil((t_ls[-1] * w + 0.5 * cycle) / gap))
+    firing = np.arange(j0, j1 + 1) * gap / w
+    if t_ls.size * firing.size > PULSE_MAX_MATRIX:
+        raise ScenarioError(f"realisation pulses: {firing.size} firings x {t_ls.size} samples is too large a "
+                            f"problem; shorten simulation.duration")
+    fixed_ls, basis_ls = sh.firing_pulse_basis(t_ls, firing, cycle / w, angle, fixed_tab, unit_tab, w)
+    friction = ctrl.motoring_torque               # the motored engine's torque is -friction
+    imep_max = (ctrl.max_torque + friction) * cycle / displacement
+    if imep_max <= fuel_cut:
+        raise ScenarioError(f"controller.max_torque {ctrl.max_torque:.4g} N*m needs an IMEP below the engine's "
+                            f"fuel-cut IMEP ({fuel_cut / 1e5:.3g} bar)")
+    # firings whose cycle ends before the target first moves run at the steady IMEP (mean torque of
+    # a pulse train = IMEP V_d / cycle): the plant starts in that steady state
+    moved = np.nonzero(np.abs(target - target[0]) > 1e-9 * max(1.0, abs(target[0])))[0]
+    t_move = t[moved[0]] if moved.size else setup.t_end
+    steady = float(np.clip((target[0] + friction) * cycle / displacement, fuel_cut, imep_max))
+    free = firing + 0.5 * cycle / w > t_move
+    imep = np.full(firing.size, steady)
+    fixed_ls = fixed_ls + basis_ls[:, ~free] @ imep[~free]
+    imep[free], error = sh.approximate_torque_profile(target_ls + friction, fixed_ls, basis_ls[:, free], fuel_cut,
+                                                      imep_max, sub * dt, cutoff)
+    torque = sh.firing_pulse_train(t, firing, imep, cycle / w, angle, fixed_tab, unit_tab, w) - friction
+    arrays, padded = _system(plant, 0.0, False, dt)   # the lag is in the target already
+    Phi, G0, G1, C, D = arrays
+    # start on the periodic steady state of the steady pulse train, not at rest (no start transient)
+    ripple = sh.pulse_train_harmonics(angle, fixed_tab + steady * unit_tab, gap, PULSE_HARMONICS)
+    x0 = plant.x0 + dl.periodic_state(plant.A[0], plant.B[0][:, 0], ripple, 2.0 * math.pi * w / gap)
+    if padded is not None:
+        P6, G06, G16, C6 = padded
+        x6 = np.zeros(P6.shape[0])
+        x6[:x0.size] = x0
+        kernel = cascade.cascade_outputs4 if P6.shape[0] == 4 else cascade.cascade_outputs6
+        fast, slow, _ = kernel(P6, G06, G16, C6, D[0], x6, torque[:-1], torque[1:], dt, setup.every,
+                               *IDENTITY_FILTER, -np.inf, np.inf, 0, 0.0)   # the pulse train is the torque
+        fast, slow = fast.T, slow.T
+    else:
+        big = 1e30   # no clipping: the pulse train is the torque
+        Y, _, _ = lti.simulate_chain(torque[:-1], torque[1:], dt, 0.0, np.zeros(x0.size), 0, -big, big, False,
+                                    0.0, 1.0, dt, 1.0, np.zeros(x0.size), 0.0, 0, plant.half_gap, Phi, G0,
+                                    G1, C, D, x0, plant.base_torque)
+        fast, slow = Y[:, :2], Y[::setup.every, 2:]
+    run = _run(plant, setup, fast, slow, requested[::setup.every], w_model, z_model, False)
+    inside = (firing >= 0.0) & (firing <= setup.t_end)
+    return Run(run.requested, run.realised, run.acceleration, run.jerk, run.shaft, run.engine_speed,
+               run.model_period, gap / w, dt, firing[inside], imep[inside], error)
+
+
+def _run(plant: Plant, setup: Setup, fast: np.ndarray, slow: np.ndarray, requested: np.ndarray, w_model: float,
+         z_model: float, hold: bool) -> Run:
+    if not (np.all(np.isfinite(fast[-1])) and np.all(np.isfinite(slow[-1]))):
+        raise FloatingPointError("non-finite state (unstable feedback loop?)")
+    physical = plant.kind == "physical"
+    return Run(requested, slow[:, 2], fast[:, 0], fast[:, 1], slow[:, 0] if physical else None,
+               slow[:, 1] if physical else None, sh.damped_period(w_model, z_model),
+               1.0 / sh.firing_frequency(plant.speed, setup.cylinders, setup.strokes) if hold else 0.0)

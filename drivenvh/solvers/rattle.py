@@ -1,0 +1,343 @@
+"""Rattle solvers: the compiled event-located RK4 (production), the exact piecewise-linear kernel,
+default step sizes and the solver registry :data:`METHODS`.
+
+The compiled kernel is loaded at the first :func:`simulate` call (AOT extension if built and
+current, numba's on-disk cache otherwise); importing this module loads neither it nor scipy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from functools import partial
+
+import numpy as np
+
+from drivenvh.solvers.system import (
+    KernelResult,
+    TorsionalSystem,
+)
+
+CONTACT_STEP_PER_RAD = 0.35
+"""Default contact step ``dt = 0.35 / omega_mesh`` (~18 steps per in-contact mesh period)."""
+FREE_STEP_PER_RAD = 0.1
+"""Default free-flight step bound ``0.1 / omega_free`` (omega_free: stiffest mode with meshes open)."""
+FREE_STEP_RATIO = 8.0
+"""Default free-flight step at most this multiple of the contact step."""
+
+PWL_LEVELS = 16
+"""Binary levels below ``dt`` of the exact path: the finest tabulated step is ``dt / 2^16``."""
+PWL_MAX_TABLE_BYTES = 64e6
+"""Largest regime table (3^n_meshes regimes) the exact path allocates; beyond it ``auto`` uses RK4."""
+
+_STATUS_MESSAGES = {
+    0: "ok",
+    1: "state became non-finite (diverged); reduce the step",
+    2: "contact events did not advance time (repeated zero-length regime switches)",
+    3: "step budget exhausted (too many located events); check the model or raise max_steps",
+}
+
+
+_KERNELS: dict[str, Callable[..., None]] = {}
+
+
+def kernel_backend() -> str:
+    """Which compiled kernel :func:`simulate` uses: ``"aot"`` or ``"jit"``.
+
+    ``"aot"`` is the ahead-of-time extension built by :mod:`drivenvh.solvers.build_aot` when it
+    exists and was built from the current kernel source (no numba import at run time);
+    otherwise ``"jit"``, numba's ``cache=True`` kernel.  The environment variable
+    ``DRIVENVH_KERNEL=jit`` forces the JIT kernel.
+
+    Returns
+    -------
+    str
+        ``"aot"`` or ``"jit"``. [-]
+    """
+    _kernel_function()
+    return next(iter(_KERNELS))
+
+
+def _kernel_function() -> Callable[..., None]:
+    if _KERNELS:
+        return next(iter(_KERNELS.values()))
+    import os
+
+    if os.environ.get("DRIVENVH_KERNEL", "").lower() != "jit":
+        try:
+            from drivenvh.solvers import _rattle_aot  # type: ignore[attr-defined]
+            from drivenvh.solvers.build_aot import source_hash
+
+            if int(_rattle_aot.source_hash()) == source_hash():
+                _KERNELS["aot"] = _rattle_aot.kernel
+                return _rattle_aot.kernel
+        except ImportError:
+            pass
+    from drivenvh.solvers._rk4 import _kernel
+
+    _KERNELS["jit"] = _kernel
+    return _kernel
+
+
+def contact_step(system: TorsionalSystem) -> float:
+    """Default RK4 step while any mesh is in contact.
+
+    Parameters
+    ----------
+    system : TorsionalSystem
+        The model.
+
+    Returns
+    -------
+    float
+        ``CONTACT_STEP_PER_RAD / max(omega_mesh, omega_free)`` with
+        ``omega_mesh = sqrt(k_m / m_eq)`` the two-inertia contact mode of each mesh. [s]
+    """
+    om = _free_flight_omega(system)
+    if system.n_meshes:
+        om = max(om, float(np.max(np.sqrt(system.mesh_stiffness / system.mesh_equivalent_mass))))
+    return CONTACT_STEP_PER_RAD / om
+
+
+def free_flight_step(system: TorsionalSystem, dt: float) -> float:
+    """Default step while every mesh flies freely.
+
+    Parameters
+    ----------
+    system : TorsionalSystem
+        The model.
+    dt : float
+        Contact step. [s]
+
+    Returns
+    -------
+    float
+        ``min(FREE_STEP_RATIO dt, FREE_STEP_PER_RAD / omega_free)``; ``omega_free`` bounds the
+        highest natural frequency with all meshes open (Gershgorin bound, springs at their
+        stiffest stage, friction stuck) or is the highest excitation frequency, whichever is
+        larger. [s]
+    """
+    if system.n_meshes == 0:
+        return float(dt)
+    return float(min(FREE_STEP_RATIO * dt, FREE_STEP_PER_RAD / _free_flight_omega(system)))
+
+
+def _free_flight_omega(system: TorsionalSystem) -> float:
+    nb = system.n_bodies
+    K = np.zeros((nb, nb))
+    links = [(a, b, float(np.sum(k))) for (a, b), k in zip(system.spring_bodies, system.spring_stage_stiffness,
+                                                            strict=True)]
+    links += [(a, b, float(k)) for (a, b), k in zip(system.friction_bodies, system.friction_stiffness,
+                                                   strict=True)]
+    for a, b, k in links:
+        K[a, a] += k
+        K[b, b] += k
+        K[a, b] -= k
+        K[b, a] -= k
+    # Gershgorin bound on the largest eigenvalue of J^-1/2 K J^-1/2 (an upper bound, so the step
+    # is conservative; no LAPACK call: threaded BLAS would keep spinning next to the kernel)
+    s = 1.0 / np.sqrt(system.inertia)
+    om = math.sqrt(max(float(np.max(np.sum(np.abs(K * np.outer(s, s)), axis=1))), 0.0))
+    if system.excitation_omega.size:
+        om = max(om, float(np.max(np.abs(system.excitation_omega))))
+    return max(om, 1.0)
+
+
+def _pwl_tables(system: TorsionalSystem, dt: float, dt_free: float):
+    """Arguments of the exact piecewise-linear path, or None if it does not apply."""
+    if not system.is_piecewise_linear:
+        return None
+    q = max(0, int(math.floor(math.log2(dt_free / dt) + 1e-9)))
+    n_lev = PWL_LEVELS + q + 1
+    n, nh = system.n_state, system.excitation_omega.size
+    big = n + 1 + 2 * nh
+    n_reg = 3**system.n_meshes
+    if n_reg * n_lev * n * big * 8 > PWL_MAX_TABLE_BYTES:
+        return None
+    u = dt / 2.0**PWL_LEVELS
+    ang = np.outer(u * 2.0 ** np.arange(n_lev), system.excitation_omega)
+    if nh == 0:
+        ang = np.zeros((n_lev, 1))
+    return (1, PWL_LEVELS, PWL_LEVELS + q, u, np.zeros((n_reg, n_lev, n, big)), np.zeros((n_reg, big, big)),
+            np.zeros(n_reg, dtype=np.int64), np.ascontiguousarray(np.cos(ang)), np.ascontiguousarray(np.sin(ang)),
+            dt * 2.0**q)
+
+
+def _work_arrays(system: TorsionalSystem, method_code: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Scratch buffers of the kernel (it allocates nothing itself)."""
+    n, nh, nm = system.n_state, system.excitation_omega.size, system.n_meshes
+    big = n + 1 + 2 * nh
+    wk = np.zeros(10 * n + 2 * big + nm + 14 * nh)
+    wi = np.zeros(max(nm, 1), dtype=np.int64)
+    pw_work = np.zeros((3, big, big)) if method_code == 1 else np.zeros((3, 1, 1))
+    return wk, wi, pw_work
+
+
+def _segment_bounds(t_end: float, t_record: float, cycle_period: float | None) -> tuple[np.ndarray, int, int]:
+    if not 0.0 <= t_record < t_end:
+        raise ValueError(f"need 0 <= t_record < t_end, got t_record={t_record}, t_end={t_end}")
+    if cycle_period is not None and cycle_period > 0.0:
+        n_cycles = int(math.floor((t_end - t_record) / cycle_period + 1e-9))
+        cyc = [t_record + j * cycle_period for j in range(n_cycles + 1)]
+    else:
+        n_cycles = 0
+        cyc = [t_record]
+    if t_end - cyc[-1] > 1e-12 * max(1.0, t_end):
+        cyc.append(t_end)
+    else:
+        cyc[-1] = t_end
+    bounds = ([0.0] + cyc) if t_record > 0.0 else cyc
+    return np.asarray(bounds, dtype=np.float64), (1 if t_record > 0.0 else 0), n_cycles
+
+
+def _mesh_params(system: TorsionalSystem) -> np.ndarray:
+    mp = np.zeros((system.n_meshes, 8))
+    mp[:, 0:2] = system.mesh_radii
+    mp[:, 2] = system.mesh_stiffness
+    mp[:, 3] = system.mesh_damping
+    mp[:, 4] = 0.5 * system.mesh_backlash
+    mp[:, 5] = system.mesh_equivalent_mass if system.n_meshes else 0.0
+    mp[:, 6] = system.mesh_law
+    return mp
+
+
+def _n_out(t_end: float, t_record: float, output_step: float | None) -> int:
+    if output_step is None or output_step <= 0.0:
+        return 0
+    return int(math.floor((t_end - t_record) / output_step + 1e-9)) + 1
+
+
+def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record: float, dt: float,
+             output_step: float | None, cycle_period: float | None, dt_free: float | None = None,
+             max_steps: int | None = None, method: str = "auto") -> KernelResult:
+    """Integrate with the compiled event-located RK4 kernel and reduce metrics online.
+
+    Parameters
+    ----------
+    system : TorsionalSystem
+        The model.
+    y0 : array_like, shape (n_state,)
+        Initial state at ``t = 0`` (e.g. :func:`static_state`). [SI]
+    t_end : float
+        End time. [s]
+    t_record : float
+        Start of the record window (settling before it is discarded). [s]
+    dt : float
+        Step while any mesh is in contact (see :func:`contact_step`). [s]
+    output_step : float or None
+        Spacing of the decimated series over the window; None or 0: no series. [s]
+    cycle_period : float or None
+        Cycle of the Poincare section and per-cycle peaks (e.g. the firing period). [s]
+    dt_free : float, optional
+        Step while all meshes fly freely; default :func:`free_flight_step`. [s]
+    max_steps : int, optional
+        Step budget (default ``20 t_end / dt + 1e5``). [-]
+    method : str, optional
+        ``"auto"`` (default, currently ``"rk4_event"``: measured fastest at equal accuracy on R1
+        and R2), ``"rk4_event"`` or ``"pwl_exact"`` (piecewise-linear systems only: no friction,
+        single-stage springs, Kelvin-Voigt meshes; exact states, for validation). [-]
+
+    Returns
+    -------
+    KernelResult
+        Metrics, Poincare section and series; ``success`` False if the state diverged.
+
+    Notes
+    -----
+    Both methods freeze the contact regime of every mesh over a step, locate contact events on
+    the step's Hermite cubic, redo the step to the event (one Newton refinement) and switch
+    regime there; steps end exactly on ``t_record`` and on every cycle boundary.
+
+    ``rk4_event``: classical RK4, global error ``O(dt^4)``.  Multi-stage spring kinks and
+    friction stick/slip switches are not located (first-order local error at the switch;
+    refine ``dt`` to converge).
+
+    ``pwl_exact``: exact state transition of each linear regime, the excitation harmonics and
+    the constants carried as augmented states.  ``exp(A u 2^j) - I`` is tabulated per visited
+    regime for ``u = dt / 2^PWL_LEVELS``; ``dt`` and ``dt_free`` (rounded down to ``dt 2^q``) are
+    single table steps, any other step is a binary sum of them plus a Taylor step shorter than
+    ``u``.  The states have no truncation error; the window metrics use the Hermite interpolant
+    (error ``(omega dt)^4 / 384`` relative), with each new peak re-evaluated exactly.
+    """
+    _kernel = _kernel_function()
+    y0 = np.ascontiguousarray(y0, dtype=np.float64)
+    if y0.shape != (system.n_state,):
+        raise ValueError(f"`y0` must have shape ({system.n_state},), got {y0.shape}")
+    if not dt > 0.0:
+        raise ValueError(f"`dt` must be > 0, got {dt}")
+    if dt_free is None:
+        dt_free = free_flight_step(system, dt)
+    if not dt_free > 0.0:
+        raise ValueError(f"`dt_free` must be > 0, got {dt_free}")
+    bounds, rec_idx, n_cycles = _segment_bounds(float(t_end), float(t_record), cycle_period)
+    n_out = _n_out(t_end, t_record, output_step)
+    if max_steps is None:
+        max_steps = int(20.0 * t_end / dt + 1e5)
+    nm, n = system.n_meshes, system.n_state
+    stats = np.zeros((nm, 7))
+    cycle_peak = np.zeros((n_cycles, nm))
+    poincare = np.full((n_cycles + 1, n), np.nan)
+    t_out = np.zeros(n_out)
+    y_out = np.zeros((n_out, n))
+    f_out = np.zeros((n_out, nm))
+    y_final = np.zeros(n)
+    info = np.zeros(4, dtype=np.int64)
+    if method not in ("auto", "rk4_event", "pwl_exact"):
+        raise ValueError(f"`method` must be 'auto', 'rk4_event' or 'pwl_exact', got {method!r}")
+    pwl = _pwl_tables(system, float(dt), float(dt_free)) if method == "pwl_exact" else None
+    if method == "pwl_exact" and pwl is None:
+        raise ValueError("`pwl_exact` needs a piecewise-linear system (no friction, single-stage springs, "
+                         "kelvin_voigt meshes) whose regime tables fit in memory")
+    if pwl is None:
+        pwl = (0, 0, 0, 1.0, np.zeros((1, 1, 1, 1)), np.zeros((1, 1, 1)), np.zeros(1, dtype=np.int64),
+               np.zeros((1, 1)), np.zeros((1, 1)))
+    else:
+        dt_free = pwl[-1]
+        pwl = pwl[:-1]
+    _kernel(np.ascontiguousarray(1.0 / system.inertia), system.drag_constant, system.drag_viscous,
+            int(system.excitation_body), float(system.excitation_mean), system.excitation_omega,
+            system.excitation_amplitude, system.excitation_phase, system.spring_bodies, system.spring_stage_angle,
+            system.spring_stage_stiffness, system.spring_damping, system.friction_bodies,
+            system.friction_stiffness, system.friction_torque, system.mesh_bodies, _mesh_params(system),
+            y0, bounds, int(rec_idx), int(n_cycles), float(dt), float(dt_free),
+            float(output_step) if n_out else 1.0, int(max_steps),
+            stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info, *pwl, *_work_arrays(system, pwl[0]))
+    status = int(info[0])
+    window = t_end - t_record
+    off = system.mesh_offset
+    return KernelResult(
+        success=status == 0, message=_STATUS_MESSAGES.get(status, f"status {status}"),
+        method="pwl_exact" if pwl[0] == 1 else "rk4_event",
+        t_record=float(t_record), t_end=float(t_end),
+        cycle_period=float(cycle_period) if cycle_period else float(window),
+        peak_force_drive=stats[:, 0].copy(), peak_force_coast=stats[:, 1].copy(),
+        rms_force=np.sqrt(stats[:, 2] / window), impacts_drive=stats[:, 3].astype(np.int64),
+        impacts_coast=stats[:, 4].astype(np.int64), contact_fraction=stats[:, 5] / window,
+        impact_energy=stats[:, 6].copy(), cycle_peak_force=cycle_peak, poincare=poincare,
+        time=t_out, mesh_x=y_out[:, off:off + nm].copy(),
+        mesh_v=system.mesh_velocity(y_out[:, :system.n_bodies]), mesh_force=f_out,
+        omega=y_out[:, :system.n_bodies].copy(), final_state=y_final,
+        n_steps=int(info[1]), n_events=int(info[2]))
+
+
+def simulate_reference(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record: float,
+                       rtol: float = 1e-10, atol: float | np.ndarray | None = None,
+                       method: str = "DOP853", sample_step: float = 1e-6,
+                       output_step: float | None = None, cycle_period: float | None = None) -> KernelResult:
+    """Plain ``scipy.integrate.solve_ivp`` solution with located contact events: the test oracle.
+
+    See :func:`drivenvh.solvers.reference.simulate_reference` for the parameters.
+    """
+    from drivenvh.solvers.reference import simulate_reference as _ref
+
+    return _ref(system, y0, t_end=t_end, t_record=t_record, rtol=rtol, atol=atol, method=method,
+                sample_step=sample_step, output_step=output_step, cycle_period=cycle_period)
+
+
+METHODS: dict[str, Callable[..., KernelResult]] = {
+    "auto": simulate,
+    "rk4_event": partial(simulate, method="rk4_event"),
+    "pwl_exact": partial(simulate, method="pwl_exact"),
+    "reference": simulate_reference,
+}
+"""Solver registry: name -> function ``(system, y0, *, t_end, t_record, ...) -> KernelResult``."""
