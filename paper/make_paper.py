@@ -88,30 +88,16 @@ class Context:
 
 
 def _runner(command: str) -> Callable[..., Any]:
-    if command == "engine":
-        from drivenvh.runners.engine import run_engine
+    from drivenvh.runners import RUNNERS
 
-        return run_engine
-    if command == "rattle":
-        from drivenvh.runners.rattle import run_rattle
-
-        return run_rattle
-    if command == "threshold":
-        from drivenvh.runners.threshold import run_threshold
-
-        return run_threshold
-    if command == "tipin":
-        from drivenvh.runners.tipin import run_tipin
-
-        return run_tipin
-    raise ValueError(f"unknown command {command}")
+    return RUNNERS[command]
 
 
 def run_scenario(ctx: Context, command: str, name: str, out_name: str, sets: list[str] | None = None,
                  **options: Any) -> tuple[Any, dict[str, Any]]:
     """Load ``scenarios/paper/<name>`` (with ``--set`` overrides), run, write HDF5, read it back."""
-    from drivenvh.cli import write_result_file
     from drivenvh.io.hdf5 import read_result
+    from drivenvh.io.result_file import write_result_file
     from drivenvh.scenario.loader import load_source, validate_source
 
     source = load_source(SCENARIOS / name, sets or [])
@@ -129,8 +115,9 @@ def run_sweep_file(ctx: Context, name: str, out_name: str, sets: list[str], para
                    ) -> tuple[Any, dict[str, Any]]:
     """Run ``scenarios/paper/sweeps/<name>`` (``params`` replace the file's parameters), read it back."""
     from drivenvh.io.hdf5 import read_result
-    from drivenvh.runners.sweep import journal_paths, run_sweep
-    from drivenvh.scenario.sweep import load_sweep
+    from drivenvh.sweep.journal import journal_paths
+    from drivenvh.sweep.plan import load_sweep
+    from drivenvh.sweep.run import run_sweep
 
     plan = load_sweep(SCENARIOS / "sweeps" / name, sets=sets, extra_params=params)
     path = ctx.results / f"{out_name}.h5"
@@ -765,9 +752,11 @@ def _available(commands: tuple[str, ...]) -> str:
     for command in commands:
         try:
             if command == "sweep":
-                from drivenvh.runners import sweep  # noqa: F401
+                from drivenvh.sweep import run  # noqa: F401
             else:
-                _runner(command)
+                from drivenvh.runners import COMMANDS, load_runner
+
+                load_runner(COMMANDS[command].target)
         except ImportError as exc:
             return f"runner `{command}` not available ({exc})"
     return ""
@@ -834,7 +823,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", nargs="*", default=None, help="run only these studies: "
                         + ", ".join(k for k, _, _ in STUDIES))
     args = parser.parse_args(argv)
-    from drivenvh.runners.sweep import default_jobs
+    from drivenvh.sweep.executors import default_jobs
 
     ctx = Context(quick=args.quick, out=args.out.resolve(), figures=args.out.resolve() / "figures",
                   results=args.results.resolve(), jobs=args.jobs or (1 if args.quick else default_jobs()))

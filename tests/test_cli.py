@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 
 import drivenvh.cli as cli
 from drivenvh import __version__
+from drivenvh.cli._common import parse_speed_list
 from drivenvh.errors import SolverError
 from drivenvh.io.hdf5 import read_result
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
@@ -32,7 +33,6 @@ def fake_engine(spec, *, base_dir, speeds=None):
 
 @pytest.fixture
 def patched(monkeypatch):
-    monkeypatch.setattr(cli, "_run_engine", fake_engine)
     monkeypatch.setitem(cli.RUNNERS, "engine", fake_engine)
 
 
@@ -92,7 +92,7 @@ def test_solver_failure_exit_1_with_file(monkeypatch, write, tmp_path):
     def diverging(spec, *, base_dir, speeds=None):
         raise SolverError("state became non-finite at t = 0.12 s")
 
-    monkeypatch.setattr(cli, "_run_engine", diverging)
+    monkeypatch.setitem(cli.RUNNERS, "engine", diverging)
     out = tmp_path / "r.h5"
     result = runner.invoke(cli.app, ["engine", str(write("demo.yaml", GOOD)), "-o", str(out)])
     assert result.exit_code == 1 and "non-finite" in result.stderr
@@ -101,7 +101,7 @@ def test_solver_failure_exit_1_with_file(monkeypatch, write, tmp_path):
 
 
 def test_rpm_range_parsing():
-    speeds = cli.parse_speed_list("800:6000:27")
+    speeds = parse_speed_list("800:6000:27")
     assert len(speeds) == 27
     np.testing.assert_allclose([speeds[0], speeds[-1]], [800 * np.pi / 30, 6000 * np.pi / 30], rtol=1e-12,
                                err_msg="inclusive range in rpm -> rad/s")
@@ -157,7 +157,7 @@ def test_ctrl_c_swallowed_inside_the_run_still_exits_130_without_a_file(monkeypa
             pass                    # what Python does to an interrupt inside a weakref callback
         return fake_engine(spec, base_dir=base_dir)
 
-    monkeypatch.setattr(cli, "_run_engine", swallowing)
+    monkeypatch.setitem(cli.RUNNERS, "engine", swallowing)
     out = tmp_path / "r.h5"
     result = runner.invoke(cli.app, ["engine", str(write("demo.yaml", GOOD)), "-o", str(out)])
     assert result.exit_code == 130 and "interrupted" in result.stderr

@@ -19,8 +19,8 @@ from numpy.testing import assert_allclose
 from typer.testing import CliRunner
 
 from drivenvh import plots
-from drivenvh.cli import write_result_file
 from drivenvh.io.hdf5 import read_result
+from drivenvh.io.result_file import write_result_file
 from drivenvh.scenario.loader import load_source, validate_source
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -36,10 +36,10 @@ def files(tmp_path_factory):
     """Small result files of every command (real runners, shortened)."""
     from drivenvh.runners.engine import run_engine
     from drivenvh.runners.rattle import run_rattle
-    from drivenvh.runners.sweep import run_sweep
     from drivenvh.runners.threshold import run_threshold
     from drivenvh.runners.tipin import run_tipin
-    from drivenvh.scenario.sweep import load_sweep
+    from drivenvh.sweep.plan import load_sweep
+    from drivenvh.sweep.run import run_sweep
 
     tmp = tmp_path_factory.mktemp("results")
     out = {}
@@ -162,8 +162,8 @@ def test_ramp_spectrum_is_a_sinc():
 
 
 def test_cell_edges_midpoints():
-    assert_allclose(plots._edges(np.array([1.0, 2.0, 3.0])), [0.5, 1.5, 2.5, 3.5], rtol=1e-12)
-    assert_allclose(plots._edges(np.array([1.0, 10.0, 100.0])), [0.1 ** 0.5, 10 ** 0.5, 1000 ** 0.5, 10 ** 2.5],
+    assert_allclose(plots.sweep._edges(np.array([1.0, 2.0, 3.0])), [0.5, 1.5, 2.5, 3.5], rtol=1e-12)
+    assert_allclose(plots.sweep._edges(np.array([1.0, 10.0, 100.0])), [0.1 ** 0.5, 10 ** 0.5, 1000 ** 0.5, 10 ** 2.5],
                     rtol=1e-12)
 
 
@@ -171,7 +171,7 @@ def test_cell_edges_midpoints():
 # CLI
 # ------------------------------------------------------------------------------------------
 def _app():
-    from drivenvh.cli_plot import plot
+    from drivenvh.cli.plotting import plot
 
     app = typer.Typer()
     app.command()(plot)
@@ -229,8 +229,8 @@ def test_make_paper_quick(tmp_path, monkeypatch):
 @pytest.mark.parametrize("path", sorted((PAPER / "sweeps").glob("*.yaml")), ids=lambda p: p.name)
 def test_paper_sweeps_validate(path):
     """The sweep files of scenarios/paper/sweeps/ (test_scenarios.py validates the scenarios)."""
-    from drivenvh.runners.sweep import validate_cases
-    from drivenvh.scenario.sweep import load_sweep
+    from drivenvh.sweep.cases import validate_cases
+    from drivenvh.sweep.plan import load_sweep
 
     plan = load_sweep(path)
     validate_cases(plan)                  # every case, as `drivenvh sweep` does before running

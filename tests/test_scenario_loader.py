@@ -8,8 +8,9 @@ from numpy.testing import assert_allclose
 
 from drivenvh.errors import ScenarioError
 from drivenvh.scenario import load_scenario
-from drivenvh.scenario.loader import apply_override, load_source, parse_field_path, validate_source
+from drivenvh.scenario.loader import apply_override, load_source, validate_source
 from drivenvh.scenario.model import Scenario
+from drivenvh.scenario.paths import parse_field_path
 from drivenvh.scenario.quantity import to_si
 
 MINIMAL = "schema_version: 1\nname: t\n"

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from drivenvh.cli import default_scenario_path
+from drivenvh.cli._common import default_scenario_path
 from drivenvh.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -59,7 +59,7 @@ def test_example_passes_the_published_json_schema(path):
     import jsonschema
     import yaml
 
-    from drivenvh.cli import scenario_json_schema
+    from drivenvh.cli.scenario import scenario_json_schema
 
     errors = [e.message for e in jsonschema.Draft202012Validator(scenario_json_schema()).iter_errors(
         yaml.safe_load(path.read_text()))]
@@ -69,7 +69,7 @@ def test_example_passes_the_published_json_schema(path):
 def test_json_schema_rejects_what_the_loader_rejects():
     import jsonschema
 
-    from drivenvh.cli import scenario_json_schema
+    from drivenvh.cli.scenario import scenario_json_schema
 
     validator = jsonschema.Draft202012Validator(scenario_json_schema())
     assert not validator.is_valid({"schema_version": 1, "engine": {"bore": -1}})

@@ -327,7 +327,7 @@ def test_gearset_mesh_force_laws():
 
 
 def test_aot_extension_matches_jit_kernel(monkeypatch):
-    import drivenvh.solvers as S
+    import drivenvh.solvers.rattle as S
     from drivenvh.solvers import _rk4
     from drivenvh.solvers.build_aot import source_hash
 

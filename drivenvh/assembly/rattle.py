@@ -18,6 +18,7 @@ from drivenvh import units as U
 from drivenvh.errors import ScenarioError
 from drivenvh.physics import gearset, oil
 from drivenvh.physics.isolation import stage_tables
+from drivenvh.physics.laws import CONTACT_LAWS
 from drivenvh.scenario.transmission import (
     ConstantViscousDrag,
     OilDrag,
@@ -251,8 +252,7 @@ def build_system(spec: Any, *, base_dir: Path, speed: float) -> tuple[Any, Chain
                     2.0 * (m[2].mesh_damping_ratio if m[2].mesh_damping_ratio is not None
                            else DEFAULT_DAMPING_RATIO) * math.sqrt(m[2].mesh_stiffness * meq)
                     for m, meq in zip(meshes, m_eq, strict=True)])
-    law = np.array([gearset.LAW_NON_PULLING if m[2].contact_law == "non_pulling" else
-                    gearset.LAW_KELVIN_VOIGT for m in meshes], dtype=np.int64)
+    law = np.array([CONTACT_LAWS[m[2].contact_law] for m in meshes], dtype=np.int64)
 
     system = TorsionalSystem(
         inertia=jarr,

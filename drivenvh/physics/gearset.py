@@ -16,10 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-LAW_KELVIN_VOIGT = 0
-"""Code of the piecewise-linear Kelvin-Voigt contact law."""
-LAW_NON_PULLING = 1
-"""Code of the non-pulling law (force clipped so that the contact never pulls)."""
+from drivenvh.physics.laws import LAW_KELVIN_VOIGT, LAW_NON_PULLING
 
 
 def mesh_force(displacement, relative_velocity, stiffness, damping, backlash, law=LAW_KELVIN_VOIGT):

@@ -29,9 +29,9 @@ from drivenvh.errors import ScenarioError
 from drivenvh.metrics.tipin import METRIC_UNITS, _shuffle_band, residual_amplitude, tipin_metrics
 from drivenvh.physics import driveline as dl
 from drivenvh.physics import shaping as sh
+from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 from drivenvh.runners.tipin_chain import simulate
-from drivenvh.scenario.tipin import SHAPERS
 
 MAX_STEPS = 5_000_000  # 40 MB per float64 state channel; beyond that the step is surely a typo
 LAG_SETTLE = 5.0  # lag time constants after which the lag transient is over (e^-5 < 1 %)

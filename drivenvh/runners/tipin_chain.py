@@ -11,7 +11,7 @@ from drivenvh.assembly.tipin import Plant, Run, Setup, _cached, _system
 from drivenvh.errors import ScenarioError
 from drivenvh.physics import driveline as dl
 from drivenvh.physics import shaping as sh
-from drivenvh.scenario.tipin import SHAPERS
+from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
 from drivenvh.solvers import _cascade_generated as cascade
 from drivenvh.solvers import lti, signals
 

@@ -9,8 +9,6 @@ from __future__ import annotations
 import copy
 import difflib
 import os
-import re
-import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,9 +18,17 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from drivenvh.errors import ScenarioError
-
-Loc = tuple[str | int, ...]
-SET_SOURCE = "--set"
+from drivenvh.scenario.paths import (
+    SET_SOURCE,
+    Loc,
+    _raw_value,
+    _tag_of,
+    _union_members,
+    _unit_at,
+    _walk,
+    format_loc,
+    parse_field_path,
+)
 
 
 @dataclass
@@ -204,35 +210,6 @@ def load_yaml_document(path: str | os.PathLike[str], _chain: tuple[Path, ...] = 
     return ScenarioSource(path=path, data=deep_merge(parent_data, source.data), lines=merged_lines)
 
 
-_PATH_TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]")
-
-
-def parse_field_path(text: str) -> Loc:
-    """``"transmission.pairs[1].backlash"`` -> ``("transmission", "pairs", 1, "backlash")``."""
-    parts: list[str | int] = []
-    pos = 0
-    text = text.strip()
-    while pos < len(text):
-        if text[pos] == "." and parts:
-            pos += 1
-        match = _PATH_TOKEN.match(text, pos)
-        if not match:
-            raise ScenarioError(f"{SET_SOURCE} {text}: bad field path at '{text[pos:]}', expected e.g. "
-                                "transmission.pairs[0].backlash")
-        parts.append(match.group(1) if match.group(1) is not None else int(match.group(2)))
-        pos = match.end()
-    if not parts or not isinstance(parts[0], str):
-        raise ScenarioError(f"{SET_SOURCE} {text}: empty field path")
-    return tuple(parts)
-
-
-def format_loc(loc: Loc) -> str:
-    out = ""
-    for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out
-
-
 def set_value(data: dict[str, Any], loc: Loc, value: Any, label: str = SET_SOURCE) -> dict[str, Any]:
     """Return a copy of ``data`` with the value at ``loc`` replaced (missing mappings are created)."""
     data = copy.deepcopy(data)
@@ -310,70 +287,6 @@ def apply_override(source: ScenarioSource, assignment: str) -> ScenarioSource:
     return ScenarioSource(path=source.path, data=data, lines=lines)
 
 
-# --------------------------------------------------------------------------------------------
-# Validation with readable errors
-# --------------------------------------------------------------------------------------------
-def _unwrap(annotation: Any) -> Any:
-    while typing.get_origin(annotation) is typing.Annotated:
-        annotation = typing.get_args(annotation)[0]
-    return annotation
-
-
-def _union_members(annotation: Any) -> list[Any]:
-    annotation = _unwrap(annotation)
-    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
-        return [_unwrap(a) for a in typing.get_args(annotation)]
-    return [annotation]
-
-
-def _tag_of(model: Any) -> str | None:
-    if isinstance(model, type) and issubclass(model, BaseModel) and "type" in model.model_fields:
-        default = model.model_fields["type"].default
-        return default if isinstance(default, str) else None
-    return None
-
-
-def _walk(model: Any, loc: Loc) -> tuple[Loc, Any]:
-    """Follow a pydantic error location through the model classes.
-
-    Returns the location in *data* terms (discriminator tags removed) and the model class reached
-    at its end (or None).
-    """
-    data_loc: list[str | int] = []
-    current: Any = model
-    for part in loc:
-        members = _union_members(current)
-        tagged = {_tag_of(m): m for m in members if _tag_of(m) is not None}
-        if isinstance(part, str) and part in tagged and len(members) > 1:
-            current = tagged[part]          # discriminator tag: not a data key
-            continue
-        if len(members) == 1 and typing.get_origin(members[0]) is not None and isinstance(part, int):
-            args = typing.get_args(members[0])
-            current = args[0] if args else None
-            data_loc.append(part)
-            continue
-        models = [m for m in members if isinstance(m, type) and issubclass(m, BaseModel)]
-        if isinstance(part, str) and models and part in models[0].model_fields:
-            current = models[0].model_fields[part].annotation
-        else:
-            current = None
-        data_loc.append(part)
-    members = [m for m in _union_members(current) if isinstance(m, type) and issubclass(m, BaseModel)]
-    return tuple(data_loc), (members[0] if len(members) == 1 else None)
-
-
-def _raw_value(data: Any, loc: Loc) -> tuple[bool, Any]:
-    node = data
-    for part in loc:
-        if isinstance(node, dict) and part in node:
-            node = node[part]
-        elif isinstance(node, list) and isinstance(part, int) and -len(node) <= part < len(node):
-            node = node[part]
-        else:
-            return False, None
-    return True, node
-
-
 def _where(source: ScenarioSource, loc: Loc) -> str:
     # a value given by --set at or below this location is what the error is about
     for key, (label, line) in source.lines.items():
@@ -429,18 +342,6 @@ def _message(error: Any, source: ScenarioSource, model_cls: type[BaseModel]) -> 
 
 
 _UPPER_BOUND_ERRORS = ("less_than", "less_than_equal")
-
-
-def _unit_at(model_cls: type[BaseModel], loc: tuple[Any, ...]) -> str:
-    """The documented unit of the field at a pydantic error location ('' if none)."""
-    from drivenvh.scenario.introspect import field_unit
-
-    if not loc or not isinstance(loc[-1], str):
-        return ""
-    _, parent = _walk(model_cls, loc[:-1])
-    if parent is None or loc[-1] not in parent.model_fields:
-        return ""
-    return field_unit(parent, loc[-1])
 
 
 def _check_version(source: ScenarioSource) -> None:

@@ -12,13 +12,13 @@ from typing import Annotated, Literal
 from pydantic import Field, model_validator
 
 from drivenvh import units as U
+from drivenvh.physics.shapers import SHAPER_NAMES
 from drivenvh.scenario.base import StrictModel
 from drivenvh.scenario.quantity import Q
 
 # steady vehicle acceleration per engine torque (gain K of G_p); not in drivenvh.units yet
 NS_PER_M_ROAD = U.NS_PER_M  # road-load slope F1 [N per m/s]
 
-SHAPERS = ("none", "lowpass", "precomp", "ramp", "twostep", "feedback", "predict")
 
 
 # --------------------------------------------------------------------------------------------
@@ -92,7 +92,7 @@ Driveline = Annotated[ReducedPlant | PhysicalPlant, Field(discriminator="type")]
 class Controller(StrictModel):
     """Torque-request shaping and the engine's realisation of the request (paper sections 4.2 to 4.6)."""
 
-    shaper: Literal["none", "lowpass", "precomp", "ramp", "twostep", "feedback", "predict"] = "none"
+    shaper: Literal[SHAPER_NAMES] = "none"  # type: ignore[valid-type]
     model_error: float = Field(0.0, gt=-0.9, lt=2.0, description="Relative error of the controller's "
                                "model resonance frequency (0.1 = 10% high) [-]",
                                json_schema_extra={"units": U.DIMENSIONLESS})

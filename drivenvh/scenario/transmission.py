@@ -12,6 +12,7 @@ from typing import Annotated, Literal
 from pydantic import Field, model_validator
 
 from drivenvh import units as U
+from drivenvh.physics.laws import CONTACT_LAW_NAMES
 from drivenvh.scenario.base import StrictModel
 from drivenvh.scenario.quantity import Q
 
@@ -172,7 +173,7 @@ class MeshGeometry(StrictModel):
         None, ge=0, lt=1, description="Mesh damping ratio zeta: c = 2 zeta sqrt(k m_eq), m_eq of the "
         "two bodies of the mesh (default 0.05 when mesh_damping is not given) [-]",
         json_schema_extra={"units": U.DIMENSIONLESS})
-    contact_law: Literal["kelvin_voigt", "non_pulling"] = Field(
+    contact_law: Literal[CONTACT_LAW_NAMES] = Field(  # type: ignore[valid-type]
         "kelvin_voigt", description="kelvin_voigt: spring and damper over the contact region "
         "(piecewise linear); non_pulling: the same, force clipped at zero.")
 

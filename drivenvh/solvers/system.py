@@ -17,10 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-LAW_KELVIN_VOIGT = 0
-"""Mesh law code: spring and damper act over the whole contact region (piecewise linear)."""
-LAW_NON_PULLING = 1
-"""Mesh law code: as Kelvin-Voigt, force clipped to >= 0 on the drive flank, <= 0 on the coast flank."""
+from drivenvh.physics.laws import LAW_KELVIN_VOIGT, LAW_NON_PULLING
 
 
 @dataclass(frozen=True, eq=False)

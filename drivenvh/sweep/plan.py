@@ -29,36 +29,31 @@ import difflib
 import hashlib
 import json
 import os
-import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
-from pydantic import BaseModel
-from pydantic.fields import FieldInfo
 from pydantic_core import PydanticCustomError
 
 from drivenvh.errors import ScenarioError
+from drivenvh.runners import SWEEP_COMMANDS
 from drivenvh.scenario.loader import (
-    Loc,
     ScenarioSource,
     _label,
     _rebase_files,
     deep_merge,
-    format_loc,
     load_source,
     load_yaml_document,
-    parse_field_path,
     read_yaml_file,
     set_value,
     validate_source,
 )
-from drivenvh.scenario.quantity import to_si, units_of
+from drivenvh.scenario.paths import Loc, field_unit_at, format_loc, parse_field_path
+from drivenvh.scenario.quantity import to_si
 
 SWEEP_SCHEMA_VERSION = 1
-SWEEP_COMMANDS = ("engine", "rattle", "tipin")
 COMBINE_MODES = ("grid", "zip")
 STORE_MODES = ("summary", "full")
 GENERATORS = ("linspace", "logspace", "range")
@@ -144,86 +139,6 @@ class SweepPlan:
 def canonical_json(data: Any) -> str:
     """Deterministic JSON text (sorted keys, no spaces, floats as shortest round-trip repr)."""
     return json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=True)
-
-
-# --------------------------------------------------------------------------------------------
-# units of a scenario field, found from the schema
-# --------------------------------------------------------------------------------------------
-def _members(annotation: Any) -> list[Any]:
-    """Union members of an annotation, Annotated wrappers removed."""
-    while typing.get_origin(annotation) is typing.Annotated:
-        annotation = typing.get_args(annotation)[0]
-    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
-        out = []
-        for arg in typing.get_args(annotation):
-            out.extend(_members(arg))
-        return out
-    return [annotation]
-
-
-def _units_in(obj: Any) -> str | None:
-    """The ``units`` schema label attached to a field annotation, searched through Annotated/Optional."""
-    if isinstance(obj, FieldInfo):
-        found = units_of(obj.json_schema_extra)
-        if found is not None:
-            return found
-        for meta in obj.metadata:
-            found = _units_in(meta)
-            if found is not None:
-                return found
-        return _units_in(obj.annotation)
-    origin = typing.get_origin(obj)
-    if origin is typing.Annotated:
-        args = typing.get_args(obj)
-        for meta in args[1:]:
-            found = _units_in(meta)
-            if found is not None:
-                return found
-        return _units_in(args[0])
-    if origin in (typing.Union, types.UnionType):
-        for arg in typing.get_args(obj):
-            found = _units_in(arg)
-            if found is not None:
-                return found
-    return None
-
-
-def field_unit_at(loc: Loc, where: str, model: type[BaseModel] | None = None) -> str:
-    """SI unit label of the scenario field at ``loc`` (``""`` if it has none).
-
-    Raises ScenarioError (one line, naming ``where``) if the schema has no such field.
-    """
-    if model is None:
-        from drivenvh.scenario.model import Scenario
-
-        model = Scenario
-    current: Any = model
-    info: FieldInfo | None = None
-    path = format_loc(loc)
-    for depth, part in enumerate(loc):
-        members = _members(current)
-        here = format_loc(loc[:depth]) or "(top level)"
-        if isinstance(part, int):
-            lists = [m for m in members if typing.get_origin(m) is list]
-            if not lists:
-                raise ScenarioError(f"{where}: {path}: {here} is not a list")
-            current = typing.get_args(lists[0])[0]
-            info = None
-            continue
-        models = [m for m in members if isinstance(m, type) and issubclass(m, BaseModel)]
-        if not models:
-            raise ScenarioError(f"{where}: {path}: {here} has no sub-fields")
-        owners = [m for m in models if part in m.model_fields]
-        if not owners:
-            known = sorted({name for m in models for name in m.model_fields})
-            close = difflib.get_close_matches(part, known, n=1, cutoff=0.6)
-            hint = f"; did you mean '{close[0]}'?" if close else f"; expected one of: {', '.join(known)}"
-            raise ScenarioError(f"{where}: {path}: unknown field '{part}' in {here}{hint}")
-        info = owners[0].model_fields[part]
-        current = info.annotation
-    if info is None:
-        return _units_in(current) or ""
-    return _units_in(info) or ""
 
 
 # --------------------------------------------------------------------------------------------

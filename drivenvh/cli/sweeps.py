@@ -5,7 +5,7 @@ show progress, print, exit. Exit codes: 0 every case passed, 1 some cases failed
 written, failed rows carry their error) or a worker died (the journal is kept for ``--resume``),
 2 bad input (nothing run, no output file), 130 interrupted (finished cases kept for ``--resume``).
 
-Stand-alone (before or without the main CLI): ``python -m drivenvh.cli_sweep SWEEP.yaml ...``.
+Stand-alone (before or without the main CLI): ``python -m drivenvh.cli.sweeps SWEEP.yaml ...``.
 """
 
 from __future__ import annotations
@@ -19,13 +19,13 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from drivenvh.cli_common import bad_input as _bad_input
-from drivenvh.cli_common import echo_err as _err
+from drivenvh.cli._common import bad_input as _bad_input
+from drivenvh.cli._common import echo_err as _err
 from drivenvh.errors import ScenarioError, SolverError
 
 if TYPE_CHECKING:
-    from drivenvh.runners.sweep import SweepOutcome
-    from drivenvh.scenario.sweep import SweepPlan
+    from drivenvh.sweep.plan import SweepPlan
+    from drivenvh.sweep.run import SweepOutcome
 
 MAX_PRINTED_ROWS = 60       # larger tables go to the CSV only
 MAX_PRINTED_METRICS = 4     # metric columns printed on the terminal (all are in the CSV)
@@ -36,7 +36,7 @@ MAX_JSON_ERRORS = 20
 def build_plan(path: Path | None, command: str | None, params: list[str], combine: str | None,
                sets: list[str], store: str | None, metrics: list[str] | None) -> SweepPlan:
     """A sweep file (``--param`` adds parameters), or a scenario file with ``--param``."""
-    from drivenvh.scenario.sweep import SWEEP_COMMANDS, is_sweep_data, load_sweep, read_sweep_file, sweep_from_scenario
+    from drivenvh.sweep.plan import SWEEP_COMMANDS, is_sweep_data, load_sweep, read_sweep_file, sweep_from_scenario
 
     if path is not None and (not params or is_sweep_data(read_sweep_file(path)[0])):
         plan = load_sweep(path, sets=sets, command=command, combine=combine, store=store, extra_params=params)
@@ -51,7 +51,7 @@ def build_plan(path: Path | None, command: str | None, params: list[str], combin
     if command is None:
         raise ScenarioError(f"--command: required with a scenario and --param; one of {', '.join(SWEEP_COMMANDS)}")
     if path is None:
-        from drivenvh.cli import default_scenario_path
+        from drivenvh.cli._common import default_scenario_path
 
         path = default_scenario_path(command)
     return sweep_from_scenario(path, params, command=command, combine=combine or "grid", sets=sets,
@@ -179,7 +179,9 @@ def sweep(
     quiet: Annotated[bool, typer.Option("-q", "--quiet", help="Print nothing but errors.")] = False,
 ) -> None:
     """Run a parameter sweep: every case validated first, run in parallel, one HDF5 file and a CSV."""
-    from drivenvh.runners.sweep import check_runner, default_jobs, run_sweep, validate_cases
+    from drivenvh.sweep.cases import validate_cases
+    from drivenvh.sweep.executors import default_jobs
+    from drivenvh.sweep.run import check_runner, run_sweep
 
     quiet = quiet or as_json
     try:
@@ -225,7 +227,7 @@ def sweep(
         _report(plan, outcome)
     if outcome.n_failed:
         _err(f"error: {outcome.n_failed} of {outcome.n_cases} cases failed; first errors:")
-        from drivenvh.runners.sweep import describe_case
+        from drivenvh.sweep.cases import describe_case
 
         for case, message in outcome.failures[:MAX_LISTED_FAILURES]:
             _err(f"  case {case} ({describe_case(plan, case)}): {message}")
@@ -233,7 +235,7 @@ def sweep(
 
 
 def _report(plan: SweepPlan, outcome: SweepOutcome) -> None:
-    from drivenvh.cli import print_tables
+    from drivenvh.cli._common import print_tables
     from drivenvh.results import SummaryTable
 
     if len(outcome.rows) <= MAX_PRINTED_ROWS:
@@ -259,7 +261,7 @@ def _report(plan: SweepPlan, outcome: SweepOutcome) -> None:
 
 
 def main() -> None:
-    """Stand-alone entry point: ``python -m drivenvh.cli_sweep``."""
+    """Stand-alone entry point: ``python -m drivenvh.cli.sweeps``."""
     app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
     app.command()(sweep)
     try:

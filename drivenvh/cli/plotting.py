@@ -12,7 +12,7 @@ from typing import Annotated
 
 import typer
 
-from drivenvh.cli_common import bad_input
+from drivenvh.cli._common import bad_input
 
 FORMATS = ("png", "svg", "pdf")
 
@@ -35,7 +35,8 @@ def plot(
         raise _fail(f"--format: expected one of {', '.join(FORMATS)}, got '{fmt}'")
     if not result_file.exists():
         raise _fail(f"{result_file}: file not found")
-    from drivenvh.plots import PlotDataError, PlotDependencyError, plot_result_file
+    from drivenvh.plots import plot_result_file
+    from drivenvh.plots._common import PlotDataError, PlotDependencyError
 
     try:
         files = plot_result_file(result_file, output_dir, fmt.lower())

@@ -1,0 +1,181 @@
+"""What the command modules share: option types, speed lists, loading, table printing, the Ctrl-C guard."""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import sys
+from collections.abc import Callable, Iterator
+from importlib import resources
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+
+from drivenvh.errors import ScenarioError
+
+if TYPE_CHECKING:
+    from drivenvh.results import RunResult, SummaryTable
+    from drivenvh.scenario.loader import ScenarioSource
+
+# ------------------------------------------------------------------------------------------------
+# Shared option types (one definition, used by every runner command)
+# ------------------------------------------------------------------------------------------------
+ScenarioArg = Annotated[Path | None, typer.Argument(
+    help="Scenario YAML. Without it the command's built-in default scenario is used.", show_default=False)]
+OutputOpt = Annotated[Path | None, typer.Option(
+    "-o", "--output", help="Result file (.h5). Default: results/<scenario-stem>-<command>.h5.", show_default=False)]
+SetOpt = Annotated[list[str] | None, typer.Option(
+    "--set", help="Override a scenario field, PATH=VALUE, e.g. \"transmission.pairs[0].backlash=0.12 mm\". "
+    "Repeatable; validated like the file.", show_default=False)]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print the summary as one JSON object on stdout, nothing else.")]
+CsvOpt = Annotated[Path | None, typer.Option("--csv", help="Also write the summary table(s) as CSV.",
+                                              show_default=False)]
+QuietOpt = Annotated[bool, typer.Option("-q", "--quiet", help="Print nothing but errors.")]
+RpmOpt = Annotated[str | None, typer.Option(
+    "--rpm", help="Engine speed [rpm]: one value (1500), a list (800,1000,1200) or a range START:STOP:COUNT "
+    "(800:6000:27).", show_default=False)]
+
+
+def parse_speed_list(text: str, option: str = "--rpm") -> list[float]:
+    """``"800"``, ``"800,1000"`` or ``"800:6000:27"`` [rpm] -> list of speeds [rad/s]."""
+    from drivenvh.units import RPM_TO_RAD_PER_S
+
+    values = parse_number_list(text, option)
+    if any(v <= 0 for v in values):
+        raise ScenarioError(f"{option} {text}: engine speeds must be greater than 0 rpm")
+    return [v * RPM_TO_RAD_PER_S for v in values]
+
+
+def parse_number_list(text: str, option: str) -> list[float]:
+    """``"a"``, ``"a,b,c"`` or ``"start:stop:count"`` (inclusive, evenly spaced) -> floats."""
+    try:
+        if ":" in text:
+            start_text, stop_text, count_text = text.split(":")
+            start, stop, count = float(start_text), float(stop_text), int(count_text)
+            if count < 1:
+                raise ValueError
+            if count == 1:
+                return [start]
+            return [start + (stop - start) * i / (count - 1) for i in range(count)]
+        return [float(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise ScenarioError(f"{option} {text}: expected a number, a list a,b,c or a range START:STOP:COUNT "
+                            "(COUNT an integer >= 1)") from None
+
+
+def default_scenario_path(command: str) -> Path:
+    """The packaged default scenario of a runner command."""
+    return Path(str(resources.files("drivenvh") / "defaults" / f"{command}.yaml"))
+
+
+def _load(path: Path | None, sets: list[str] | None, command: str, quiet: bool) -> tuple[ScenarioSource, Any]:
+    from drivenvh.scenario.loader import load_source, validate_source
+
+    if path is None:
+        path = default_scenario_path(command)
+        if not quiet:
+            _err(f"drivenvh {command}: no scenario given, using the built-in default {path.name} "
+                 f"(see `drivenvh show` of it: {path})")
+    source = load_source(path, sets or [])
+    return source, validate_source(source)
+
+
+def _default_output(source: ScenarioSource, command: str) -> Path:
+    stem = source.path.stem if source.path is not None else "scenario"
+    return Path("results") / f"{stem}-{command}.h5"
+
+
+def print_tables(tables: list[SummaryTable]) -> None:
+    """Print summary tables with units in the column headers (rich, on stdout)."""
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    # a pipe or file gets the full table, a terminal its own width
+    console = Console(width=None if sys.stdout.isatty() else 240)
+    for table in tables:
+        rich_table = Table(title=escape(table.title), title_justify="left", min_width=min(len(table.title), 200))
+        for name, unit in table.columns:
+            header = f"{name}\n[{unit}]" if unit and unit != "-" else name
+            rich_table.add_column(escape(header), justify="right" if unit else "left")
+        for row in table.rows:
+            rich_table.add_row(*[escape(_format_cell(v)) for v in row])
+        console.print(rich_table)
+
+
+def _format_cell(value: Any) -> str:
+    if isinstance(value, float):
+        if value != value:  # NaN
+            return "-"
+        return f"{value:.5g}"
+    return str(value)
+
+
+@contextlib.contextmanager
+def _interrupt_guard() -> Iterator[Callable[[], bool]]:
+    """Remember a Ctrl-C even when Python swallows its KeyboardInterrupt.
+
+    A SIGINT that arrives inside a finaliser or a weakref callback (numpy, h5py) is printed as
+    "Exception ignored" and lost; the run would then finish and write its file. The handler records
+    the signal, so the caller can check at safe points and exit 130 without a result file.
+    """
+    seen = []
+
+    def handler(signum: int, frame: Any) -> None:
+        seen.append(signum)
+        raise KeyboardInterrupt
+
+    def quiet_unraisable(unraisable: Any) -> None:
+        if not issubclass(unraisable.exc_type, KeyboardInterrupt):   # the swallowed Ctrl-C: recorded above
+            previous_hook(unraisable)
+
+    try:
+        previous = signal.signal(signal.SIGINT, handler)
+    except ValueError:              # not the main thread (e.g. embedded use): nothing to guard
+        yield lambda: False
+        return
+    previous_hook, sys.unraisablehook = sys.unraisablehook, quiet_unraisable
+    try:
+        yield lambda: bool(seen)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        sys.unraisablehook = previous_hook
+
+
+def _read_or_exit(result_file: Path) -> tuple[RunResult, dict[str, Any]]:
+    if not result_file.exists():
+        raise _bad_input([f"{result_file}: file not found"])
+    from drivenvh.io.hdf5 import read_result
+
+    try:
+        return read_result(result_file)
+    except (OSError, KeyError) as exc:
+        raise _bad_input([f"{result_file}: not a drivenvh result file ({exc})"]) from None
+
+
+# ------------------------------------------------------------------------------------------------
+# Runner commands
+# ------------------------------------------------------------------------------------------------
+def _speeds_or_exit(rpm: str | None) -> list[float] | None:
+    if rpm is None:
+        return None
+    try:
+        return parse_speed_list(rpm)
+    except ScenarioError as exc:
+        raise _bad_input(exc.lines) from None
+
+def echo_err(line: str) -> None:
+    """One line on stderr."""
+    typer.echo(line, err=True)
+
+
+def bad_input(lines: list[str]) -> typer.Exit:
+    """Print each problem as ``error: ...`` on stderr; the caller raises the returned exit 2."""
+    for line in lines:
+        echo_err(f"error: {line}")
+    return typer.Exit(code=2)
+
+
+_bad_input = bad_input
+_err = echo_err

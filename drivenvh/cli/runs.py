@@ -1,0 +1,148 @@
+"""Runner commands: ``engine``, ``rattle``, ``threshold``, ``tipin`` (load, run, write, print, exit code).
+
+Precedence of settings: CLI option (``--shaper``, ``--rpm``, ``--set``) > scenario file > schema default.
+Exit codes: 0 success, 1 a simulation that failed (the result file is still written, with
+``success = False``), 2 bad input (nothing written), 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+
+from drivenvh.cli._common import bad_input as _bad_input
+from drivenvh.cli._common import echo_err as _err
+from drivenvh.errors import ScenarioError, SolverError
+from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
+from drivenvh.runners import COMMANDS, RUNNERS
+
+if TYPE_CHECKING:
+    from drivenvh.results import RunResult
+from drivenvh.cli._app import app
+from drivenvh.cli._common import (
+    CsvOpt,
+    JsonOpt,
+    OutputOpt,
+    QuietOpt,
+    RpmOpt,
+    ScenarioArg,
+    SetOpt,
+    _default_output,
+    _interrupt_guard,
+    _load,
+    _speeds_or_exit,
+    parse_number_list,
+    print_tables,
+)
+from drivenvh.io.result_file import _json_default, summary_json, write_result_file, write_tables_csv
+
+
+def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, output: Path | None,
+                   as_json: bool, csv: Path | None, quiet: bool,
+                   call: Callable[[Any, Path], RunResult], runner_options: dict[str, Any] | None = None) -> None:
+    """Everything a runner command shares: load, run, write atomically, print, exit code."""
+    quiet = quiet or as_json
+    with _interrupt_guard() as interrupted:
+        try:
+            source, spec = _load(scenario, sets, command, quiet)
+            result = call(spec, source.base_dir)
+            missing = [f"the scenario has no `{name}` section: {command} used the schema's default {name}"
+                       for name in COMMANDS[command].sections if name not in source.data]
+            if missing:
+                result = dataclasses.replace(result, warnings=[*missing, *result.warnings])
+            if interrupted():
+                raise KeyboardInterrupt
+            out_path = output if output is not None else _default_output(source, command)
+            write_result_file(out_path, result, spec, source.base_dir, runner_options or {})
+            if interrupted():           # the signal landed where Python could only ignore it
+                out_path.unlink(missing_ok=True)
+                raise KeyboardInterrupt
+        except ScenarioError as exc:
+            raise _bad_input(exc.lines) from None
+        except SolverError as exc:
+            from drivenvh.results import RunResult
+
+            result = RunResult(command=command, datasets={}, metrics={}, success=False, message=str(exc))
+            out_path = output if output is not None else _default_output(source, command)
+            write_result_file(out_path, result, spec, source.base_dir, runner_options or {})
+        except KeyboardInterrupt:
+            _err(f"drivenvh {command}: interrupted; no result file written")
+            raise typer.Exit(code=130) from None
+    if csv is not None:
+        write_tables_csv(csv, result.tables)
+    if as_json:
+        typer.echo(json.dumps(summary_json(result, source.label, out_path), default=_json_default))
+    elif not quiet:
+        print_tables(result.tables)
+        for warning in result.warnings:
+            _err(f"warning: {warning}")
+        _err(f"wrote {out_path}")
+    if not result.success:
+        _err(f"error: {command} failed: {result.message}")
+        raise typer.Exit(code=1)
+
+
+@app.command()
+def engine(scenario: ScenarioArg = None, rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
+           as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False) -> None:
+    """Engine excitation torque: gas + reciprocating inertia over a cycle and its order spectrum."""
+    options = {"speeds": _speeds_or_exit(rpm)}
+    run_and_report("engine", scenario, sets, output, as_json, csv, quiet,
+                   lambda spec, base_dir: RUNNERS["engine"](spec, base_dir=base_dir, **options), options)
+
+
+@app.command()
+def rattle(scenario: ScenarioArg = None, rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
+           as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False) -> None:
+    """Gear rattle: engine -> isolation -> gear pairs with backlash; impacts and forces per loose gear."""
+    options = {"speeds": _speeds_or_exit(rpm)}
+    run_and_report("rattle", scenario, sets, output, as_json, csv, quiet,
+                   lambda spec, base_dir: RUNNERS["rattle"](spec, base_dir=base_dir, **options), options)
+
+
+@app.command()
+def threshold(scenario: ScenarioArg = None, rpm: RpmOpt = None,
+              check: Annotated[bool, typer.Option("--check/--no-check", help="Confirm each threshold by two "
+                                                  "simulations (drag 10% above and below); off for large maps.")]
+              = True,
+              output: OutputOpt = None, sets: SetOpt = None,
+              as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False) -> None:
+    """Rattle on-set: per loose gear, the minimum drag torque and oil temperature for no rattle."""
+    options = {"speeds": _speeds_or_exit(rpm), "check": check}
+    run_and_report("threshold", scenario, sets, output, as_json, csv, quiet,
+                   lambda spec, base_dir: RUNNERS["threshold"](spec, base_dir=base_dir, **options), options)
+
+
+@app.command()
+def tipin(
+    scenario: ScenarioArg = None,
+    shaper: Annotated[str | None, typer.Option(
+        "--shaper", help=f"Torque shaper, overriding controller.shaper: {', '.join(SHAPERS)}.",
+        show_default=False)] = None,
+    model_error: Annotated[float | None, typer.Option(
+        "--model-error", help="Relative error of the controller's resonance model (0.1 = 10% high).",
+        show_default=False)] = None,
+    compare: Annotated[bool, typer.Option("--compare", help="Run every shaper and print one comparison.")] = False,
+    robustness: Annotated[str | None, typer.Option(
+        "--robustness", help="Sweep the model error START:STOP:COUNT (e.g. -0.3:0.3:13) and tabulate the residual "
+        "ratio of the selected shaper (of every shaper with --compare).", show_default=False)] = None,
+    rpm: RpmOpt = None,
+    output: OutputOpt = None, sets: SetOpt = None, as_json: JsonOpt = False, csv: CsvOpt = None,
+    quiet: QuietOpt = False,
+) -> None:
+    """Tip-in / tip-out shuffle with input torque shaping."""
+    if shaper is not None and shaper not in SHAPERS:
+        raise _bad_input([f"--shaper {shaper}: expected one of {', '.join(SHAPERS)}"])
+    try:
+        errors = parse_number_list(robustness, "--robustness") if robustness is not None else None
+    except ScenarioError as exc:
+        raise _bad_input(exc.lines) from None
+    options = {"shaper": shaper, "model_error": model_error, "compare": compare, "robustness": errors,
+               "speeds": _speeds_or_exit(rpm)}
+    run_and_report("tipin", scenario, sets, output, as_json, csv, quiet,
+                   lambda spec, base_dir: RUNNERS["tipin"](spec, base_dir=base_dir, **options), options)

@@ -1,0 +1,166 @@
+"""Sweep result files: the case table as HDF5 (``/sweep``) and CSV, units in the headers."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from drivenvh.sweep.plan import SweepPlan, canonical_json
+
+
+# --------------------------------------------------------------------------------------------
+# tables and files
+# --------------------------------------------------------------------------------------------
+def metric_columns(records: list[dict[str, Any]]) -> list[tuple[str, str]]:
+    """Metric (name, unit) columns: names in order of first appearance, scanning cases by index."""
+    columns: dict[str, str] = {}
+    for record in records:
+        for name, (_, unit) in record["metrics"].items():
+            columns.setdefault(name, unit)
+    return list(columns.items())
+
+
+def summary_table(plan: SweepPlan, records: list[dict[str, Any]]) -> tuple[list[tuple[str, str]], list[list[Any]]]:
+    """One row per case: case, parameters (SI), success, metrics, message."""
+    mcols = metric_columns(records)
+    columns = [("case", "")] + [(p.path, p.unit) for p in plan.parameters] + [("success", "")] + mcols \
+        + [("message", "")]
+    rows = []
+    for record in records:
+        values = list(plan.case_values(record["case"]))
+        metrics = [record["metrics"].get(name, [None])[0] for name, _ in mcols]
+        rows.append([record["case"], *values, bool(record["success"]), *metrics, record["message"]])
+    return columns, rows
+
+
+def csv_cell(value: Any) -> str:
+    """Deterministic CSV text: shortest round-trip floats, ``true``/``false``, empty for missing/NaN."""
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return "" if value != value else repr(value)
+    if isinstance(value, int | str):
+        return str(value)
+    return canonical_json(value)
+
+
+def write_csv(path: Path, columns: list[tuple[str, str]], rows: list[list[Any]]) -> None:
+    """Write the table atomically; header cells ``name [unit]``."""
+    import csv as csv_module
+    import io
+
+    buffer = io.StringIO()
+    writer = csv_module.writer(buffer, lineterminator="\n")
+    writer.writerow([f"{n} [{u}]" if u else n for n, u in columns])
+    writer.writerows([[csv_cell(v) for v in row] for row in rows])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(buffer.getvalue(), encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _column_array(values: list[Any]) -> Any:
+    import h5py
+    import numpy as np
+
+    if values and all(isinstance(v, bool | np.bool_) for v in values):
+        return np.array(values, dtype=np.bool_)
+    if all(v is None or (isinstance(v, int | float) and not isinstance(v, bool)) for v in values):
+        return np.array([np.nan if v is None else float(v) for v in values], dtype=np.float64)
+    return np.array([csv_cell(v) for v in values], dtype=h5py.string_dtype())
+
+
+def _write_table(group: Any, name: str, columns: list[tuple[str, str]], data: list[list[Any]],
+                 description: str) -> None:
+    """A compound dataset (one row per case), ``columns``/``units`` attributes aligned with its fields."""
+    import h5py
+    import numpy as np
+
+    arrays = [_column_array([row[k] for row in data]) for k in range(len(columns))]
+    if columns and columns[0][0] == "case":
+        arrays[0] = np.array([row[0] for row in data], dtype=np.int64)
+    dtype = np.dtype([(col, arr.dtype) for (col, _), arr in zip(columns, arrays, strict=True)])
+    table = np.empty(len(data), dtype=dtype)
+    for (col, _), arr in zip(columns, arrays, strict=True):
+        table[col] = arr
+    ds = group.create_dataset(name, data=table)
+    ds.attrs["columns"] = np.array([c for c, _ in columns], dtype=h5py.string_dtype())
+    ds.attrs["units"] = np.array([u or "-" for _, u in columns], dtype=h5py.string_dtype())
+    ds.attrs["description"] = description
+
+
+SUMMARY_ROWS_SHOWN = 200   # case rows `drivenvh summary` prints for a sweep file
+
+
+def _json_safe(value: Any) -> Any:
+    """numpy scalars in table cells -> Python numbers."""
+    return value.item() if hasattr(value, "item") else str(value)
+
+
+def write_sweep_file(output: Path, plan: SweepPlan, records: list[dict[str, Any]], series_dir: Path) -> None:
+    """Build the result file atomically from the finished records (sorted by case)."""
+    from datetime import UTC, datetime
+
+    import h5py
+    import numpy as np
+    import yaml
+
+    from drivenvh import __version__
+    from drivenvh.io.hdf5 import atomic_h5
+
+    columns, rows = summary_table(plan, records)
+    n_par = len(plan.parameters)
+    mcols = columns[n_par + 1:]
+    n_failed = sum(not r["success"] for r in records)
+    with atomic_h5(output) as handle:
+        handle.attrs["drivenvh_version"] = __version__
+        handle.attrs["schema_version"] = 1
+        handle.attrs["command"] = "sweep"
+        handle.attrs["sweep_command"] = plan.command
+        handle.attrs["created"] = datetime.now(UTC).isoformat(timespec="seconds").replace("+00:00", "Z")
+        handle.attrs["sweep_sha256"] = plan.sha256
+        handle.attrs["success"] = np.bool_(n_failed == 0)
+        handle.attrs["message"] = f"{n_failed} of {len(records)} cases failed" if n_failed else ""
+        handle.attrs["warnings"] = "[]"
+        group = handle.create_group("sweep")
+        group.attrs["name"] = plan.name
+        group.attrs["combine"] = plan.combine
+        group.attrs["store"] = plan.store
+        group.attrs["n_cases"] = len(records)
+        group.attrs["n_failed"] = n_failed
+        _write_table(group, "parameters", columns[:n_par + 1], [row[:n_par + 1] for row in rows],
+                     "Swept scenario fields per case, SI (grid: first parameter slowest).")
+        _write_table(group, "metrics", [columns[0], *mcols], [[row[0], *row[n_par + 1:]] for row in rows],
+                     "Runner metrics per case; success false rows carry the error in message.")
+        group.create_dataset("definition", data=canonical_json(plan.definition()), dtype=h5py.string_dtype())
+        group.create_dataset("base_scenario", data=yaml.safe_dump(plan.base_data, sort_keys=False),
+                             dtype=h5py.string_dtype())
+        if plan.store == "full":
+            cases = handle.create_group("cases")
+            for record in records:
+                case = cases.create_group(f"case_{record['case']:06d}")
+                case.attrs["success"] = np.bool_(record["success"])
+                case.attrs["message"] = record["message"]
+                for p, value in zip(plan.parameters, plan.case_values(record["case"]), strict=True):
+                    case.attrs[p.path] = value if isinstance(value, int | float | str) else canonical_json(value)
+                if record.get("series"):
+                    with h5py.File(series_dir / f"case_{record['case']:06d}.h5", "r") as src:
+                        for name in src:
+                            src.copy(src[name], case, name=name)
+        summary = handle.create_group("summary")
+        summary.attrs["n_cases"] = len(records)
+        summary.attrs["n_cases.unit"] = "-"
+        summary.attrs["n_failed"] = n_failed
+        summary.attrs["n_failed.unit"] = "-"
+        columns, rows = summary_table(plan, records)
+        shown = rows[:SUMMARY_ROWS_SHOWN]
+        more = f" (first {SUMMARY_ROWS_SHOWN} of {len(rows)}; all in /sweep/metrics and the CSV)" \
+            if len(rows) > SUMMARY_ROWS_SHOWN else ""
+        summary.attrs["tables_json"] = json.dumps([
+            {"title": f"sweep {plan.name}: {plan.command}", "columns": [["cases", ""], ["failed", ""]],
+             "rows": [[len(records), n_failed]]},
+            {"title": f"cases{more}", "columns": [list(c) for c in columns], "rows": shown}], default=_json_safe)

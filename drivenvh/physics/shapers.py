@@ -1,0 +1,33 @@
+"""The shaper registry: every torque-request shaper of the tip-in chain, by name (no numpy: the CLI reads it).
+
+The designs are in :mod:`drivenvh.physics.shaping`; the tip-in chain that applies them is
+:mod:`drivenvh.runners.tipin_chain`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Shaper:
+    """One shaper: its name (``controller.shaper``, ``--shaper``), a one-line description, and
+    whether its request is independent of the response (open loop: fixed before the run)."""
+
+    name: str
+    description: str
+    open_loop: bool
+
+
+SHAPERS: dict[str, Shaper] = {s.name: s for s in (
+    Shaper("none", "the driver's demand unshaped", False),
+    Shaper("lowpass", "Butterworth lowpass of the demand", True),
+    Shaper("precomp", "pre-compensator: notch of the shuffle mode, a better-damped pole pair instead", True),
+    Shaper("ramp", "ramp over one damped period of the model", True),
+    Shaper("twostep", "two-step (zero-vibration) input", True),
+    Shaper("feedback", "measured engine-speed feedback (active damping)", False),
+    Shaper("predict", "model-predicted speed feedback", False),
+)}
+
+SHAPER_NAMES = tuple(SHAPERS)
+OPEN_LOOP_SHAPERS = tuple(name for name, s in SHAPERS.items() if s.open_loop)

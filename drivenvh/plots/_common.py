@@ -1,0 +1,155 @@
+"""What every figure module shares: matplotlib loading (Agg), saving, labels, result-file lookups."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from drivenvh import units as U
+from drivenvh.results import Dataset, RunResult
+
+PLOT_INSTALL_HINT = "plotting needs matplotlib, which is not installed: pip install 'drivenvh[plot]'"
+FORMATS = ("png", "svg", "pdf")
+DPI = 100                      # raster resolution of PNG figures [dots per inch]
+WIDTH = 7.5                    # figure width [inch]
+PANEL_HEIGHT = 3.0             # height of one row of panels [inch]
+PNG_COLOURS = 256              # palette size of PNG files (octree: keeps the line colours; small files) [-]
+
+
+class PlotDependencyError(ImportError):
+    """matplotlib is missing; the message says how to install it."""
+
+
+class PlotDataError(ValueError):
+    """The result file does not hold what a figure needs (message names the figure and dataset)."""
+
+
+# --------------------------------------------------------------------------------------------
+# helpers
+# --------------------------------------------------------------------------------------------
+def _pyplot() -> Any:
+    """matplotlib.pyplot on the Agg backend, or PlotDependencyError with the install hint."""
+    try:
+        import matplotlib
+    except ImportError as exc:
+        raise PlotDependencyError(PLOT_INSTALL_HINT) from exc
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"font.size": 9, "axes.titlesize": 10, "legend.fontsize": 8, "axes.grid": True,
+                         "grid.alpha": 0.3, "savefig.dpi": DPI})
+    return plt
+
+
+def _check_format(fmt: str) -> str:
+    fmt = fmt.lower().lstrip(".")
+    if fmt not in FORMATS:
+        raise PlotDataError(f"--format must be one of {', '.join(FORMATS)}, got '{fmt}'")
+    return fmt
+
+
+def _save(fig: Any, out_dir: Path, stem: str, fmt: str) -> Path:
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / f"{stem}.{_check_format(fmt)}"
+    import matplotlib.pyplot as plt
+
+    if fmt == "png":
+        _save_small_png(fig, path)
+    else:
+        fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def _save_small_png(fig: Any, path: Path) -> None:
+    """PNG with a reduced palette (figures are line art; keeps committed figures small)."""
+    import io
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=DPI, bbox_inches="tight")
+    try:
+        from PIL import Image
+    except ImportError:             # Pillow comes with matplotlib; keep the full-colour file if not
+        path.write_bytes(buffer.getvalue())
+        return
+    buffer.seek(0)
+    with Image.open(buffer) as image:
+        image.convert("RGB").quantize(colors=PNG_COLOURS, method=Image.Quantize.FASTOCTREE).save(
+            path, format="PNG", optimize=True)
+
+
+def axis_label(name: str, unit: str) -> str:
+    """``"name [unit]"``; no brackets for dimensionless or empty units."""
+    return f"{name} [{unit}]" if unit and unit not in ("-", "") else name
+
+
+def scenario_data(meta: dict[str, Any]) -> dict[str, Any]:
+    """The resolved scenario embedded in a result file (empty for sweep files)."""
+    text = meta.get("scenario")
+    if not text:
+        return {}
+    import yaml
+
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def scenario_name(result: RunResult, meta: dict[str, Any]) -> str:
+    """Scenario (or sweep) name for figure titles."""
+    name = scenario_data(meta).get("name")
+    if name:
+        return str(name)
+    if "definition" in result.datasets:
+        try:
+            definition = json.loads(str(result.datasets["definition"].data))
+            return str(definition.get("name", "sweep"))
+        except (ValueError, AttributeError):
+            pass
+    return str(meta.get("scenario_name", "result"))
+
+
+def _get(result: RunResult, key: str, figure: str) -> Dataset:
+    try:
+        return result.datasets[key]
+    except KeyError:
+        raise PlotDataError(f"{figure}: dataset /{result.command}/{key} missing from the result file") from None
+
+
+def _metric(result: RunResult, name: str, default: float = float("nan")) -> float:
+    m = result.metrics.get(name)
+    try:
+        return float(m.value) if m is not None else default
+    except (TypeError, ValueError):
+        return default
+
+
+def _groups(result: RunResult, pattern: str) -> list[str]:
+    """Sorted distinct first path components matching ``pattern`` (regex) among dataset keys."""
+    found = {key.split("/")[0] for key in result.datasets if re.fullmatch(pattern, key.split("/")[0])}
+    return sorted(found, key=lambda s: [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", s)])
+
+
+def _legend(ax: Any, **kwargs: Any) -> None:
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(**kwargs)
+
+
+# --------------------------------------------------------------------------------------------
+# engine (Fig. 2, order map, Campbell)
+# --------------------------------------------------------------------------------------------
+def _speed_row(result: RunResult, meta: dict[str, Any], rpm: float | None) -> int:
+    rpms = np.atleast_1d(_get(result, "rpm", "engine").data).astype(float)
+    if rpm is None:
+        op = scenario_data(meta).get("operating_point", {}) or {}
+        speed = op.get("speed")
+        rpm = float(speed) / U.RPM_TO_RAD_PER_S if isinstance(speed, int | float) else float(rpms[0])
+    return int(np.argmin(np.abs(rpms - rpm)))

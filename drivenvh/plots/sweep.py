@@ -1,0 +1,238 @@
+"""Sweep figures: sensitivity curves and, for two parameters, heat maps [Fig. 7]."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from drivenvh.plots._common import (
+    PANEL_HEIGHT,
+    WIDTH,
+    PlotDataError,
+    _get,
+    _legend,
+    _pyplot,
+    _save,
+    axis_label,
+    scenario_name,
+)
+from drivenvh.plots.rattle import CLASS_MARKERS
+from drivenvh.results import Dataset, RunResult
+
+MAX_CURVES = 6                 # sensitivity curves per panel at most [-]
+DEFAULT_SWEEP_METRICS = ("*peak_impact_force", "*residual_ratio", "*p2p_acceleration", "*peak_to_peak_torque",
+                         "*rms_force")
+
+
+# --------------------------------------------------------------------------------------------
+# sweeps (Fig. 7)
+# --------------------------------------------------------------------------------------------
+def _table_units(ds: Dataset) -> list[str]:
+    """Column units of a sweep table (the ``units`` attribute is an array of labels)."""
+    names = list(ds.data.dtype.names or ())
+    raw = ds.attrs.get("units", ds.units)
+    if isinstance(raw, np.ndarray | list | tuple):
+        units = [str(u) for u in raw]
+    else:
+        units = re.findall(r"'([^']*)'", str(raw))
+    return units if len(units) == len(names) else [""] * len(names)
+
+
+def _text(value: Any) -> str:
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def sweep_table(result: RunResult) -> dict[str, tuple[np.ndarray, str]]:
+    """Parameter and metric columns of a sweep result: name -> (values, unit), case order.
+
+    Returns
+    -------
+    dict
+        Columns ``parameters`` then metrics; string columns as str arrays.
+    """
+    out: dict[str, tuple[np.ndarray, str]] = {}
+    for key in ("parameters", "metrics"):
+        ds = _get(result, key, "sweep")
+        for name, unit in zip(ds.data.dtype.names, _table_units(ds), strict=True):
+            col = ds.data[name]
+            if col.dtype.kind in "OSU":
+                col = np.array([_text(v) for v in col])
+            out.setdefault(name, (np.asarray(col), unit))
+    return out
+
+
+def sweep_parameters(result: RunResult) -> list[str]:
+    """Swept field paths, in definition order."""
+    return [n for n in _get(result, "parameters", "sweep").data.dtype.names if n != "case"]
+
+
+def _default_metrics(table: dict[str, tuple[np.ndarray, str]], params: list[str]) -> list[str]:
+    import fnmatch
+
+    numeric = [n for n, (v, _) in table.items() if n not in params and n != "case" and v.dtype.kind == "f"
+               and np.unique(v[np.isfinite(v)]).size > 1]           # constant columns say nothing
+    for pattern in DEFAULT_SWEEP_METRICS:
+        hits = [n for n in numeric if fnmatch.fnmatchcase(n, pattern)]
+        if hits:
+            return hits[:3]
+    return numeric[:1]
+
+
+def _short(path: str) -> str:
+    return path.split(".")[-1].replace("_", " ")
+
+
+def _is_geometric(values: np.ndarray) -> bool:
+    v = np.unique(values)
+    if v.size < 3 or np.any(v <= 0):
+        return False
+    r = v[1:] / v[:-1]
+    return bool(np.allclose(r, r[0], rtol=1e-6)) and not np.allclose(np.diff(v), v[1] - v[0], rtol=1e-6)
+
+
+def plot_sweep(result: RunResult, meta: dict[str, Any], out_dir: Path, fmt: str = "png", *,
+               stem: str = "sweep", metrics: Sequence[str] | None = None, scales: dict[str, float] | None = None,
+               labels: dict[str, str] | None = None, title: str | None = None,
+               vlines: Sequence[tuple[float, str]] = ()) -> list[Path]:
+    """Sensitivity curves (one parameter) or heat maps and curves (two parameters) of a sweep (Fig. 7).
+
+    Parameters
+    ----------
+    result, meta : RunResult, dict
+        A ``sweep`` result (grid or zip).
+    out_dir : Path
+        Output folder.
+    fmt : {"png", "svg", "pdf"}
+        File format.
+    stem : str
+        Files are ``<stem>-<metric>.<fmt>`` (curves) and ``<stem>-<metric>-map.<fmt>`` (heat map).
+    metrics : sequence of str, optional
+        Metric columns (default: peak force, residual ratio, p2p acceleration ... whichever exist).
+    scales : dict, optional
+        Parameter path -> display factor (e.g. 1e6 to show metres as micrometres).
+    labels : dict, optional
+        Parameter path or metric -> axis label (with unit).
+    title : str, optional
+        Title prefix (default: the sweep name).
+    vlines : sequence of (float, str)
+        One-parameter sweeps: vertical reference lines (value in displayed units, label).
+
+    Returns
+    -------
+    list of Path
+    """
+    plt = _pyplot()
+    table = sweep_table(result)
+    params = sweep_parameters(result)
+    if not params:
+        raise PlotDataError("sweep: no swept parameters in the file")
+    metrics = list(metrics) if metrics else _default_metrics(table, params)
+    scales = scales or {}
+    labels = labels or {}
+    success = table["success"][0].astype(bool) if "success" in table else np.ones(len(table[params[0]][0]), bool)
+    head = title or f"sweep {scenario_name(result, meta)}"
+    files = []
+
+    def plabel(p: str) -> str:
+        return labels.get(p, axis_label(_short(p), table[p][1] if p not in scales else ""))
+
+    classes = table.get(next((n for n in table if n.endswith("classification")), ""), (None, ""))[0]
+    grid = len(params) >= 2 and len(np.unique(table[params[0]][0])) * len(np.unique(table[params[1]][0])) \
+        == len(table[params[0]][0])
+    for metric in metrics:
+        if metric not in table:
+            raise PlotDataError(f"sweep: metric '{metric}' not in the file; it has "
+                                f"{', '.join(n for n in table if n not in params)}")
+        z = np.where(success, table[metric][0].astype(float), np.nan)
+        zlabel = labels.get(metric, axis_label(_short(metric), table[metric][1]))
+        slug = re.sub(r"[^A-Za-z0-9]+", "-", metric).strip("-")
+        if not grid:
+            x = table[params[0]][0].astype(float) * scales.get(params[0], 1.0)
+            order = np.argsort(x)
+            fig, ax = plt.subplots(figsize=(WIDTH * 0.75, PANEL_HEIGHT + 0.3))
+            ax.plot(x[order], z[order], "-", lw=1.0, color="0.5")
+            if classes is not None:
+                for key, (mk, colour) in CLASS_MARKERS.items():
+                    sel = classes[order] == key
+                    if sel.any():
+                        ax.plot(x[order][sel], z[order][sel], mk, color=colour, ms=4, ls="none",
+                                label=key.replace("_", " "))
+            else:
+                ax.plot(x[order], z[order], "o", ms=3, color="tab:blue")
+            for value, text in vlines:
+                ax.axvline(value, color="k", ls="--", lw=0.9, label=text)
+            _legend(ax, loc="best")
+            if _is_geometric(x):
+                ax.set_xscale("log")
+            ax.set_xlabel(plabel(params[0]))
+            ax.set_ylabel(zlabel)
+            ax.set_title(f"{head}: {_short(metric)}", fontsize=9)
+            fig.tight_layout()
+            files.append(_save(fig, out_dir, f"{stem}-{slug}", fmt))
+            continue
+        p0, p1 = params[0], params[1]
+        v0 = table[p0][0].astype(float) * scales.get(p0, 1.0)
+        v1 = table[p1][0].astype(float) * scales.get(p1, 1.0)
+        u0, u1 = np.unique(v0), np.unique(v1)
+        zz = np.full((u0.size, u1.size), np.nan)
+        cls = np.full((u0.size, u1.size), "", dtype=object)
+        i0, i1 = np.searchsorted(u0, v0), np.searchsorted(u1, v1)
+        zz[i0, i1] = z
+        if classes is not None:
+            cls[i0, i1] = classes
+        # curves: metric vs each parameter, a few values of the other
+        fig, axes = plt.subplots(1, 2, figsize=(WIDTH, PANEL_HEIGHT + 1.2), sharey=True)
+        for ax, (xa, other, za, xl, ol) in zip(axes, [(u1, u0, zz, p1, p0), (u0, u1, zz.T, p0, p1)], strict=True):
+            picks = np.unique(np.linspace(0, other.size - 1, min(MAX_CURVES, other.size)).round().astype(int))
+            cmap = plt.get_cmap("viridis")
+            for n, j in enumerate(picks):
+                ax.plot(xa, za[j], "o-", ms=2.5, lw=1.1, color=cmap(n / max(len(picks) - 1, 1)),
+                        label=f"{other[j]:.3g}")
+            if _is_geometric(xa):
+                ax.set_xscale("log")
+            ax.set_xlabel(plabel(xl))
+            _legend(ax, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3, fontsize=7, title=plabel(ol),
+                    title_fontsize=7)
+        axes[0].set_ylabel(zlabel)
+        fig.suptitle(f"{head}: {_short(metric)} sensitivity")
+        fig.tight_layout()
+        files.append(_save(fig, out_dir, f"{stem}-{slug}", fmt))
+        # heat map
+        fig, ax = plt.subplots(figsize=(WIDTH * 0.8, PANEL_HEIGHT + 0.8))
+        mesh = ax.pcolormesh(_edges(u1), _edges(u0), np.ma.masked_invalid(zz), cmap="magma", shading="flat")
+        fig.colorbar(mesh, ax=ax, label=zlabel)
+        if _is_geometric(u1):
+            ax.set_xscale("log")
+        if _is_geometric(u0):
+            ax.set_yscale("log")
+        if classes is not None:
+            markers = {"no_rattle": ("o", "white", "no rattle"), "single_sided": ("^", "cyan", "single-sided")}
+            for key, (mk, colour, label) in markers.items():
+                rr, cc = np.nonzero(cls == key)
+                if rr.size:
+                    ax.plot(u1[cc], u0[rr], mk, color=colour, ms=3.5, ls="none", mec="k", mew=0.3, label=label)
+            _legend(ax, loc="upper right", fontsize=7, framealpha=0.8)
+        ax.set_xlabel(plabel(p1))
+        ax.set_ylabel(plabel(p0))
+        ax.grid(False)
+        ax.set_title(f"{head}: {_short(metric)}" + ("; unmarked cells rattle double-sided" if classes is not None
+                                                    else ""), fontsize=9)
+        fig.tight_layout()
+        files.append(_save(fig, out_dir, f"{stem}-{slug}-map", fmt))
+    return files
+
+
+def _edges(centres: np.ndarray) -> np.ndarray:
+    """Cell edges around sorted centres (geometric midpoints on a log grid)."""
+    c = np.asarray(centres, dtype=float)
+    if c.size == 1:
+        return np.array([c[0] * 0.9, c[0] * 1.1]) if c[0] else np.array([-0.5, 0.5])
+    if _is_geometric(c):
+        mid = np.sqrt(c[1:] * c[:-1])
+        return np.concatenate([[c[0] ** 2 / mid[0]], mid, [c[-1] ** 2 / mid[-1]]])
+    mid = 0.5 * (c[1:] + c[:-1])
+    return np.concatenate([[2 * c[0] - mid[0]], mid, [2 * c[-1] - mid[-1]]])

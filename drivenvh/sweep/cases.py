@@ -1,0 +1,158 @@
+"""One sweep case: the base scenario with the parameter values assigned, validated, run, reduced to a record.
+
+Runs in worker processes; the runner is named by ``"package.module:function"`` and imported once.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from drivenvh.errors import ScenarioError, SolverError
+from drivenvh.runners import load_runner
+from drivenvh.scenario.loader import ScenarioSource, _message
+from drivenvh.scenario.paths import Loc, format_loc
+from drivenvh.sweep.plan import SweepPlan
+
+MAX_ERROR_LINES = 20        # distinct validation errors listed before "... and N more"
+
+Runner = Callable[..., Any]
+
+
+# --------------------------------------------------------------------------------------------
+# cases
+# --------------------------------------------------------------------------------------------
+def _assign(data: dict[str, Any], loc: Loc, value: Any) -> dict[str, Any]:
+    """Copy-on-write: a new root with ``loc`` set, sharing every untouched branch with ``data``."""
+    root = dict(data)
+    node: Any = root
+    for part in loc[:-1]:
+        child = node[part]
+        child = list(child) if isinstance(child, list) else dict(child or {})
+        node[part] = child
+        node = child
+    node[loc[-1]] = value
+    return root
+
+
+def case_data(base: dict[str, Any], locs: tuple[Loc, ...], values: tuple[Any, ...]) -> dict[str, Any]:
+    """Scenario data (SI) of one case: the base with each swept field set."""
+    data = base
+    for loc, value in zip(locs, values, strict=True):
+        data = _assign(data, loc, value)
+    return data
+
+
+def validate_cases(plan: SweepPlan) -> None:
+    """Validate every case before anything runs; raise ScenarioError with one line per distinct problem.
+
+    Problems that recur (same field, same kind) are listed once, with the first case and a count.
+    """
+    from pydantic import ValidationError
+
+    from drivenvh.scenario.model import Scenario
+
+    locs = tuple(p.loc for p in plan.parameters)
+    lines = {(): (plan.label, 0)}
+    for p in plan.parameters:
+        label, _, line = p.where.rpartition(":")
+        lines[p.loc] = (label, int(line)) if line.isdigit() else (p.where, 0)
+    found: dict[tuple[Any, ...], list[Any]] = {}
+    for index in range(plan.n_cases):
+        values = plan.case_values(index)
+        data = case_data(plan.base_data, locs, values)
+        try:
+            Scenario.model_validate(data)
+        except ValidationError as exc:
+            source = ScenarioSource(path=None, data=data, lines=lines)
+            for error in exc.errors():
+                key = (tuple(error["loc"]), error["type"])
+                if key in found:
+                    found[key][2] += 1
+                else:
+                    found[key] = [_message(error, source, Scenario), index, 1]
+    if not found:
+        return
+    out = []
+    for message, index, count in list(found.values())[:MAX_ERROR_LINES]:
+        values = describe_case(plan, index)
+        more = f" and {count - 1} more case{'s' if count > 2 else ''}" if count > 1 else ""
+        out.append(f"{message} [case {index}{more}; {values}]")
+    if len(found) > MAX_ERROR_LINES:
+        out.append(f"... and {len(found) - MAX_ERROR_LINES} more distinct errors")
+    raise ScenarioError(out)
+
+
+# --------------------------------------------------------------------------------------------
+# running cases (this part runs in worker processes)
+# --------------------------------------------------------------------------------------------
+def resolve_runner(ref: str | Runner) -> Runner:
+    """``"package.module:function"`` -> the function (imported once per process); callables pass through."""
+    if callable(ref):
+        return ref
+    return load_runner(ref)
+
+
+def _plain(value: Any) -> Any:
+    """numpy scalars -> Python scalars (JSON-safe)."""
+    item = getattr(value, "item", None)
+    return item() if callable(item) and not isinstance(value, str | bytes) else value
+
+
+def _keep(name: str, patterns: tuple[str, ...] | None) -> bool:
+    return patterns is None or any(fnmatch.fnmatchcase(name, p) for p in patterns)
+
+
+def run_case(runner: Runner, base: dict[str, Any], locs: tuple[Loc, ...], values: tuple[Any, ...],
+             base_dir: Path, options: dict[str, Any], patterns: tuple[str, ...] | None,
+             store_full: bool) -> dict[str, Any]:
+    """Run one case; every failure becomes a record with ``success=False`` and the message."""
+    from drivenvh.scenario.model import Scenario
+
+    start, start_cpu = time.perf_counter(), time.process_time()
+    record: dict[str, Any] = {"success": False, "message": "", "metrics": {}, "warnings": []}
+    try:
+        spec = Scenario.model_validate(case_data(base, locs, values))
+        result = runner(spec, base_dir=base_dir, **options)
+        record["success"] = bool(result.success)
+        record["message"] = str(result.message)
+        record["warnings"] = [str(w) for w in result.warnings]
+        record["metrics"] = {name: [_plain(m.value), m.unit] for name, m in result.metrics.items()
+                             if _keep(name, patterns)}
+        if store_full:
+            record["datasets"] = dict(result.datasets)
+    except ScenarioError as exc:
+        record["message"] = "; ".join(exc.lines)
+    except SolverError as exc:
+        record["message"] = f"solver: {exc}"
+    except Exception as exc:  # noqa: BLE001 - any case failure is recorded and the sweep goes on
+        record["message"] = f"{type(exc).__name__}: {exc}"
+    if not record["success"] and not record["message"]:
+        record["message"] = "runner reported failure without a message"
+    record["elapsed"] = time.perf_counter() - start
+    record["cpu"] = time.process_time() - start_cpu
+    return record
+
+
+def run_batch(payload: dict[str, Any]) -> list[dict[str, Any]]:
+    """Run a batch of cases (the task sent to a worker). Returns one record per case."""
+    runner = resolve_runner(payload["runner"])
+    out = []
+    for index, values in payload["cases"]:
+        record = run_case(runner, payload["base"], payload["locs"], tuple(values), Path(payload["base_dir"]),
+                          payload["options"], payload["metrics"], payload["store_full"])
+        record["case"] = index
+        out.append(record)
+    return out
+
+
+def describe_case(plan: SweepPlan, index: int) -> str:
+    """``path=value, ...`` of one case, for messages."""
+    def short(value: Any) -> str:
+        return f"{value:.6g}" if isinstance(value, float) else repr(value)
+
+    return ", ".join(f"{format_loc(p.loc)}={short(v)}" for p, v in zip(plan.parameters, plan.case_values(index),
+                                                                       strict=True))

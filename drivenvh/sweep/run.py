@@ -1,0 +1,202 @@
+"""Run a sweep plan: every case through its runner, journaled, on local processes or Dask; write the file."""
+
+from __future__ import annotations
+
+import fnmatch
+import inspect
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from drivenvh.errors import ScenarioError, SolverError
+from drivenvh.io.sweep_file import summary_table, write_csv, write_sweep_file
+from drivenvh.runners import COMMANDS
+from drivenvh.sweep.cases import Runner, resolve_runner, validate_cases
+from drivenvh.sweep.executors import MAX_BATCH, _run_dask, _run_local, default_jobs, plan_batches
+from drivenvh.sweep.journal import Journal, journal_paths
+from drivenvh.sweep.plan import SweepPlan
+
+SERIES_OPTION = "series"    # runner keyword: build time series (True) or metrics only (False)
+ProgressCallback = Callable[[int, int, int], None]
+
+
+# --------------------------------------------------------------------------------------------
+# the sweep
+# --------------------------------------------------------------------------------------------
+@dataclass
+class SweepOutcome:
+    """What a sweep did: counts, failures, the summary table, timings."""
+
+    output: Path
+    csv: Path | None
+    n_cases: int
+    n_failed: int
+    n_run: int
+    n_resumed: int
+    failures: list[tuple[int, str]]
+    columns: list[tuple[str, str]]
+    rows: list[list[Any]]
+    wall_time: float
+    case_time: float
+    case_cpu: float
+    workers: int
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def success(self) -> bool:
+        return self.n_failed == 0
+
+
+def check_runner(plan: SweepPlan, runner: str | Runner | None = None) -> str | Runner:
+    """The runner of the plan's command, importable, accepting the plan's options."""
+    ref = runner if runner is not None else COMMANDS[plan.command].target
+    try:
+        function = resolve_runner(ref)
+    except (ImportError, AttributeError) as exc:
+        raise ScenarioError(f"{plan.label}: command: {plan.command} is not available in this installation "
+                            f"({exc})") from None
+    try:
+        parameters = inspect.signature(function).parameters
+    except (TypeError, ValueError):
+        return ref
+    if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values()):
+        known = [n for n, p in parameters.items() if p.kind is inspect.Parameter.KEYWORD_ONLY and n != "base_dir"]
+        for name in plan.options:
+            if name not in known:
+                raise ScenarioError(f"{plan.label}: options: unknown option '{name}' of {plan.command}; expected "
+                                    f"one of: {', '.join(known) or '(none)'}")
+    return ref
+
+
+def runner_options(plan: SweepPlan, runner_ref: str | Runner) -> dict[str, Any]:
+    """The plan's options, plus ``series=False`` for a summary sweep if the runner accepts ``series``.
+
+    A runner with a keyword ``series: bool`` may then skip building time series nobody stores
+    (SERIES_OPTION protocol, docs/sweeps.md); an explicit ``options: {series: ...}`` wins.
+    """
+    options = dict(plan.options)
+    try:
+        accepted = inspect.signature(resolve_runner(runner_ref)).parameters
+    except (TypeError, ValueError, ImportError, AttributeError):
+        return options
+    if SERIES_OPTION in accepted and SERIES_OPTION not in options:
+        options[SERIES_OPTION] = plan.store == "full"
+    return options
+
+
+def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, scheduler: Any = None,
+              resume: bool = False, csv: Path | None = None, progress: ProgressCallback | None = None,
+              runner: str | Runner | None = None, max_batch: int = MAX_BATCH,
+              validate: bool = True) -> SweepOutcome:
+    """Run every case of ``plan`` and write ``output`` (HDF5) and ``csv``.
+
+    Parameters
+    ----------
+    plan : SweepPlan
+        From :func:`drivenvh.scenario.sweep.load_sweep` or ``sweep_from_scenario``.
+    output : Path
+        Result file (.h5); the journal lives next to it while the sweep runs.
+    jobs : int, optional
+        Worker processes (default: all cores); 1 runs in this process. With a scheduler: the
+        number of LocalCluster workers.
+    scheduler : str or distributed.Client, optional
+        ``"local"`` (a Dask LocalCluster), ``"tcp://HOST:PORT"`` or a Client.
+    resume : bool
+        Continue from an existing journal (same sweep definition), skipping its finished cases.
+    csv : Path, optional
+        Also write the summary table as CSV (rows by case index; deterministic bytes).
+    progress : callable, optional
+        ``progress(done, total, failed)`` after every finished batch (and once at start).
+    runner : str or callable, optional
+        Replace the command's runner (``"module:function"`` or a picklable function).
+    max_batch : int
+        Upper bound of cases per task.
+    validate : bool
+        Validate every case before running (the CLI always does).
+
+    Raises
+    ------
+    ScenarioError
+        Bad definition, case, option or journal: nothing run, no output written.
+    SolverError
+        Infrastructure failure (a worker died); the journal keeps the finished cases.
+    KeyboardInterrupt
+        Propagated after the journal is flushed; ``resume=True`` continues.
+    """
+    start = time.perf_counter()
+    runner_ref = check_runner(plan, runner)
+    if validate:
+        validate_cases(plan)
+    output = Path(output)
+    journal_path, series_dir = journal_paths(output)
+    journal = Journal(journal_path, series_dir, plan.sha256, plan.n_cases, resume)
+    try:
+        todo = [i for i in range(plan.n_cases) if i not in journal.records]
+        workers = max(1, min(jobs if jobs is not None else default_jobs(), len(todo) or 1))
+        payload_base = {
+            "runner": runner_ref, "base": plan.base_data, "locs": tuple(p.loc for p in plan.parameters),
+            "base_dir": str(plan.base_dir), "options": runner_options(plan, runner_ref), "metrics": plan.metrics,
+            "store_full": plan.store == "full",
+        }
+        payloads = [{**payload_base, "cases": [(i, plan.case_values(i)) for i in batch]}
+                    for batch in plan_batches(todo, workers, max_batch)]
+        failed = sum(not r["success"] for r in journal.records.values())
+        if scheduler is not None:
+            stream = _run_dask(payloads, scheduler, workers, plan.sha256[:12])
+        else:
+            stream = _run_local(payloads, workers, runner_ref)
+        checked = any(r["success"] for r in journal.records.values())
+        try:
+            for records in stream:        # the first item is [] once the workers are started
+                if records:
+                    journal.add(records)
+                failed += sum(not r["success"] for r in records)
+                if not checked and any(r["success"] for r in records):
+                    _check_metric_patterns(plan, next(r for r in records if r["success"]))
+                    checked = True
+                if progress is not None:
+                    progress(len(journal.records), plan.n_cases, failed)
+        finally:
+            close = getattr(stream, "close", None)
+            if close is not None:
+                close()
+        outcome = _finish(plan, output, csv, journal, set(todo), workers, start)
+    except ScenarioError:
+        if not resume:
+            journal.remove()      # a definition problem found while running: nothing worth resuming
+        raise
+    finally:
+        journal.close()
+    journal.remove()
+    return outcome
+
+
+def _check_metric_patterns(plan: SweepPlan, record: dict[str, Any]) -> None:
+    if plan.metrics is None:
+        return
+    names = list(record["metrics"])
+    missing = [p for p in plan.metrics if not any(fnmatch.fnmatchcase(n, p) for n in names)]
+    if missing:
+        raise ScenarioError(f"{plan.label}: metrics: {', '.join(missing)} matches no metric of {plan.command} "
+                            f"(`drivenvh {plan.command} BASE --json` lists the names)")
+
+
+def _finish(plan: SweepPlan, output: Path, csv: Path | None, journal: Journal, ran: set[int], workers: int,
+            start: float) -> SweepOutcome:
+    records = [journal.records[i] for i in sorted(journal.records)]
+    if len(records) != plan.n_cases:
+        raise SolverError(f"internal error: {len(records)} of {plan.n_cases} cases finished")
+    write_sweep_file(output, plan, records, journal.series_dir)
+    columns, rows = summary_table(plan, records)
+    if csv is not None:
+        write_csv(csv, columns, rows)
+    failures = [(r["case"], r["message"]) for r in records if not r["success"]]
+    warnings = sorted({f"case {r['case']}: {w}" for r in records for w in r.get("warnings", [])})
+    return SweepOutcome(output=output, csv=csv, n_cases=plan.n_cases, n_failed=len(failures),
+                        n_run=len(ran), n_resumed=plan.n_cases - len(ran), failures=failures, columns=columns,
+                        rows=rows, wall_time=time.perf_counter() - start,
+                        case_time=sum(journal.records[i].get("elapsed", 0.0) for i in ran),
+                        case_cpu=sum(journal.records[i].get("cpu", 0.0) for i in ran), workers=workers,
+                        warnings=warnings)
