@@ -1,28 +1,128 @@
-"""Imports point one way: physics never imports schema, YAML, HDF5 or CLI libraries (STYLE §1)."""
+"""Imports point one way (docs/architecture.md): each room imports only the rooms below it, no cycles.
+
+Every import counts, also the ones inside functions (they are cycles at run time all the same).
+"""
 
 import ast
 from pathlib import Path
 
 import pytest
 
-PHYSICS = sorted((Path(__file__).resolve().parent.parent / "drivenvh" / "physics").glob("*.py"))
-FORBIDDEN = {"pydantic", "yaml", "h5py", "typer", "rich", "drivenvh.scenario", "drivenvh.cli", "drivenvh.io",
-             "drivenvh.runners"}
+PACKAGE = Path(__file__).resolve().parent.parent / "drivenvh"
+MODULES = sorted(PACKAGE.rglob("*.py"))
+
+# room -> imports it must not make (a prefix matches the module and its submodules)
+FORBIDDEN = {
+    "physics": ("numba", "pydantic", "yaml", "h5py", "typer", "rich", "pint", "drivenvh.scenario", "drivenvh.assembly",
+                "drivenvh.solvers", "drivenvh.metrics", "drivenvh.analysis", "drivenvh.runners", "drivenvh.sweep",
+                "drivenvh.io", "drivenvh.plots", "drivenvh.cli", "drivenvh.results"),
+    "scenario": ("numba", "h5py", "typer", "drivenvh.assembly", "drivenvh.solvers", "drivenvh.metrics",
+                 "drivenvh.analysis", "drivenvh.runners.", "drivenvh.sweep", "drivenvh.io", "drivenvh.plots",
+                 "drivenvh.cli"),
+    "solvers": ("pydantic", "yaml", "h5py", "typer", "drivenvh.scenario", "drivenvh.assembly", "drivenvh.metrics",
+                "drivenvh.analysis", "drivenvh.runners", "drivenvh.sweep", "drivenvh.io", "drivenvh.plots",
+                "drivenvh.cli"),
+    "assembly": ("typer", "h5py", "drivenvh.metrics", "drivenvh.analysis", "drivenvh.runners", "drivenvh.sweep",
+                 "drivenvh.plots", "drivenvh.cli"),
+    "metrics": ("typer", "h5py", "drivenvh.analysis", "drivenvh.runners", "drivenvh.sweep", "drivenvh.io",
+                "drivenvh.plots", "drivenvh.cli"),
+    "analysis": ("typer", "h5py", "drivenvh.metrics", "drivenvh.runners", "drivenvh.sweep", "drivenvh.io",
+                 "drivenvh.plots", "drivenvh.cli"),
+    "runners": ("typer", "rich", "drivenvh.sweep", "drivenvh.plots", "drivenvh.cli"),
+    "sweep": ("typer", "rich", "drivenvh.plots", "drivenvh.cli"),
+    "io": ("typer", "rich", "drivenvh.runners", "drivenvh.plots", "drivenvh.cli"),
+    "plots": ("typer", "rich", "drivenvh.runners", "drivenvh.sweep", "drivenvh.cli"),
+}
+ALLOWED_IN_PHYSICS = ("drivenvh.physics", "drivenvh.units", "drivenvh.errors")
 
 
-@pytest.mark.parametrize("path", PHYSICS, ids=lambda p: p.name)
-def test_physics_imports_no_io_or_schema(path):
-    tree = ast.parse(path.read_text())
-    for node in ast.walk(tree):
-        names = []
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def imports_of(path: Path) -> set[str]:
+    """Absolute module names a file imports (``from a import b`` counts ``a`` and, if a module, ``a.b``)."""
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
-            names = [a.name for a in node.names]
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            names = [node.module]
-        for name in names:
-            assert not any(name == f or name.startswith(f + ".") for f in FORBIDDEN), f"{path.name} imports {name}"
-        if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "print":
-            raise AssertionError(f"{path.name} prints")
+            names.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+            names.update(f"{node.module}.{a.name}" for a in node.names)
+    return names
+
+
+def _matches(name: str, prefix: str) -> bool:
+    return name == prefix.rstrip(".") or name.startswith(prefix if prefix.endswith(".") else prefix + ".")
+
+
+@pytest.mark.parametrize("path", MODULES, ids=lambda p: module_name(p))
+def test_room_imports_only_rooms_below(path):
+    name = module_name(path)
+    room = name.split(".")[1] if name.count(".") else ""
+    found = imports_of(path)
+    bad = sorted(i for i in found for f in FORBIDDEN.get(room, ()) if _matches(i, f))
+    if room == "physics":
+        bad += sorted(i for i in found
+                      if i.startswith("drivenvh") and not any(_matches(i, a) for a in ALLOWED_IN_PHYSICS))
+    if room not in ("cli", "__main__"):     # the CLI is the last layer: nothing imports it
+        bad += sorted(i for i in found if _matches(i, "drivenvh.cli"))
+    assert not bad, f"{name} ({room}/) imports {sorted(set(bad))}"
+
+
+def test_physics_prints_nothing():
+    for path in (PACKAGE / "physics").rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            assert not (isinstance(node, ast.Call) and getattr(node.func, "id", None) == "print"), \
+                f"{module_name(path)} prints"
+
+
+def test_no_import_cycles():
+    """Tarjan's strongly connected components of the module import graph: every one is a single module."""
+    known = {module_name(p): p for p in MODULES}
+    graph = {m: {i for i in imports_of(p) if i in known and i != m} for m, p in known.items()}
+    # `from pkg import sub` also runs pkg/__init__; a package importing its own submodules is its re-export
+    for m in graph:
+        graph[m] = {i for i in graph[m] if not (m.startswith(i + ".") and known[i].name == "__init__.py")}
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    cycles: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                cycles.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    assert cycles == [], f"import cycles: {cycles}"
+
+
+def test_modules_at_most_800_lines():
+    """Generated code (a 'GENERATED' header) is exempt."""
+    long = {module_name(p): n for p in MODULES
+            if (n := len(p.read_text().splitlines())) > 800 and "GENERATED" not in p.read_text()[:400]}
+    assert long == {}
 
 
 def test_cli_import_is_light():

@@ -1,6 +1,6 @@
 """``drivenvh sweep``: parameter sweeps from the shell (registered in :mod:`drivenvh.cli`).
 
-Thin: build the plan (:mod:`drivenvh.scenario.sweep`), run it (:mod:`drivenvh.runners.sweep`),
+Thin: build the plan (:mod:`drivenvh.sweep.plan`), run it (:mod:`drivenvh.sweep.run`),
 show progress, print, exit. Exit codes: 0 every case passed, 1 some cases failed (the files are
 written, failed rows carry their error) or a worker died (the journal is kept for ``--resume``),
 2 bad input (nothing run, no output file), 130 interrupted (finished cases kept for ``--resume``).

@@ -9,21 +9,14 @@ import numpy as np
 from drivenvh import units as U
 from drivenvh.assembly.engine import MIN_MAX_ORDER, build_engine, crank_grid
 from drivenvh.errors import ScenarioError
+from drivenvh.metrics.engine import engine_metrics
 from drivenvh.physics import engine as E
-from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
+from drivenvh.results import Dataset, RunResult, SummaryTable
 from drivenvh.scenario.engine import TracePressure
 from drivenvh.scenario.model import Scenario
 
 SUMMARY_FIRING_ORDERS = 4
 """Number of firing-order multiples shown in the summary table. [-]"""
-
-
-def _order_label(order: float) -> str:
-    return f"{order:g}".replace(".", "p")
-
-
-def _rpm_label(rpm: float) -> str:
-    return "rpm_" + f"{rpm:.6g}".replace(".", "p")
 
 
 def run_engine(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = None) -> RunResult:
@@ -104,26 +97,8 @@ def run_engine(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
         "max_torque": Dataset(peak, U.NEWTON_METRE, "Maximum crankshaft torque per speed."),
     }
 
-    metrics = {
-        "imep": Metric(imep_engine, U.PASCAL, "Net IMEP, mean over cylinders."),
-        "displacement": Metric(model.displacement, U.M3, "Total swept volume V_d."),
-        "mean_gas_torque": Metric(float(gas.mean()), U.NEWTON_METRE, "Mean gas torque = IMEP V_d / (pi strokes)."),
-        "friction_torque": Metric(model.friction_torque, U.NEWTON_METRE, "FMEP V_d / (pi strokes)."),
-    }
-    single = len(speed_list) == 1
-    for i in range(speed.size):
-        prefix = "" if single else _rpm_label(rpm[i]) + "."
-        metrics[prefix + "mean_torque"] = Metric(float(mean[i]), U.NEWTON_METRE, "Mean crankshaft torque.")
-        metrics[prefix + "peak_to_peak_torque"] = Metric(float(peak[i] - low[i]), U.NEWTON_METRE,
-                                                         "Peak-to-peak crankshaft torque over one cycle.")
-        metrics[prefix + "min_torque"] = Metric(float(low[i]), U.NEWTON_METRE, "Minimum crankshaft torque.")
-        metrics[prefix + "max_torque"] = Metric(float(peak[i]), U.NEWTON_METRE, "Maximum crankshaft torque.")
-        for k, order in enumerate(orders):
-            name = f"{prefix}order_{_order_label(order)}"
-            metrics[name + ".amplitude"] = Metric(float(spec_total.amplitudes[i, k]), U.NEWTON_METRE,
-                                                  f"Amplitude of engine order {order:g}.")
-            metrics[name + ".phase"] = Metric(float(spec_total.phases[i, k]), U.RADIAN,
-                                              f"Phase of engine order {order:g} (cos(k theta + phi)).")
+    metrics = engine_metrics(imep_engine, model.displacement, gas, model.friction_torque, mean, peak, low,
+                             spec_total, rpm, single=len(speed_list) == 1)
 
     columns = [("speed", U.RPM), ("mean", U.NEWTON_METRE), ("p2p", U.NEWTON_METRE),
                ("min", U.NEWTON_METRE)] + [(f"order {o:g}", U.NEWTON_METRE) for o in summary_orders]

@@ -57,7 +57,7 @@ def build(output_dir: Path | None = None) -> Path:
         warnings.simplefilter("ignore")
         from numba.pycc import CC
 
-        from drivenvh.solvers import _rk4
+        import drivenvh.solvers._rk4 as _rk4
 
         cc = CC(MODULE)
         cc.output_dir = str(output_dir or HERE)

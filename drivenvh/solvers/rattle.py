@@ -7,6 +7,7 @@ current, numba's on-disk cache otherwise); importing this module loads neither i
 
 from __future__ import annotations
 
+import importlib
 import math
 from collections.abc import Callable
 from functools import partial
@@ -16,6 +17,8 @@ import numpy as np
 from drivenvh.solvers.system import (
     KernelResult,
     TorsionalSystem,
+    n_outputs,
+    segment_bounds,
 )
 
 CONTACT_STEP_PER_RAD = 0.35
@@ -65,7 +68,7 @@ def _kernel_function() -> Callable[..., None]:
 
     if os.environ.get("DRIVENVH_KERNEL", "").lower() != "jit":
         try:
-            from drivenvh.solvers import _rattle_aot  # type: ignore[attr-defined]
+            _rattle_aot = importlib.import_module("drivenvh.solvers._rattle_aot")
             from drivenvh.solvers.build_aot import source_hash
 
             if int(_rattle_aot.source_hash()) == source_hash():
@@ -173,23 +176,6 @@ def _work_arrays(system: TorsionalSystem, method_code: int) -> tuple[np.ndarray,
     return wk, wi, pw_work
 
 
-def _segment_bounds(t_end: float, t_record: float, cycle_period: float | None) -> tuple[np.ndarray, int, int]:
-    if not 0.0 <= t_record < t_end:
-        raise ValueError(f"need 0 <= t_record < t_end, got t_record={t_record}, t_end={t_end}")
-    if cycle_period is not None and cycle_period > 0.0:
-        n_cycles = int(math.floor((t_end - t_record) / cycle_period + 1e-9))
-        cyc = [t_record + j * cycle_period for j in range(n_cycles + 1)]
-    else:
-        n_cycles = 0
-        cyc = [t_record]
-    if t_end - cyc[-1] > 1e-12 * max(1.0, t_end):
-        cyc.append(t_end)
-    else:
-        cyc[-1] = t_end
-    bounds = ([0.0] + cyc) if t_record > 0.0 else cyc
-    return np.asarray(bounds, dtype=np.float64), (1 if t_record > 0.0 else 0), n_cycles
-
-
 def _mesh_params(system: TorsionalSystem) -> np.ndarray:
     mp = np.zeros((system.n_meshes, 8))
     mp[:, 0:2] = system.mesh_radii
@@ -199,12 +185,6 @@ def _mesh_params(system: TorsionalSystem) -> np.ndarray:
     mp[:, 5] = system.mesh_equivalent_mass if system.n_meshes else 0.0
     mp[:, 6] = system.mesh_law
     return mp
-
-
-def _n_out(t_end: float, t_record: float, output_step: float | None) -> int:
-    if output_step is None or output_step <= 0.0:
-        return 0
-    return int(math.floor((t_end - t_record) / output_step + 1e-9)) + 1
 
 
 def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record: float, dt: float,
@@ -269,8 +249,8 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
         dt_free = free_flight_step(system, dt)
     if not dt_free > 0.0:
         raise ValueError(f"`dt_free` must be > 0, got {dt_free}")
-    bounds, rec_idx, n_cycles = _segment_bounds(float(t_end), float(t_record), cycle_period)
-    n_out = _n_out(t_end, t_record, output_step)
+    bounds, rec_idx, n_cycles = segment_bounds(float(t_end), float(t_record), cycle_period)
+    n_out = n_outputs(t_end, t_record, output_step)
     if max_steps is None:
         max_steps = int(20.0 * t_end / dt + 1e5)
     nm, n = system.n_meshes, system.n_state

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from drivenvh.solvers.system import LAW_NON_PULLING, KernelResult, TorsionalSystem
+from drivenvh.solvers.system import LAW_NON_PULLING, KernelResult, TorsionalSystem, n_outputs, segment_bounds
 
 
 def _rhs_factory(system: TorsionalSystem):
@@ -154,8 +154,6 @@ def simulate_reference(system: TorsionalSystem, y0: np.ndarray, *, t_end: float,
     from scipy.integrate import simpson, solve_ivp
     from scipy.optimize import minimize_scalar
 
-    from drivenvh.solvers.rattle import _n_out, _segment_bounds
-
     y = np.array(y0, dtype=np.float64)
     nb, nm, n = system.n_bodies, system.n_meshes, system.n_state
     off = system.mesh_offset
@@ -169,7 +167,7 @@ def simulate_reference(system: TorsionalSystem, y0: np.ndarray, *, t_end: float,
     x0 = y[off:off + nm]
     regime = np.where(x0 > hb, 1, np.where(x0 < -hb, -1, 0)).astype(np.int64)
     regime[(hb == 0.0) & (regime == 0)] = 1
-    bounds, rec_idx, n_cycles = _segment_bounds(float(t_end), float(t_record), cycle_period)
+    bounds, rec_idx, n_cycles = segment_bounds(float(t_end), float(t_record), cycle_period)
     cyc_edges = bounds[rec_idx:]
     window = t_end - t_record
     peak = np.zeros((nm, 2))
@@ -179,7 +177,7 @@ def simulate_reference(system: TorsionalSystem, y0: np.ndarray, *, t_end: float,
     energy = np.zeros(nm)
     cycle_peak = np.zeros((n_cycles, nm))
     poincare = np.full((n_cycles + 1, n), np.nan)
-    n_out = _n_out(t_end, t_record, output_step)
+    n_out = n_outputs(t_end, t_record, output_step)
     t_out = np.minimum(t_record + np.arange(n_out) * (output_step or 0.0), t_end)
     y_out = np.zeros((n_out, n))
     f_out = np.zeros((n_out, nm))

@@ -13,6 +13,7 @@ turned ~300 rad, so a tolerance relative to the angle swamps the ~1 um contact d
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -460,3 +461,29 @@ def static_state(system: TorsionalSystem, speed_body0: float) -> np.ndarray:
         torque = sub[b] if parent[b] == a else -sub[a]
         y[off_f + f] = float(np.clip(torque, -system.friction_torque[f], system.friction_torque[f]))
     return y
+
+
+def segment_bounds(t_end: float, t_record: float, cycle_period: float | None) -> tuple[np.ndarray, int, int]:
+    """Segment boundaries [s] of a run: [0, t_record] then one segment per excitation cycle; the index of
+    the first recorded segment and the number of whole cycles."""
+    if not 0.0 <= t_record < t_end:
+        raise ValueError(f"need 0 <= t_record < t_end, got t_record={t_record}, t_end={t_end}")
+    if cycle_period is not None and cycle_period > 0.0:
+        n_cycles = int(math.floor((t_end - t_record) / cycle_period + 1e-9))
+        cyc = [t_record + j * cycle_period for j in range(n_cycles + 1)]
+    else:
+        n_cycles = 0
+        cyc = [t_record]
+    if t_end - cyc[-1] > 1e-12 * max(1.0, t_end):
+        cyc.append(t_end)
+    else:
+        cyc[-1] = t_end
+    bounds = ([0.0] + cyc) if t_record > 0.0 else cyc
+    return np.asarray(bounds, dtype=np.float64), (1 if t_record > 0.0 else 0), n_cycles
+
+
+def n_outputs(t_end: float, t_record: float, output_step: float | None) -> int:
+    """Number of output samples over [t_record, t_end] at ``output_step`` (0: no series)."""
+    if output_step is None or output_step <= 0.0:
+        return 0
+    return int(math.floor((t_end - t_record) / output_step + 1e-9)) + 1

@@ -95,7 +95,7 @@ def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, schedul
     Parameters
     ----------
     plan : SweepPlan
-        From :func:`drivenvh.scenario.sweep.load_sweep` or ``sweep_from_scenario``.
+        From :func:`drivenvh.sweep.plan.load_sweep` or ``sweep_from_scenario``.
     output : Path
         Result file (.h5); the journal lives next to it while the sweep runs.
     jobs : int, optional

@@ -1,0 +1,1 @@
+"""Linear analyses of an assembled model: modes, transmissibility, Campbell table, rattle on-set threshold."""

@@ -1,0 +1,1 @@
+"""Model assembly: a validated scenario -> the plain arrays and records a kernel runs on (one module per model)."""

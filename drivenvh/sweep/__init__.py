@@ -1,0 +1,1 @@
+"""Parameter sweeps: plan (the sweep file), cases, journal, executors (local processes, Dask), run."""
