@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from drivenvh.physics import driveline as dl
 from drivenvh.physics import input_shapers as ish
 from drivenvh.physics import shaping as sh
+from drivenvh.solvers import lti, signals
 
 W_MODEL = 2 * np.pi * 4.5   # design frequency [rad/s]
 ERRORS = np.linspace(-0.3, 0.3, 25)   # model error e: model = true (1 + e), r = 1 / (1 + e)
@@ -128,11 +128,11 @@ def test_lti_with_the_precompensator_coefficients_reproduces_precomp():
     # the same demand through both, stepped exactly: identical requests
     dt = 1e-4
     t = np.arange(20001) * dt
-    d = sh.pwl_evaluate(np.array([0, 0.1, 0.1, 0.4, 0.6, 2.0]), np.array([0, 0, 80, 80, 20, 20.0]), t, "right")
+    d = signals.pwl_evaluate(np.array([0, 0.1, 0.1, 0.4, 0.6, 2.0]), np.array([0, 0, 80, 80, 20, 20.0]), t, "right")
     out = []
     for A, B, C, D in ((A1, B1, C1, D1), (A2, B2, C2, D2)):
-        phi, g0, g1 = dl.discretise_foh(A, B, dt)
-        out.append(dl.lti_response(phi, g0, g1, np.asarray(C, float), float(D), np.zeros(2), d[:-1], d[1:], dt)[1])
+        phi, g0, g1 = lti.discretise_foh(A, B, dt)
+        out.append(lti.lti_response(phi, g0, g1, np.asarray(C, float), float(D), np.zeros(2), d[:-1], d[1:], dt)[1])
     assert np.max(np.abs(out[1] - out[0])) < 1e-9 * 80
 
 
