@@ -357,9 +357,9 @@ def sweep(source: str | os.PathLike[str] | None = None, params: Mapping[str, Any
     """
     import tempfile
 
-    from drivenvh.sweep.cases import validate_cases
-    from drivenvh.sweep.plan import is_sweep_data, load_sweep, read_sweep_file, sweep_from_scenario
-    from drivenvh.sweep.run import check_runner, run_sweep
+    from drivenvh.sweeps.cases import validate_cases
+    from drivenvh.sweeps.plan import is_sweep_data, load_sweep, read_sweep_file, sweep_from_scenario
+    from drivenvh.sweeps.run import check_runner, run_sweep
 
     texts = [_param_text(p, v) for p, v in (params or {}).items()]
     sets = _set_texts(set)

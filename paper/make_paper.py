@@ -115,9 +115,9 @@ def run_sweep_file(ctx: Context, name: str, out_name: str, sets: list[str], para
                    ) -> tuple[Any, dict[str, Any]]:
     """Run ``scenarios/paper/sweeps/<name>`` (``params`` replace the file's parameters), read it back."""
     from drivenvh.io.hdf5 import read_result
-    from drivenvh.sweep.journal import journal_paths
-    from drivenvh.sweep.plan import load_sweep
-    from drivenvh.sweep.run import run_sweep
+    from drivenvh.sweeps.journal import journal_paths
+    from drivenvh.sweeps.plan import load_sweep
+    from drivenvh.sweeps.run import run_sweep
 
     plan = load_sweep(SCENARIOS / "sweeps" / name, sets=sets, extra_params=params)
     path = ctx.results / f"{out_name}.h5"
@@ -752,7 +752,7 @@ def _available(commands: tuple[str, ...]) -> str:
     for command in commands:
         try:
             if command == "sweep":
-                from drivenvh.sweep import run  # noqa: F401
+                from drivenvh.sweeps import run  # noqa: F401
             else:
                 from drivenvh.runners import COMMANDS, load_runner
 
@@ -823,7 +823,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", nargs="*", default=None, help="run only these studies: "
                         + ", ".join(k for k, _, _ in STUDIES))
     args = parser.parse_args(argv)
-    from drivenvh.sweep.executors import default_jobs
+    from drivenvh.sweeps.executors import default_jobs
 
     ctx = Context(quick=args.quick, out=args.out.resolve(), figures=args.out.resolve() / "figures",
                   results=args.results.resolve(), jobs=args.jobs or (1 if args.quick else default_jobs()))

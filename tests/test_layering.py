@@ -14,24 +14,24 @@ MODULES = sorted(PACKAGE.rglob("*.py"))
 # room -> imports it must not make (a prefix matches the module and its submodules)
 FORBIDDEN = {
     "physics": ("numba", "pydantic", "yaml", "h5py", "typer", "rich", "pint", "drivenvh.scenario", "drivenvh.assembly",
-                "drivenvh.solvers", "drivenvh.metrics", "drivenvh.analysis", "drivenvh.runners", "drivenvh.sweep",
+                "drivenvh.solvers", "drivenvh.metrics", "drivenvh.analysis", "drivenvh.runners", "drivenvh.sweeps",
                 "drivenvh.io", "drivenvh.plots", "drivenvh.cli", "drivenvh.results"),
     "scenario": ("numba", "h5py", "typer", "drivenvh.assembly", "drivenvh.solvers", "drivenvh.metrics",
-                 "drivenvh.analysis", "drivenvh.runners.", "drivenvh.sweep", "drivenvh.io", "drivenvh.plots",
+                 "drivenvh.analysis", "drivenvh.runners.", "drivenvh.sweeps", "drivenvh.io", "drivenvh.plots",
                  "drivenvh.cli"),
     "solvers": ("pydantic", "yaml", "h5py", "typer", "drivenvh.scenario", "drivenvh.assembly", "drivenvh.metrics",
-                "drivenvh.analysis", "drivenvh.runners", "drivenvh.sweep", "drivenvh.io", "drivenvh.plots",
+                "drivenvh.analysis", "drivenvh.runners", "drivenvh.sweeps", "drivenvh.io", "drivenvh.plots",
                 "drivenvh.cli"),
-    "assembly": ("typer", "h5py", "drivenvh.metrics", "drivenvh.analysis", "drivenvh.runners", "drivenvh.sweep",
+    "assembly": ("typer", "h5py", "drivenvh.metrics", "drivenvh.analysis", "drivenvh.runners", "drivenvh.sweeps",
                  "drivenvh.plots", "drivenvh.cli"),
-    "metrics": ("typer", "h5py", "drivenvh.analysis", "drivenvh.runners", "drivenvh.sweep", "drivenvh.io",
+    "metrics": ("typer", "h5py", "drivenvh.analysis", "drivenvh.runners", "drivenvh.sweeps", "drivenvh.io",
                 "drivenvh.plots", "drivenvh.cli"),
-    "analysis": ("typer", "h5py", "drivenvh.metrics", "drivenvh.runners", "drivenvh.sweep", "drivenvh.io",
+    "analysis": ("typer", "h5py", "drivenvh.metrics", "drivenvh.runners", "drivenvh.sweeps", "drivenvh.io",
                  "drivenvh.plots", "drivenvh.cli"),
-    "runners": ("typer", "rich", "drivenvh.sweep", "drivenvh.plots", "drivenvh.cli"),
-    "sweep": ("typer", "rich", "drivenvh.plots", "drivenvh.cli"),
+    "runners": ("typer", "rich", "drivenvh.sweeps", "drivenvh.plots", "drivenvh.cli"),
+    "sweeps": ("typer", "rich", "drivenvh.plots", "drivenvh.cli"),
     "io": ("typer", "rich", "drivenvh.runners", "drivenvh.plots", "drivenvh.cli"),
-    "plots": ("typer", "rich", "drivenvh.runners", "drivenvh.sweep", "drivenvh.cli"),
+    "plots": ("typer", "rich", "drivenvh.runners", "drivenvh.sweeps", "drivenvh.cli"),
 }
 ALLOWED_IN_PHYSICS = ("drivenvh.physics", "drivenvh.units", "drivenvh.errors")
 

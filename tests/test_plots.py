@@ -38,8 +38,8 @@ def files(tmp_path_factory):
     from drivenvh.runners.rattle import run_rattle
     from drivenvh.runners.threshold import run_threshold
     from drivenvh.runners.tipin import run_tipin
-    from drivenvh.sweep.plan import load_sweep
-    from drivenvh.sweep.run import run_sweep
+    from drivenvh.sweeps.plan import load_sweep
+    from drivenvh.sweeps.run import run_sweep
 
     tmp = tmp_path_factory.mktemp("results")
     out = {}
@@ -229,8 +229,8 @@ def test_make_paper_quick(tmp_path, monkeypatch):
 @pytest.mark.parametrize("path", sorted((PAPER / "sweeps").glob("*.yaml")), ids=lambda p: p.name)
 def test_paper_sweeps_validate(path):
     """The sweep files of scenarios/paper/sweeps/ (test_scenarios.py validates the scenarios)."""
-    from drivenvh.sweep.cases import validate_cases
-    from drivenvh.sweep.plan import load_sweep
+    from drivenvh.sweeps.cases import validate_cases
+    from drivenvh.sweeps.plan import load_sweep
 
     plan = load_sweep(path)
     validate_cases(plan)                  # every case, as `drivenvh sweep` does before running

@@ -24,11 +24,11 @@ from typer.testing import CliRunner
 
 from drivenvh.cli.sweeps import sweep
 from drivenvh.errors import ScenarioError, SolverError
-from drivenvh.sweep.cases import validate_cases
-from drivenvh.sweep.executors import plan_batches
-from drivenvh.sweep.journal import journal_paths
-from drivenvh.sweep.plan import load_sweep, parse_param_option, sweep_from_scenario
-from drivenvh.sweep.run import check_runner, run_sweep
+from drivenvh.sweeps.cases import validate_cases
+from drivenvh.sweeps.executors import plan_batches
+from drivenvh.sweeps.journal import journal_paths
+from drivenvh.sweeps.plan import load_sweep, parse_param_option, sweep_from_scenario
+from drivenvh.sweeps.run import check_runner, run_sweep
 
 RPM = 2 * math.pi / 60          # rad/s per rpm, by definition
 STROKE = 0.086                  # m, the base engine's stroke

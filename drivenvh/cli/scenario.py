@@ -48,11 +48,11 @@ def _validate_one(path: Path) -> str:
             data, _ = parse_yaml_text(path.read_text(encoding="utf-8"), str(path))
         except (ScenarioError, OSError, UnicodeDecodeError):
             data = None                      # load_scenario reports it properly
-        from drivenvh.sweep.plan import is_sweep_data
+        from drivenvh.sweeps.plan import is_sweep_data
 
         if is_sweep_data(data):
-            from drivenvh.sweep.cases import validate_cases
-            from drivenvh.sweep.plan import load_sweep
+            from drivenvh.sweeps.cases import validate_cases
+            from drivenvh.sweeps.plan import load_sweep
 
             plan = load_sweep(path)
             validate_cases(plan)

@@ -1,6 +1,6 @@
 """``drivenvh sweep``: parameter sweeps from the shell (registered in :mod:`drivenvh.cli`).
 
-Thin: build the plan (:mod:`drivenvh.sweep.plan`), run it (:mod:`drivenvh.sweep.run`),
+Thin: build the plan (:mod:`drivenvh.sweeps.plan`), run it (:mod:`drivenvh.sweeps.run`),
 show progress, print, exit. Exit codes: 0 every case passed, 1 some cases failed (the files are
 written, failed rows carry their error) or a worker died (the journal is kept for ``--resume``),
 2 bad input (nothing run, no output file), 130 interrupted (finished cases kept for ``--resume``).
@@ -24,8 +24,8 @@ from drivenvh.cli._common import echo_err as _err
 from drivenvh.errors import ScenarioError, SolverError
 
 if TYPE_CHECKING:
-    from drivenvh.sweep.plan import SweepPlan
-    from drivenvh.sweep.run import SweepOutcome
+    from drivenvh.sweeps.plan import SweepPlan
+    from drivenvh.sweeps.run import SweepOutcome
 
 MAX_PRINTED_ROWS = 60       # larger tables go to the CSV only
 MAX_PRINTED_METRICS = 4     # metric columns printed on the terminal (all are in the CSV)
@@ -36,7 +36,7 @@ MAX_JSON_ERRORS = 20
 def build_plan(path: Path | None, command: str | None, params: list[str], combine: str | None,
                sets: list[str], store: str | None, metrics: list[str] | None) -> SweepPlan:
     """A sweep file (``--param`` adds parameters), or a scenario file with ``--param``."""
-    from drivenvh.sweep.plan import SWEEP_COMMANDS, is_sweep_data, load_sweep, read_sweep_file, sweep_from_scenario
+    from drivenvh.sweeps.plan import SWEEP_COMMANDS, is_sweep_data, load_sweep, read_sweep_file, sweep_from_scenario
 
     if path is not None and (not params or is_sweep_data(read_sweep_file(path)[0])):
         plan = load_sweep(path, sets=sets, command=command, combine=combine, store=store, extra_params=params)
@@ -179,9 +179,9 @@ def sweep(
     quiet: Annotated[bool, typer.Option("-q", "--quiet", help="Print nothing but errors.")] = False,
 ) -> None:
     """Run a parameter sweep: every case validated first, run in parallel, one HDF5 file and a CSV."""
-    from drivenvh.sweep.cases import validate_cases
-    from drivenvh.sweep.executors import default_jobs
-    from drivenvh.sweep.run import check_runner, run_sweep
+    from drivenvh.sweeps.cases import validate_cases
+    from drivenvh.sweeps.executors import default_jobs
+    from drivenvh.sweeps.run import check_runner, run_sweep
 
     quiet = quiet or as_json
     try:
@@ -227,7 +227,7 @@ def sweep(
         _report(plan, outcome)
     if outcome.n_failed:
         _err(f"error: {outcome.n_failed} of {outcome.n_cases} cases failed; first errors:")
-        from drivenvh.sweep.cases import describe_case
+        from drivenvh.sweeps.cases import describe_case
 
         for case, message in outcome.failures[:MAX_LISTED_FAILURES]:
             _err(f"  case {case} ({describe_case(plan, case)}): {message}")

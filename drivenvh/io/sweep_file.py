@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from drivenvh.sweep.plan import SweepPlan, canonical_json
+from drivenvh.sweeps.plan import SweepPlan, canonical_json
 
 
 # --------------------------------------------------------------------------------------------

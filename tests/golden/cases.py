@@ -76,9 +76,9 @@ def run(name: str) -> dict[str, list[Any]]:
 
 def _run_sweep(path: Path) -> dict[str, list[Any]]:
     """Every case of a sweep file, in-process and in order (short settings on rattle)."""
-    from drivenvh.sweep.cases import resolve_runner, run_case
-    from drivenvh.sweep.plan import load_sweep
-    from drivenvh.sweep.run import check_runner, runner_options
+    from drivenvh.sweeps.cases import resolve_runner, run_case
+    from drivenvh.sweeps.plan import load_sweep
+    from drivenvh.sweeps.run import check_runner, runner_options
 
     probe = load_sweep(path)
     plan = load_sweep(path, sets=SHORT[probe.command])

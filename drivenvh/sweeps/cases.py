@@ -15,7 +15,7 @@ from drivenvh.errors import ScenarioError, SolverError
 from drivenvh.runners import load_runner
 from drivenvh.scenario.loader import ScenarioSource, _message
 from drivenvh.scenario.paths import Loc, format_loc
-from drivenvh.sweep.plan import SweepPlan
+from drivenvh.sweeps.plan import SweepPlan
 
 MAX_ERROR_LINES = 20        # distinct validation errors listed before "... and N more"
 

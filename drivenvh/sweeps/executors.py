@@ -9,7 +9,7 @@ from collections.abc import Iterator
 from typing import Any
 
 from drivenvh.errors import ScenarioError, SolverError
-from drivenvh.sweep.cases import Runner, resolve_runner, run_batch
+from drivenvh.sweeps.cases import Runner, resolve_runner, run_batch
 
 MAX_BATCH = 16              # cases per task at most: bounds the cases lost in flight on a crash
 BATCHES_PER_WORKER = 4      # guided scheduling: a batch is at most remaining/(4*workers) cases

@@ -13,10 +13,10 @@ from typing import Any
 from drivenvh.errors import ScenarioError, SolverError
 from drivenvh.io.sweep_file import summary_table, write_csv, write_sweep_file
 from drivenvh.runners import COMMANDS
-from drivenvh.sweep.cases import Runner, resolve_runner, validate_cases
-from drivenvh.sweep.executors import MAX_BATCH, _run_dask, _run_local, default_jobs, plan_batches
-from drivenvh.sweep.journal import Journal, journal_paths
-from drivenvh.sweep.plan import SweepPlan
+from drivenvh.sweeps.cases import Runner, resolve_runner, validate_cases
+from drivenvh.sweeps.executors import MAX_BATCH, _run_dask, _run_local, default_jobs, plan_batches
+from drivenvh.sweeps.journal import Journal, journal_paths
+from drivenvh.sweeps.plan import SweepPlan
 
 SERIES_OPTION = "series"    # runner keyword: build time series (True) or metrics only (False)
 ProgressCallback = Callable[[int, int, int], None]
@@ -95,7 +95,7 @@ def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, schedul
     Parameters
     ----------
     plan : SweepPlan
-        From :func:`drivenvh.sweep.plan.load_sweep` or ``sweep_from_scenario``.
+        From :func:`drivenvh.sweeps.plan.load_sweep` or ``sweep_from_scenario``.
     output : Path
         Result file (.h5); the journal lives next to it while the sweep runs.
     jobs : int, optional
