@@ -1,0 +1,47 @@
+"""The Typer application every command module registers on, and its top-level ``--version`` callback."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated
+
+import typer
+
+from drivenvh import __version__
+
+if TYPE_CHECKING:
+    pass
+
+app = typer.Typer(
+    name="drivenvh",
+    help="Driveline NVH simulator: engine excitation, gear rattle, tip-in shuffle, parameter sweeps.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help texts hold literal [units] and [extras]: no markup parsing
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+# ------------------------------------------------------------------------------------------------
+# Scenario commands
+# ------------------------------------------------------------------------------------------------
+def _version_callback(value: bool) -> None:
+    if value:
+        typer.echo(f"drivenvh {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main_callback(
+    version: Annotated[bool, typer.Option("--version", help="Print the version and exit.",
+                                          callback=_version_callback, is_eager=True)] = False,
+    allow_path: Annotated[list[Path] | None, typer.Option(
+        "--allow-path", help="Also read extends: and data files below DIR (by default only the folder "
+        "of the given file and its project root). Repeatable.", metavar="DIR", show_default=False)] = None,
+) -> None:
+    """Driveline NVH simulator. Run `drivenvh COMMAND --help` for a command's options."""
+    if allow_path:
+        from drivenvh.safety import allow_paths
+
+        allow_paths(allow_path)
