@@ -27,11 +27,43 @@ def plan_batches(cases: list[int], workers: int, max_batch: int = MAX_BATCH) -> 
     return batches
 
 
+PR_SET_PDEATHSIG = 1        # linux/prctl.h
+
+
+def die_with_parent() -> bool:
+    """Ask Linux to SIGKILL this process when its parent dies (``prctl(PR_SET_PDEATHSIG)``).
+
+    A sweep parent killed by SIGKILL (an out-of-memory killer, ``timeout -s KILL``, a scheduler's
+    hard limit) then leaves no orphaned workers computing on. Returns False where unsupported
+    (not Linux): there the workers notice the broken pipe when they report their next batch.
+    """
+    import signal
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    parent = os.getppid()            # the pool's parent (or the forkserver, which dies with it)
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
+            return False
+    except (OSError, AttributeError):
+        return False
+    if os.getppid() != parent:           # the parent died before the prctl: nobody to report to
+        os._exit(1)
+    return True
+
+
 def _worker_init(runner_ref: str | Runner) -> None:
-    """Pool initializer: ignore Ctrl-C (the parent handles it) and import the runner once."""
+    """Pool initializer: die with the parent, ignore Ctrl-C (the parent handles it and stops the
+    workers), the default SIGTERM (inherited Python handlers dropped), import the runner once."""
     import signal
 
+    die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     with contextlib.suppress(Exception):
         resolve_runner(runner_ref)
 

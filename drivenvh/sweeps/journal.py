@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
+import socket
 from pathlib import Path
 from typing import Any
 
@@ -21,65 +23,179 @@ def journal_paths(output: Path) -> tuple[Path, Path]:
     return output.with_name(output.name + ".journal"), output.with_name(output.name + ".journal.d")
 
 
-def read_journal(path: Path, sha256: str) -> tuple[dict[int, dict[str, Any]], int]:
-    """Finished cases of a journal and the byte length of its valid part (a torn last line is dropped)."""
+def record_checksum(record: dict[str, Any]) -> str:
+    """First 16 hex digits of the SHA-256 of a record's JSON without its ``crc`` field."""
+    body = {k: v for k, v in record.items() if k != "crc"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True, allow_nan=True).encode()).hexdigest()[:16]
+
+
+def _record_problem(record: Any, n_cases: int | None) -> str | None:
+    """Why a parsed journal line is not a usable record (None if it is)."""
+    if not isinstance(record, dict):
+        return f"not a record ({type(record).__name__})"
+    if record.get("crc") != record_checksum(record):
+        return "checksum mismatch (edited or corrupted)"
+    case = record.get("case")
+    if not isinstance(case, int) or isinstance(case, bool):
+        return "no integer case index"
+    if n_cases is not None and not 0 <= case < n_cases:
+        return f"case index {case} out of range 0..{n_cases - 1}"
+    if not isinstance(record.get("success"), bool) or not isinstance(record.get("metrics"), dict) \
+            or not isinstance(record.get("message", ""), str):
+        return "missing success/metrics/message"
+    return None
+
+
+def read_journal(path: Path, sha256: str, n_cases: int | None = None,
+                 problems: list[str] | None = None) -> tuple[dict[int, dict[str, Any]], int]:
+    """Finished cases of a journal and the byte length of its valid part (a torn last line is dropped).
+
+    A complete line that is not a valid record (malformed JSON, wrong shape, checksum mismatch,
+    case index out of range, a duplicate) is skipped and described in ``problems``: its case reruns.
+    """
     records: dict[int, dict[str, Any]] = {}
+    problems = problems if problems is not None else []
     valid = 0
-    with path.open("rb") as handle:
-        header_line = handle.readline()
+    try:
+        handle = path.open("rb")
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the journal ({exc.strerror or exc})") from None
+    with handle:
+        header_line = handle.readline(MAX_LINE_BYTES)
         try:
             header = json.loads(header_line)
         except ValueError:
             header = {}
-        if header.get("drivenvh_sweep_journal") != JOURNAL_FORMAT:
+        if not isinstance(header, dict) or header.get("drivenvh_sweep_journal") != JOURNAL_FORMAT:
             raise ScenarioError(f"{path}: not a drivenvh sweep journal; remove it or choose another --output")
         if header.get("sha256") != sha256:
             raise ScenarioError(f"{path}: was written by a different sweep definition (sha256 "
                                 f"{str(header.get('sha256'))[:12]}..., this sweep {sha256[:12]}...); remove it "
                                 "to start over, or run the sweep it belongs to")
         valid = len(header_line)
-        for line in handle:
+        for number, line in enumerate(iter(lambda: handle.readline(MAX_LINE_BYTES), b""), start=2):
             if not line.endswith(b"\n"):
                 break                      # torn write of a crash: the case reruns
+            valid += len(line)
             try:
                 record = json.loads(line)
             except ValueError:
-                break
-            records[int(record["case"])] = record
-            valid += len(line)
+                record = None
+                problem: str | None = "not valid JSON"
+            else:
+                problem = _record_problem(record, n_cases)
+            if problem is None and record["case"] in records:
+                problem = f"duplicate record of case {record['case']}"
+            if problem is not None:
+                problems.append(f"{path.name} line {number}: {problem}; the case reruns")
+                continue
+            records[record["case"]] = record
     return records, valid
 
 
+MAX_LINE_BYTES = 16 * 1024 * 1024
+"""Longest journal line read; a longer one is treated as corrupt. [byte]"""
+
+
+class JournalLock:
+    """``<journal>.lock``: a POSIX record lock held by the sweep's parent process only.
+
+    ``fcntl.lockf`` locks belong to the process, so forked pool workers never hold them (an
+    orphaned worker cannot block ``--resume``) and the kernel drops the lock when the parent
+    dies, even by SIGKILL. The file records the owner's pid; a lock file left by a dead process
+    is taken over with a message (``previous``).
+    """
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.previous: str | None = None
+        self.handle = path.open("a+b")
+        try:
+            import fcntl
+        except ImportError:                       # not POSIX: the pid file alone
+            fcntl = None
+        if fcntl is not None:
+            try:
+                fcntl.lockf(self.handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                owner = self._owner()
+                self.handle.close()
+                raise ScenarioError(f"{path.with_suffix('')}: another drivenvh sweep{owner} is writing this "
+                                    "journal") from None
+        owner = self._read()
+        if owner.get("pid") not in (None, os.getpid()):
+            self.previous = (f"took over the journal lock of process {owner.get('pid')} on {owner.get('host')}, "
+                             "which is no longer running")
+        self.handle.seek(0)
+        self.handle.truncate()
+        self.handle.write(json.dumps({"pid": os.getpid(), "host": socket.gethostname()}).encode())
+        self.handle.flush()
+
+    def _read(self) -> dict[str, Any]:
+        try:
+            self.handle.seek(0)
+            data = json.loads(self.handle.read(4096) or b"{}")
+        except (OSError, ValueError):
+            return {}
+        return data if isinstance(data, dict) else {}
+
+    def _owner(self) -> str:
+        pid = self._read().get("pid")
+        return f" (process {pid})" if pid is not None else ""
+
+    def release(self) -> None:
+        with contextlib.suppress(OSError, ValueError):
+            self.handle.close()
+
+    def remove(self) -> None:
+        self.release()
+        self.path.unlink(missing_ok=True)
+
+
 class Journal:
-    """Append-only record of finished cases; one writer at a time (flock)."""
+    """Append-only record of finished cases; one writer at a time (:class:`JournalLock`)."""
 
     def __init__(self, path: Path, series_dir: Path, sha256: str, n_cases: int, resume: bool):
         self.path = path
         self.series_dir = series_dir
         self.records: dict[int, dict[str, Any]] = {}
+        self.problems: list[str] = []
         path.parent.mkdir(parents=True, exist_ok=True)
         if path.exists() and not resume:
             raise ScenarioError(f"{path}: a journal of an unfinished sweep exists; add --resume to continue it, "
                                 "or remove it to start over")
-        if path.exists():
-            self.records, valid = read_journal(path, sha256)
-            self.handle = path.open("r+b")
-            self.handle.truncate(valid)
-            self.handle.seek(valid)
-        else:
-            self.handle = path.open("wb")
-            header = {"drivenvh_sweep_journal": JOURNAL_FORMAT, "sha256": sha256, "n_cases": n_cases}
-            self.handle.write((json.dumps(header) + "\n").encode())
-            self._sync()
+        self.lock = JournalLock(path.with_name(path.name + ".lock"))
+        if self.lock.previous:
+            self.problems.append(self.lock.previous)
         try:
-            import fcntl
+            if path.exists():
+                self.records, valid = read_journal(path, sha256, n_cases, self.problems)
+                if self.problems[1 if self.lock.previous else 0:]:
+                    valid = self._compact(sha256, n_cases)      # drop the bad lines for good
+                self.handle = path.open("r+b")
+                self.handle.truncate(valid)
+                self.handle.seek(valid)
+            else:
+                self.handle = path.open("wb")
+                header = {"drivenvh_sweep_journal": JOURNAL_FORMAT, "sha256": sha256, "n_cases": n_cases}
+                self.handle.write((json.dumps(header) + "\n").encode())
+                self._sync()
+        except BaseException:
+            self.lock.release()
+            raise
 
-            fcntl.flock(self.handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except ImportError:   # not POSIX: no lock
-            pass
-        except OSError:
-            self.handle.close()
-            raise ScenarioError(f"{path}: another drivenvh sweep is writing this journal") from None
+    def _compact(self, sha256: str, n_cases: int) -> int:
+        """Rewrite the journal with only its valid records (atomically); return its length."""
+        header = {"drivenvh_sweep_journal": JOURNAL_FORMAT, "sha256": sha256, "n_cases": n_cases}
+        data = (json.dumps(header) + "\n").encode()
+        data += b"".join((json.dumps(self.records[i], allow_nan=True) + "\n").encode() for i in sorted(self.records))
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        with tmp.open("wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, self.path)
+        return len(data)
 
     def _sync(self) -> None:
         self.handle.flush()
@@ -92,6 +208,7 @@ class Journal:
             if datasets:
                 self._write_series(record["case"], datasets)
                 record["series"] = True
+            record["crc"] = record_checksum(record)
             self.handle.write((json.dumps(record, allow_nan=True) + "\n").encode())
             self.records[record["case"]] = record
         self._sync()
@@ -107,10 +224,12 @@ class Journal:
     def close(self) -> None:
         with contextlib.suppress(OSError, ValueError):
             self.handle.close()
+        self.lock.release()
 
     def remove(self) -> None:
         self.close()
         self.path.unlink(missing_ok=True)
+        self.lock.path.unlink(missing_ok=True)
         if self.series_dir.exists():
             for item in self.series_dir.iterdir():
                 item.unlink()

@@ -163,6 +163,7 @@ def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, schedul
             if close is not None:
                 close()
         outcome = _finish(plan, output, csv, journal, set(todo), workers, start)
+        outcome.warnings[:0] = journal.problems
     except ScenarioError:
         if not resume:
             journal.remove()      # a definition problem found while running: nothing worth resuming

@@ -1,0 +1,157 @@
+"""Crash-safe sweeps: SIGKILL of the parent, stale locks, damaged journals (real subprocesses).
+
+The reference is the same sweep run without interruption; the resumed CSV must equal it byte
+for byte. Expected messages are written out here.
+"""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from drivenvh.sweeps.journal import journal_paths, record_checksum
+from drivenvh.sweeps.plan import load_sweep
+from drivenvh.sweeps.run import run_sweep
+
+BASE = """\
+schema_version: 1
+name: crash-test-engine
+engine: {cylinders: 4, bore: "86 mm", stroke: "86 mm", conrod: "143 mm"}
+operating_point: {speed: "2000 rpm", imep: "8 bar"}
+simulation: {crank_resolution: "3 deg"}
+"""
+
+SWEEP = """\
+schema_version: 1
+name: crash
+command: engine
+base: base.yaml
+parameters:
+  engine.bore: {linspace: ["80 mm", "90 mm", 6]}
+  operating_point.speed: {linspace: ["1000 rpm", "4000 rpm", 7]}
+"""
+
+
+@pytest.fixture
+def sweep_file(tmp_path):
+    (tmp_path / "base.yaml").write_text(BASE)
+    path = tmp_path / "crash.yaml"
+    path.write_text(SWEEP)
+    return path
+
+
+def _children(pid):
+    try:
+        text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
+    except OSError:
+        return []
+    return [int(c) for c in text.split()]
+
+
+def _alive(pid):
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def _wait_for(condition, limit=120.0):
+    """Poll until ``condition()`` (a cap against a stuck test, not a timing assertion)."""
+    end = time.monotonic() + limit
+    while not condition():
+        if time.monotonic() > end:
+            pytest.fail("condition not reached")
+        time.sleep(0.05)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="parent-death signal and /proc are Linux")
+def test_sigkill_of_the_sweep_parent_then_resume_gives_the_uninterrupted_csv(sweep_file, tmp_path):
+    reference = tmp_path / "ref.csv"
+    run_sweep(load_sweep(sweep_file), tmp_path / "ref.h5", jobs=1, csv=reference)
+    out, csv = tmp_path / "out.h5", tmp_path / "out.csv"
+    journal, _ = journal_paths(out)
+    command = [sys.executable, "-m", "drivenvh", "sweep", str(sweep_file), "-j", "2", "-o", str(out), "--csv", str(csv)]
+    parent = subprocess.Popen([*command, "-q"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _wait_for(lambda: journal.exists() and len(journal.read_bytes().splitlines()) > 6 or parent.poll() is not None)
+    workers = _children(parent.pid)
+    os.kill(parent.pid, signal.SIGKILL)
+    parent.wait()
+    assert parent.returncode == -signal.SIGKILL, parent.stderr.read()
+    assert workers, "the sweep ran no worker processes"
+    _wait_for(lambda: not any(_alive(w) for w in workers), limit=10.0)    # died with their parent
+    assert not out.exists() and journal.exists()
+
+    resumed = subprocess.run([*command, "--resume"], capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    assert "Traceback" not in resumed.stderr
+    assert f"warning: took over the journal lock of process {parent.pid} on " in resumed.stderr
+    assert csv.read_bytes() == reference.read_bytes()
+    assert not journal.exists() and not journal.with_name(journal.name + ".lock").exists()
+
+
+def test_damaged_journal_records_are_reported_and_rerun(sweep_file, tmp_path):
+    plan = load_sweep(sweep_file)
+    reference = tmp_path / "ref.csv"
+    run_sweep(plan, tmp_path / "ref.h5", jobs=1, csv=reference)
+
+    class Stop(Exception):
+        pass
+
+    def stop_after_eight(done, total, failed):
+        if done >= 8:
+            raise Stop
+
+    out = tmp_path / "out.h5"
+    with pytest.raises(Stop):
+        run_sweep(plan, out, jobs=1, progress=stop_after_eight, max_batch=2)
+    journal, _ = journal_paths(out)
+    lines = journal.read_text().splitlines()
+    header, records = lines[0], [json.loads(line) for line in lines[1:]]
+    edited = dict(records[0], metrics={})                       # edited by hand: checksum no longer matches
+    foreign = dict(records[1], case=999)
+    foreign["crc"] = record_checksum(foreign)                    # well-formed, but no such case
+    duplicate = records[2]
+    text = "\n".join([header, json.dumps(edited), *map(json.dumps, records[1:]), "{not json", json.dumps(foreign),
+                      json.dumps(duplicate), '["a list"]']) + "\n"
+    journal.write_text(text)
+    problems = []
+    resumed = run_sweep(plan, out, jobs=1, csv=tmp_path / "out.csv", resume=True)
+    problems = [w for w in resumed.warnings if w.startswith("out.h5.journal line")]
+    n = len(records)
+    assert problems == [
+        "out.h5.journal line 2: checksum mismatch (edited or corrupted); the case reruns",
+        f"out.h5.journal line {n + 2}: not valid JSON; the case reruns",
+        f"out.h5.journal line {n + 3}: case index 999 out of range 0..41; the case reruns",
+        f"out.h5.journal line {n + 4}: duplicate record of case {duplicate['case']}; the case reruns",
+        f"out.h5.journal line {n + 5}: not a record (list); the case reruns",
+    ]
+    assert resumed.n_resumed == n - 1 and resumed.n_run == 42 - (n - 1)
+    assert (tmp_path / "out.csv").read_bytes() == reference.read_bytes()
+
+
+def test_a_live_lock_refuses_a_second_sweep(sweep_file, tmp_path):
+    out = tmp_path / "out.h5"
+    journal, _ = journal_paths(out)
+    journal.write_text("")
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import fcntl, sys, time, os\n"
+        f"h = open({str(journal) + '.lock'!r}, 'a+b'); fcntl.lockf(h.fileno(), fcntl.LOCK_EX)\n"
+        "h.write(('{\"pid\": %d}' % os.getpid()).encode()); h.flush(); print('locked', flush=True)\n"
+        "sys.stdin.read()\n")], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        result = subprocess.run([sys.executable, "-m", "drivenvh", "sweep", str(sweep_file), "-o", str(out),
+                                 "--resume", "-q"],
+                                capture_output=True, text=True, timeout=120)
+    finally:
+        holder.stdin.close()
+        holder.wait()
+    assert result.returncode == 2
+    assert result.stderr.strip() == (f"error: {journal}: another drivenvh sweep (process {holder.pid}) is writing "
+                                     "this journal")
