@@ -19,3 +19,17 @@ class ScenarioError(DrivenvhError, ValueError):
 
 class SolverError(DrivenvhError, RuntimeError):
     """A simulation that could not be completed (diverged, non-finite state, ...)."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``timeout``, a batch scheduler's time limit): handled like Ctrl-C, exit code 143."""
+
+
+def interrupt_exit_code(exc: BaseException) -> int:
+    """128 + the signal number: 143 for SIGTERM (:class:`Terminated`), 130 for Ctrl-C."""
+    return 143 if isinstance(exc, Terminated) else 130
+
+
+def raise_terminated(signum: int, frame: object) -> None:
+    """SIGTERM handler: raise :class:`Terminated` where the main thread is."""
+    raise Terminated

@@ -32,8 +32,13 @@ __all__ = ["RUNNERS", "app", "default_scenario_path", "main", "scenario_json_sch
 
 def main() -> None:
     """Console-script entry point."""
+    import signal
+
+    from drivenvh.errors import Terminated, interrupt_exit_code, raise_terminated
+
+    signal.signal(signal.SIGTERM, raise_terminated)       # like Ctrl-C: no temporary file left, exit 143
     try:
         app()
-    except KeyboardInterrupt:
-        echo_err("drivenvh: interrupted")
-        sys.exit(130)
+    except KeyboardInterrupt as exc:
+        echo_err(f"drivenvh: {'terminated' if isinstance(exc, Terminated) else 'interrupted'}")
+        sys.exit(interrupt_exit_code(exc))

@@ -32,6 +32,8 @@ JsonOpt = Annotated[bool, typer.Option("--json", help="Print the summary as one 
 CsvOpt = Annotated[Path | None, typer.Option("--csv", help="Also write the summary table(s) as CSV.",
                                               show_default=False)]
 QuietOpt = Annotated[bool, typer.Option("-q", "--quiet", help="Print nothing but errors.")]
+ForceOpt = Annotated[bool, typer.Option("--force", help="Replace an existing output file even if it is not a "
+                                        "result of this command.")]
 RpmOpt = Annotated[str | None, typer.Option(
     "--rpm", help="Engine speed [rpm]: one value (1500), a list (800,1000,1200) or a range START:STOP:COUNT "
     "(800:6000:27).", show_default=False)]
@@ -119,12 +121,16 @@ def _interrupt_guard() -> Iterator[Callable[[], bool]]:
     A SIGINT that arrives inside a finaliser or a weakref callback (numpy, h5py) is printed as
     "Exception ignored" and lost; the run would then finish and write its file. The handler records
     the signal, so the caller can check at safe points and exit 130 without a result file.
+    SIGTERM is handled the same way (exit 143). The yielded function returns the exception class
+    to raise (KeyboardInterrupt or Terminated) once a signal was seen, else None.
     """
+    from drivenvh.errors import Terminated
+
     seen = []
 
     def handler(signum: int, frame: Any) -> None:
         seen.append(signum)
-        raise KeyboardInterrupt
+        raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
 
     def quiet_unraisable(unraisable: Any) -> None:
         if not issubclass(unraisable.exc_type, KeyboardInterrupt):   # the swallowed Ctrl-C: recorded above
@@ -132,14 +138,16 @@ def _interrupt_guard() -> Iterator[Callable[[], bool]]:
 
     try:
         previous = signal.signal(signal.SIGINT, handler)
+        previous_term = signal.signal(signal.SIGTERM, handler)      # SIGTERM behaves like Ctrl-C
     except ValueError:              # not the main thread (e.g. embedded use): nothing to guard
-        yield lambda: False
+        yield lambda: None
         return
     previous_hook, sys.unraisablehook = sys.unraisablehook, quiet_unraisable
     try:
-        yield lambda: bool(seen)
+        yield lambda: (Terminated if seen[-1] == signal.SIGTERM else KeyboardInterrupt) if seen else None
     finally:
         signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGTERM, previous_term)
         sys.unraisablehook = previous_hook
 
 

@@ -2,7 +2,7 @@
 
 Precedence of settings: CLI option (``--shaper``, ``--rpm``, ``--set``) > scenario file > schema default.
 Exit codes: 0 success, 1 a simulation that failed (the result file is still written, with
-``success = False``), 2 bad input (nothing written), 130 interrupted.
+``success = False``), 2 bad input (nothing written), 130 interrupted (Ctrl-C), 143 terminated (SIGTERM).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import typer
 
 from drivenvh.cli._common import bad_input as _bad_input
 from drivenvh.cli._common import echo_err as _err
-from drivenvh.errors import ScenarioError, SolverError
+from drivenvh.errors import ScenarioError, SolverError, Terminated, interrupt_exit_code
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
 from drivenvh.runners import COMMANDS, RUNNERS
 
@@ -27,6 +27,7 @@ if TYPE_CHECKING:
 from drivenvh.cli._app import app
 from drivenvh.cli._common import (
     CsvOpt,
+    ForceOpt,
     JsonOpt,
     OutputOpt,
     QuietOpt,
@@ -40,18 +41,23 @@ from drivenvh.cli._common import (
     parse_number_list,
     print_tables,
 )
+from drivenvh.io.outputs import check_outputs
 from drivenvh.io.result_file import _json_default, summary_json, write_result_file, write_tables_csv
 
 
 def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, output: Path | None,
                    as_json: bool, csv: Path | None, quiet: bool,
-                   call: Callable[[Any, Path], RunResult], runner_options: dict[str, Any] | None = None) -> None:
-    """Everything a runner command shares: load, run, write atomically, print, exit code."""
+                   call: Callable[[Any, Path], RunResult], runner_options: dict[str, Any] | None = None,
+                   force: bool = False) -> None:
+    """Everything a runner command shares: load, check outputs, run, write atomically, print, exit code."""
     quiet = quiet or as_json
     spec = None
     with _interrupt_guard() as interrupted:
         try:
             source, spec = _load(scenario, sets, command, quiet)
+            out_path = output if output is not None else _default_output(source, command)
+            check_outputs({"-o": out_path, "--csv": csv}, [*source.inputs, *data_inputs(spec, source.base_dir)],
+                          command=command, results=["-o"], force=force)
             with numerical_warnings() as numerical:
                 result = call(spec, source.base_dir)
             if numerical:
@@ -61,12 +67,11 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
             if missing:
                 result = dataclasses.replace(result, warnings=[*missing, *result.warnings])
             if interrupted():
-                raise KeyboardInterrupt
-            out_path = output if output is not None else _default_output(source, command)
+                raise interrupted()
             write_result_file(out_path, result, spec, source.base_dir, runner_options or {})
             if interrupted():           # the signal landed where Python could only ignore it
                 out_path.unlink(missing_ok=True)
-                raise KeyboardInterrupt
+                raise interrupted()
         except ScenarioError as exc:
             raise _bad_input(exc.lines) from None
         except (SolverError, ArithmeticError, ValueError, RuntimeError, MemoryError) as exc:
@@ -78,11 +83,11 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
 
             result = RunResult(command=command, datasets={}, metrics={}, success=False,
                                message=failure_message(exc))
-            out_path = output if output is not None else _default_output(source, command)
             write_result_file(out_path, result, spec, source.base_dir, runner_options or {})
-        except KeyboardInterrupt:
-            _err(f"drivenvh {command}: interrupted; no result file written")
-            raise typer.Exit(code=130) from None
+        except KeyboardInterrupt as exc:
+            _err(f"drivenvh {command}: {'terminated' if isinstance(exc, Terminated) else 'interrupted'}; "
+                 "no result file written")
+            raise typer.Exit(code=interrupt_exit_code(exc)) from None
     if csv is not None:
         write_tables_csv(csv, result.tables)
     if as_json:
@@ -123,6 +128,14 @@ def numerical_warnings() -> Iterator[list[str]]:
                     lines.append(text)
 
 
+def data_inputs(spec: Any, base_dir: Path) -> list[Path]:
+    """Data files a scenario reads (the pressure trace), resolved like the runner resolves them."""
+    pressure = getattr(getattr(spec, "engine", None), "pressure", None)
+    if getattr(pressure, "type", None) != "trace":
+        return []
+    return [Path(base_dir) / pressure.file]
+
+
 def failure_message(exc: BaseException) -> str:
     """One line for a failed simulation: the SolverError's message, or the kind and text of an
     unexpected numerical error (clipped)."""
@@ -136,20 +149,22 @@ def failure_message(exc: BaseException) -> str:
 
 @app.command()
 def engine(scenario: ScenarioArg = None, rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
-           as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False) -> None:
+           as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
+           force: ForceOpt = False) -> None:
     """Engine excitation torque: gas + reciprocating inertia over a cycle and its order spectrum."""
     options = {"speeds": _speeds_or_exit(rpm)}
     run_and_report("engine", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["engine"](spec, base_dir=base_dir, **options), options)
+                   lambda spec, base_dir: RUNNERS["engine"](spec, base_dir=base_dir, **options), options, force=force)
 
 
 @app.command()
 def rattle(scenario: ScenarioArg = None, rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
-           as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False) -> None:
+           as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
+           force: ForceOpt = False) -> None:
     """Gear rattle: engine -> isolation -> gear pairs with backlash; impacts and forces per loose gear."""
     options = {"speeds": _speeds_or_exit(rpm)}
     run_and_report("rattle", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["rattle"](spec, base_dir=base_dir, **options), options)
+                   lambda spec, base_dir: RUNNERS["rattle"](spec, base_dir=base_dir, **options), options, force=force)
 
 
 @app.command()
@@ -158,11 +173,13 @@ def threshold(scenario: ScenarioArg = None, rpm: RpmOpt = None,
                                                   "simulations (drag 10% above and below); off for large maps.")]
               = True,
               output: OutputOpt = None, sets: SetOpt = None,
-              as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False) -> None:
+              as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
+           force: ForceOpt = False) -> None:
     """Rattle on-set: per loose gear, the minimum drag torque and oil temperature for no rattle."""
     options = {"speeds": _speeds_or_exit(rpm), "check": check}
     run_and_report("threshold", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["threshold"](spec, base_dir=base_dir, **options), options)
+                   lambda spec, base_dir: RUNNERS["threshold"](spec, base_dir=base_dir, **options), options,
+                   force=force)
 
 
 @app.command()
@@ -181,6 +198,7 @@ def tipin(
     rpm: RpmOpt = None,
     output: OutputOpt = None, sets: SetOpt = None, as_json: JsonOpt = False, csv: CsvOpt = None,
     quiet: QuietOpt = False,
+    force: ForceOpt = False,
 ) -> None:
     """Tip-in / tip-out shuffle with input torque shaping."""
     if shaper is not None and shaper not in SHAPERS:
@@ -192,4 +210,4 @@ def tipin(
     options = {"shaper": shaper, "model_error": model_error, "compare": compare, "robustness": errors,
                "speeds": _speeds_or_exit(rpm)}
     run_and_report("tipin", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["tipin"](spec, base_dir=base_dir, **options), options)
+                   lambda spec, base_dir: RUNNERS["tipin"](spec, base_dir=base_dir, **options), options, force=force)

@@ -16,7 +16,7 @@ from drivenvh.runners import RUNNERS
 if TYPE_CHECKING:
     pass
 from drivenvh.cli._app import app
-from drivenvh.cli._common import CsvOpt, JsonOpt, QuietOpt, SetOpt, _read_or_exit, print_tables
+from drivenvh.cli._common import CsvOpt, ForceOpt, JsonOpt, QuietOpt, SetOpt, _read_or_exit, print_tables
 from drivenvh.io.result_file import _json_default, summary_json, write_result_file, write_tables_csv
 
 
@@ -133,6 +133,7 @@ def rerun(
     as_json: JsonOpt = False,
     csv: CsvOpt = None,
     quiet: QuietOpt = False,
+    force: ForceOpt = False,
 ) -> None:
     """Reproduce a result from the scenario and options embedded in its file."""
     import yaml
@@ -152,6 +153,12 @@ def rerun(
         raise _bad_input(exc.lines) from None
     runner = RUNNERS[command]
     out_path = output or result_file.with_name(f"{result_file.stem}-rerun.h5")
+    from drivenvh.io.outputs import check_outputs
+
+    try:
+        check_outputs({"-o": out_path, "--csv": csv}, [result_file], command=command, results=["-o"], force=force)
+    except ScenarioError as exc:
+        raise _bad_input(exc.lines) from None
     from drivenvh.io.hdf5 import read_inputs
     from drivenvh.io.pressure_trace import embedded_traces
 

@@ -10,10 +10,13 @@ Stand-alone (before or without the main CLI): ``python -m drivenvh.cli.sweeps SW
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import signal
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -21,7 +24,7 @@ import typer
 
 from drivenvh.cli._common import bad_input as _bad_input
 from drivenvh.cli._common import echo_err as _err
-from drivenvh.errors import ScenarioError, SolverError
+from drivenvh.errors import ScenarioError, SolverError, Terminated, interrupt_exit_code, raise_terminated
 
 if TYPE_CHECKING:
     from drivenvh.sweeps.plan import SweepPlan
@@ -139,6 +142,20 @@ def outcome_json(plan: SweepPlan, outcome: SweepOutcome) -> dict[str, Any]:
     }
 
 
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """While a sweep runs, SIGTERM raises :class:`Terminated` like Ctrl-C raises KeyboardInterrupt."""
+    try:
+        previous = signal.signal(signal.SIGTERM, raise_terminated)
+    except ValueError:                  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def sweep(
     sweep_or_scenario: Annotated[Path | None, typer.Argument(
         help="Sweep file (base, command, parameters), or a scenario file when --param is given.",
@@ -177,6 +194,8 @@ def sweep(
     as_json: Annotated[bool, typer.Option(
         "--json", help="Print one JSON object (counts, units, every case) on stdout, nothing else.")] = False,
     quiet: Annotated[bool, typer.Option("-q", "--quiet", help="Print nothing but errors.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Replace an existing output file even if it is not a "
+                                        "sweep result.")] = False,
 ) -> None:
     """Run a parameter sweep: every case validated first, run in parallel, one HDF5 file and a CSV."""
     from drivenvh.sweeps.cases import validate_cases
@@ -192,6 +211,13 @@ def sweep(
         raise _bad_input(exc.lines) from None
     out_path = output if output is not None else _default_output(sweep_or_scenario, plan)
     csv_path = csv if csv is not None else out_path.with_suffix(".csv")
+    from drivenvh.io.outputs import check_outputs
+
+    try:
+        check_outputs({"-o": out_path, "--csv": csv_path}, plan.inputs, command="sweep", results=["-o"],
+                      force=force)
+    except ScenarioError as exc:
+        raise _bad_input(exc.lines) from None
     workers = jobs or default_jobs()
     where = f"Dask {scheduler}" if scheduler else (f"{workers} processes" if workers > 1 else "this process")
     if not quiet:
@@ -199,8 +225,9 @@ def sweep(
              f"{len(plan.parameters)} parameters) on {where}")
     bar = _Progress(f"{plan.name}") if not quiet and sys.stderr.isatty() else None
     try:
-        outcome = run_sweep(plan, out_path, jobs=jobs, scheduler=scheduler, resume=resume, csv=csv_path,
-                            progress=bar, validate=False)
+        with sigterm_as_interrupt():
+            outcome = run_sweep(plan, out_path, jobs=jobs, scheduler=scheduler, resume=resume, csv=csv_path,
+                                progress=bar, validate=False)
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
     except SolverError as exc:
@@ -212,12 +239,13 @@ def sweep(
         if Path(f"{out_path}.journal").exists():
             _err(f"the finished cases are kept in {out_path}.journal: rerun with --resume to continue")
         raise typer.Exit(code=1) from None
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         if bar is not None:
             bar.stop()
-        _err(f"drivenvh sweep: interrupted; finished cases are kept in {out_path}.journal: rerun the same "
+        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        _err(f"drivenvh sweep: {what}; finished cases are kept in {out_path}.journal: rerun the same "
              "command with --resume to continue")
-        raise typer.Exit(code=130) from None
+        raise typer.Exit(code=interrupt_exit_code(exc)) from None
     finally:
         if bar is not None:
             bar.stop()

@@ -42,6 +42,8 @@ class ScenarioSource:
     path: Path | None
     data: dict[str, Any]
     lines: dict[Loc, tuple[str, int]] = field(default_factory=dict)
+    inputs: tuple[Path, ...] = ()
+    """Every file read: the scenario and its ``extends`` chain (outputs must not overwrite them)."""
 
     @property
     def label(self) -> str:
@@ -217,7 +219,7 @@ def _read_mapping(path: Path, chain: tuple[Path, ...]) -> ScenarioSource:
         kind = "a list" if isinstance(data, list) else f"a {type(data).__name__} value"
         raise ScenarioError(f"{label}:1: expected a mapping of sections (schema_version, name, engine, ...) "
                             f"at top level, got {kind}")
-    return ScenarioSource(path=path, data=data, lines=lines)
+    return ScenarioSource(path=path, data=data, lines=lines, inputs=(path,))
 
 
 def _rebase_files(data: Any, parent_dir: Path, child_dir: Path) -> Any:
@@ -271,7 +273,8 @@ def load_yaml_document(path: str | os.PathLike[str], _chain: tuple[Path, ...] = 
     parent_data = _rebase_files(parent.data, parent_path.parent, path.parent)
     merged_lines = dict(parent.lines)
     merged_lines.update({loc: where for loc, where in source.lines.items() if loc != ("extends",)})
-    return ScenarioSource(path=path, data=deep_merge(parent_data, source.data), lines=merged_lines)
+    return ScenarioSource(path=path, data=deep_merge(parent_data, source.data), lines=merged_lines,
+                          inputs=(path, *parent.inputs))
 
 
 def set_value(data: dict[str, Any], loc: Loc, value: Any, label: str = SET_SOURCE) -> dict[str, Any]:
@@ -348,7 +351,7 @@ def apply_override(source: ScenarioSource, assignment: str) -> ScenarioSource:
     data = _fill_variant_tags(set_value(source.data, loc, value), loc, source.data)
     lines = {k: v for k, v in source.lines.items() if k[:len(loc)] != loc}
     lines[loc] = (f"{SET_SOURCE} {format_loc(loc)}", 0)
-    return ScenarioSource(path=source.path, data=data, lines=lines)
+    return ScenarioSource(path=source.path, data=data, lines=lines, inputs=source.inputs)
 
 
 def _where(source: ScenarioSource, loc: Loc) -> str:

@@ -25,6 +25,7 @@ Nothing here imports numpy: building and checking a sweep stays light.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import difflib
 import hashlib
 import json
@@ -39,6 +40,7 @@ from pydantic_core import PydanticCustomError
 
 from drivenvh.errors import ScenarioError
 from drivenvh.runners import SWEEP_COMMANDS
+from drivenvh.safety import resolve_reference
 from drivenvh.scenario.loader import (
     ScenarioSource,
     _label,
@@ -95,6 +97,8 @@ class SweepPlan:
     options: dict[str, Any] = field(default_factory=dict)
     label: str = "<sweep>"
     description: str = ""
+    inputs: tuple[Path, ...] = ()
+    """Files the plan was read from (sweep file, base and its extends chain): never overwritten."""
 
     @property
     def n_cases(self) -> int:
@@ -326,7 +330,11 @@ def _inline_base(raw: dict[str, Any], lines: dict[Loc, tuple[str, int]], sweep_p
         where = _where(lines, ("base", "extends"), _label(sweep_path))
         if not isinstance(parent_ref, str) or not parent_ref.strip():
             raise ScenarioError(f"{where}: base.extends: expected a path to a scenario file, got {parent_ref!r}")
-        parent_path = (sweep_path.parent / parent_ref).absolute()
+        try:
+            parent_path = resolve_reference(parent_ref, sweep_path.parent, sweep_path.parent,
+                                            "base.extends").absolute()
+        except ScenarioError as exc:
+            raise ScenarioError(f"{where}: {exc.lines[0]}") from None
         if not parent_path.exists():
             raise ScenarioError(f"{where}: base.extends: {parent_ref}: file not found "
                                 f"(looked for {_label(parent_path)})")
@@ -335,7 +343,8 @@ def _inline_base(raw: dict[str, Any], lines: dict[Loc, tuple[str, int]], sweep_p
         merged_lines.update({k: v for k, v in base_lines.items() if k != ("extends",)})
         data = deep_merge(_rebase_files(parent.data, parent_path.parent, sweep_path.parent), data)
         base_lines = merged_lines
-    return ScenarioSource(path=sweep_path, data=data, lines=base_lines)
+    return ScenarioSource(path=sweep_path, data=data, lines=base_lines,
+                          inputs=parent.inputs if parent_ref is not None else ())
 
 
 def _check_top(data: dict[str, Any], lines: dict[Loc, tuple[str, int]], label: str) -> list[str]:
@@ -422,11 +431,12 @@ def load_sweep(path: str | os.PathLike[str], *, sets: typing.Iterable[str] = (),
         key, definition = parse_param_option(text)
         raw_params[key] = definition
         lines[("parameters", key)] = (f"{PARAM_SOURCE} {key}", 0)
-    return _plan(name=str(data.get("name") or path.stem), command=command or data["command"], base_data=base_data,
+    plan = _plan(name=str(data.get("name") or path.stem), command=command or data["command"], base_data=base_data,
                  base_dir=source.base_dir, base_label=base_label, raw_params=raw_params, lines=lines, label=label,
                  combine=combine or data.get("combine", "grid"), metrics=data.get("metrics"),
                  store=store or data.get("store", "summary"), options=data.get("options", {}) or {},
                  description=str(data.get("description", "")))
+    return dataclasses.replace(plan, inputs=(path, *source.inputs))
 
 
 def sweep_from_scenario(path: str | os.PathLike[str], params: typing.Iterable[str], *, command: str,
@@ -450,9 +460,10 @@ def sweep_from_scenario(path: str | os.PathLike[str], params: typing.Iterable[st
     if not raw_params:
         raise ScenarioError("--param: give at least one parameter, e.g. --param \"transmission.pairs[0].backlash="
                             "0.05 mm,0.1 mm\"")
-    return _plan(name=f"{path.stem}-sweep", command=command, base_data=base_data, base_dir=source.base_dir,
+    plan = _plan(name=f"{path.stem}-sweep", command=command, base_data=base_data, base_dir=source.base_dir,
                  base_label=base_label, raw_params=raw_params, lines=lines, label=PARAM_SOURCE, combine=combine,
                  metrics=metrics, store=store, options=options or {})
+    return dataclasses.replace(plan, inputs=source.inputs)
 
 
 def _plan(*, name: str, command: str, base_data: dict[str, Any], base_dir: Path, base_label: str,
