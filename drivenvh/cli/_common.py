@@ -152,14 +152,13 @@ def _interrupt_guard() -> Iterator[Callable[[], bool]]:
 
 
 def _read_or_exit(result_file: Path) -> tuple[RunResult, dict[str, Any]]:
-    if not result_file.exists():
-        raise _bad_input([f"{result_file}: file not found"])
-    from drivenvh.io.hdf5 import read_result
+    """A result file with every attribute checked (edited or foreign files: one line, exit 2)."""
+    from drivenvh.io.result_file import read_result_checked
 
     try:
-        return read_result(result_file)
-    except (OSError, KeyError) as exc:
-        raise _bad_input([f"{result_file}: not a drivenvh result file ({exc})"]) from None
+        return read_result_checked(result_file)
+    except ScenarioError as exc:
+        raise _bad_input(exc.lines) from None
 
 
 # ------------------------------------------------------------------------------------------------

@@ -33,8 +33,13 @@ def plot(
     transmissibility, Campbell, tip-in responses, robustness, sweep curves and heat maps)."""
     if fmt.lower() not in FORMATS:
         raise _fail(f"--format: expected one of {', '.join(FORMATS)}, got '{fmt}'")
-    if not result_file.exists():
-        raise _fail(f"{result_file}: file not found")
+    from drivenvh.errors import ScenarioError
+    from drivenvh.io.result_file import read_result_checked
+
+    try:
+        read_result_checked(result_file)          # edited or foreign files: one line, exit 2
+    except ScenarioError as exc:
+        raise _fail(exc.lines[0]) from None
     from drivenvh.plots import plot_result_file
     from drivenvh.plots._common import PlotDataError, PlotDependencyError
 
@@ -44,8 +49,10 @@ def plot(
         raise _fail(str(exc)) from None
     except PlotDataError as exc:
         raise _fail(str(exc)) from None
-    except (OSError, KeyError) as exc:
-        raise _fail(f"{result_file}: not a drivenvh result file ({exc})") from None
+    except (OSError, KeyError, ValueError, TypeError, IndexError) as exc:
+        from drivenvh.safety import clip
+
+        raise _fail(f"{result_file}: cannot plot this file ({type(exc).__name__}: {clip(exc)})") from None
     if not quiet:
         for path in files:
             typer.echo(str(path))

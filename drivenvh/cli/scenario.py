@@ -123,6 +123,17 @@ def summary(
     print_tables(result.tables)
 
 
+def _runner_keywords(command: str) -> list[str]:
+    """Keyword options the runner of ``command`` accepts (what ``runner_options`` may hold)."""
+    import inspect
+
+    from drivenvh.runners import COMMANDS
+    from drivenvh.sweeps.cases import resolve_runner
+
+    parameters = inspect.signature(resolve_runner(COMMANDS[command].target)).parameters
+    return [n for n, p in parameters.items() if p.kind is inspect.Parameter.KEYWORD_ONLY and n != "base_dir"]
+
+
 @app.command()
 def rerun(
     result_file: Annotated[Path, typer.Argument(help="Result file (.h5) whose embedded scenario is run again.",
@@ -136,19 +147,21 @@ def rerun(
     force: ForceOpt = False,
 ) -> None:
     """Reproduce a result from the scenario and options embedded in its file."""
-    import yaml
-
-    from drivenvh.scenario.loader import scenario_from_data
+    from drivenvh.io.result_file import runner_options_of
+    from drivenvh.scenario.loader import parse_yaml_text, scenario_from_data
 
     result, meta = _read_or_exit(result_file)
     command = result.command
     if command not in RUNNERS:
         raise _bad_input([f"{result_file}: a `{command}` result cannot be rerun; run the sweep again with "
                           "`drivenvh sweep ... --resume` or from its sweep file"])
-    options = json.loads(meta.get("runner_options", "{}"))
-    base_dir = Path(meta.get("scenario_dir", "."))
+    base_dir = Path(str(meta.get("scenario_dir", ".")))
     try:
-        spec = scenario_from_data(yaml.safe_load(meta["scenario"]), label=f"{result_file}:/scenario")
+        options = runner_options_of(result_file, meta, _runner_keywords(command))
+        data, _ = parse_yaml_text(meta["scenario"], f"{result_file}:/scenario")     # bounded, plain data
+        if not isinstance(data, dict):
+            raise ScenarioError(f"{result_file}: attribute `scenario`: expected a scenario mapping")
+        spec = scenario_from_data(data, label=f"{result_file}:/scenario")
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
     runner = RUNNERS[command]

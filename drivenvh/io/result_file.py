@@ -83,3 +83,72 @@ def input_files(spec: Any, base_dir: Path) -> dict[str, str]:
         return {pressure.file: trace_text(pressure.file, base_dir)[0]}
     except ScenarioError:
         return {}          # the run itself reported why it could not read the trace
+
+
+# ------------------------------------------------------------------------------------------------
+# reading result files from elsewhere: every attribute a command uses is checked
+# ------------------------------------------------------------------------------------------------
+def read_result_checked(path: Path) -> tuple[RunResult, dict[str, Any]]:
+    """:func:`drivenvh.io.hdf5.read_result` for files that may be edited, truncated or foreign.
+
+    Raises
+    ------
+    ScenarioError
+        One line ``<file>: ...`` for anything that is not a readable drivenvh result: not HDF5,
+        missing or mistyped root attributes, a ``tables_json`` or ``warnings`` that is not the
+        JSON drivenvh writes, a ``runner_options`` that is not a JSON object.
+    """
+    from drivenvh.errors import ScenarioError
+    from drivenvh.io.hdf5 import read_result
+    from drivenvh.safety import clip
+
+    path = Path(path)
+    if not path.exists():
+        raise ScenarioError(f"{path}: file not found")
+    if not path.is_file():
+        raise ScenarioError(f"{path}: not a regular file, expected a drivenvh result file (.h5)")
+    try:
+        with path.open("rb") as handle:
+            signature = handle.read(8)
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    if signature != b"\x89HDF\r\n\x1a\n":
+        raise ScenarioError(f"{path}: not a drivenvh result file (not HDF5)")
+    try:
+        result, meta = read_result(path)
+    except json.JSONDecodeError as exc:
+        raise ScenarioError(f"{path}: a JSON attribute is not valid JSON ({clip(exc)})") from None
+    except KeyError as exc:
+        raise ScenarioError(f"{path}: not a drivenvh result file (missing {clip(exc)})") from None
+    except (OSError, ValueError, TypeError, AttributeError, IndexError) as exc:
+        raise ScenarioError(f"{path}: not a readable drivenvh result file ({type(exc).__name__}: "
+                            f"{clip(exc)})") from None
+    for key in ("drivenvh_version", "command", "scenario"):
+        if not isinstance(meta.get(key), str):
+            raise ScenarioError(f"{path}: attribute `{key}`: missing or not a string; not a drivenvh result file")
+    for table in result.tables:
+        if not (isinstance(table.title, str) and all(isinstance(c, tuple) and len(c) == 2 for c in table.columns)
+                and isinstance(table.rows, list) and all(isinstance(r, list) for r in table.rows)):
+            raise ScenarioError(f"{path}: /summary tables_json: not the tables drivenvh writes")
+    if not isinstance(result.warnings, list) or not all(isinstance(w, str) for w in result.warnings):
+        raise ScenarioError(f"{path}: attribute `warnings`: expected a JSON list of strings")
+    return result, meta
+
+
+def runner_options_of(path: Path, meta: dict[str, Any], allowed: list[str]) -> dict[str, Any]:
+    """The ``runner_options`` attribute as a dict whose keys the runner accepts (one-line errors)."""
+    from drivenvh.errors import ScenarioError
+    from drivenvh.safety import clip
+
+    text = meta.get("runner_options", "{}")
+    try:
+        options = json.loads(text) if isinstance(text, str) else None
+    except json.JSONDecodeError:
+        options = None
+    if not isinstance(options, dict):
+        raise ScenarioError(f"{path}: attribute `runner_options`: expected a JSON object, got {clip(text)}")
+    unknown = [k for k in options if k not in allowed]
+    if unknown:
+        raise ScenarioError(f"{path}: attribute `runner_options`: unknown option {clip(unknown[0])!r} of "
+                            f"`{meta.get('command')}` (expected some of: {', '.join(allowed)})")
+    return options
