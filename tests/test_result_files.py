@@ -2,11 +2,10 @@
 
 import h5py
 import pytest
+from conftest import ROOT
 from typer.testing import CliRunner
 
 import drivenvh.cli as cli
-
-from conftest import ROOT
 
 runner = CliRunner()
 
