@@ -39,8 +39,20 @@ def main_callback(
     allow_path: Annotated[list[Path] | None, typer.Option(
         "--allow-path", help="Also read extends: and data files below DIR (by default only the folder "
         "of the given file and its project root). Repeatable.", metavar="DIR", show_default=False)] = None,
+    max_memory: Annotated[str | None, typer.Option(
+        "--max-memory", help="Refuse runs whose estimated memory exceeds SIZE (e.g. 8GB, 512MiB). Default: half "
+        "of the machine's memory.", metavar="SIZE", show_default=False)] = None,
 ) -> None:
     """Driveline NVH simulator. Run `drivenvh COMMAND --help` for a command's options."""
+    if max_memory is not None:
+        from drivenvh.cli._common import bad_input
+        from drivenvh.errors import ScenarioError
+        from drivenvh.limits import set_memory_limit
+
+        try:
+            set_memory_limit(max_memory)
+        except ScenarioError as exc:
+            raise bad_input(exc.lines) from None
     if allow_path:
         from drivenvh.safety import allow_paths
 

@@ -43,6 +43,7 @@ from drivenvh.cli._common import (
 )
 from drivenvh.io.outputs import check_outputs
 from drivenvh.io.result_file import _json_default, summary_json, write_result_file, write_tables_csv
+from drivenvh.limits import check_run
 
 
 def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, output: Path | None,
@@ -58,6 +59,7 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
             out_path = output if output is not None else _default_output(source, command)
             check_outputs({"-o": out_path, "--csv": csv}, [*source.inputs, *data_inputs(spec, source.base_dir)],
                           command=command, results=["-o"], force=force)
+            check_run(command, spec, runner_options or {})       # memory estimate against --max-memory
             with numerical_warnings() as numerical:
                 result = call(spec, source.base_dir)
             if numerical:

@@ -167,9 +167,11 @@ def rerun(
     runner = RUNNERS[command]
     out_path = output or result_file.with_name(f"{result_file.stem}-rerun.h5")
     from drivenvh.io.outputs import check_outputs
+    from drivenvh.limits import check_run
 
     try:
         check_outputs({"-o": out_path, "--csv": csv}, [result_file], command=command, results=["-o"], force=force)
+        check_run(command, spec, options)
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
     from drivenvh.io.hdf5 import read_inputs

@@ -25,6 +25,7 @@ import typer
 from drivenvh.cli._common import bad_input as _bad_input
 from drivenvh.cli._common import echo_err as _err
 from drivenvh.errors import ScenarioError, SolverError, Terminated, interrupt_exit_code, raise_terminated
+from drivenvh.limits import LARGE_SWEEP, format_bytes
 
 if TYPE_CHECKING:
     from drivenvh.sweeps.plan import SweepPlan
@@ -156,6 +157,21 @@ def sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+def sweep_memory(plan: SweepPlan, workers: int) -> tuple[float, str]:
+    """Estimated peak memory of a sweep (base scenario's case estimate); ScenarioError above the limit."""
+    from drivenvh.limits import check_memory, estimate_run, estimate_sweep
+    from drivenvh.scenario.loader import scenario_from_data
+
+    spec = scenario_from_data(plan.base_data, label=plan.base_label)
+    per_case, _, hint = estimate_run(plan.command, spec, dict(plan.options))
+    if plan.store != "full" and plan.command in ("rattle", "threshold"):
+        per_case = 0.0                   # summary sweeps of rattle build no time series
+    needed, detail = estimate_sweep(plan.n_cases, per_case, plan.store == "full", workers)
+    check_memory(f"sweep {plan.name}", needed, detail, "split the sweep, use --store summary" if plan.store == "full"
+                 else "split the sweep into several files")
+    return needed, detail
+
+
 def sweep(
     sweep_or_scenario: Annotated[Path | None, typer.Argument(
         help="Sweep file (base, command, parameters), or a scenario file when --param is given.",
@@ -213,12 +229,16 @@ def sweep(
     csv_path = csv if csv is not None else out_path.with_suffix(".csv")
     from drivenvh.io.outputs import check_outputs
 
+    workers = jobs or default_jobs()
     try:
         check_outputs({"-o": out_path, "--csv": csv_path}, plan.inputs, command="sweep", results=["-o"],
                       force=force)
+        needed, detail = sweep_memory(plan, workers)
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
-    workers = jobs or default_jobs()
+    if plan.n_cases > LARGE_SWEEP and not quiet:
+        _err(f"sweep {plan.name}: {plan.n_cases} cases will need about {format_bytes(needed)} of memory ({detail}) "
+             f"and about {format_bytes(plan.n_cases * 40 * (len(plan.parameters) + 8))} for the CSV")
     where = f"Dask {scheduler}" if scheduler else (f"{workers} processes" if workers > 1 else "this process")
     if not quiet:
         _err(f"sweep {plan.name}: {plan.n_cases} cases of {plan.command} ({plan.combine} of "
