@@ -155,3 +155,38 @@ def test_a_live_lock_refuses_a_second_sweep(sweep_file, tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip() == (f"error: {journal}: another drivenvh sweep (process {holder.pid}) is writing "
                                      "this journal")
+
+
+def test_dask_without_live_workers_stops_cleanly_with_the_journal(sweep_file, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    import logging
+
+    from drivenvh.errors import SolverError
+
+    cluster = distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None,
+                                       silence_logs=logging.ERROR)
+    client = distributed.Client(cluster)
+    keys = []
+    submit = client.submit
+
+    def recording_submit(*args, **kwargs):
+        keys.append(kwargs["key"])
+        return submit(*args, **kwargs)
+
+    client.submit = recording_submit
+    try:
+        runs = []
+        for name in ("a", "b"):             # two sweeps of one definition on one cluster
+            out = tmp_path / name / "out.h5"
+            with pytest.raises(SolverError, match=r"^no Dask worker alive for 0.5 s \(--worker-timeout\); \d+ "
+                                                  r"task\(s\) unfinished, --resume reruns them$"):
+                run_sweep(load_sweep(sweep_file), out, scheduler=client, jobs=1, worker_timeout=0.5)
+            journal, _ = journal_paths(out)
+            assert journal.exists() and not out.exists()
+            assert json.loads(journal.read_text().splitlines()[0])["n_cases"] == 42
+            runs.append(set(keys))
+            keys.clear()
+        assert runs[0] and runs[1] and not runs[0] & runs[1]      # per-run token: no shared task key
+    finally:
+        client.close()
+        cluster.close()

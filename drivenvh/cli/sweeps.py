@@ -212,6 +212,9 @@ def sweep(
     quiet: Annotated[bool, typer.Option("-q", "--quiet", help="Print nothing but errors.")] = False,
     force: Annotated[bool, typer.Option("--force", help="Replace an existing output file even if it is not a "
                                         "sweep result.")] = False,
+    worker_timeout: Annotated[float, typer.Option(
+        "--worker-timeout", min=0.1, help="With --scheduler: stop (journal kept for --resume) when no Dask worker "
+        "has been alive for this many seconds.")] = 60.0,
 ) -> None:
     """Run a parameter sweep: every case validated first, run in parallel, one HDF5 file and a CSV."""
     from drivenvh.sweeps.cases import validate_cases
@@ -247,7 +250,7 @@ def sweep(
     try:
         with sigterm_as_interrupt():
             outcome = run_sweep(plan, out_path, jobs=jobs, scheduler=scheduler, resume=resume, csv=csv_path,
-                                progress=bar, validate=False)
+                                progress=bar, validate=False, worker_timeout=worker_timeout)
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
     except SolverError as exc:

@@ -138,23 +138,48 @@ def _dask_client(scheduler: Any, workers: int) -> tuple[Any, Any, bool]:
         raise ScenarioError(f"--scheduler {scheduler}: cannot connect to a Dask scheduler ({exc})") from None
 
 
-def _run_dask(payloads: list[dict[str, Any]], scheduler: Any, workers: int,
-              tag: str) -> Iterator[list[dict[str, Any]]]:
-    from distributed import as_completed
+WORKER_TIMEOUT_S = 60.0
+"""Default of ``--worker-timeout``: a Dask sweep with no live worker for this long stops. [s]"""
+
+
+def _run_dask(payloads: list[dict[str, Any]], scheduler: Any, workers: int, tag: str,
+              worker_timeout: float = WORKER_TIMEOUT_S) -> Iterator[list[dict[str, Any]]]:
+    """Run the batches on Dask; task keys carry ``tag`` and a per-run token (two sweeps of one
+    definition on one cluster never share a key). With no live worker for ``worker_timeout``
+    seconds the sweep stops with a SolverError; the caller's journal keeps the finished cases."""
+    import time
+    import uuid
+
+    from distributed import wait
 
     client, cluster, owned = _dask_client(scheduler, workers)
+    token = uuid.uuid4().hex[:8]
     futures = []
     try:
-        futures = [client.submit(run_batch, payload, key=f"drivenvh-sweep-{tag}-{i}", pure=False)
+        futures = [client.submit(run_batch, payload, key=f"drivenvh-sweep-{tag}-{token}-{i}", pure=False)
                    for i, payload in enumerate(payloads)]
+        index = {future.key: i for i, future in enumerate(futures)}
         yield []
-        for future in as_completed(futures):
+        pending = set(futures)
+        last_alive = time.monotonic()
+        while pending:
             try:
-                yield future.result()
-            except Exception as exc:  # noqa: BLE001 - infrastructure failure (worker lost), not a case failure
-                cases = [c for c, _ in payloads[futures.index(future)]["cases"]]
-                raise SolverError(f"Dask task for cases {cases[0]}..{cases[-1]} failed ({type(exc).__name__}: "
-                                  f"{exc}); --resume reruns the unfinished cases") from None
+                done, pending = wait(pending, timeout=min(1.0, worker_timeout), return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                done = set()
+            for future in done:
+                try:
+                    yield future.result()
+                except Exception as exc:  # noqa: BLE001 - infrastructure failure (worker lost), not a case failure
+                    cases = [c for c, _ in payloads[index[future.key]]["cases"]]
+                    raise SolverError(f"Dask task for cases {cases[0]}..{cases[-1]} failed ({type(exc).__name__}: "
+                                      f"{exc}); --resume reruns the unfinished cases") from None
+            now = time.monotonic()
+            if done or _live_workers(client):
+                last_alive = now
+            elif now - last_alive > worker_timeout:
+                raise SolverError(f"no Dask worker alive for {worker_timeout:g} s (--worker-timeout); "
+                                  f"{len(pending)} task(s) unfinished, --resume reruns them")
     finally:
         with contextlib.suppress(Exception):
             client.cancel(futures)
@@ -164,6 +189,13 @@ def _run_dask(payloads: list[dict[str, Any]], scheduler: Any, workers: int,
             if cluster is not None:
                 with contextlib.suppress(Exception):
                     cluster.close()
+
+
+def _live_workers(client: Any) -> int:
+    try:
+        return len(client.scheduler_info().get("workers", {}))
+    except Exception:  # noqa: BLE001 - the scheduler itself is gone: no worker either
+        return 0
 
 
 def default_jobs() -> int:

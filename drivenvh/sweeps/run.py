@@ -14,7 +14,14 @@ from drivenvh.errors import ScenarioError, SolverError
 from drivenvh.io.sweep_file import summary_table, write_csv, write_sweep_file
 from drivenvh.runners import COMMANDS
 from drivenvh.sweeps.cases import Runner, resolve_runner, validate_cases
-from drivenvh.sweeps.executors import MAX_BATCH, _run_dask, _run_local, default_jobs, plan_batches
+from drivenvh.sweeps.executors import (
+    MAX_BATCH,
+    WORKER_TIMEOUT_S,
+    _run_dask,
+    _run_local,
+    default_jobs,
+    plan_batches,
+)
 from drivenvh.sweeps.journal import Journal, journal_paths
 from drivenvh.sweeps.plan import SweepPlan
 
@@ -89,7 +96,7 @@ def runner_options(plan: SweepPlan, runner_ref: str | Runner) -> dict[str, Any]:
 def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, scheduler: Any = None,
               resume: bool = False, csv: Path | None = None, progress: ProgressCallback | None = None,
               runner: str | Runner | None = None, max_batch: int = MAX_BATCH,
-              validate: bool = True) -> SweepOutcome:
+              validate: bool = True, worker_timeout: float = WORKER_TIMEOUT_S) -> SweepOutcome:
     """Run every case of ``plan`` and write ``output`` (HDF5) and ``csv``.
 
     Parameters
@@ -115,6 +122,8 @@ def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, schedul
         Upper bound of cases per task.
     validate : bool
         Validate every case before running (the CLI always does).
+    worker_timeout : float
+        Dask only: stop (SolverError, journal kept) when no worker is alive for this long. [s]
 
     Raises
     ------
@@ -144,7 +153,7 @@ def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, schedul
                     for batch in plan_batches(todo, workers, max_batch)]
         failed = sum(not r["success"] for r in journal.records.values())
         if scheduler is not None:
-            stream = _run_dask(payloads, scheduler, workers, plan.sha256[:12])
+            stream = _run_dask(payloads, scheduler, workers, plan.sha256[:12], worker_timeout)
         else:
             stream = _run_local(payloads, workers, runner_ref)
         checked = any(r["success"] for r in journal.records.values())
