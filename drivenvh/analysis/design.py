@@ -332,8 +332,10 @@ def design_all(kinds, problem: Problem, starts: dict | None = None) -> tuple[dic
 
 
 def thin_front(front: list[Evaluation], count: int) -> list[Evaluation]:
-    """At most ``count`` points of a Pareto front, evenly spread in delay, both ends kept."""
+    """At most ``count`` points of a Pareto front: the ones nearest to evenly spaced delays, ends kept."""
     if len(front) <= count:
         return list(front)
-    idx = np.unique(np.round(np.linspace(0, len(front) - 1, count)).astype(int))
+    delays = np.array([e.delay for e in front])
+    targets = np.linspace(delays[0], delays[-1], count)
+    idx = sorted({int(np.argmin(np.abs(delays - d))) for d in targets})
     return [front[i] for i in idx]

@@ -7,6 +7,7 @@ Equations and sign conventions: docs/tipin.md.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
@@ -89,6 +90,79 @@ Driveline = Annotated[ReducedPlant | PhysicalPlant, Field(discriminator="type")]
 # --------------------------------------------------------------------------------------------
 # controller
 # --------------------------------------------------------------------------------------------
+class LtiFilter(StrictModel):
+    """A user shaping filter (``controller.shaper: lti``): transfer function or zeros/poles/gain.
+
+    Continuous (``sample_time: 0``): polynomials in s, coefficients in descending powers; with
+    ``frequency_unit: rad/s`` s is in rad/s (the coefficient of s^k carries s^k), with ``Hz`` the
+    polynomials are in s/(2 pi), zeros and poles in Hz. Discrete (``sample_time > 0``): polynomials in z,
+    zeros and poles in the z-plane; the demand is sampled every sample_time and the output held.
+    A complex zero or pole is a pair [re, im]; conjugates must both be listed. The filter must be
+    proper, stable and have DC gain ``dc_gain``.
+    """
+
+    numerator: list[float] | None = Field(None, min_length=1, description="Numerator coefficients, highest "
+                                          "power first [-]", json_schema_extra={"units": U.DIMENSIONLESS})
+    denominator: list[float] | None = Field(None, min_length=1, description="Denominator coefficients, highest "
+                                            "power first [-]", json_schema_extra={"units": U.DIMENSIONLESS})
+    zeros: list[float | tuple[float, float]] | None = Field(
+        None, description="Zeros, real or [re, im], in frequency_unit (continuous) or the z-plane (discrete) "
+        "[rad/s or Hz]", json_schema_extra={"units": U.RAD_PER_S})
+    poles: list[float | tuple[float, float]] | None = Field(
+        None, description="Poles, real or [re, im], as zeros [rad/s or Hz]", json_schema_extra={"units": U.RAD_PER_S})
+    gain: float | None = Field(None, description="Gain k of k prod(s - z) / prod(s - p) [-]",
+                               json_schema_extra={"units": U.DIMENSIONLESS})
+    frequency_unit: Literal["rad/s", "Hz"] = Field("rad/s", description="Unit of s in the polynomials and of the "
+                                                   "continuous zeros and poles.")
+    sample_time: Q(U.SECOND, "0 for a continuous filter, else the sample time of a discrete one.", ge=0,
+                   le=1) = "0 s"
+    dc_gain: float = Field(1.0, gt=0, description="Steady-state gain the filter must have (checked) [-]",
+                           json_schema_extra={"units": U.DIMENSIONLESS})
+
+    def realisation(self):
+        """(A, B, C, D) of the filter in SI (rad/s), checked; ValueError says what is wrong."""
+        from drivenvh.physics import input_shapers as ish
+
+        scale = 2.0 * math.pi if (self.frequency_unit == "Hz" and self.sample_time == 0) else 1.0
+
+        def roots(values):
+            return None if values is None else [complex(*v) if isinstance(v, tuple) else complex(v) for v in values]
+
+        num, den = self.numerator, self.denominator
+        if num is not None and den is not None and scale != 1.0:
+            # H(s) = N(s / 2 pi) / D(s / 2 pi): the coefficient of s^k is divided by (2 pi)^k
+            num = [c / scale ** (len(num) - 1 - i) for i, c in enumerate(num)]
+            den = [c / scale ** (len(den) - 1 - i) for i, c in enumerate(den)]
+        zeros, poles, gain = roots(self.zeros), roots(self.poles), self.gain
+        if poles is not None and scale != 1.0:
+            zeros = [scale * z for z in (zeros or [])]
+            poles = [scale * q for q in poles]
+            gain = None if gain is None else gain * scale ** (len(poles) - len(zeros))
+        return ish.lti_filter(num, den, zeros, poles, gain, self.sample_time, self.dc_gain)
+
+    @model_validator(mode="after")
+    def _check(self) -> LtiFilter:
+        self.realisation()   # improper, unstable, wrong DC gain, both or neither form: one sentence
+        return self
+
+
+class ActiveDamping(StrictModel):
+    """Motor-speed feedback through a band-pass around the model shuffle frequency (realisation motor).
+
+    T_request = shaped demand - g BP(s) omega_engine, then the motor's delay and lag; BP has unit gain
+    and zero phase at the model shuffle frequency (docs/tipin.md §10.5).
+    """
+
+    gain: Q(U.NMS_PER_RAD, "Feedback gain g; absent = the two-inertia rule for added_damping.", ge=0) | None = None
+    added_damping: float = Field(0.2, ge=0, le=2, description="Damping ratio the feedback is designed to add "
+                                 "(sets g when gain is absent) [-]", json_schema_extra={"units": U.DIMENSIONLESS})
+    bandpass_damping: float = Field(0.5, gt=0, le=20, description="Damping ratio zeta_b of each band-pass "
+                                    "section (-3 dB width 2 zeta_b times the centre frequency) [-]",
+                                    json_schema_extra={"units": U.DIMENSIONLESS})
+    bandpass_sections: Literal[1, 2] = Field(1, description="Band-pass sections in series (2: steeper, "
+                                             "more phase lag away from the centre).")
+
+
 class Controller(StrictModel):
     """Torque-request shaping and the engine's realisation of the request (paper sections 4.2 to 4.6)."""
 
@@ -110,17 +184,50 @@ class Controller(StrictModel):
                        "fuelling).", ge=0, le=1) = "0 s"
     torque_lag: Q(U.SECOND, "Time constant of the engine's first-order torque lag (0 = none).",
                   ge=0, le=1) = "0.02 s"
-    realisation: Literal["continuous", "zoh", "pulses"] = Field(
+    realisation: Literal["continuous", "zoh", "pulses", "motor"] = Field(
         "continuous", description="continuous: the lagged request is the torque; zoh: the torque "
         "changes only at firing events (zero-order hold at rpm/60 * n_cyl / (strokes/2)); pulses: the "
         "combustion pulses of the engine section, one IMEP per firing chosen so that the pulse train "
-        "follows the lagged request below approximation_cutoff (constant operating speed).")
+        "follows the lagged request below approximation_cutoff (constant operating speed); motor: an "
+        "electric machine (motor_* fields: bandwidth, delay, torque and power limits, no firing events; the "
+        "engine's transport_delay, torque_lag, max_torque and motoring_torque are not used).")
     approximation_cutoff: Q(U.HERTZ, "realisation pulses: upper edge of the band in which the pulse "
                             "train must match the target torque; absent = twice the model shuffle "
                             "frequency.", gt=0) | None = None
     max_torque: Q(U.NEWTON_METRE, "Largest engine torque.", gt=0) = "400 N*m"
     motoring_torque: Q(U.NEWTON_METRE, "Friction torque of the motored engine (fuel cut): the "
                        "request is clipped at minus this value.", ge=0) = "30 N*m"
+    shaper_detuning: float = Field(0.0, gt=-0.5, lt=0.5, description="Model-based shapers are designed for the "
+                                   "model frequency x (1 + shaper_detuning); re-centres the notch in an asymmetric "
+                                   "error band (drivenvh design tunes it) [-]",
+                                   json_schema_extra={"units": U.DIMENSIONLESS})
+    ei_tolerance: float = Field(0.05, gt=0, lt=1, description="Shaper ei: residual vibration allowed at the design "
+                                "frequency, Singhose's V [-]", json_schema_extra={"units": U.DIMENSIONLESS})
+    second_mode_frequency: Q(U.HERTZ, "Shaper multimode: natural frequency of the second mode to cancel "
+                             "(cycles/s).", gt=0, le=1000) | None = None
+    second_mode_damping: float = Field(0.05, ge=0, lt=1, description="Shaper multimode: damping ratio of the "
+                                       "second mode [-]", json_schema_extra={"units": U.DIMENSIONLESS})
+    lti: LtiFilter | None = Field(None, description="Shaper lti: the user filter.")
+    motor_bandwidth: Q(U.HERTZ, "realisation motor: torque bandwidth of the electric machine (-3 dB of its "
+                       "first-order lag).", gt=0) = "50 Hz"
+    motor_delay: Q(U.SECOND, "realisation motor: dead time from torque request to torque (inverter, bus).",
+                   ge=0, le=1) = "2 ms"
+    motor_max_torque: Q(U.NEWTON_METRE, "realisation motor: peak torque, motoring and generating.", gt=0) = "300 N*m"
+    motor_max_power: Q(U.WATT, "realisation motor: peak power; the torque limit is min(max torque, max power / "
+                       "speed) at the operating speed.", gt=0) = "100 kW"
+    active_damping: ActiveDamping | None = Field(None, description="realisation motor: band-passed motor-speed "
+                                                 "feedback (physical driveline).")
+
+    @model_validator(mode="after")
+    def _shaper_inputs(self) -> Controller:
+        if self.shaper == "multimode" and self.second_mode_frequency is None:
+            raise ValueError("shaper 'multimode' needs second_mode_frequency (the second mode to cancel)")
+        if self.shaper == "lti" and self.lti is None:
+            raise ValueError("shaper 'lti' needs an lti section (numerator/denominator or zeros/poles/gain)")
+        if self.active_damping is not None and self.realisation != "motor":
+            raise ValueError(f"active_damping needs realisation 'motor' (the electric machine applies it), got "
+                             f"'{self.realisation}'")
+        return self
 
 
 # --------------------------------------------------------------------------------------------
