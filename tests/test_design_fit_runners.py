@@ -5,9 +5,10 @@ from pathlib import Path
 import numpy as np
 
 from drivenvh.runners.design import TUNED_TABLE, run_design
-from drivenvh.runners.fit import FITTED_TABLE, run_fit
+from drivenvh.runners.fit import FITTED_TABLE, fitted_data, run_fit
 from drivenvh.runners.tipin import run_tipin
 from drivenvh.scenario import load_scenario
+from drivenvh.scenario.loader import load_source, scenario_from_data
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "tipin-2nd-gear.yaml"
@@ -36,10 +37,10 @@ def test_design_settings_load_and_the_chain_confirms_the_tuned_worst_case():
 def test_fit_writes_a_reduced_plant_that_tipin_runs():
     spec = load_scenario(SCENARIO)
     result = run_fit(spec, base_dir=ROOT, measurement="scenarios/data/tipin-measured-synthetic.csv")
-    sets = [f"{f}={v}" for f, v in table(result, FITTED_TABLE).rows]
-    # the reduced plant has no gear or mass: drop the physical-only keys of the base
-    fitted = load_scenario(SCENARIO, sets)
+    data = fitted_data(load_source(SCENARIO).data, table(result, FITTED_TABLE).rows)
+    fitted = scenario_from_data(data, "fitted.yaml", SCENARIO.parent)
     assert fitted.driveline.type == "reduced"
     assert abs(fitted.driveline.resonance_frequency / 4.548 - 1) < 0.01
+    assert fitted.controller == spec.controller   # everything but the plant kept
     run = run_tipin(fitted, base_dir=SCENARIO.parent, shaper="ei")
     assert run.metrics["residual_ratio"].value < 0.2

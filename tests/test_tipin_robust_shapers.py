@@ -75,7 +75,7 @@ def test_discrete_lti_is_sampled_and_held():
     # y[k+1] = 0.8 y[k] + 0.2 u[k] at 20 ms: the request is the recursion, held between samples
     lti = {"numerator": [0.2], "denominator": [1.0, -0.8], "sample_time": "20 ms"}
     result = run_tipin(reduced(shaper="lti", lti=lti, max_torque="1000 N*m"), base_dir=None)
-    t = result.datasets["time"].data.astype(float)
+    t = np.round(result.datasets["time"].data.astype(float), 6)   # stored as float32: back to the ms grid
     req = result.datasets["requested_torque"].data.astype(float)
     ys = [0.0]                       # y[0]: at rest on the initial demand 0
     for k in range(int(t[-1] / 0.02) + 2):
@@ -102,44 +102,61 @@ def test_motor_realisation_lags_delays_and_limits_the_torque():
     assert not any("firing" in w for w in result.warnings)   # an electric machine has no firing events
 
 
-def hand_closed_loop_pole(g, zb, tau, wb):
-    """Dominant shuffle pole of the two-inertia plant, lag and band-pass loop, no delay (written here)."""
-    i = 8.0
-    je, jv = 0.2, 1500 * 0.31**2 / i**2
-    k, c = 9600 / i**2, 32 / i**2
-    cr = 5 * (0.31 / i) ** 2
-    M = np.zeros((6, 6))   # [twist, w_e, w_v, T, xb1, xb2]
+RATIO = 8.0
+JE, JV = 0.2, 1500 * 0.31**2 / RATIO**2
+K_SH, C_SH = 9600 / RATIO**2, 32 / RATIO**2
+CR, TR0 = 5 * (0.31 / RATIO) ** 2, 200 * 0.31 / RATIO
+
+
+def hand_loop(g, zb, tau, wb):
+    """Two inertias + machine lag + band-pass feedback, written here: state [twist, w_e, w_v, T, xb1, xb2],
+    inputs [demand, 1] (the 1 carries the road load T_r0)."""
+    M = np.zeros((6, 6))
     M[0, 1], M[0, 2] = 1, -1
-    M[1] = [-k / je, -c / je, c / je, 1 / je, 0, 0]
-    M[2] = [k / jv, c / jv, -(c + cr) / jv, 0, 0, 0]
+    M[1] = [-K_SH / JE, -C_SH / JE, C_SH / JE, 1 / JE, 0, 0]
+    M[2] = [K_SH / JV, C_SH / JV, -(C_SH + CR) / JV, 0, 0, 0]
     M[3, 3] = -1 / tau
-    M[3, 5] = -g * 2 * zb * wb / tau          # T request = -g * band-pass output (2 zb wb xb2)
+    M[3, 5] = -g * 2 * zb * wb / tau          # T request = demand - g * band-pass output (2 zb wb xb2)
     M[4, 5] = 1
     M[5] = [0, 1, 0, 0, -wb * wb, -2 * zb * wb]
-    lam = np.linalg.eigvals(M)
-    osc = lam[(lam.imag > 0.3 * wb) & (lam.imag < 3 * wb)]
-    return osc[np.argmax(osc.real)]
+    N = np.zeros((6, 2))
+    N[3, 0] = 1 / tau
+    N[2, 1] = -TR0 / JV
+    return M, N
 
 
-def test_active_damping_decays_at_the_closed_loop_pole_and_reports_margins():
-    ctrl = {"realisation": "motor", "motor_bandwidth": "40 Hz", "motor_delay": "0 s",
-            "active_damping": {"gain": "3 N*m*s/rad", "bandpass_damping": 0.5}}
+def test_active_damping_matches_a_closed_loop_written_here_and_reports_margins():
+    from scipy.linalg import expm
+
+    g, zb, bw = 3.0, 0.5, 40.0
+    ctrl = {"realisation": "motor", "motor_bandwidth": f"{bw} Hz", "motor_delay": "0 s",
+            "active_damping": {"gain": f"{g} N*m*s/rad", "bandpass_damping": zb}}
     result = run_tipin(physical(**ctrl), base_dir=None)
     m = result.metrics
-    wb = 2 * math.pi * m["plant.resonance_frequency"].value
-    pole = hand_closed_loop_pole(3.0, 0.5, 1 / (2 * math.pi * 40), wb)
-    assert_allclose(m["active_damping.shuffle_pole_real"].value, pole.real, rtol=1e-6)
-    # the simulated acceleration decays at that rate: envelope of successive peaks after the step
+    wb = 2 * math.pi * m["plant.resonance_frequency"].value   # centre: the model shuffle frequency
+    M, N = hand_loop(g, zb, 1 / (2 * math.pi * bw), wb)
+    lam = np.linalg.eigvals(M)
+    osc = lam[(lam.imag > 0.3 * wb) & (lam.imag < 3 * wb)]
+    assert_allclose(m["active_damping.shuffle_pole_real"].value, osc[np.argmax(osc.real)].real, rtol=1e-6)
+    # time response: steady start at the road load, +80 N*m at 0.1 s, exact 1 ms steps of the continuous loop
+    w0 = 2000 * 2 * math.pi / 60
+    base = TR0 + CR * w0
+    x = np.array([base / K_SH, w0, w0, base, w0 / wb**2, 0.0])
+    h = 1e-3
+    E = expm(np.block([[M, N], [np.zeros((2, 8))]]) * h)
     t = result.datasets["time"].data.astype(float)
-    a = result.datasets["acceleration"].data.astype(float)
-    osc = a - a[-1]
-    inner = (t > 0.4) & (t < 1.6)
-    peaks = [i for i in np.nonzero(inner)[0] if osc[i] > osc[i - 1] and osc[i] >= osc[i + 1] and osc[i] > 0]
-    rate = np.polyfit(t[peaks], np.log(osc[peaks]), 1)[0]
-    assert_allclose(rate, pole.real, rtol=0.05)
+    acc = []
+    for ti in np.round(t, 6):
+        acc.append((M[2] @ x + N[2, 1]) * 0.31 / RATIO)      # a = (r/i) dw_v/dt
+        x = E[:6, :6] @ x + E[:6, 6:] @ np.array([base + (80.0 if ti + h > 0.1 + 1e-9 else 0.0), 1.0])
+    acc = np.array(acc)
+    sim = result.datasets["acceleration"].data.astype(float)
+    swing = np.ptp(acc)
+    # the chain holds the fed-back signal over each 0.1 ms step: a sampled loop, ~1e-3 of the swing
+    assert np.max(np.abs(sim - acc)) < 0.01 * swing
     assert m["active_damping.gain_margin"].value > 1 and m["active_damping.phase_margin"].value > 0
-    # far more residual shuffle without it
-    plain = run_tipin(physical(realisation="motor", motor_bandwidth="40 Hz", motor_delay="0 s"), base_dir=None)
+    # far less residual shuffle than the machine alone
+    plain = run_tipin(physical(realisation="motor", motor_bandwidth=f"{bw} Hz", motor_delay="0 s"), base_dir=None)
     assert m["p2p_acceleration"].value < 0.5 * plain.metrics["p2p_acceleration"].value
 
 

@@ -22,7 +22,7 @@ from drivenvh.cli.sweeps import sweep
 from drivenvh.runners import RUNNERS
 
 # importing a command module registers its commands on `app`; this order is the order of `--help`
-for _module in ("scenario", "runs"):
+for _module in ("scenario", "runs", "shaping"):
     importlib.import_module(f"drivenvh.cli.{_module}")
 app.command()(sweep)
 app.command()(plot)

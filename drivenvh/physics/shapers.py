@@ -27,6 +27,11 @@ SHAPERS: dict[str, Shaper] = {s.name: s for s in (
     Shaper("twostep", "two-step (zero-vibration) input", True),
     Shaper("feedback", "measured engine-speed feedback (active damping)", False),
     Shaper("predict", "model-predicted speed feedback", False),
+    Shaper("zvd", "zero-vibration-and-derivative impulse shaper: three impulses over one damped period", True),
+    Shaper("zvdd", "ZVDD impulse shaper: four impulses over 1.5 damped periods, flatter still", True),
+    Shaper("ei", "extra-insensitive impulse shaper: residual ei_tolerance at the model frequency", True),
+    Shaper("multimode", "ZV shapers of the shuffle and of second_mode_frequency, convolved", True),
+    Shaper("lti", "user filter controller.lti: transfer function or zeros/poles/gain, checked", True),
 )}
 
 SHAPER_NAMES = tuple(SHAPERS)

@@ -18,7 +18,9 @@ Figure kinds (paper: Togai & Platten, figure numbers in brackets):
 - tipin: requested and realised torque and vehicle acceleration per shaper [Fig. 10], spectrum of
   the shaped input, residual vibration vs model error per shaper [Fig. 11], residual vibration vs
   engine speed (firing-rate limit, paper section 4.6);
-- sweep: sensitivity curves and, for two parameters, heat maps [Fig. 7].
+- sweep: sensitivity curves and, for two parameters, heat maps [Fig. 7];
+- design: residual vs model error of each shaper, starting and tuned, and the Pareto front;
+- fit: measured and fitted acceleration of a measured tip-in, and the residual.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from drivenvh.plots.rattle import (
     plot_transmissibility,
     roll_off_slope,
 )
+from drivenvh.plots.shaping import plot_design, plot_fit
 from drivenvh.plots.sweep import plot_sweep, sweep_table
 from drivenvh.plots.tipin import (
     SPECTRUM_PAD,
@@ -48,11 +51,11 @@ from drivenvh.plots.tipin import (
 )
 
 __all__ = [
-    "PLOTTERS", "SPECTRUM_PAD", "PlotDataError", "PlotDependencyError", "plot_campbell", "plot_engine",
-    "plot_engine_cycle", "plot_engine_order_map", "plot_phase_comparison", "plot_phase_portraits", "plot_rattle",
-    "plot_result_file", "plot_sweep", "plot_threshold", "plot_tipin", "plot_tipin_response", "plot_tipin_robustness",
-    "plot_tipin_speed_limit", "plot_tipin_spectrum", "plot_transmissibility", "roll_off_slope",
-    "shaped_input_spectrum", "sweep_table",
+    "PLOTTERS", "SPECTRUM_PAD", "PlotDataError", "PlotDependencyError", "plot_campbell", "plot_design",
+    "plot_engine", "plot_engine_cycle", "plot_engine_order_map", "plot_fit", "plot_phase_comparison",
+    "plot_phase_portraits", "plot_rattle", "plot_result_file", "plot_sweep", "plot_threshold", "plot_tipin",
+    "plot_tipin_response", "plot_tipin_robustness", "plot_tipin_speed_limit", "plot_tipin_spectrum",
+    "plot_transmissibility", "roll_off_slope", "shaped_input_spectrum", "sweep_table",
 ]
 
 
@@ -61,7 +64,7 @@ __all__ = [
 # --------------------------------------------------------------------------------------------
 # the plot-kind registry: result command -> function drawing every figure of such a file
 PLOTTERS = {"engine": plot_engine, "rattle": plot_rattle, "threshold": plot_threshold, "tipin": plot_tipin,
-            "sweep": plot_sweep}
+            "sweep": plot_sweep, "design": plot_design, "fit": plot_fit}
 
 
 def plot_result_file(path: str | Path, out_dir: str | Path = Path("results/plots"), fmt: str = "png") -> list[Path]:

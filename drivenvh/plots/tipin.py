@@ -29,7 +29,8 @@ from drivenvh.results import RunResult
 
 SPECTRUM_PAD = 1 << 16         # zero-padded FFT length of the shaped-input spectrum [-]
 SHAPER_COLOURS = {"none": "0.35", "lowpass": "tab:purple", "precomp": "tab:blue", "ramp": "tab:orange",
-                  "twostep": "tab:green", "feedback": "tab:red", "predict": "tab:brown"}
+                  "twostep": "tab:green", "feedback": "tab:red", "predict": "tab:brown", "zvd": "tab:olive",
+                  "zvdd": "tab:cyan", "ei": "tab:pink", "multimode": "darkgreen", "lti": "black"}
 OFF_SCALE_RATIO = 2.0          # robustness plot: shapers never better than this are listed, not drawn [-]
 
 

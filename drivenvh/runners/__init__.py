@@ -45,6 +45,9 @@ COMMANDS: dict[str, Command] = {c.name: c for c in (
     Command("rattle", "drivenvh.runners.rattle:run_rattle"),
     Command("threshold", "drivenvh.runners.threshold:run_threshold", sweepable=False),
     Command("tipin", "drivenvh.runners.tipin:run_tipin", sections=("driveline", "controller", "driver")),
+    Command("design", "drivenvh.runners.design:run_design", sweepable=False,
+            sections=("driveline", "controller", "driver")),
+    Command("fit", "drivenvh.runners.fit:run_fit", sweepable=False),
 )}
 
 SWEEP_COMMANDS = tuple(name for name, c in COMMANDS.items() if c.sweepable)

@@ -28,7 +28,7 @@ FIELDS = {"detuning": "shaper_detuning", "ei_tolerance": "ei_tolerance", "target
 
 def problem_from_scenario(spec, errors, max_delay=None, max_jerk=None) -> D.Problem:
     """The design problem of a tip-in scenario (controller model, lag, demanded step, band)."""
-    from drivenvh.runners.tipin import build_plant
+    from drivenvh.assembly.tipin import build_plant
 
     ctrl = spec.controller
     plant = build_plant(spec, spec.operating_point.speed)
@@ -108,8 +108,9 @@ def run_design(spec, *, base_dir: Path, kinds=None, errors=None, max_delay=None,
     rows = []
     metrics: dict[str, Metric] = {}
     for kind, d in designs.items():
-        rows.append([kind, _describe(kind, d.start.parameters), d.start.worst_residual, _describe(kind, d.best.parameters),
-                     d.best.worst_residual, d.best.delay, d.best.max_jerk, "yes" if d.best.feasible else "no"])
+        rows.append([kind, _describe(kind, d.start.parameters), d.start.worst_residual,
+                     _describe(kind, d.best.parameters), d.best.worst_residual, d.best.delay, d.best.max_jerk,
+                     "yes" if d.best.feasible else "no"])
         metrics[f"design.{kind}.worst_residual"] = Metric(d.best.worst_residual, U.DIMENSIONLESS,
                                                           "Worst residual ratio over the band, tuned")
         metrics[f"design.{kind}.start_worst_residual"] = Metric(d.start.worst_residual, U.DIMENSIONLESS,
@@ -155,3 +156,20 @@ def run_design(spec, *, base_dir: Path, kinds=None, errors=None, max_delay=None,
                 np.abs(D.shaper_response(kind, ev.parameters, poles, dense)), U.DIMENSIONLESS,
                 f"Residual ratio of the {which} {kind} shaper vs model error")
     return RunResult("design", datasets, metrics, tables, warnings=warnings)
+
+
+def tuned_data(data: dict, rows) -> dict:
+    """Scenario data with the ``Tuned scenario`` rows (``controller.<field>``, value) set."""
+    import copy
+
+    out = copy.deepcopy(data)
+    for field, value in rows:
+        node = out
+        *parents, key = field.split(".")
+        for p in parents:
+            node = node.setdefault(p, {})
+        try:
+            node[key] = float(value)
+        except ValueError:
+            node[key] = value
+    return out

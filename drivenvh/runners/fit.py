@@ -80,3 +80,26 @@ def run_fit(spec, *, base_dir: Path, measurement, columns=("time", "torque", "ac
         "fitted_acceleration": Dataset(np.asarray(fit.fitted), U.M_PER_S2, "Acceleration of the fitted plant"),
     }
     return RunResult("fit", datasets, metrics, tables, warnings=warnings)
+
+
+def fitted_data(data: dict, rows) -> dict:
+    """Scenario data with its driveline replaced by the fitted plant of the ``Fitted scenario`` rows.
+
+    Keys that only a physical plant reads (``controller.assumed_payload``) are dropped; the rest of the
+    scenario is kept as it was.
+    """
+    import copy
+
+    out = copy.deepcopy(data)
+    driveline: dict = {}
+    for field, value in rows:
+        section, key = field.split(".", 1)
+        if section == "driveline":
+            try:
+                driveline[key] = float(value)
+            except ValueError:
+                driveline[key] = value
+    out["driveline"] = driveline
+    (out.get("controller") or {}).pop("assumed_payload", None)
+    out.pop("extends", None)
+    return out

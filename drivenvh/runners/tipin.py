@@ -31,7 +31,8 @@ from drivenvh.physics import driveline as dl
 from drivenvh.physics import shaping as sh
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
-from drivenvh.runners.tipin_chain import simulate
+from drivenvh.runners import tipin_shaping as ts
+from drivenvh.runners.tipin_chain import _active_damping, simulate
 
 MAX_STEPS = 5_000_000  # 40 MB per float64 state channel; beyond that the step is surely a typo
 LAG_SETTLE = 5.0  # lag time constants after which the lag transient is over (e^-5 < 1 %)
@@ -88,6 +89,9 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
     shaper = ctrl.shaper if shaper is None else shaper
     if shaper not in SHAPERS:
         raise ScenarioError(f"`shaper` must be one of {', '.join(SHAPERS)}, got '{shaper}'")
+    if shaper not in configured_shapers(ctrl):
+        field = "second_mode_frequency" if shaper == "multimode" else "lti"
+        raise ScenarioError(f"controller.{field}: shaper {shaper} needs it (docs/tipin.md §10)")
     error = ctrl.model_error if model_error is None else model_error
     if not -0.9 < error < 2.0:
         raise ScenarioError(f"`model_error` must be in (-0.9, 2.0), got {error}")
@@ -107,10 +111,13 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
 
     speed = spec.operating_point.speed
     plant = build_plant(spec, speed)
-    base_lo, base_hi = -ctrl.motoring_torque, ctrl.max_torque
+    act = ts.actuator(ctrl, speed)
+    base_lo, base_hi = act.lower, act.upper
     if not base_lo <= plant.base_torque <= base_hi:
-        raise ScenarioError(f"driver base torque {plant.base_torque:.4g} N*m is outside the engine's "
-                            f"range [-motoring_torque, max_torque] = [{base_lo:.4g}, {base_hi:.4g}] N*m")
+        what = ("electric machine's range [-limit, limit]" if act.motor else
+                "engine's range [-motoring_torque, max_torque]")
+        raise ScenarioError(f"driver base torque {plant.base_torque:.4g} N*m is outside the {what} = "
+                            f"[{base_lo:.4g}, {base_hi:.4g}] N*m")
     tb, vb, events = demand_breakpoints(spec.driver, plant.base_torque, setup.t_end)
     if not events:
         raise ScenarioError("driver.table: the demanded torque never changes")
@@ -128,7 +135,7 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
                                                    "Shuffle frequency the controller assumes")
     metrics["firing_frequency"] = Metric(f_fire, U.HERTZ, "Firing frequency at the operating speed")
     metrics["nyquist_speed"] = Metric(n_speed, U.RAD_PER_S, "Engine speed where f_fire = 2 f_p")
-    if f_fire < 2.0 * f_p:
+    if f_fire < 2.0 * f_p and not act.motor:   # an electric machine has no firing events
         note = " (realisation: continuous ignores this; use zoh or pulses to see it)" \
             if ctrl.realisation == "continuous" else ""
         warnings.append(f"firing frequency {f_fire:.3g} Hz at {speed / U.RPM_TO_RAD_PER_S:.0f} rpm is below "
@@ -149,7 +156,7 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
         dem = e.change * plant.dc_accel
         res = tipin_metrics(t, run.acceleration, run.jerk, e.time, end, math.copysign(1.0, e.change), dem)
         # residual window: after the shaper, delay, lag and the last held firing are through
-        start = (e.time + e.duration + ctrl.transport_delay + LAG_SETTLE * ctrl.torque_lag + run.model_period
+        start = (e.time + e.duration + act.delay + LAG_SETTLE * act.lag + run.model_period
                  + run.hold_period)
         key = (id(none_run), start, end)   # the unshaped residual, once per window (run kept: id stays unique)
         if key not in plain_residual or plain_residual[key][0] is not none_run:
@@ -170,7 +177,7 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
         cache["pulse_table"] = pulse_table(spec, base_dir)
     try:
         none_run = run_one("none", error)
-        names = list(SHAPERS) if compare else (["none"] if shaper == "none" else ["none", shaper])
+        names = configured_shapers(ctrl) if compare else (["none"] if shaper == "none" else ["none", shaper])
         if ctrl.realisation == "pulses" and compare:
             names.remove("feedback")
             warnings.append("realisation pulses plans the firings in advance: shaper feedback left out of the "
@@ -203,6 +210,8 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
             warnings.append(f"shaper {name} amplifies the shuffle ({res['residual_ratio']:.3g}x the unshaped "
                             f"residual): with the engine's delay ({ctrl.transport_delay * 1e3:.3g} ms transport + "
                             f"{ctrl.torque_lag * 1e3:.3g} ms lag) the speed-feedback loop is unstable or nearly so")
+    if act.motor and ctrl.active_damping is not None:
+        _active_damping_report(spec, plant, plant.model_omega * (1 + error), metrics, tables, warnings)
     metrics["demanded_acceleration_change"] = Metric(demanded, U.M_PER_S2, "Rigid-body acceleration "
                                                      "change the first event demands")
     tables.append(SummaryTable(
@@ -224,7 +233,7 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
 
     if robustness:
         _robustness(robustness, compare, shaper, run_one, evaluate, none_run, ev, ev_end, plant,
-                    datasets, metrics, tables, ctrl.realisation)
+                    datasets, metrics, tables, ctrl.realisation, ctrl)
     if speeds:
         _speed_sweep(speeds, compare, shaper, error, spec, setup, cache, evaluate, ev, ev_end, datasets,
                      tables, warnings, f_p)
@@ -281,8 +290,8 @@ def _mode_rows(spec) -> tuple:
 
 
 def _robustness(errors, compare, shaper, run_one, evaluate, none_run, ev, ev_end, plant, datasets, metrics,
-                tables, realisation) -> None:
-    names = [s for s in SHAPERS if s != "none"] if (compare or shaper == "none") else [shaper]
+                tables, realisation, spec_ctrl) -> None:
+    names = [s for s in configured_shapers(spec_ctrl) if s != "none"] if (compare or shaper == "none") else [shaper]
     if realisation == "pulses" and "feedback" in names and len(names) > 1:
         names.remove("feedback")
     errs = np.asarray(errors, dtype=float)
@@ -310,9 +319,11 @@ def _robustness(errors, compare, shaper, run_one, evaluate, none_run, ev, ev_end
 
 def _speed_sweep(speeds, compare, shaper, error, spec, setup, cache, evaluate, ev, ev_end, datasets, tables,
                  warnings, f_p) -> None:
-    names = [s for s in SHAPERS if s != "none"] if (compare or shaper == "none") else [shaper]
-    # the sweep shows the firing-rate limit: the torque is held between firings, or made of pulses
-    realisation = "pulses" if spec.controller.realisation == "pulses" else "zoh"
+    names = [s for s in configured_shapers(spec.controller) if s != "none"] if (compare or shaper == "none") \
+        else [shaper]
+    # the sweep shows the firing-rate limit: the torque is held between firings, or made of pulses (an
+    # electric machine has no firing events: its sweep shows the speed-dependent power limit only)
+    realisation = {"pulses": "pulses", "motor": "motor"}.get(spec.controller.realisation, "zoh")
     if realisation == "pulses" and "feedback" in names and len(names) > 1:
         names.remove("feedback")
     w = np.asarray(speeds, dtype=float)
@@ -342,3 +353,39 @@ def _speed_sweep(speeds, compare, shaper, error, spec, setup, cache, evaluate, e
     if low.size:
         warnings.append(f"{low.size} of {w.size} sweep speeds (up to {low.max() / U.RPM_TO_RAD_PER_S:.0f} rpm) "
                         f"fire below twice the shuffle resonance ({2 * f_p:.3g} Hz): shaping fails there (Nyquist)")
+
+
+def configured_shapers(ctrl) -> list[str]:
+    """Every registered shaper this controller can run (multimode needs its second mode, lti its filter)."""
+    return [s for s in SHAPERS if not (s == "multimode" and ctrl.second_mode_frequency is None)
+            and not (s == "lti" and ctrl.lti is None)]
+
+
+def _active_damping_report(spec, plant, w_model, metrics, tables, warnings) -> None:
+    """Gain, margins and closed-loop shuffle pole of controller.active_damping (docs/tipin.md §10.5)."""
+    augmented, _, gain = _active_damping(spec, plant, w_model)
+    del augmented
+    filt = ts.bandpass(spec.controller, w_model)
+    rep = ts.damping_report(plant, spec.controller, gain, filt, w_model)
+    pole = rep["shuffle_pole"]
+    metrics["active_damping.gain"] = Metric(gain, U.NMS_PER_RAD, "Motor-speed feedback gain")
+    metrics["active_damping.gain_margin"] = Metric(rep["gain_margin"], U.DIMENSIONLESS,
+                                                   "Gain margin of the active-damping loop (factor)")
+    metrics["active_damping.phase_margin"] = Metric(rep["phase_margin"], "deg", "Phase margin of the loop")
+    metrics["active_damping.shuffle_pole_real"] = Metric(pole.real, "1/s", "Real part of the closed-loop "
+                                                         "shuffle pole")
+    metrics["active_damping.shuffle_damping"] = Metric(rep["shuffle_damping"], U.DIMENSIONLESS,
+                                                       "Damping ratio of the closed-loop shuffle pole")
+    gm = rep["gain_margin"]
+    tables.append(SummaryTable(
+        "Active damping (band-passed motor-speed feedback, linear plant)",
+        [("gain", U.NMS_PER_RAD), ("gain margin", U.DECIBEL), ("at", U.HERTZ), ("phase margin", "deg"),
+         ("at", U.HERTZ), ("closed-loop shuffle damping", U.DIMENSIONLESS)],
+        [[gain, 20 * math.log10(gm) if math.isfinite(gm) and gm > 0 else math.inf,
+          rep["gain_margin_frequency"] * HZ_PER_RAD_S, rep["phase_margin"],
+          rep["phase_margin_frequency"] * HZ_PER_RAD_S, rep["shuffle_damping"]]]))
+    if rep["unstable"].size:
+        p = rep["unstable"][0]
+        warnings.append(f"active damping is unstable: closed-loop pole {p.real:.3g} {p.imag:+.3g}i 1/s (gain "
+                        f"margin {gm:.3g}, phase margin {rep['phase_margin']:.3g} deg); lower the gain or the "
+                        f"motor delay")

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -12,6 +13,7 @@ from drivenvh.errors import ScenarioError
 from drivenvh.physics import driveline as dl
 from drivenvh.physics import shaping as sh
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
+from drivenvh.runners import tipin_shaping as ts
 from drivenvh.solvers import _cascade_generated as cascade
 from drivenvh.solvers import lti, signals
 
@@ -42,17 +44,21 @@ def _shape(name: str, t: np.ndarray, tb: np.ndarray, vb: np.ndarray, ctrl, w_mod
     if name in ("none", "feedback"):
         return d0, d1, None
     if name == "ramp":
-        T = sh.ramp_shaper_duration(w_model, z_model)
+        T = sh.ramp_shaper_duration(w_model * (1.0 + ctrl.shaper_detuning), z_model)
         r = (signals.pwl_integral(tb, vb, t) - signals.pwl_integral(tb, vb, t - T)) / T
         return r[:-1], r[1:], None
-    if name == "twostep":
-        amps, delays = sh.two_step_shaper(w_model, z_model)
+    if name in ts.IMPULSE_SHAPERS:
+        amps, delays = ts.impulse_sequence(name, ctrl, w_model * (1.0 + ctrl.shaper_detuning), z_model)
         r0 = sum(a * signals.pwl_evaluate(tb, vb, t0 - tau, "right") for a, tau in zip(amps, delays, strict=True))
         r1 = sum(a * signals.pwl_evaluate(tb, vb, t1 - tau, "left") for a, tau in zip(amps, delays, strict=True))
         return r0, r1, None
+    if name == "lti" and ctrl.lti.sample_time > 0:
+        r0, r1 = ts.discrete_request(ctrl.lti.realisation(), ctrl.lti.sample_time, d0, t, float(vb[0]))
+        return r0, r1, None
     dt = t[1] - t[0]
     key = ("filter", name, w_model, z_model, ctrl.lowpass_order, ctrl.lowpass_cutoff, ctrl.target_damping,
-           ctrl.feedback_damping, float(dt), float(vb[0]))
+           ctrl.feedback_damping, ctrl.shaper_detuning, repr(ctrl.lti) if name == "lti" else "", float(dt),
+           float(vb[0]))
     filt = _cached(key, lambda: _shaping_filter(name, ctrl, w_model, z_model, dt, vb[0]))
     if len(filt) == 6:
         return d0, d1, filt
@@ -66,13 +72,17 @@ def _shaping_filter(name: str, ctrl, w_model: float, z_model: float, dt: float, 
     if name == "lowpass":
         A, B, C, D = sh.lowpass_filter(ctrl.lowpass_order, ctrl.lowpass_cutoff)
     elif name == "precomp":
-        A, B, C, D = sh.precompensator(w_model, z_model, w_model, ctrl.target_damping)
+        w_design = w_model * (1.0 + ctrl.shaper_detuning)
+        A, B, C, D = sh.precompensator(w_design, z_model, w_design, ctrl.target_damping)
+    elif name == "lti":
+        A, B, C, D = ctrl.lti.realisation()
     elif name == "predict":
         A, B, C, D = sh.predictive_feedback(w_model, z_model, ctrl.feedback_damping)
     else:
         raise ScenarioError(f"`shaper` must be one of {', '.join(SHAPERS)}, got '{name}'")
     phi, g0, g1 = lti.discretise_foh(A, B, dt)
-    x_ss = -np.linalg.solve(A, B[:, 0]) * initial      # filter at rest on the initial demand
+    # filter at rest on the initial demand (a static gain has no state)
+    x_ss = -np.linalg.solve(A, B[:, 0]) * initial if A.shape[0] else np.zeros(0)
     nf = A.shape[0]
     if nf > 2:
         return ((phi, g0, g1, np.asarray(C, float), float(D), x_ss),)
@@ -93,6 +103,32 @@ def _filtered(u0: np.ndarray, u1: np.ndarray, filt: tuple | None, dt: float) -> 
 def simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float, realisation: str,
              tb: np.ndarray, vb: np.ndarray, cache: dict) -> Run:
     """One tip-in simulation of ``shaper`` with the controller's model off by ``model_error``."""
+    run = _simulate(spec, setup, plant, shaper, model_error, realisation, tb, vb, cache)
+    if shaper in ts.IMPULSE_SHAPERS:
+        # the residual window opens after the shaper's last impulse (ZVDD: 1.5 damped periods)
+        ctrl = spec.controller
+        w = plant.model_omega * (1.0 + model_error) * (1.0 + ctrl.shaper_detuning)
+        length = float(ts.impulse_sequence(shaper, ctrl, w, plant.model_zeta)[1][-1])
+        if length > run.model_period:
+            run = dataclasses.replace(run, model_period=length)
+    return run
+
+
+def _active_damping(spec, plant: Plant, w_model: float):
+    """The plant with the band-pass states, the fed-back row and the gain of controller.active_damping."""
+    from drivenvh.assembly.tipin import _chain, gear_ratio
+
+    if plant.speed_index < 0:
+        raise ScenarioError("controller.active_damping needs a physical driveline (it feeds back the engine-side "
+                            "speed, which the reduced plant does not have)")
+    J = _chain(spec.driveline, gear_ratio(spec), spec.driveline.payload)[0]
+    filt = ts.bandpass(spec.controller, w_model)
+    augmented, measure = ts.with_bandpass(plant, filt)
+    return augmented, measure, ts.feedback_gain(spec.controller, plant, sum(J) - J[0], w_model)
+
+
+def _simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float, realisation: str,
+              tb: np.ndarray, vb: np.ndarray, cache: dict) -> Run:
     ctrl = spec.controller
     dt, n = setup.dt, setup.n
     if ("time", n, dt) not in cache:
@@ -105,7 +141,14 @@ def simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float, 
         r0, r1 = _filtered(r0, r1, filt, dt)
         return _simulate_pulses(spec, setup, plant, shaper, r0, r1, w_model, z_model, cache)
     hold = realisation == "zoh"
-    tau = ctrl.torque_lag
+    act = ts.actuator(ctrl, plant.speed, realisation == "motor")
+    tau = act.lag
+    active = realisation == "motor" and ctrl.active_damping is not None
+    if active:
+        if shaper == "feedback":
+            raise ScenarioError("controller.active_damping and shaper 'feedback' both feed the speed back; "
+                                "choose one")
+        plant, measure_ad, gain_ad = _active_damping(spec, plant, w_model)
     arrays, padded = _system(plant, tau, hold, dt)
     Phi, G0, G1, C, D = arrays
     nx = Phi.shape[1]
@@ -119,8 +162,10 @@ def simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float, 
         gain = 2.0 * ctrl.feedback_damping * plant.feedback_scale * scale
     else:
         gain = 0.0
-    delay = int(round(ctrl.transport_delay / dt))
-    lo, hi = -ctrl.motoring_torque, ctrl.max_torque
+    if active:
+        gain = gain_ad
+    delay = int(round(act.delay / dt))
+    lo, hi = act.lower, act.upper
     if gain == 0.0 and not hold and Phi.shape[0] == 1 and padded is not None:
         # open loop, no firing hold, no lash, small plant: filter, clip, delay and plant in one pass
         P6, G06, G16, C6 = padded

@@ -72,9 +72,14 @@ class Actuator:
     motor: bool
 
 
-def actuator(ctrl, speed: float) -> Actuator:
-    """The engine's (transport delay, lag, friction and maximum torque) or the electric machine's path."""
-    if ctrl.realisation == "motor":
+def actuator(ctrl, speed: float, motor: bool | None = None) -> Actuator:
+    """The engine's (transport delay, lag, friction and maximum torque) or the electric machine's path.
+
+    ``motor`` None: as ``controller.realisation`` says; the machine's limit is taken at ``speed`` [rad/s].
+    """
+    if motor is None:
+        motor = ctrl.realisation == "motor"
+    if motor:
         limit = float(mo.motor_torque_limit(speed, ctrl.motor_max_torque, ctrl.motor_max_power))
         return Actuator(mo.motor_time_constant(ctrl.motor_bandwidth), ctrl.motor_delay, -limit, limit, True)
     return Actuator(ctrl.torque_lag, ctrl.transport_delay, -ctrl.motoring_torque, ctrl.max_torque, False)
