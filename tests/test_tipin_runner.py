@@ -163,7 +163,8 @@ def test_feedback_with_engine_delay_damps_less_than_predict():
 def test_compare_gives_one_row_and_one_dataset_group_per_shaper():
     spec = load_scenario(ROOT / "scenarios" / "tipin-2nd-gear.yaml")
     res = run_tipin(spec, base_dir=ROOT, compare=True)
-    shapers = ["none", "lowpass", "precomp", "ramp", "twostep", "feedback", "predict"]
+    # every registered shaper but those needing more input (multimode: a second mode, lti: a filter)
+    shapers = ["none", "lowpass", "precomp", "ramp", "twostep", "feedback", "predict", "zvd", "zvdd", "ei"]
     assert [row[0] for row in res.tables[-1].rows] == shapers
     for name in shapers:
         assert res.metrics[f"shapers.{name}.p2p_acceleration"].unit == "m/s^2"
