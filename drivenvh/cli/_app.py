@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
@@ -35,5 +36,12 @@ def _version_callback(value: bool) -> None:
 def main_callback(
     version: Annotated[bool, typer.Option("--version", help="Print the version and exit.",
                                           callback=_version_callback, is_eager=True)] = False,
+    allow_path: Annotated[list[Path] | None, typer.Option(
+        "--allow-path", help="Also read extends: and data files below DIR (by default only the folder "
+        "of the given file and its project root). Repeatable.", metavar="DIR", show_default=False)] = None,
 ) -> None:
     """Driveline NVH simulator. Run `drivenvh COMMAND --help` for a command's options."""
+    if allow_path:
+        from drivenvh.safety import allow_paths
+
+        allow_paths(allow_path)

@@ -41,11 +41,12 @@ def validate(files: Annotated[list[Path], typer.Argument(help="Scenario or sweep
 
 def _validate_one(path: Path) -> str:
     """Validate a scenario, or a sweep file and every case it expands to; return a short description."""
+    from drivenvh.safety import read_bounded
     from drivenvh.scenario.loader import load_scenario, parse_yaml_text
 
     if path.is_file():
         try:
-            data, _ = parse_yaml_text(path.read_text(encoding="utf-8"), str(path))
+            data, _ = parse_yaml_text(str(read_bounded(path, "scenario YAML file")), str(path))
         except (ScenarioError, OSError, UnicodeDecodeError):
             data = None                      # load_scenario reports it properly
         from drivenvh.sweeps.plan import is_sweep_data
@@ -151,8 +152,13 @@ def rerun(
         raise _bad_input(exc.lines) from None
     runner = RUNNERS[command]
     out_path = output or result_file.with_name(f"{result_file.stem}-rerun.h5")
+    from drivenvh.io.hdf5 import read_inputs
+    from drivenvh.io.pressure_trace import embedded_traces
+
     try:
-        new = runner(spec, base_dir=base_dir, **options)
+        inputs = read_inputs(result_file)
+        with embedded_traces(inputs):           # the traces the original run read, not the files now
+            new = runner(spec, base_dir=base_dir, **options)
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
     write_result_file(out_path, new, spec, base_dir, options)
