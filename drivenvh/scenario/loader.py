@@ -347,6 +347,11 @@ def _walk(model: Any, loc: Loc) -> tuple[Loc, Any]:
         if isinstance(part, str) and part in tagged and len(members) > 1:
             current = tagged[part]          # discriminator tag: not a data key
             continue
+        if len(members) == 1 and typing.get_origin(members[0]) is dict and isinstance(part, str):
+            args = typing.get_args(members[0])
+            current = args[1] if args else None
+            data_loc.append(part)
+            continue
         if len(members) == 1 and typing.get_origin(members[0]) is not None and isinstance(part, int):
             args = typing.get_args(members[0])
             current = args[0] if args else None
@@ -462,9 +467,16 @@ def validate_source(source: ScenarioSource) -> Any:
 
     _check_version(source)
     try:
-        return Scenario.model_validate(source.data)
+        spec = Scenario.model_validate(source.data)
     except ValidationError as exc:
         raise ScenarioError([_message(e, source, Scenario) for e in exc.errors()]) from None
+    if spec.network is not None:
+        from drivenvh.scenario.network import network_problems
+
+        problems = network_problems(spec.network)
+        if problems:
+            raise ScenarioError([f"{_where(source, loc)}: {format_loc(loc)}: {msg}" for loc, msg in problems])
+    return spec
 
 
 def load_source(path: str | os.PathLike[str], overrides: typing.Iterable[str] = ()) -> ScenarioSource:

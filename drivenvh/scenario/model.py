@@ -8,6 +8,7 @@ from pydantic import Field
 
 from drivenvh.scenario.base import StrictModel
 from drivenvh.scenario.engine import Engine, OperatingPoint
+from drivenvh.scenario.network import Network
 from drivenvh.scenario.simulation import Simulation
 from drivenvh.scenario.tipin import Controller, Driveline, Driver, ReducedPlant
 from drivenvh.scenario.transmission import EngineExcitation, Excitation, Isolation, SingleMass, Transmission
@@ -32,3 +33,6 @@ class Scenario(StrictModel):
     controller: Controller = Field(default_factory=Controller)
     driver: Driver = Field(default_factory=Driver)
     simulation: Simulation = Field(default_factory=Simulation)
+    network: Network | None = Field(None, description="User-drawn torsional network (bodies and elements); "
+                                    "when given, rattle, threshold and modes use it instead of isolation "
+                                    "and transmission (docs/network.md).")

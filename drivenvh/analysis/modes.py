@@ -1,0 +1,324 @@
+"""Linear analysis of any torsional network: modes, modal energies, transmissibility, Campbell.
+
+The network (:class:`drivenvh.assembly.network.Assembled`) is linearised at its operating point:
+meshes in contact, staged springs at their local stiffness, friction (Jenkins) elements by their
+describing function at the twist amplitude the excitation causes (stuck without excitation),
+pendulum absorbers about ``phi = 0`` at their host's mean speed (one extra degree of freedom
+each), springs to ground and drags as stiffness and damping to ground.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drivenvh.physics import absorber as cpva
+from drivenvh.physics.isolation import jenkins_describing_function, stage_local_stiffness
+
+RIGID_TOL = 1e-6            # a mode below this share of the highest frequency (and < 1e-3 Hz) is rigid [-]
+DF_ITERATIONS = 60          # fixed-point iterations of the friction describing function
+DF_RTOL = 1e-4              # their convergence tolerance [-]
+DF_SAMPLES = 1024           # samples per period for the twist amplitude [-]
+
+
+@dataclass(frozen=True)
+class LinearNetwork:
+    """``M q'' + C q' + K q = f`` of a network and the stiffness elements that make up ``K``.
+
+    ``dofs`` names the coordinates (bodies, then one angle per absorber).  Element ``e`` adds
+    ``k_e g_e g_e^T`` to ``K`` and ``c_e g_e g_e^T`` to ``C``; ``gains[e]`` is ``g_e`` (a spring:
+    +1 on a, -1 on b; a mesh: r_p on p, -r_w on w; to ground: +1 on the body).
+    """
+
+    M: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    dofs: list[str]
+    element_names: list[str]
+    gains: np.ndarray           # (n_elements, n_dofs)
+    stiffness: np.ndarray       # (n_elements,) [N*m/rad] or [N/m] for meshes
+    damping: np.ndarray         # (n_elements,)
+
+
+def _add(mat: np.ndarray, g: np.ndarray, val: float) -> None:
+    mat += val * np.outer(g, g)
+
+
+def linearise_network(asm, state: np.ndarray | None = None, period: float | None = None) -> LinearNetwork:
+    """Linear model of an assembled network about ``state``.
+
+    Parameters
+    ----------
+    asm : drivenvh.assembly.network.Assembled
+        The assembled network.
+    state : ndarray, optional
+        Kernel state to linearise about (:func:`drivenvh.solvers.static_state`); None: zero twist
+        (first spring stage). [SI]
+    period : float, optional
+        Common period of the excitation harmonics; with it and harmonics present, friction
+        elements take their describing function at the excitation's twist amplitude. [s]
+
+    Returns
+    -------
+    LinearNetwork
+        Matrices and stiffness elements.
+
+    Notes
+    -----
+    Friction: a Jenkins element of stick stiffness ``k_s`` and slip torque ``T_f`` becomes a
+    spring ``k_eq(A)`` and a damper ``k_q(A)/omega_1`` (:func:`jenkins_describing_function`,
+    ``omega_1`` the largest harmonic), ``A`` half the peak-to-peak twist of the multi-harmonic
+    steady response, found by under-relaxed fixed-point iteration; without excitation the
+    small-amplitude limit ``k_eq = k_s``, ``k_q = 0`` (stuck).  Absorbers:
+    :func:`drivenvh.physics.absorber.linear_matrices` at the host's nominal speed.
+    """
+    sys_ = asm.system
+    nb, ns, nf, nm = sys_.n_bodies, sys_.n_springs, sys_.n_friction, sys_.n_meshes
+    na = len(asm.absorbers)
+    n = nb + na
+    twist = state[nb: nb + ns] if state is not None else np.zeros(ns)
+    k_loc = np.array([float(stage_local_stiffness(twist[i], sys_.spring_stage_angle[i],
+                                                  sys_.spring_stage_stiffness[i])) for i in range(ns)])
+    names: list[str] = []
+    gains: list[np.ndarray] = []
+    kk: list[float] = []
+    cc: list[float] = []
+
+    def element(name: str, g: np.ndarray, k: float, c: float) -> None:
+        names.append(name)
+        gains.append(g)
+        kk.append(k)
+        cc.append(c)
+
+    for s, (a, b) in enumerate(sys_.spring_bodies):
+        g = np.zeros(n)
+        g[a], g[b] = 1.0, -1.0
+        element(asm.spring_names[s], g, k_loc[s], float(sys_.spring_damping[s]))
+    for m, (p, w) in enumerate(sys_.mesh_bodies):
+        g = np.zeros(n)
+        g[p], g[w] = sys_.mesh_radii[m, 0], -sys_.mesh_radii[m, 1]
+        element(asm.mesh_names[m], g, float(sys_.mesh_stiffness[m]), float(sys_.mesh_damping[m]))
+    for (body, k, c), name in zip(asm.ground, asm.ground_names, strict=True):
+        g = np.zeros(n)
+        g[body] = 1.0
+        element(name, g, k, c)
+    f_first = len(names)
+    for f, (a, b) in enumerate(sys_.friction_bodies):
+        g = np.zeros(n)
+        g[a], g[b] = 1.0, -1.0
+        element(f"{asm.friction_names[f]}.friction", g, float(sys_.friction_stiffness[f]), 0.0)
+    M0 = np.zeros((n, n))
+    M0[np.arange(nb), np.arange(nb)] = sys_.inertia
+    C0 = np.zeros((n, n))
+    C0[np.arange(nb), np.arange(nb)] = sys_.drag_viscous
+    K0 = np.zeros((n, n))
+    for i, ab in enumerate(asm.absorbers):
+        idx = np.array([ab.body, nb + i])
+        Ma, Ca, Ka = cpva.linear_matrices(ab.mass, ab.pivot_radius, ab.length, ab.damping,
+                                          asm.nominal_speed[ab.body])
+        M0[np.ix_(idx, idx)] += Ma
+        C0[np.ix_(idx, idx)] += Ca
+        g = np.zeros(n)
+        g[nb + i] = 1.0
+        element(ab.name, g, float(Ka[1, 1]), 0.0)
+    G = np.array(gains).reshape(len(names), n)
+    kv = np.array(kk)
+    cv = np.array(cc)
+
+    def build(kv: np.ndarray, cv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        K = K0 + (G.T * kv) @ G
+        C = C0 + (G.T * cv) @ G
+        return C, K
+
+    fr = slice(f_first, f_first + nf)
+    omega = sys_.excitation_omega
+    if nf and period is not None and omega.size:
+        w1 = float(omega[np.argmax(sys_.excitation_amplitude)])
+        t = np.arange(DF_SAMPLES) * (period / DF_SAMPLES)
+        phase = np.outer(t, omega)
+        fa, fb = sys_.friction_bodies[:, 0], sys_.friction_bodies[:, 1]
+        k_f = sys_.friction_stiffness.copy()
+        c_f = np.zeros(nf)
+        for _ in range(DF_ITERATIONS):
+            kv[fr], cv[fr] = k_f, c_f
+            C, K = build(kv, cv)
+            h = frequency_response(M0, C, K, sys_.excitation_body, omega / (2 * np.pi))
+            coef = (h[:, fa] - h[:, fb]) * (sys_.excitation_amplitude * np.exp(1j * sys_.excitation_phase))[:, None]
+            rel = np.cos(phase) @ coef.real - np.sin(phase) @ coef.imag
+            amp = 0.5 * (rel.max(axis=0) - rel.min(axis=0))
+            k_eq, k_q = jenkins_describing_function(amp, sys_.friction_torque, sys_.friction_stiffness)
+            new_k, new_c = np.asarray(k_eq, float), np.asarray(k_q, float) / w1
+            done = np.allclose(new_k, k_f, rtol=DF_RTOL, atol=1e-9) and np.allclose(new_c, c_f, rtol=DF_RTOL,
+                                                                                     atol=1e-12)
+            k_f, c_f = 0.5 * (k_f + new_k), 0.5 * (c_f + new_c)
+            if done:
+                break
+        kv[fr], cv[fr] = k_f, c_f
+    C, K = build(kv, cv)
+    dofs = list(asm.body_names) + [ab.name for ab in asm.absorbers]
+    return LinearNetwork(M=M0, C=C, K=K, dofs=dofs, element_names=names, gains=G, stiffness=kv, damping=cv)
+
+
+@dataclass(frozen=True)
+class Modes:
+    """Elastic modes of a linear network, ascending, rigid-body modes left out.
+
+    ``shapes[:, i]`` is mass-normalised (``phi^T M phi = 1``); ``kinetic_share[j, i]`` is
+    ``phi_j (M phi)_j`` (coordinate ``j``'s share of the modal kinetic energy) and
+    ``strain_share[e, i]`` is ``k_e (g_e^T phi)^2 / omega^2`` (element ``e``'s share of the
+    strain energy); both sum to 1 over their first index.
+    """
+
+    frequency: np.ndarray        # (n_modes,) [Hz]
+    damping_ratio: np.ndarray    # (n_modes,) [-]
+    shapes: np.ndarray           # (n_dofs, n_modes) [1/sqrt(kg*m^2)]
+    kinetic_share: np.ndarray    # (n_dofs, n_modes) [-]
+    strain_share: np.ndarray     # (n_elements, n_modes) [-]
+
+
+def modes(lin: LinearNetwork) -> Modes:
+    """Natural frequencies, damping ratios, mass-normalised shapes and modal energy shares.
+
+    Parameters
+    ----------
+    lin : LinearNetwork
+        From :func:`linearise_network`.
+
+    Returns
+    -------
+    Modes
+        Elastic modes only: frequencies below ``RIGID_TOL`` times the highest (and below 1 mHz)
+        are rigid-body modes and are dropped.
+
+    Notes
+    -----
+    ``K phi = omega^2 M phi`` through the Cholesky factor ``M = L L^T``.  The damping ratio of
+    mode ``i`` is ``-Re(lambda)/|lambda|`` of the eigenvalue of ``[[0, I], [-M^-1 K, -M^-1 C]]``
+    whose eigenvector is closest (largest normalised projection) to ``phi_i``; with
+    proportional damping this is ``phi^T C phi / (2 omega)``.
+    """
+    M, C, K = lin.M, lin.C, lin.K
+    L = np.linalg.cholesky(M)
+    Li = np.linalg.inv(L)
+    A = Li @ K @ Li.T
+    lam, psi = np.linalg.eigh(0.5 * (A + A.T))
+    lam = np.clip(lam, 0.0, None)
+    f = np.sqrt(lam) / (2 * np.pi)
+    top = float(f.max()) if f.size else 0.0
+    elastic = f > max(RIGID_TOL * top, 1e-3)
+    f = f[elastic]
+    phi = Li.T @ psi[:, elastic]
+    # sign: largest entry positive
+    big = phi[np.argmax(np.abs(phi), axis=0), np.arange(phi.shape[1])]
+    phi = phi * np.sign(big)
+    omega2 = (2 * np.pi * f) ** 2
+    kinetic = phi * (M @ phi)
+    strain = lin.stiffness[:, None] * (lin.gains @ phi) ** 2 / np.where(omega2 > 0, omega2, 1.0)
+    zeta = _damping_ratios(M, C, K, phi, f)
+    return Modes(frequency=f, damping_ratio=zeta, shapes=phi, kinetic_share=kinetic, strain_share=strain)
+
+
+def _damping_ratios(M: np.ndarray, C: np.ndarray, K: np.ndarray, phi: np.ndarray, f: np.ndarray) -> np.ndarray:
+    n = M.shape[0]
+    if not f.size:
+        return np.zeros(0)
+    if not np.any(C):
+        return np.zeros(f.size)
+    Minv = np.linalg.inv(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
+    lam, vec = np.linalg.eig(A)
+    osc = lam.imag > 1e-9 * (np.abs(lam) + 1.0)
+    lam, vec = lam[osc], vec[:n, osc]
+    if not lam.size:
+        return np.zeros(f.size)
+    vec = vec / np.linalg.norm(vec, axis=0)
+    # M-weighted projection of each damped shape onto each undamped shape
+    proj = np.abs(phi.T @ M @ vec) / np.sqrt(np.abs(np.einsum("ij,ik,kj->j", vec.conj(), M, vec)))[None, :]
+    out = np.zeros(f.size)
+    taken: set[int] = set()
+    for i in np.argsort(-f):  # stiff modes first: they are the best separated
+        order = np.argsort(-proj[i])
+        j = next((int(j) for j in order if int(j) not in taken), int(order[0]))
+        taken.add(j)
+        out[i] = -lam[j].real / abs(lam[j])
+    return out
+
+
+def frequency_response(M: np.ndarray, C: np.ndarray, K: np.ndarray, force_dof: int,
+                       frequency_hz: np.ndarray) -> np.ndarray:
+    """Complex angle response to a unit harmonic torque on one coordinate, all frequencies at once.
+
+    Parameters
+    ----------
+    M, C, K : ndarray
+        (n, n) matrices. [kg*m^2], [N*m*s/rad], [N*m/rad]
+    force_dof : int
+        Coordinate the torque acts on. [-]
+    frequency_hz : array_like
+        (nf,) frequencies (cycles/s), > 0. [Hz]
+
+    Returns
+    -------
+    ndarray
+        (nf, n) ``Theta`` of ``(K - w^2 M + i w C) Theta = e_force``. [rad/(N*m)]
+    """
+    w = 2 * np.pi * np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    Z = K[None] - (w**2)[:, None, None] * M[None] + 1j * w[:, None, None] * C[None]
+    rhs = np.zeros((w.size, M.shape[0], 1), dtype=complex)
+    rhs[:, force_dof, 0] = 1.0
+    return np.linalg.solve(Z, rhs)[:, :, 0]
+
+
+def transmissibility(lin: LinearNetwork, from_dof: int, to_dof: int, frequency_hz: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Motion transmissibility and accelerance between two coordinates.
+
+    Parameters
+    ----------
+    lin : LinearNetwork
+        From :func:`linearise_network`.
+    from_dof, to_dof : int
+        Coordinate receiving the harmonic torque, and the one observed. [-]
+    frequency_hz : array_like
+        (nf,) frequencies (cycles/s). [Hz]
+
+    Returns
+    -------
+    ratio : ndarray
+        (nf,) complex ``Theta_to / Theta_from`` (= ratio of speeds or accelerations). [-]
+    accelerance : ndarray
+        (nf,) complex ``-w^2 Theta_to / T_from``. [rad/s^2/(N*m)]
+    """
+    h = frequency_response(lin.M, lin.C, lin.K, from_dof, frequency_hz)
+    w = 2 * np.pi * np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    return h[:, to_dof] / h[:, from_dof], -(w**2) * h[:, to_dof]
+
+
+def element_torque_transmissibility(lin: LinearNetwork, force_dof: int, element_names: list[str],
+                                    frequency_hz: np.ndarray) -> np.ndarray:
+    """Torque carried by a set of parallel elements per unit harmonic torque on ``force_dof``.
+
+    Parameters
+    ----------
+    lin : LinearNetwork
+        From :func:`linearise_network`.
+    force_dof : int
+        Coordinate receiving the torque. [-]
+    element_names : list of str
+        Elements whose torques add (e.g. a spring and its friction element's describing function). [-]
+    frequency_hz : array_like
+        (nf,) frequencies (cycles/s). [Hz]
+
+    Returns
+    -------
+    ndarray
+        (nf,) complex ``sum_e (k_e + i w c_e) g_e^T Theta / T``. [-]
+    """
+    h = frequency_response(lin.M, lin.C, lin.K, force_dof, frequency_hz)
+    w = 2 * np.pi * np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    out = np.zeros(w.size, dtype=complex)
+    for name in element_names:
+        e = lin.element_names.index(name)
+        out += (lin.stiffness[e] + 1j * w * lin.damping[e]) * (h @ lin.gains[e])
+    return out
