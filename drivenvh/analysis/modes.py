@@ -74,7 +74,7 @@ def linearise_network(asm, state: np.ndarray | None = None, period: float | None
     :func:`drivenvh.physics.absorber.linear_matrices` at the host's nominal speed.
     """
     sys_ = asm.system
-    nb, ns, nf, nm = sys_.n_bodies, sys_.n_springs, sys_.n_friction, sys_.n_meshes
+    nb, ns, nf = sys_.n_bodies, sys_.n_springs, sys_.n_friction
     na = len(asm.absorbers)
     n = nb + na
     twist = state[nb: nb + ns] if state is not None else np.zeros(ns)
