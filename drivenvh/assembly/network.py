@@ -470,6 +470,11 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
             beyond = _subtree_beyond(tree_adj, p, w)
             if any(kinds[q] == "loose" and meshes[q][1] in beyond for q in range(len(meshes)) if q != m):
                 kinds[m] = "constant_mesh"
+    if for_simulation:
+        for name, p, w, el in meshes:
+            if el.backlash > 0 and engine in _subtree_beyond(tree_adj, p, w):
+                raise ScenarioError(f"{where(name)}: the engine drives this mesh from its wheel side; name the "
+                                    f"driving body as pinion (pinion: {names[w]}, wheel: {names[p]}, radii swapped)")
     n_s = max((len(s[3]) for s in springs), default=1)
     s_ang = np.zeros((len(springs), n_s))
     s_k = np.zeros((len(springs), n_s))

@@ -83,7 +83,24 @@ class PhysicalPlant(StrictModel):
         return self
 
 
-Driveline = Annotated[ReducedPlant | PhysicalPlant, Field(discriminator="type")]
+class NetworkPlant(StrictModel):
+    """The scenario's ``network`` section as the tip-in plant (linear: no backlash, friction stuck).
+
+    The torque request acts on the network's ``engine`` element body; the output is the
+    acceleration ``r * omega_vehicle'`` of the ``vehicle`` body (inertia ``m r^2``), the road load
+    ``F0 + F1 v`` acts on it as the torque ``r (F0 + F1 r omega)`` (docs/network.md).
+    """
+
+    type: Literal["network"] = "network"
+    vehicle: str = Field(min_length=1, description="Body standing for the vehicle's translation (inertia m r^2).")
+    wheel_radius: Q(U.METRE, "Rolling radius r converting the vehicle body's speed to road speed.", gt=0, le=2)
+    shaft: str | None = Field(None, description="Element whose torque is reported as the driveshaft torque "
+                              "(a spring, shaft or tyre); absent = none.")
+    road_load_constant: Q(U.NEWTON, "Road load F0 of F = F0 + F1 v (rolling resistance).", ge=0) = "200 N"
+    road_load_linear: Q(NS_PER_M_ROAD, "Road load slope F1 of F = F0 + F1 v.", ge=0) = "5 N*s/m"
+
+
+Driveline = Annotated[ReducedPlant | PhysicalPlant | NetworkPlant, Field(discriminator="type")]
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,0 +1,166 @@
+"""A linearised network as the tip-in plant: state space, outputs and the steady start.
+
+State ``x = [q (element deformations, ne) | omega (coordinate speeds, n)]`` with
+``q_e = g_e^T theta`` for every stiffness element of
+:class:`drivenvh.analysis.modes.LinearNetwork` (springs, meshes, stuck friction, absorbers), so a
+free-free network has no drifting absolute angle.  Input ``u = [T_engine, 1]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drivenvh.errors import ScenarioError
+
+
+@dataclass(frozen=True)
+class NetworkStateSpace:
+    """``x' = A x + B u`` of a network plant and what the tip-in runner reads from it (SI)."""
+
+    A: np.ndarray              # (nx, nx) [1/s]
+    B: np.ndarray              # (nx, 2) for u = [T_engine, 1]
+    A_no_road: np.ndarray      # A without the road load's viscous part (the shuffle mode's definition)
+    accel: tuple[np.ndarray, np.ndarray]   # a = C x + D u, vehicle acceleration [m/s^2]
+    shaft: tuple[np.ndarray, np.ndarray]   # torque of the named element [N*m] (zeros without one)
+    speed_index: int           # state index of the engine body's speed [-]
+    measure_row: np.ndarray    # omega_engine - i omega_vehicle (overall twist rate at the engine) [rad/s]
+    engine_inertia: float      # [kg*m^2]
+    dc_accel: float            # rigid-body vehicle acceleration per engine torque [m/s^2/(N*m)]
+    road_torque: float         # road load + drags referred to the engine at the nominal speeds [N*m]
+    nominal: np.ndarray        # nominal speed of every coordinate [rad/s]
+    constant_torque: np.ndarray  # constant load torques on the coordinates [N*m]
+
+
+def network_state_space(asm, lin, *, vehicle: str, wheel_radius: float, road_load_constant: float,
+                        road_load_linear: float, shaft: str | None = None) -> NetworkStateSpace:
+    """Tip-in plant of an assembled, linearised network.
+
+    Parameters
+    ----------
+    asm : drivenvh.assembly.network.Assembled
+        With an engine element (the torque input) and nominal speeds.
+    lin : drivenvh.analysis.modes.LinearNetwork
+        Its linear model (meshes in contact, friction stuck).
+    vehicle : str
+        Body whose speed times ``wheel_radius`` is the road speed. [-]
+    wheel_radius : float
+        ``r``. [m]
+    road_load_constant, road_load_linear : float
+        ``F0`` [N] and ``F1`` [N*s/m]: torque ``r F0 + r^2 F1 omega_vehicle`` on the vehicle body.
+    shaft : str, optional
+        Element whose torque ``k q + c g^T omega`` is the reported shaft torque. [-]
+
+    Returns
+    -------
+    NetworkStateSpace
+
+    Notes
+    -----
+    ``q' = G omega``; ``M omega' = -G^T (k q + c G omega) - C_g omega + e_engine T_engine - T_const``
+    (``G`` rows are the element gains, ``C_g`` the damping to ground: drags, loads, road).
+    """
+    sys_ = asm.system
+    if sys_.n_meshes and np.any(sys_.mesh_backlash > 0):
+        bad = [n for n, b in zip(asm.mesh_names, sys_.mesh_backlash, strict=True) if b > 0]
+        raise ScenarioError(f"network.elements.{bad[0]}: the tip-in plant is linear: give its meshes backlash 0 "
+                            "(driveline lash: driveline type physical)")
+    if asm.ground:
+        raise ScenarioError(f"network: {asm.ground_names[0]} holds the driveline to ground; a tip-in plant "
+                            "must be free")
+    if vehicle not in lin.dofs:
+        raise ScenarioError(f"driveline.vehicle: unknown body '{vehicle}'; bodies are: {', '.join(lin.dofs)}")
+    n = lin.M.shape[0]
+    G = lin.gains
+    ne = G.shape[0]
+    k, c = lin.stiffness, lin.damping
+    C_el = (G.T * c) @ G
+    C_g = lin.C - C_el
+    iv = lin.dofs.index(vehicle)
+    ie = int(sys_.excitation_body)
+    road_c = road_load_linear * wheel_radius**2
+    t_const = np.zeros(n)
+    t_const[: sys_.n_bodies] = sys_.drag_constant
+    t_const[iv] += road_load_constant * wheel_radius
+    Minv = np.linalg.inv(lin.M)
+
+    def system(c_road: float) -> np.ndarray:
+        Cg = C_g.copy()
+        Cg[iv, iv] += c_road
+        A = np.zeros((ne + n, ne + n))
+        A[:ne, ne:] = G
+        A[ne:, :ne] = -Minv @ (G.T * k)
+        A[ne:, ne:] = -Minv @ (C_el + Cg)
+        return A
+
+    A = system(road_c)
+    B = np.zeros((ne + n, 2))
+    B[ne:, 0] = Minv[:, ie]
+    B[ne:, 1] = -Minv @ t_const
+    accel = (wheel_radius * A[ne + iv], wheel_radius * B[ne + iv])
+    sc, sd = np.zeros(ne + n), np.zeros(2)
+    if shaft is not None:
+        if shaft not in lin.element_names:
+            raise ScenarioError(f"driveline.shaft: unknown element '{shaft}'; elements with stiffness are: "
+                                f"{', '.join(lin.element_names)}")
+        e = lin.element_names.index(shaft)
+        sc[e] = k[e]
+        sc[ne:] = c[e] * G[e]
+    nominal = np.zeros(n)
+    nominal[: sys_.n_bodies] = asm.nominal_speed
+    ratio = nominal[ie] / nominal[iv]
+    measure = np.zeros(ne + n)
+    measure[ne + ie], measure[ne + iv] = 1.0, -ratio
+    ref = nominal / nominal[ie]
+    j_ref = float(ref @ lin.M @ ref)
+    # losses at the nominal speeds referred to the engine (power balance)
+    loss = t_const + (C_g @ nominal) + np.eye(n)[iv] * road_c * nominal[iv]
+    road_torque = float(loss @ ref)
+    return NetworkStateSpace(A=A, B=B, A_no_road=system(0.0), accel=accel, shaft=(sc, sd), speed_index=ne + ie,
+                             measure_row=measure, engine_inertia=float(lin.M[ie, ie]),
+                             dc_accel=wheel_radius / (ratio * j_ref), road_torque=road_torque, nominal=nominal,
+                             constant_torque=t_const)
+
+
+def quasi_steady_state(ss: NetworkStateSpace, lin, engine_torque: float, engine_body: int) -> np.ndarray:
+    """Start state: nominal speed ratios, one common acceleration, elements carrying the torque flow.
+
+    Parameters
+    ----------
+    ss : NetworkStateSpace
+        From :func:`network_state_space`.
+    lin : drivenvh.analysis.modes.LinearNetwork
+        Its linear model.
+    engine_torque : float
+        Torque held before the event. [N*m]
+    engine_body : int
+        Coordinate receiving it. [-]
+
+    Returns
+    -------
+    ndarray, shape (nx,)
+        ``[q, omega]``: steady (zero acceleration) when the torque equals ``ss.road_torque``. [SI]
+
+    Notes
+    -----
+    With ``omega = Omega n`` (``n`` the nominal ratios) and ``omega' = alpha n``, power balance gives
+    ``alpha = (T_e - T_loss) / (n^T M n)`` (``T_loss = n^T (T_const + C_g omega)``), and the
+    element torques ``tau`` solve ``G^T tau = e T_e - T_const - C_g omega - alpha M n`` (least
+    squares: exact for a tree; for a loop the split of minimum norm), ``q = tau / k``.
+    """
+    n = lin.M.shape[0]
+    ne = lin.gains.shape[0]
+    ie = int(engine_body)
+    ref = ss.nominal / ss.nominal[ie]
+    # ground damping with the road's viscous part (which is in A, not in lin.C)
+    Cg_total = -lin.M @ ss.A[ne:, ne:] - (lin.gains.T * lin.damping) @ lin.gains
+    rhs = -ss.constant_torque - Cg_total @ ss.nominal
+    rhs[ie] += engine_torque
+    alpha = float(ref @ rhs) / float(ref @ lin.M @ ref)
+    rhs = rhs - alpha * (lin.M @ ref)
+    tau, *_ = np.linalg.lstsq(lin.gains.T, rhs, rcond=None)
+    x0 = np.zeros(ne + n)
+    x0[:ne] = tau / lin.stiffness
+    x0[ne:] = ss.nominal
+    return x0
