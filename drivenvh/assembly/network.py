@@ -33,6 +33,7 @@ from drivenvh.scenario.network import (
     EngineSource,
     LoadElement,
     MeshElement,
+    MotorSource,
     Network,
     NetworkBody,
     PendulumAbsorber,
@@ -197,6 +198,7 @@ class Assembled:
     ground_names: list[str]
     absorbers: list[LinearAbsorber]
     has_engine: bool
+    motor: tuple[str, int, Any] | None = None   # (element name, body, MotorSource) of the motor element
     warnings: list[str] = field(default_factory=list)
 
     def spring_index(self, name: str) -> int | None:
@@ -312,6 +314,7 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
     drags: list[tuple[str, int, Any]] = []
     loads: list[tuple[str, int, LoadElement]] = []
     engine = None
+    motor: tuple[str, int, MotorSource] | None = None
     grounded_elements = []
 
     def spring(name: str, a: str, b: str, angles: np.ndarray, stiff: np.ndarray, damping: float) -> None:
@@ -366,6 +369,9 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
                                             el.pendulum_length(), el.count * el.damping))
         elif isinstance(el, EngineSource):
             engine = index[el.body]
+        elif isinstance(el, MotorSource):
+            motor = (name, index[el.body], el)
+            inertia[index[el.body]] += el.rotor_inertia
         elif isinstance(el, DragElement):
             drags.append((name, index[el.body], el.law))
         elif isinstance(el, LoadElement):
@@ -511,4 +517,4 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
                      spring_names=[s[0] for s in springs], friction_names=[f[0] for f in friction],
                      mesh_names=[m[0] for m in meshes], mesh_kind=kinds, drag_nominal=drag_nominal,
                      load_body=load_body, ground=ground, ground_names=ground_names, absorbers=absorbers,
-                     has_engine=engine is not None, warnings=warnings)
+                     has_engine=engine is not None, motor=motor, warnings=warnings)

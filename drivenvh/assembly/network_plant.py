@@ -24,7 +24,8 @@ class NetworkStateSpace:
     A_no_road: np.ndarray      # A without the road load's viscous part (the shuffle mode's definition)
     accel: tuple[np.ndarray, np.ndarray]   # a = C x + D u, vehicle acceleration [m/s^2]
     shaft: tuple[np.ndarray, np.ndarray]   # torque of the named element [N*m] (zeros without one)
-    speed_index: int           # state index of the engine body's speed [-]
+    speed_index: int           # state index of the input (motor, else engine) body's speed [-]
+    input_body: int            # coordinate receiving the torque request [-]
     measure_row: np.ndarray    # omega_engine - i omega_vehicle (overall twist rate at the engine) [rad/s]
     engine_inertia: float      # [kg*m^2]
     dc_accel: float            # rigid-body vehicle acceleration per engine torque [m/s^2/(N*m)]
@@ -78,7 +79,12 @@ def network_state_space(asm, lin, *, vehicle: str, wheel_radius: float, road_loa
     C_el = (G.T * c) @ G
     C_g = lin.C - C_el
     iv = lin.dofs.index(vehicle)
-    ie = int(sys_.excitation_body)
+    if asm.motor is not None:
+        ie = asm.motor[1]                 # a tip-in through the electric machine
+    elif asm.has_engine:
+        ie = int(sys_.excitation_body)
+    else:
+        raise ScenarioError("network.elements: a tip-in needs a torque input: an engine or a motor element")
     road_c = road_load_linear * wheel_radius**2
     t_const = np.zeros(n)
     t_const[: sys_.n_bodies] = sys_.drag_constant
@@ -118,7 +124,7 @@ def network_state_space(asm, lin, *, vehicle: str, wheel_radius: float, road_loa
     loss = t_const + (C_g @ nominal) + np.eye(n)[iv] * road_c * nominal[iv]
     road_torque = float(loss @ ref)
     return NetworkStateSpace(A=A, B=B, A_no_road=system(0.0), accel=accel, shaft=(sc, sd), speed_index=ne + ie,
-                             measure_row=measure, engine_inertia=float(lin.M[ie, ie]),
+                             input_body=ie, measure_row=measure, engine_inertia=float(lin.M[ie, ie]),
                              dc_accel=wheel_radius / (ratio * j_ref), road_torque=road_torque, nominal=nominal,
                              constant_torque=t_const)
 
@@ -146,8 +152,9 @@ def quasi_steady_state(ss: NetworkStateSpace, lin, engine_torque: float, engine_
     -----
     With ``omega = Omega n`` (``n`` the nominal ratios) and ``omega' = alpha n``, power balance gives
     ``alpha = (T_e - T_loss) / (n^T M n)`` (``T_loss = n^T (T_const + C_g omega)``), and the
-    element torques ``tau`` solve ``G^T tau = e T_e - T_const - C_g omega - alpha M n`` (least
-    squares: exact for a tree; for a loop the split of minimum norm), ``q = tau / k``.
+    deformations are ``q = G theta`` with ``K theta = e T_e - T_const - C_g omega - alpha M n``
+    (least squares on the singular ``K`` of the free network), so loops split the torque by their
+    stiffnesses.
     """
     n = lin.M.shape[0]
     ne = lin.gains.shape[0]
@@ -159,8 +166,11 @@ def quasi_steady_state(ss: NetworkStateSpace, lin, engine_torque: float, engine_
     rhs[ie] += engine_torque
     alpha = float(ref @ rhs) / float(ref @ lin.M @ ref)
     rhs = rhs - alpha * (lin.M @ ref)
-    tau, *_ = np.linalg.lstsq(lin.gains.T, rhs, rcond=None)
+    # elastic solution K theta = rhs (rhs balanced: the rigid-body component is alpha), q = G theta:
+    # deformations compatible around loops (statically indeterminate splits follow the stiffnesses)
+    K = (lin.gains.T * lin.stiffness) @ lin.gains
+    theta, *_ = np.linalg.lstsq(K, rhs, rcond=None)
     x0 = np.zeros(ne + n)
-    x0[:ne] = tau / lin.stiffness
+    x0[:ne] = lin.gains @ theta
     x0[ne:] = ss.nominal
     return x0

@@ -162,6 +162,25 @@ class EngineSource(StrictModel):
     body: BodyName = Field(description="Body receiving the engine torque (crank).")
 
 
+class MotorSource(StrictModel):
+    """Electric machine on a body: rotor inertia, and the torque actuator of a tip-in through it.
+
+    In ``tipin`` on a network with a motor, the torque request acts on the motor's body through
+    its delay and first-order lag ``tau = 1/(2 pi bandwidth)``, clipped to
+    ``min(max_torque, max_power/omega)`` at the motor's nominal speed (the speed change during a
+    tip-in is neglected in the power limit).  In ``rattle`` and ``modes`` it adds its inertia only.
+    """
+
+    type: Literal["motor"] = "motor"
+    body: BodyName = Field(description="Body carrying the rotor (e.g. the input shaft of a P2 hybrid).")
+    rotor_inertia: Q(U.KG_M2, "Rotor inertia, added to the body's inertia.", ge=0) = 0.0
+    bandwidth: Q(U.HERTZ, "Torque-loop bandwidth f_b (cycles/s): first-order lag tau = 1/(2 pi f_b).",
+                 gt=0) = "50 Hz"
+    delay: Q(U.SECOND, "Dead time from torque request to torque.", ge=0, le=1) = "0 s"
+    max_torque: Q(U.NEWTON_METRE, "Peak torque (motoring and generating).", gt=0) = "250 N*m"
+    max_power: Q(U.WATT, "Peak power.", gt=0) = "60 kW"
+
+
 class DragElement(StrictModel):
     """Oil or bearing drag on a body (the laws of transmission drags; ``oil`` uses network.oil)."""
 
@@ -191,9 +210,10 @@ class LoadElement(StrictModel):
 
 
 Element = Annotated[SpringElement | ShaftElement | ClutchElement | MeshElement | TyreElement | PendulumAbsorber
-                    | EngineSource | DragElement | LoadElement, Field(discriminator="type")]
+                    | EngineSource | MotorSource | DragElement | LoadElement, Field(discriminator="type")]
 
-ELEMENT_TYPES = ("spring", "shaft", "clutch", "mesh", "tyre", "pendulum_absorber", "engine", "drag", "load")
+ELEMENT_TYPES = ("spring", "shaft", "clutch", "mesh", "tyre", "pendulum_absorber", "engine", "motor", "drag",
+                 "load")
 
 
 class Network(StrictModel):
@@ -282,10 +302,11 @@ def network_problems(network: Network) -> list[Problem]:
             problems.append((loc, "joins ground to ground"))
     if problems:
         return problems
-    engines = [n for n, el in network.elements.items() if isinstance(el, EngineSource)]
-    for extra in engines[1:]:
-        problems.append((("network", "elements", extra), f"a second engine element (first: '{engines[0]}'); "
-                         "give one engine"))
+    for kind in (EngineSource, MotorSource):
+        found = [n for n, el in network.elements.items() if isinstance(el, kind)]
+        for extra in found[1:]:
+            problems.append((("network", "elements", extra), f"a second {kind.model_fields['type'].default} "
+                             f"element (first: '{found[0]}'); give at most one"))
     grounded = {b for b, spec in network.bodies.items() if spec.ground_stiffness > 0}
     for _name, a, b, _ in links(network):
         if a == GROUND:
