@@ -264,8 +264,11 @@ def frequency_response(M: np.ndarray, C: np.ndarray, K: np.ndarray, force_dof: i
         (nf, n) ``Theta`` of ``(K - w^2 M + i w C) Theta = e_force``. [rad/(N*m)]
     """
     w = 2 * np.pi * np.atleast_1d(np.asarray(frequency_hz, dtype=float))
-    Z = K[None] - (w**2)[:, None, None] * M[None] + 1j * w[:, None, None] * C[None]
-    rhs = np.zeros((w.size, M.shape[0], 1), dtype=complex)
+    n = M.shape[0]
+    Z = np.empty((w.size, n, n), dtype=complex)
+    np.subtract(K[None], np.multiply.outer(w * w, M), out=Z.real)
+    np.multiply.outer(w, C, out=Z.imag)
+    rhs = np.zeros((w.size, n, 1), dtype=complex)
     rhs[:, force_dof, 0] = 1.0
     return np.linalg.solve(Z, rhs)[:, :, 0]
 
