@@ -59,7 +59,7 @@ def test_tipin_on_a_two_inertia_network_matches_the_closed_form_step_response():
                           "road_load_constant": 0.0, "road_load_linear": 0.0},
             "controller": {"shaper": "none", "torque_lag": 0.0, "transport_delay": 0.0, "realisation": "continuous"},
             "driver": {"profile": "step", "torque_step": dT, "start_time": t0, "base_torque": 0.0},
-            "simulation": {"duration": 1.0, "step": 1e-4, "output_step": 1e-4}}
+            "simulation": {"duration": 1.0, "settle": 0.0, "step": 1e-4, "output_step": 1e-4}}
     r = run_tipin(Scenario.model_validate(data), base_dir=ROOT)
     assert r.success, r.message
     t = r.datasets["time"].data
@@ -67,14 +67,15 @@ def test_tipin_on_a_two_inertia_network_matches_the_closed_form_step_response():
     wn = math.sqrt(k * (J1 + J2) / (J1 * J2))
     # undamped 2-DOF, torque step on body 1: a = r dT/(J1+J2) (1 - cos(wn (t - t0))) after t0
     ref = np.where(t > t0, r_w * dT / (J1 + J2) * (1.0 - np.cos(wn * (t - t0))), 0.0)
-    assert_allclose(a, ref, atol=1e-6 * r_w * dT / (J1 + J2) * 2)
+    # 1e-5 of the peak: float32 series, exact (first-order-hold) discretisation
+    assert_allclose(a, ref, atol=1e-5 * r_w * dT / (J1 + J2) * 2)
     assert_allclose(_metric(r, "plant.resonance_frequency"), wn / (2 * math.pi), rtol=1e-9)
 
 
 def test_hybrid_p2_tipin_runs_through_the_motor():
     from drivenvh.runners.tipin import run_tipin
 
-    spec = load_scenario(SCEN / "network-hybrid-p2.yaml", ["simulation.duration=0.8 s"])
+    spec = load_scenario(SCEN / "network-hybrid-p2.yaml", ["simulation.duration=1.2 s"])
     r = run_tipin(spec, base_dir=SCEN)
     assert r.success, r.message
     assert any("motor 'motor'" in w for w in r.warnings)

@@ -160,6 +160,16 @@ def scenario_network(spec: Any) -> tuple[Network, dict[str, str]]:
     return expand_presets(spec)
 
 
+def wheel_drags(network: Network) -> dict[str, Any]:
+    """Mesh name -> drag law of the first drag element on its wheel body (meshes without one left out)."""
+    on_body: dict[str, Any] = {}
+    for el in network.elements.values():
+        if isinstance(el, DragElement) and el.body not in on_body:
+            on_body[el.body] = el.law
+    return {name: on_body[el.wheel] for name, el in network.elements.items()
+            if isinstance(el, MeshElement) and el.wheel in on_body}
+
+
 # --------------------------------------------------------------------------------------------
 # network -> arrays
 # --------------------------------------------------------------------------------------------

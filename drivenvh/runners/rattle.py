@@ -18,12 +18,12 @@ from typing import Any
 import numpy as np
 
 from drivenvh import units as U
+from drivenvh.assembly.network import drag_parts
 from drivenvh.errors import ScenarioError
-from drivenvh.physics import gearset, oil, torsional
-from drivenvh.physics.isolation import jenkins_describing_function, stage_local_stiffness, stage_tables
+from drivenvh.physics import gearset, torsional
+from drivenvh.physics.isolation import jenkins_describing_function, stage_local_stiffness
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 from drivenvh.scenario.transmission import (
-    ConstantViscousDrag,
     OilDrag,
     OrderExcitation,
 )
@@ -31,7 +31,6 @@ from drivenvh.scenario.transmission import (
 # a run above this many steps at the contact step (~ minutes) is refused as a likely input error
 MAX_CONTACT_STEPS = 5e7
 
-DEFAULT_DAMPING_RATIO = 0.05      # mesh damping ratio when neither damping nor ratio is given [-]
 MAX_PERIOD = 8                    # longest period (in excitation cycles) the Poincare check looks for
 POINCARE_TOL = 1e-6               # periodic if states repeat to this share of backlash / speed [-]
 POINCARE_CHECK = 8                # number of cycle pairs compared [-]
@@ -67,36 +66,6 @@ class ChainInfo:
     drag_nominal: np.ndarray        # drag torque of each body at its nominal speed (no load) [N*m]
     load_body: int | None
     warnings: list[str] = field(default_factory=list)
-
-
-def _drag_parts(drag: Any, oil_spec: Any, speed: float, temperature: float | None = None
-                ) -> tuple[float, float, list[str]]:
-    """(constant, viscous) drag of one body, linearised about ``speed``. [N*m], [N*m*s/rad]"""
-    if isinstance(drag, ConstantViscousDrag):
-        return drag.constant_torque, drag.viscous_coefficient, []
-    assert isinstance(drag, OilDrag)
-    temp = oil_spec.temperature if temperature is None else temperature
-    nu = float(oil.kinematic_viscosity(temp, oil_spec.viscosity_40, oil_spec.viscosity_100))
-    mu = float(oil.dynamic_viscosity(nu, oil_spec.density))
-    c_v = float(oil.petroff_coefficient(mu, drag.bearing_radius, drag.bearing_length,
-                                        drag.radial_clearance))
-    const, notes = drag.constant_torque, []
-    if nu < 2e-6:
-        notes.append(f"oil viscosity {nu * 1e6:.2f} cSt at {temp - 273.15:.0f} degC is below the "
-                     "2 cSt validity limit of the Walther line")
-    ch = drag.churning
-    if ch is not None:
-        t_ch = float(oil.churning_torque(speed, nu, oil_spec.density, ch.pitch_radius, ch.face_width,
-                                         ch.immersion_depth, ch.oil_volume))
-        # T ~ omega^0.59 (exponents of the correlation): tangent line at the nominal speed
-        slope = 0.59 * t_ch / speed
-        const += t_ch - slope * speed
-        c_v += slope
-        re = oil.churning_reynolds(speed, nu, ch.pitch_radius, ch.face_width)
-        if re > oil.CHURNING_RE_LIMIT:
-            notes.append(f"churning Reynolds number {re:.0f} exceeds {oil.CHURNING_RE_LIMIT:.0f}: "
-                         "laminar correlation extrapolated")
-    return const, c_v, notes
 
 
 def _fundamental_order(orders: np.ndarray) -> float:
@@ -137,168 +106,57 @@ def build_system(spec: Any, *, base_dir: Path, speed: float) -> tuple[Any, Chain
     base_dir : Path
         Folder of the scenario file (for engine data files).
     speed : float
-        Mean engine speed. [rad/s]
+        Mean engine speed (of the network's engine body). [rad/s]
 
     Returns
     -------
     system : drivenvh.solvers.TorsionalSystem
-        Plain-array model (body 0 carries the excitation).
+        Plain-array model.
     info : ChainInfo
         Body and mesh names, nominal speeds, periods, drags.
 
     Notes
     -----
-    Bodies, in order: crank (engine + flywheel / DMF primary), [DMF secondary], input shaft,
-    [layshaft], one wheel per gear pair. With ``excitation: {type: orders, applied_at:
-    transmission_input}`` the isolation is bypassed and body 0 is the input shaft.
+    The scenario's ``network`` section, or its ``isolation`` + ``transmission`` sections expanded
+    into one (:func:`drivenvh.assembly.network.expand_presets`; bodies crank, [secondary],
+    input_shaft, [layshaft], one wheel per gear pair), assembled by
+    :func:`drivenvh.assembly.network.assemble` (docs/network.md).
     """
-    from drivenvh.solvers import TorsionalSystem
+    from drivenvh.assembly.network import PRESET_INPUT_SPRING, assemble, scenario_network
 
-    tr = spec.transmission
-    mean, orders, amps, phases, at_crank = _excitation(spec, base_dir, speed)
+    mean, orders, amps, phases, _at_crank = _excitation(spec, base_dir, speed)
     keep = amps > AMPLITUDE_FLOOR * max(float(np.max(amps, initial=0.0)), 1e-300)
     orders, amps, phases = orders[keep], amps[keep], phases[keep]
-    names: list[str] = []
-    inertia: list[float] = []
-    nominal: list[float] = []
-    springs: list[tuple[int, int, np.ndarray, np.ndarray, float]] = []
-    friction: list[tuple[int, int, float, float]] = []
-    drag_c: list[float] = []
-    drag_v: list[float] = []
-    warnings: list[str] = []
-
-    def body(name: str, j: float, w: float, c0: float = 0.0, cv: float = 0.0) -> int:
-        names.append(name)
-        inertia.append(j)
-        nominal.append(w)
-        drag_c.append(c0)
-        drag_v.append(cv)
-        return len(names) - 1
-
+    network, labels = scenario_network(spec)
+    asm = assemble(network, speed=speed, excitation_mean=mean, excitation_orders=orders,
+                   excitation_amplitudes=amps, excitation_phases=phases, labels=labels)
     input_spring = None
-    if at_crank:
-        iso = spec.isolation
-        if iso.type == "single_mass":
-            crank = body("crank", spec.engine.inertia + iso.flywheel_inertia, speed)
-            shaft = body("input_shaft", tr.input_inertia, speed)
-            a, k = stage_tables(iso.damper_stiffness, [s.angle for s in iso.damper_stages],
-                                [s.stiffness for s in iso.damper_stages])
-            springs.append((crank, shaft, a, k, iso.damper_damping))
-            if iso.hysteresis_torque > 0:
-                friction.append((crank, shaft, iso.hysteresis_stick_stiffness, iso.hysteresis_torque))
-            input_spring = 0
-        else:
-            crank = body("crank", spec.engine.inertia + iso.primary_inertia, speed)
-            sec = body("secondary", iso.secondary_inertia, speed)
-            shaft = body("input_shaft", tr.input_inertia, speed)
-            a, k = stage_tables(iso.arc_spring_stiffness, [s.angle for s in iso.arc_spring_stages],
-                                [s.stiffness for s in iso.arc_spring_stages])
-            springs.append((crank, sec, a, k, iso.arc_spring_damping))
-            if iso.hysteresis_torque > 0:
-                friction.append((crank, sec, iso.hysteresis_stick_stiffness, iso.hysteresis_torque))
-            springs.append((sec, shaft, np.array([0.0]), np.array([iso.clutch_stiffness]),
-                            iso.clutch_damping))
-            input_spring = 1
-    else:
-        shaft = body("input_shaft", tr.input_inertia, speed)
-    if tr.input_drag is not None:
-        drag_c[shaft] += tr.input_drag.constant_torque
-        drag_v[shaft] += tr.input_drag.viscous_coefficient
-
-    meshes: list[tuple[int, int, Any, str, str]] = []   # pinion, wheel, geometry, name, kind
-    shaft_of = {"input": shaft}
-    if tr.layshaft is not None:
-        ls = tr.layshaft
-        rp, rw = ls.base_radii()
-        w_ls = speed * rp / rw
-        c0, cv, notes = _drag_parts(ls.drag, tr.oil, w_ls)
-        warnings += [f"{ls.name}: {n}" for n in notes]
-        lay = body("layshaft", ls.inertia, w_ls, c0, cv)
-        meshes.append((shaft, lay, ls, ls.name, "constant_mesh"))
-        shaft_of["layshaft"] = lay
-    for pair in tr.pairs:
-        p = shaft_of[pair.shaft]
-        rp, rw = pair.base_radii()
-        w_w = nominal[p] * rp / rw
-        c0, cv, notes = _drag_parts(pair.drag, tr.oil, w_w)
-        warnings += [f"{pair.name}: {n}" for n in notes]
-        w = body(f"wheel_{pair.name}", pair.wheel_inertia, w_w, c0, cv)
-        meshes.append((p, w, pair, pair.name, pair.state))
-
-    nominal_arr = np.array(nominal)
-    drag_nominal = np.array(drag_c) + np.array(drag_v) * nominal_arr
-    load = tr.load
-    load_body = None
-    if load.type != "none":
-        if load.at == "crank":
-            load_body = 0 if at_crank else None
-            if load_body is None:
-                raise ScenarioError("transmission.load.at: crank needs an excitation through the "
-                                    "isolation (excitation.applied_at: crank or type: engine)")
-        elif load.at == "input_shaft":
-            load_body = shaft
-        else:
-            load_body = next(m[1] for m in meshes if m[4] == "engaged")
-        if load.type == "viscous":
-            drag_v[load_body] += load.coefficient
-        else:
-            if mean <= 0:
-                raise ScenarioError(f"transmission.load: matched_viscous needs a positive mean torque, "
-                                    f"the excitation has {mean:.3g} N*m at {speed / U.RPM_TO_RAD_PER_S:.0f} "
-                                    "rpm; give load type: viscous with a coefficient")
-            # power balance at the nominal speeds: c omega_load^2 + sum D_i omega_i = T_mean Omega,
-            # so the mean speed is the nominal one (drags taken at their nominal speeds)
-            absorbed = mean * speed - float(np.sum(drag_nominal * nominal_arr))
-            if absorbed <= 0:
-                raise ScenarioError(f"transmission.load: the drags ({np.sum(drag_nominal):.3g} N*m) absorb "
-                                    f"more than the mean torque {mean:.3g} N*m: no matched load exists")
-            drag_v[load_body] += absorbed / nominal[load_body] ** 2
-
-    n_s = max((len(s[2]) for s in springs), default=1)
-    s_ang = np.zeros((len(springs), n_s))
-    s_k = np.zeros((len(springs), n_s))
-    for i, s in enumerate(springs):
-        s_ang[i, : len(s[2])] = s[2]
-        s_k[i, : len(s[3])] = s[3]
-    m_bodies = np.array([[m[0], m[1]] for m in meshes], dtype=np.int64).reshape(-1, 2)
-    m_radii = np.array([m[2].base_radii() for m in meshes]).reshape(-1, 2)
-    jarr = np.array(inertia)
-    m_k = np.array([m[2].mesh_stiffness for m in meshes])
-    m_eq = gearset.equivalent_mass(jarr[m_bodies[:, 0]], jarr[m_bodies[:, 1]], m_radii[:, 0],
-                                   m_radii[:, 1]) if meshes else np.zeros(0)
-    m_c = np.array([m[2].mesh_damping if m[2].mesh_damping is not None else
-                    2.0 * (m[2].mesh_damping_ratio if m[2].mesh_damping_ratio is not None
-                           else DEFAULT_DAMPING_RATIO) * math.sqrt(m[2].mesh_stiffness * meq)
-                    for m, meq in zip(meshes, m_eq, strict=True)])
-    law = np.array([gearset.LAW_NON_PULLING if m[2].contact_law == "non_pulling" else
-                    gearset.LAW_KELVIN_VOIGT for m in meshes], dtype=np.int64)
-
-    system = TorsionalSystem(
-        inertia=jarr,
-        spring_bodies=np.array([[s[0], s[1]] for s in springs], dtype=np.int64).reshape(-1, 2),
-        spring_stage_angle=s_ang, spring_stage_stiffness=s_k,
-        spring_damping=np.array([s[4] for s in springs]),
-        friction_bodies=np.array([[f[0], f[1]] for f in friction], dtype=np.int64).reshape(-1, 2),
-        friction_stiffness=np.array([f[2] for f in friction]),
-        friction_torque=np.array([f[3] for f in friction]),
-        mesh_bodies=m_bodies, mesh_radii=m_radii, mesh_stiffness=m_k, mesh_damping=m_c,
-        mesh_backlash=np.array([m[2].backlash for m in meshes]), mesh_law=law,
-        drag_constant=np.array(drag_c), drag_viscous=np.array(drag_v),
-        excitation_body=0, excitation_mean=mean, excitation_omega=orders * speed,
-        excitation_amplitude=amps, excitation_phase=phases,
-    )
+    if spec.network is None:
+        input_spring = next((asm.spring_index(n) for n in PRESET_INPUT_SPRING if asm.spring_index(n) is not None),
+                            None)
     cyl = spec.engine.cylinders
     strokes = spec.engine.strokes
     engine_cycle = (4.0 if strokes == 4 else 2.0) * math.pi / speed
     fund = _fundamental_order(orders) if orders.size else 1.0
     info = ChainInfo(
-        speed=speed, body_names=names, nominal_speed=nominal_arr,
-        mesh_names=[m[3] for m in meshes], mesh_kind=[m[4] for m in meshes],
+        speed=speed, body_names=asm.body_names, nominal_speed=asm.nominal_speed,
+        mesh_names=asm.mesh_names, mesh_kind=asm.mesh_kind,
         input_spring=input_spring, excitation_orders=orders,
         excitation_period=2.0 * math.pi / (fund * speed), firing_period=engine_cycle / cyl,
-        engine_cycle_period=engine_cycle, drag_nominal=drag_nominal, load_body=load_body,
-        warnings=warnings)
-    return system, info
+        engine_cycle_period=engine_cycle, drag_nominal=asm.drag_nominal, load_body=asm.load_body,
+        warnings=asm.warnings)
+    return asm.system, info
+
+
+def initial_state(system: Any, info: ChainInfo) -> np.ndarray:
+    """Static initial state (:func:`drivenvh.solvers.static_state`) from body 0's nominal speed."""
+    from drivenvh.solvers import static_state
+
+    try:
+        return static_state(system, float(info.nominal_speed[0]))
+    except ValueError as exc:
+        raise ScenarioError(f"network: {exc}; the time-domain commands need a network without loops "
+                            "(`drivenvh modes` takes any)") from None
 
 
 # --------------------------------------------------------------------------------------------
@@ -650,6 +508,13 @@ def _speeds(spec: Any, speeds: list[float] | None) -> list[float]:
 
 
 def _require_pairs(spec: Any, command: str) -> None:
+    if spec.network is not None:
+        from drivenvh.scenario.network import MeshElement
+
+        if not any(isinstance(e, MeshElement) and e.backlash > 0 for e in spec.network.elements.values()):
+            raise ScenarioError(f"network.elements: `drivenvh {command}` needs at least one mesh with backlash "
+                                f"(scenario '{spec.name}' has none)")
+        return
     if not spec.transmission.pairs:
         raise ScenarioError(f"transmission.pairs: `drivenvh {command}` needs at least one gear pair "
                             f"(scenario '{spec.name}' has none; see scenarios/rattle-baseline.yaml)")
@@ -677,7 +542,7 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
         several speeds are run), datasets ``speed_<i>/...`` (decimated series, Poincare section),
         ``modes/``, ``transmissibility/``, ``campbell/`` (linearised at the first speed).
     """
-    from drivenvh.solvers import contact_step, static_state
+    from drivenvh.solvers import contact_step
 
     _require_pairs(spec, "rattle")
     run_speeds = _speeds(spec, speeds)
@@ -690,7 +555,7 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
     for i_s, speed in enumerate(run_speeds):
         system, info = build_system(spec, base_dir=base_dir, speed=speed)
         warnings += [w for w in info.warnings if w not in warnings]
-        y0 = static_state(system, speed)
+        y0 = initial_state(system, info)
         M, C, K = linearise(system, y0, info.excitation_period)
         if i_s == 0:
             ds, mt, mode_table = linear_analyses(system, info, y0, M, C, K)
@@ -808,7 +673,7 @@ def _oil_temperature_for(drag: OilDrag, oil_spec: Any, speed: float, target: flo
     from scipy.optimize import brentq
 
     def excess(temp: float) -> float:
-        c0, cv, _ = _drag_parts(drag, oil_spec, speed, temperature=temp)
+        c0, cv, _ = drag_parts(drag, oil_spec, speed, temperature=temp)
         return c0 + cv * speed - target
 
     lo, hi = THRESHOLD_T_RANGE
@@ -842,14 +707,13 @@ def run_threshold(spec: Any, *, base_dir: Path, speeds: list[float] | None = Non
         only for ``type: oil`` drag), ``pairs.<name>.check_above`` / ``check_below``
         (classification of the check runs); datasets ``map/...`` (speeds x pairs).
     """
-    from drivenvh.solvers import static_state
 
     _require_pairs(spec, "threshold")
     run_speeds = _speeds(spec, speeds)
-    tr = spec.transmission
-    drags = {p.name: p.drag for p in tr.pairs}
-    if tr.layshaft is not None:
-        drags[tr.layshaft.name] = tr.layshaft.drag
+    from drivenvh.assembly.network import scenario_network, wheel_drags
+
+    network, _labels = scenario_network(spec)
+    drags = wheel_drags(network)
     metrics: dict[str, Metric] = {}
     warnings: list[str] = []
     rows = []
@@ -859,7 +723,7 @@ def run_threshold(spec: Any, *, base_dir: Path, speeds: list[float] | None = Non
     success, message = True, ""
     for i_s, speed in enumerate(run_speeds):
         system, info = build_system(spec, base_dir=base_dir, speed=speed)
-        y0 = static_state(system, speed)
+        y0 = initial_state(system, info)
         M, C, K = linearise(system, y0, info.excitation_period)
         onset = onset_analysis(system, info, M, C, K)
         loose = [m for m, k in enumerate(info.mesh_kind) if k != "engaged"]
@@ -886,12 +750,12 @@ def run_threshold(spec: Any, *, base_dir: Path, speeds: list[float] | None = Non
         for j, m in enumerate(loose):
             name = info.mesh_names[m]
             thr = float(onset["threshold"][m])
-            drag = drags[name]
+            drag = drags.get(name)
             temp = float("nan")
             if isinstance(drag, OilDrag):
                 w = int(system.mesh_bodies[m, 1])
                 own_needed = _own_drag_needed(system, info, m, thr, {})
-                temp = _oil_temperature_for(drag, tr.oil, info.nominal_speed[w], own_needed)
+                temp = _oil_temperature_for(drag, network.oil, info.nominal_speed[w], own_needed)
                 if math.isnan(temp):
                     warnings.append(f"{rpm:.0f} rpm, {name}: even -40 degC oil does not reach the "
                                     f"threshold drag {thr:.4g} N*m")

@@ -138,13 +138,18 @@ def gear_ratio(spec) -> float:
 def build_plant(spec, speed: float) -> Plant:
     """Plant arrays of the scenario at engine speed ``speed`` [rad/s] (memoised on the plain values)."""
     key = ("plant", _plain(spec.driveline), _plain(spec.driver), spec.controller.assumed_payload,
-           spec.operating_point.gear, float(speed))
+           spec.operating_point.gear, float(speed),
+           spec.network.model_dump_json() if spec.driveline.type == "network" and spec.network else "")
     return _cached(key, lambda: _build_plant(spec, speed, key))
 
 
 def _build_plant(spec, speed: float, key: tuple) -> Plant:
     p = spec.driveline
     drv = spec.driver
+    if p.type == "network":
+        from drivenvh.runners.tipin_network import network_plant
+
+        return network_plant(spec, speed, key)
     if p.type == "reduced":
         w, z = 2.0 * math.pi * p.resonance_frequency, p.damping_ratio
         base = drv.table[0].torque if drv.profile == "table" else (drv.base_torque or 0.0)
@@ -700,6 +705,9 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
     RunResult
         ``command="tipin"``.
     """
+    from drivenvh.runners.tipin_network import motor_controller
+
+    spec, motor_notes = motor_controller(spec)
     ctrl = spec.controller
     shaper = ctrl.shaper if shaper is None else shaper
     if shaper not in SHAPERS:
@@ -716,7 +724,7 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
     setup = Setup(dt, n, (n - 1) * dt, spec.engine.cylinders, spec.engine.strokes, every)
     t = _time_grid(n, dt)
     cache: dict = {("time", n, dt): t}
-    warnings: list[str] = []
+    warnings: list[str] = list(motor_notes)
     datasets: dict[str, Dataset] = {}
     metrics: dict[str, Metric] = {}
     tables: list[SummaryTable] = []
@@ -751,7 +759,7 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
                         f"twice the shuffle resonance ({2 * f_p:.3g} Hz): torque shaping cannot work "
                         f"below {n_speed / U.RPM_TO_RAD_PER_S:.0f} rpm (Nyquist){note}")
 
-    if plant.kind == "physical":
+    if spec.driveline.type == "physical":
         tables.append(_mode_table(spec))
 
     ev = events[0]

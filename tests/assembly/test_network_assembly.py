@@ -41,7 +41,9 @@ def _variants():
 
 
 def _chain_arrays(spec, speed):
-    from drivenvh.runners.rattle import AMPLITUDE_FLOOR, _excitation, build_system
+    from _legacy_chain import build_system
+
+    from drivenvh.runners.rattle import AMPLITUDE_FLOOR, _excitation
 
     system, info = build_system(spec, base_dir=ROOT / "scenarios", speed=speed)
     mean, orders, amps, phases, _ = _excitation(spec, ROOT / "scenarios", speed)
