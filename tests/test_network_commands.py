@@ -3,13 +3,11 @@
 Expected values come from closed forms written here, or from the preset they must reproduce.
 """
 
-import copy
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 from numpy.testing import assert_allclose
 
 from drivenvh.scenario.loader import load_scenario
