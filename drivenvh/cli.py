@@ -335,6 +335,9 @@ def show(
     scenario: Annotated[Path, typer.Argument(help="Scenario YAML.", show_default=False)],
     sets: SetOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the resolved scenario (SI) as JSON.")] = False,
+    network: Annotated[bool, typer.Option("--network", help="Print the scenario's network (its `network` section, "
+                                          "or isolation and transmission expanded): bodies and elements. With "
+                                          "--json: the network section, ready to paste.")] = False,
 ) -> None:
     """Print the resolved scenario (extends and --set applied, defaults filled): SI value and input."""
     from drivenvh.scenario.introspect import flatten_with_units
@@ -343,8 +346,18 @@ def show(
     try:
         source = load_source(scenario, sets or [])
         spec = validate_source(source)
+        if network:
+            from drivenvh.runners.network_info import network_tables
+
+            net, tables = network_tables(spec, base_dir=source.base_dir)
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
+    if network:
+        if as_json:
+            typer.echo(json.dumps({"network": net.model_dump(mode="json")}, indent=2))
+        else:
+            print_tables(tables)
+        return
     if as_json:
         typer.echo(json.dumps(spec.model_dump(mode="json"), indent=2))
         return
@@ -475,9 +488,16 @@ def _run_tipin(spec: Any, *, base_dir: Path, **options: Any) -> RunResult:
     return run_tipin(spec, base_dir=base_dir, **options)
 
 
+def _run_modes(spec: Any, *, base_dir: Path, **options: Any) -> RunResult:
+    from drivenvh.runners.modes import run_modes
+
+    return run_modes(spec, base_dir=base_dir, **options)
+
+
 # command name -> runner; `rerun` and `sweep` dispatch through this table
 RUNNERS: dict[str, Callable[..., RunResult]] = {
-    "engine": _run_engine, "rattle": _run_rattle, "threshold": _run_threshold, "tipin": _run_tipin}
+    "engine": _run_engine, "rattle": _run_rattle, "threshold": _run_threshold, "tipin": _run_tipin,
+    "modes": _run_modes}
 
 
 def _speeds_or_exit(rpm: str | None) -> list[float] | None:
@@ -518,6 +538,22 @@ def threshold(scenario: ScenarioArg = None, rpm: RpmOpt = None,
     options = {"speeds": _speeds_or_exit(rpm), "check": check}
     run_and_report("threshold", scenario, sets, output, as_json, csv, quiet,
                    lambda spec, base_dir: _run_threshold(spec, base_dir=base_dir, **options), options)
+
+
+@app.command()
+def modes(scenario: ScenarioArg = None,
+          from_body: Annotated[str | None, typer.Option(
+              "--from", help="Body receiving the harmonic torque of the transmissibility (default: the engine's "
+              "body).", show_default=False)] = None,
+          to_body: Annotated[str | None, typer.Option(
+              "--to", help="Body observed: gives the transmissibility theta_to/theta_from, 1 Hz..1 kHz.",
+              show_default=False)] = None,
+          rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
+          as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False) -> None:
+    """Linear modes of the scenario's network: frequencies, damping, shapes, energies, transmissibility, Campbell."""
+    options = {"from_body": from_body, "to_body": to_body, "speeds": _speeds_or_exit(rpm)}
+    run_and_report("modes", scenario, sets, output, as_json, csv, quiet,
+                   lambda spec, base_dir: _run_modes(spec, base_dir=base_dir, **options), options)
 
 
 SHAPERS = ("none", "lowpass", "precomp", "ramp", "twostep", "feedback", "predict")

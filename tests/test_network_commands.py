@@ -103,3 +103,35 @@ def test_pendulum_absorber_holds_the_secondary_still_at_order_two():
     ratio, _ = transmissibility(lin, crank, sec, np.array([f2, 0.9 * f2]))
     # the pendulum row reads -w^2 m l (R+l) theta_sec = 0 at the tuned order: the host stands still
     assert abs(ratio[0]) < 1e-9 * abs(ratio[1])
+
+
+def test_sweep_resolves_an_element_field_unit_from_its_type():
+    from drivenvh.scenario.sweep import field_unit_at
+
+    data = load_scenario(SCEN / "network-hybrid-p2.yaml").model_dump(mode="json")
+    # the same field name, two element types, two units
+    assert field_unit_at(("network", "elements", "tyre_left", "stiffness"), "x", data=data) == "N/m"
+    assert field_unit_at(("network", "elements", "halfshaft_left", "stiffness"), "x", data=data) == "N*m/rad"
+    assert field_unit_at(("network", "bodies", "vehicle", "inertia"), "x", data=data) == "kg*m^2"
+
+
+def test_cli_modes_and_show_network(tmp_path):
+    from typer.testing import CliRunner
+
+    from drivenvh import cli
+
+    runner = CliRunner()
+    out = tmp_path / "m.h5"
+    r = runner.invoke(cli.app, ["modes", str(SCEN / "network-branched.yaml"), "--to", "vehicle", "--json",
+                                "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    import json
+
+    summary = json.loads(r.output)
+    assert summary["metrics"]["modes.1.frequency"]["unit"] == "Hz"
+    r = runner.invoke(cli.app, ["show", "--network", str(SCEN / "rattle-dmf.yaml"), "--json"])
+    assert r.exit_code == 0, r.output
+    net = json.loads(r.output)["network"]
+    assert list(net["bodies"]) == ["crank", "secondary", "input_shaft", "wheel_1st", "wheel_2nd", "wheel_3rd"]
+    r = runner.invoke(cli.app, ["modes", str(SCEN / "network-branched.yaml"), "--to", "nowhere"])
+    assert r.exit_code == 2 and "--to nowhere: unknown body" in r.output

@@ -50,6 +50,7 @@ RUNNER_REFS = {
     "engine": "drivenvh.runners.engine:run_engine",
     "rattle": "drivenvh.runners.rattle:run_rattle",
     "tipin": "drivenvh.runners.tipin:run_tipin",
+    "modes": "drivenvh.runners.modes:run_modes",
 }
 JOURNAL_FORMAT = 1
 MAX_BATCH = 16              # cases per task at most: bounds the cases lost in flight on a crash

@@ -58,7 +58,7 @@ from drivenvh.scenario.loader import (
 from drivenvh.scenario.quantity import to_si, units_of
 
 SWEEP_SCHEMA_VERSION = 1
-SWEEP_COMMANDS = ("engine", "rattle", "tipin")
+SWEEP_COMMANDS = ("engine", "rattle", "tipin", "modes")
 COMBINE_MODES = ("grid", "zip")
 STORE_MODES = ("summary", "full")
 GENERATORS = ("linspace", "logspace", "range")
@@ -188,9 +188,11 @@ def _units_in(obj: Any) -> str | None:
     return None
 
 
-def field_unit_at(loc: Loc, where: str, model: type[BaseModel] | None = None) -> str:
+def field_unit_at(loc: Loc, where: str, model: type[BaseModel] | None = None, data: Any = None) -> str:
     """SI unit label of the scenario field at ``loc`` (``""`` if it has none).
 
+    ``data`` (the base scenario) picks the variant of a ``type``-tagged union (a network element's
+    ``stiffness`` is N*m/rad on a spring, N/m on a tyre) and walks ``dict`` sections by key.
     Raises ScenarioError (one line, naming ``where``) if the schema has no such field.
     """
     if model is None:
@@ -200,6 +202,7 @@ def field_unit_at(loc: Loc, where: str, model: type[BaseModel] | None = None) ->
     current: Any = model
     info: FieldInfo | None = None
     path = format_loc(loc)
+    node = data
     for depth, part in enumerate(loc):
         members = _members(current)
         here = format_loc(loc[:depth]) or "(top level)"
@@ -209,10 +212,20 @@ def field_unit_at(loc: Loc, where: str, model: type[BaseModel] | None = None) ->
                 raise ScenarioError(f"{where}: {path}: {here} is not a list")
             current = typing.get_args(lists[0])[0]
             info = None
+            node = node[part] if isinstance(node, list) and -len(node) <= part < len(node) else None
             continue
         models = [m for m in members if isinstance(m, type) and issubclass(m, BaseModel)]
+        dicts = [m for m in members if typing.get_origin(m) is dict]
+        if not models and dicts:
+            current = typing.get_args(dicts[0])[1]
+            info = None
+            node = node.get(part) if isinstance(node, dict) else None
+            continue
         if not models:
             raise ScenarioError(f"{where}: {path}: {here} has no sub-fields")
+        if isinstance(node, dict) and len(models) > 1 and "type" in node:
+            tagged = [m for m in models if "type" in m.model_fields and m.model_fields["type"].default == node["type"]]
+            models = tagged or models
         owners = [m for m in models if part in m.model_fields]
         if not owners:
             known = sorted({name for m in models for name in m.model_fields})
@@ -221,6 +234,7 @@ def field_unit_at(loc: Loc, where: str, model: type[BaseModel] | None = None) ->
             raise ScenarioError(f"{where}: {path}: unknown field '{part}' in {here}{hint}")
         info = owners[0].model_fields[part]
         current = info.annotation
+        node = node.get(part) if isinstance(node, dict) else None
     if info is None:
         return _units_in(current) or ""
     return _units_in(info) or ""
@@ -373,7 +387,7 @@ def build_parameters(raw: dict[str, Any], lines: dict[Loc, tuple[str, int]], lab
         if loc in seen:
             raise ScenarioError(f"{where}: parameters: {path} is given twice (also at {seen[loc]})")
         seen[loc] = where
-        unit = field_unit_at(loc, where)
+        unit = field_unit_at(loc, where, data=base_data)
         set_value(base_data, loc, None, label=f"{where}: parameters:")   # the path exists in the base
         params.append(Parameter(path, loc, expand_values(definition, unit, where, path), unit, where))
     return tuple(params)

@@ -1,0 +1,13 @@
+# Modes of the branched network over the left half-shaft's stiffness (issue #11): any body or
+# element field is a sweep parameter by name. The two wheel-hop modes separate as the shafts differ.
+#   drivenvh sweep scenarios/sweeps/network-halfshaft.yaml
+schema_version: 1
+name: network-halfshaft
+description: "Natural frequencies of network-branched over the left half-shaft stiffness"
+command: modes
+base: ../network-branched.yaml
+parameters:
+  network.elements.halfshaft_left.stiffness: {linspace: ["4000 N*m/rad", "16000 N*m/rad", 7]}
+metrics:
+  - "modes.*.frequency"
+store: summary
