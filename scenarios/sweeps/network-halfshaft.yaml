@@ -7,7 +7,8 @@ description: "Natural frequencies of network-branched over the left half-shaft s
 command: modes
 base: ../network-branched.yaml
 parameters:
-  network.elements.halfshaft_left.stiffness: {linspace: ["4000 N*m/rad", "16000 N*m/rad", 7]}
+  network.elements.halfshaft_left.stiffness: {linspace: ["4000 N*m/rad", "16000 N*m/rad", 5]}
+  network.elements.halfshaft_right.stiffness: ["8000 N*m/rad", "12000 N*m/rad"]
 metrics:
   - "modes.*.frequency"
 store: summary
