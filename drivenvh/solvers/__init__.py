@@ -262,9 +262,10 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
     the step's Hermite cubic, redo the step to the event (one Newton refinement) and switch
     regime there; steps end exactly on ``t_record`` and on every cycle boundary.
 
-    ``rk4_event``: classical RK4, global error ``O(dt^4)``.  Multi-stage spring kinks and
-    friction stick/slip switches are not located (first-order local error at the switch;
-    refine ``dt`` to converge).
+    ``rk4_event``: classical RK4, global error ``O(dt^4)``.  Multi-stage spring kinks (``|phi|``
+    crossing a stage angle) and friction stick/slip switches (``|T_f|`` reaching the slip torque;
+    the relative speed of a slipping element reversing) are located as events on the step's
+    Hermite cubics like the contacts, so they keep the fourth order.
 
     ``pwl_exact``: exact state transition of each linear regime, the excitation harmonics and
     the constants carried as augmented states.  ``exp(A u 2^j) - I`` is tabulated per visited

@@ -20,8 +20,13 @@ Per step (regimes of all meshes held fixed, so the right-hand side is smooth ins
    ``F' = k v + c v'``): peak ``|F|`` at the cubic's interior extrema, ``integral F^2`` in closed
    form, decimated output by Hermite interpolation of the whole state.
 
-Accuracy is truncation-limited (4th order): contact events are located to round-off, so no
-step straddles a contact change.  ``dt`` applies whenever any mesh is in contact, ``dt_free``
+4. element events (issue #11): the Hermite cubics of the spring twists, friction torques and
+   relative speeds locate spring-stage kinks and friction stick/slip switches the same way
+   (:func:`_element_events`); the step ends there, a stick -> slip switch sets ``T_f`` to the
+   slip torque exactly.
+
+Accuracy is truncation-limited (4th order): contact and element events are located to round-off,
+so no step straddles a contact change, a kink or a stick/slip switch.  ``dt`` applies whenever any mesh is in contact, ``dt_free``
 when all meshes fly freely (there the stiffest remaining mode sets the step).
 """
 
@@ -36,6 +41,10 @@ from drivenvh.solvers._pwl import _pwl_advance, _pwl_apply, _pwl_build
 _REANCHOR = 256  # steps between exact cos/sin re-evaluations of the excitation phasors
 _MAX_ZERO_EVENTS = 8  # consecutive zero-length regime switches tolerated before giving up
 _BISECT_ITER = 60  # bisection iterations on the Hermite cubic (2^-60 of the step)
+
+EVENT_KINK = 2   # event kinds beyond the mesh ones (0 contact, 1 non-pulling force): a spring-stage kink
+EVENT_SLIP = 3   # a sticking friction element reaches its slip torque
+EVENT_STICK = 4  # a slipping friction element's relative speed reverses
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
@@ -211,6 +220,105 @@ def _rk4_stages(y, f, h, t_mid, t_end, regime, inv_j, drag_c, drag_v, exc_body, 
 
 
 @njit(cache=True, _nrt=False)
+def _cubic_exit(v0, v1, d0, d1, level, above, tol):
+    """First s in (0, 1] where the Hermite cubic (values v0, v1, slopes*h d0, d1) leaves its side of
+    ``level`` (``above``: it starts above and goes below; else the reverse); 2.0 if it does not."""
+    a2 = -3.0 * v0 - 2.0 * d0 + 3.0 * v1 - d1
+    a3 = 2.0 * v0 + d0 - 2.0 * v1 + d1
+    if above:
+        sx = _first_exit(v0 - level, d0, a2, a3, tol)
+    else:
+        sx = _first_exit(level - v0, -d0, -a2, -a3, tol)
+    return sx if sx > 0.0 else 2.0
+
+
+@njit(cache=True, _nrt=False)
+def _side(v0, d0, level, tol):
+    """Which side of ``level`` a value is on; at the level (within tol), the side it is moving to."""
+    if v0 > level + tol:
+        return True
+    if v0 < level - tol:
+        return False
+    return d0 >= 0.0
+
+
+@njit(cache=True, _nrt=False)
+def _element_events(y, y1, f, f1, h, nb, ns, off2, sb, sang, sk, fb, ft):
+    """Earliest spring-kink or friction stick/slip event inside the step.
+
+    Returns (s, kind, index, level): kind 0 none, EVENT_KINK (|phi_s| crosses a stage angle),
+    EVENT_SLIP (a sticking friction torque reaches +-T_slip), EVENT_STICK (a slipping element's
+    relative speed reverses); level: the signed stage angle or slip torque.
+    """
+    best_s = 2.0
+    best_k = 0
+    best_i = -1
+    best_l = 0.0
+    for s_ in range(ns):
+        x0 = y[nb + s_]
+        x1 = y1[nb + s_]
+        d0 = h * f[nb + s_]
+        d1 = h * f1[nb + s_]
+        lo = min(x0, x1) - 0.25 * (abs(d0) + abs(d1))
+        hi = max(x0, x1) + 0.25 * (abs(d0) + abs(d1))
+        for j in range(1, sk.shape[1]):
+            if sk[s_, j] == 0.0:
+                continue
+            for sgn in (1.0, -1.0):
+                lev = sgn * sang[s_, j]
+                if lev < lo or lev > hi:
+                    continue
+                tol = 1e-12 * abs(lev) + 1e-22
+                sx = _cubic_exit(x0, x1, d0, d1, lev, _side(x0, d0, lev, tol), tol)
+                if sx < best_s:
+                    best_s, best_k, best_i, best_l = sx, EVENT_KINK, s_, lev
+    nf = fb.shape[0]
+    for q in range(nf):
+        a = fb[q, 0]
+        b = fb[q, 1]
+        t0 = y[off2 + q]
+        lim = ft[q]
+        dw0 = y[a] - y[b]
+        tol = 1e-12 * lim + 1e-22
+        if abs(t0) >= lim - tol and t0 * dw0 >= 0.0:
+            # slipping: sticks again when the relative speed reverses
+            dw1 = y1[a] - y1[b]
+            e0 = h * (f[a] - f[b])
+            e1 = h * (f1[a] - f1[b])
+            wtol = 1e-12 * (abs(y[a]) + abs(y[b])) + 1e-22
+            sx = _cubic_exit(dw0, dw1, e0, e1, 0.0, t0 > 0.0, wtol)
+            if sx < best_s:
+                best_s, best_k, best_i, best_l = sx, EVENT_STICK, q, 0.0
+        else:
+            # sticking: slips when the torque reaches the slip limit
+            t1 = y1[off2 + q]
+            d0 = h * f[off2 + q]
+            d1 = h * f1[off2 + q]
+            lo = min(t0, t1) - 0.25 * (abs(d0) + abs(d1))
+            hi = max(t0, t1) + 0.25 * (abs(d0) + abs(d1))
+            for sgn in (1.0, -1.0):
+                lev = sgn * lim
+                if lev < lo or lev > hi:
+                    continue
+                sx = _cubic_exit(t0, t1, d0, d1, lev, _side(t0, d0, lev, tol), tol)
+                if sx < best_s:
+                    best_s, best_k, best_i, best_l = sx, EVENT_SLIP, q, lev
+    return best_s, best_k, best_i, best_l
+
+
+@njit(cache=True, _nrt=False)
+def _element_residual(kind, i, level, y1, f1, nb, off2, sb, fb):
+    """Event function and its time derivative at the step end (for the Newton correction)."""
+    if kind == EVENT_KINK:
+        return y1[nb + i] - level, f1[nb + i]
+    if kind == EVENT_SLIP:
+        return y1[off2 + i] - level, f1[off2 + i]
+    a = fb[i, 0]
+    b = fb[i, 1]
+    return y1[a] - y1[b], f1[a] - f1[b]
+
+
+@njit(cache=True, _nrt=False)
 def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
             sb, sang, sk, sc, fb, fk, ft, mb, mp,
             y0, bounds, rec_idx, n_cycles, dt, dt_free, out_step, max_steps,
@@ -306,6 +414,12 @@ def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
                 regime[m] = 2 * regime[m]
     _set_rotation(exc_om, dt, rc_dt, rs_dt)
     _set_rotation(exc_om, dt_free, rc_fr, rs_fr)
+    # element events only where there are elements to switch (the pwl path has none)
+    locate = nf > 0
+    for s_ in range(ns):
+        for j in range(1, sk.shape[1]):
+            if sk[s_, j] != 0.0:
+                locate = True
 
     t = bounds[0]
     texc = exc_mean
@@ -360,6 +474,7 @@ def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
             event_s = 2.0
             event_new = 0
             event_kind = 0
+            event_lev = 0.0
             h_full = h
             for attempt in range(3):
                 # --- RK4 step of length h with frozen regimes
@@ -463,6 +578,11 @@ def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
                                 if sx < event_s:
                                     event_s, event_m, event_kind = sx, m, 1
                                     event_new = 2 * side if (r == 1 or r == -1) else side
+                    if locate:
+                        # --- element events (network issue #11): spring-stage kinks, friction stick/slip
+                        es, ek, ei, el = _element_events(y, y1, f, f1, h, nb, ns, off2, sb, sang, sk, fb, ft)
+                        if ek > 0 and es < event_s:
+                            event_s, event_m, event_kind, event_lev = es, ei, ek, el
                     if event_m < 0 or event_s >= 1.0:
                         event_m = -1
                         break
@@ -473,6 +593,19 @@ def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
                 elif attempt == 1:
                     # one Newton correction of the event time on the re-integrated state
                     m = event_m
+                    if event_kind >= EVENT_KINK:
+                        g, gd = _element_residual(event_kind, m, event_lev, y1, f1, nb, off2, sb, fb)
+                        if gd != 0.0:
+                            dh = -g / gd
+                            if abs(dh) < 0.1 * h and h + dh > 0.0:
+                                h = min(h + dh, h_full)
+                            else:
+                                break
+                        else:
+                            break
+                        if attempt < 2:
+                            _set_rotation(exc_om, h, rc, rs)
+                        continue
                     hb = mp[m, 4]
                     x1 = y1[off + m]
                     v1 = f1[off + m]
@@ -629,7 +762,12 @@ def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
                 elif tf < -ft[fi]:
                     y[off2 + fi] = -ft[fi]
                     refresh = True
-            if event_m >= 0:
+            if event_m >= 0 and event_kind >= EVENT_KINK:
+                if event_kind == EVENT_SLIP:
+                    y[off2 + event_m] = event_lev      # slipping from here: exactly at the slip torque
+                n_events += 1
+                refresh = True
+            elif event_m >= 0:
                 m = event_m
                 new_r = event_new
                 if regime[m] == 0:
