@@ -26,8 +26,9 @@ Per step (regimes of all meshes held fixed, so the right-hand side is smooth ins
    slip torque exactly.
 
 Accuracy is truncation-limited (4th order): contact and element events are located to round-off,
-so no step straddles a contact change, a kink or a stick/slip switch.  ``dt`` applies whenever any mesh is in contact, ``dt_free``
-when all meshes fly freely (there the stiffest remaining mode sets the step).
+so no step straddles a contact change, a kink or a stick/slip switch.  ``dt`` applies whenever
+any mesh is in contact, ``dt_free`` when all meshes fly freely (there the stiffest remaining mode
+sets the step).
 """
 
 from __future__ import annotations
