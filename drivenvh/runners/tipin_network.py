@@ -89,9 +89,11 @@ def motor_controller(spec: Any) -> tuple[Any, list[str]]:
     if ctrl.realisation != "continuous":
         raise ScenarioError(f"controller.realisation: {ctrl.realisation} realises engine firings; a tip-in through "
                             f"the motor element '{name}' needs realisation: continuous")
+    from drivenvh.physics.motor import motor_time_constant, motor_torque_limit
+
     w = abs(float(asm.nominal_speed[body]))
-    limit = min(motor.max_torque, motor.max_power / w) if w > 0 else motor.max_torque
-    tau = 1.0 / (TWO_PI * motor.bandwidth)   # -3 dB bandwidth of a first-order lag
+    limit = float(motor_torque_limit(w, motor.max_torque, motor.max_power))
+    tau = float(motor_time_constant(motor.bandwidth))
     new = ctrl.model_copy(update={"torque_lag": tau, "transport_delay": motor.delay, "max_torque": limit,
                                   "motoring_torque": limit})
     note = (f"tip-in through motor '{name}': torque lag {tau * 1e3:.3g} ms (bandwidth {motor.bandwidth:g} Hz), "
