@@ -16,7 +16,10 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = Path(__file__).resolve().parent
 RATTLE_SHORT = ["simulation.duration=0.3 s", "simulation.settle=0.1 s"]
-SHORT = {"engine": [], "rattle": RATTLE_SHORT, "threshold": RATTLE_SHORT, "tipin": []}
+SHORT = {"engine": [], "rattle": RATTLE_SHORT, "threshold": RATTLE_SHORT, "tipin": [], "modes": []}
+# network examples (docs/network.md): the command each one is for
+NETWORK_COMMAND = {"network-branched": "modes", "network-dct": "rattle", "network-dmf-pendulum": "modes",
+                   "network-hybrid-p2": "tipin"}
 PAPER_COMMAND = {"excitation": "engine", "isolation": "rattle", "rattle": "rattle", "tipin": "tipin"}
 
 
@@ -24,12 +27,16 @@ def _scenario_cases() -> dict[str, tuple[str, Path, dict[str, Any]]]:
     """golden name -> (command, scenario path, runner options)."""
     cases: dict[str, tuple[str, Path, dict[str, Any]]] = {}
     for path in sorted((ROOT / "scenarios").glob("*.yaml")):
-        command = path.name.split("-")[0]
+        command = NETWORK_COMMAND.get(path.stem, path.name.split("-")[0])
         cases[f"scenarios-{path.stem}"] = (command, path, {})
     for path in sorted((ROOT / "scenarios" / "paper").glob("*.yaml")):
         cases[f"paper-{path.stem}"] = (PAPER_COMMAND[path.name.split("-")[0]], path, {})
     cases["bench-r1"] = ("rattle", ROOT / "bench" / "r1.yaml", {})
     cases["bench-r2"] = ("rattle", ROOT / "bench" / "r2.yaml", {})
+    cases["bench-r1-network"] = ("rattle", ROOT / "bench" / "r1-network.yaml", {})
+    cases["modes-network-dmf-pendulum"] = ("modes", ROOT / "scenarios" / "network-dmf-pendulum.yaml",
+                                           {"from_body": "crank", "to_body": "input_shaft",
+                                            "speeds": [73.3038, 104.7198, 209.4395]})
     cases["bench-t1"] = ("tipin", ROOT / "bench" / "t1.yaml", {"compare": True})
     cases["threshold-rattle-baseline"] = ("threshold", ROOT / "scenarios" / "rattle-baseline.yaml",
                                           {"check": False})
