@@ -26,6 +26,7 @@ import numpy as np
 from drivenvh.errors import ScenarioError
 from drivenvh.physics import gearset, oil
 from drivenvh.physics.isolation import stage_tables
+from drivenvh.physics.laws import CONTACT_LAWS
 from drivenvh.scenario.network import (
     GROUND,
     ClutchElement,
@@ -507,8 +508,7 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
                     2.0 * (m[3].mesh_damping_ratio if m[3].mesh_damping_ratio is not None
                            else MESH_DAMPING_RATIO_DEFAULT) * math.sqrt(m[3].mesh_stiffness * meq)
                     for m, meq in zip(meshes, m_eq, strict=True)])
-    law = np.array([gearset.LAW_NON_PULLING if m[3].contact_law == "non_pulling" else
-                    gearset.LAW_KELVIN_VOIGT for m in meshes], dtype=np.int64)
+    law = np.array([CONTACT_LAWS[m[3].contact_law] for m in meshes], dtype=np.int64)
     system = TorsionalSystem(
         inertia=jarr,
         spring_bodies=np.array([[s[1], s[2]] for s in springs], dtype=np.int64).reshape(-1, 2),

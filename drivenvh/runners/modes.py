@@ -30,8 +30,8 @@ def _excitation(spec: Any, network: Any, base_dir: Path, speed: float
 
     if not any(isinstance(e, EngineSource) for e in network.elements.values()):
         return 0.0, np.zeros(0), np.zeros(0), np.zeros(0), None
-    from drivenvh.runners.rattle import _excitation as rattle_excitation
-    from drivenvh.runners.rattle import _fundamental_order
+    from drivenvh.assembly.rattle import _excitation as rattle_excitation
+    from drivenvh.assembly.rattle import _fundamental_order
 
     mean, orders, amps, phases, _ = rattle_excitation(spec, base_dir, speed)
     keep = amps > AMPLITUDE_FLOOR * max(float(np.max(amps, initial=0.0)), 1e-300)
@@ -50,8 +50,8 @@ def linear_network(spec: Any, *, base_dir: Path, speed: float) -> tuple[Any, Any
     orders : ndarray
         Engine orders of the excitation (empty without an engine element). [-]
     """
-    from drivenvh.analysis.modes import linearise_network
     from drivenvh.assembly.network import assemble, scenario_network
+    from drivenvh.assembly.network_linear import linearise_network
     from drivenvh.solvers import static_state
 
     network, labels = scenario_network(spec)

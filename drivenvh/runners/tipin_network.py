@@ -1,8 +1,7 @@
-"""Tip-in on a network: the plant of ``driveline: {type: network}`` and the motor as torque actuator.
+"""Tip-in on a network: a ``motor`` element takes the place of the engine's torque realisation.
 
-The scenario's ``network`` is assembled at the operating speed, linearised (meshes in contact,
-friction stuck, absorbers at mean speed) and written as the tip-in runner's :class:`Plant`
-(docs/network.md).  A ``motor`` element takes the place of the engine's torque realisation.
+The plant of ``driveline: {type: network}`` is :func:`drivenvh.assembly.network_plant.network_plant`
+(docs/network.md).
 """
 
 from __future__ import annotations
@@ -13,56 +12,6 @@ from typing import Any
 from drivenvh.errors import ScenarioError
 
 TWO_PI = 2.0 * math.pi
-
-
-def network_plant(spec: Any, speed: float, key: tuple) -> Any:
-    """The tip-in :class:`~drivenvh.runners.tipin.Plant` of a network driveline at ``speed``.
-
-    Parameters
-    ----------
-    spec : drivenvh.scenario.model.Scenario
-        With ``driveline.type: network`` and a ``network`` section.
-    speed : float
-        Mean speed of the reference (engine) body. [rad/s]
-    key : tuple
-        Cache key of the plant's discretisations.
-
-    Returns
-    -------
-    Plant
-        ``kind="physical"``, one regime (no lash).
-    """
-    from drivenvh.analysis.modes import linearise_network
-    from drivenvh.assembly.network import assemble
-    from drivenvh.assembly.network_plant import network_state_space, quasi_steady_state
-    from drivenvh.physics import driveline as dl
-    from drivenvh.runners.tipin import Plant
-
-    p = spec.driveline
-    if spec.network is None:
-        raise ScenarioError("driveline.type: network needs a `network` section (docs/network.md)")
-    if spec.controller.assumed_payload is not None:
-        raise ScenarioError("controller.assumed_payload needs driveline type physical (a network has no payload "
-                            "field; change the vehicle body's inertia instead)")
-    asm = assemble(spec.network, speed=speed, for_simulation=False)
-    if asm.absorbers:
-        raise ScenarioError(f"network.elements.{asm.absorbers[0].name}: tip-in does not take pendulum absorbers")
-    lin = linearise_network(asm)
-    ss = network_state_space(asm, lin, vehicle=p.vehicle, wheel_radius=p.wheel_radius,
-                             road_load_constant=p.road_load_constant, road_load_linear=p.road_load_linear,
-                             shaft=p.shaft)
-    drv = spec.driver
-    if drv.profile == "table":
-        base = drv.table[0].torque
-    else:
-        base = ss.road_torque if drv.base_torque is None else drv.base_torque
-    x0 = quasi_steady_state(ss, lin, base, ss.input_body)
-    omega, zeta = dl.oscillatory_modes(ss.A_no_road)
-    if omega.size == 0:
-        raise ScenarioError("network: the tip-in plant has no oscillatory mode (everything overdamped)")
-    w, z = float(omega[0]), float(zeta[0])
-    return Plant("physical", (ss.A,), (ss.B,), x0, base, w, z, w, z, (ss.accel,), (ss.shaft,), ss.speed_index,
-                 speed, ss.measure_row, ss.engine_inertia, ss.dc_accel, 0.0, key)
 
 
 def motor_controller(spec: Any) -> tuple[Any, list[str]]:

@@ -37,15 +37,12 @@ import math
 
 from numba import njit
 
+from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit
+from drivenvh.solvers._events import EVENT_KINK, EVENT_SLIP, _element_events, _element_residual
 from drivenvh.solvers._pwl import _pwl_advance, _pwl_apply, _pwl_build
 
 _REANCHOR = 256  # steps between exact cos/sin re-evaluations of the excitation phasors
 _MAX_ZERO_EVENTS = 8  # consecutive zero-length regime switches tolerated before giving up
-_BISECT_ITER = 60  # bisection iterations on the Hermite cubic (2^-60 of the step)
-
-EVENT_KINK = 2   # event kinds beyond the mesh ones (0 contact, 1 non-pulling force): a spring-stage kink
-EVENT_SLIP = 3   # a sticking friction element reaches its slip torque
-EVENT_STICK = 4  # a slipping friction element's relative speed reverses
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
@@ -116,68 +113,6 @@ def _rhs(y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb,
 
 
 @njit(cache=True, _nrt=False)
-def _cubic_eval(c0, c1, c2, c3, s):
-    return c0 + s * (c1 + s * (c2 + s * c3))
-
-
-@njit(cache=True, _nrt=False)
-def _critical_points(c1, c2, c3):
-    """Roots in (0, 1) of c1 + 2 c2 s + 3 c3 s^2, sorted; missing ones are -1."""
-    r1 = -1.0
-    r2 = -1.0
-    a = 3.0 * c3
-    b = 2.0 * c2
-    if abs(a) <= 1e-14 * (abs(b) + abs(c1)):
-        if b != 0.0:
-            r1 = -c1 / b
-    else:
-        disc = b * b - 4.0 * a * c1
-        if disc >= 0.0:
-            sq = math.sqrt(disc)
-            q = -0.5 * (b + sq) if b >= 0.0 else -0.5 * (b - sq)
-            r1 = q / a
-            r2 = c1 / q if q != 0.0 else -1.0
-    if not (0.0 < r1 < 1.0):
-        r1 = -1.0
-    if not (0.0 < r2 < 1.0):
-        r2 = -1.0
-    if r1 > r2:
-        r1, r2 = r2, r1
-    return r1, r2
-
-
-@njit(cache=True, _nrt=False)
-def _first_exit(c0, c1, c2, c3, tol):
-    """First s in [0, 1] where g(s) = c0 + c1 s + c2 s^2 + c3 s^3 drops below -tol; 2.0 if none."""
-    if c0 < -tol:
-        return 0.0
-    r1, r2 = _critical_points(c1, c2, c3)
-    lo = 0.0
-    for k in range(3):
-        if k == 0:
-            s = r1
-        elif k == 1:
-            s = r2
-        else:
-            s = 1.0
-        if s < 0.0:
-            continue
-        if _cubic_eval(c0, c1, c2, c3, s) < -tol:
-            hi = s
-            if _cubic_eval(c0, c1, c2, c3, lo) <= 0.0:
-                return lo
-            for _ in range(_BISECT_ITER):
-                mid = 0.5 * (lo + hi)
-                if _cubic_eval(c0, c1, c2, c3, mid) > 0.0:
-                    lo = mid
-                else:
-                    hi = mid
-            return hi
-        lo = s
-    return 2.0
-
-
-@njit(cache=True, _nrt=False)
 def _mesh_force(x, v, r, mp, m):
     if r == 1:
         force = mp[m, 2] * (x - mp[m, 4]) + mp[m, 3] * v
@@ -218,105 +153,6 @@ def _rk4_stages(y, f, h, t_mid, t_end, regime, inv_j, drag_c, drag_v, exc_body, 
     for i in range(n):
         y1[i] = y[i] + h6 * (f[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
     _rhs(y1, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, f1)
-
-
-@njit(cache=True, _nrt=False)
-def _cubic_exit(v0, v1, d0, d1, level, above, tol):
-    """First s in (0, 1] where the Hermite cubic (values v0, v1, slopes*h d0, d1) leaves its side of
-    ``level`` (``above``: it starts above and goes below; else the reverse); 2.0 if it does not."""
-    a2 = -3.0 * v0 - 2.0 * d0 + 3.0 * v1 - d1
-    a3 = 2.0 * v0 + d0 - 2.0 * v1 + d1
-    if above:
-        sx = _first_exit(v0 - level, d0, a2, a3, tol)
-    else:
-        sx = _first_exit(level - v0, -d0, -a2, -a3, tol)
-    return sx if sx > 0.0 else 2.0
-
-
-@njit(cache=True, _nrt=False)
-def _side(v0, d0, level, tol):
-    """Which side of ``level`` a value is on; at the level (within tol), the side it is moving to."""
-    if v0 > level + tol:
-        return True
-    if v0 < level - tol:
-        return False
-    return d0 >= 0.0
-
-
-@njit(cache=True, _nrt=False)
-def _element_events(y, y1, f, f1, h, nb, ns, off2, sb, sang, sk, fb, ft):
-    """Earliest spring-kink or friction stick/slip event inside the step.
-
-    Returns (s, kind, index, level): kind 0 none, EVENT_KINK (|phi_s| crosses a stage angle),
-    EVENT_SLIP (a sticking friction torque reaches +-T_slip), EVENT_STICK (a slipping element's
-    relative speed reverses); level: the signed stage angle or slip torque.
-    """
-    best_s = 2.0
-    best_k = 0
-    best_i = -1
-    best_l = 0.0
-    for s_ in range(ns):
-        x0 = y[nb + s_]
-        x1 = y1[nb + s_]
-        d0 = h * f[nb + s_]
-        d1 = h * f1[nb + s_]
-        lo = min(x0, x1) - 0.25 * (abs(d0) + abs(d1))
-        hi = max(x0, x1) + 0.25 * (abs(d0) + abs(d1))
-        for j in range(1, sk.shape[1]):
-            if sk[s_, j] == 0.0:
-                continue
-            for sgn in (1.0, -1.0):
-                lev = sgn * sang[s_, j]
-                if lev < lo or lev > hi:
-                    continue
-                tol = 1e-12 * abs(lev) + 1e-22
-                sx = _cubic_exit(x0, x1, d0, d1, lev, _side(x0, d0, lev, tol), tol)
-                if sx < best_s:
-                    best_s, best_k, best_i, best_l = sx, EVENT_KINK, s_, lev
-    nf = fb.shape[0]
-    for q in range(nf):
-        a = fb[q, 0]
-        b = fb[q, 1]
-        t0 = y[off2 + q]
-        lim = ft[q]
-        dw0 = y[a] - y[b]
-        tol = 1e-12 * lim + 1e-22
-        if abs(t0) >= lim - tol and t0 * dw0 >= 0.0:
-            # slipping: sticks again when the relative speed reverses
-            dw1 = y1[a] - y1[b]
-            e0 = h * (f[a] - f[b])
-            e1 = h * (f1[a] - f1[b])
-            wtol = 1e-12 * (abs(y[a]) + abs(y[b])) + 1e-22
-            sx = _cubic_exit(dw0, dw1, e0, e1, 0.0, t0 > 0.0, wtol)
-            if sx < best_s:
-                best_s, best_k, best_i, best_l = sx, EVENT_STICK, q, 0.0
-        else:
-            # sticking: slips when the torque reaches the slip limit
-            t1 = y1[off2 + q]
-            d0 = h * f[off2 + q]
-            d1 = h * f1[off2 + q]
-            lo = min(t0, t1) - 0.25 * (abs(d0) + abs(d1))
-            hi = max(t0, t1) + 0.25 * (abs(d0) + abs(d1))
-            for sgn in (1.0, -1.0):
-                lev = sgn * lim
-                if lev < lo or lev > hi:
-                    continue
-                sx = _cubic_exit(t0, t1, d0, d1, lev, _side(t0, d0, lev, tol), tol)
-                if sx < best_s:
-                    best_s, best_k, best_i, best_l = sx, EVENT_SLIP, q, lev
-    return best_s, best_k, best_i, best_l
-
-
-@njit(cache=True, _nrt=False)
-def _element_residual(kind, i, level, y1, f1, nb, off2, sb, fb):
-    """Event function and its time derivative at the step end (for the Newton correction)."""
-    if kind == EVENT_KINK:
-        return y1[nb + i] - level, f1[nb + i]
-    if kind == EVENT_SLIP:
-        return y1[off2 + i] - level, f1[off2 + i]
-    a = fb[i, 0]
-    b = fb[i, 1]
-    return y1[a] - y1[b], f1[a] - f1[b]
 
 
 @njit(cache=True, _nrt=False)

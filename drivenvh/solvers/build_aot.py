@@ -39,9 +39,10 @@ SIGNATURE = "void(" + ", ".join([
 
 
 def source_hash() -> int:
-    """63-bit hash of the kernel sources ``_rk4.py``, ``_pwl.py`` and of the signature. [-]"""
-    digest = hashlib.sha256((HERE / "_rk4.py").read_bytes() + (HERE / "_pwl.py").read_bytes()
-                            + SIGNATURE.encode()).hexdigest()
+    """63-bit hash of the kernel sources (``_rk4.py``, ``_pwl.py``, ``_cubic.py``, ``_events.py``) and of the
+    signature. [-]"""
+    sources = b"".join((HERE / name).read_bytes() for name in ("_rk4.py", "_pwl.py", "_cubic.py", "_events.py"))
+    digest = hashlib.sha256(sources + SIGNATURE.encode()).hexdigest()
     return int(digest[:15], 16)
 
 
@@ -57,7 +58,7 @@ def build(output_dir: Path | None = None) -> Path:
         warnings.simplefilter("ignore")
         from numba.pycc import CC
 
-        from drivenvh.solvers import _rk4
+        import drivenvh.solvers._rk4 as _rk4
 
         cc = CC(MODULE)
         cc.output_dir = str(output_dir or HERE)
