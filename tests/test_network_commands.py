@@ -106,7 +106,7 @@ def test_pendulum_absorber_holds_the_secondary_still_at_order_two():
 
 
 def test_sweep_resolves_an_element_field_unit_from_its_type():
-    from drivenvh.scenario.sweep import field_unit_at
+    from drivenvh.scenario.paths import field_unit_at
 
     data = load_scenario(SCEN / "network-hybrid-p2.yaml").model_dump(mode="json")
     # the same field name, two element types, two units

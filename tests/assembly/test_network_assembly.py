@@ -43,7 +43,7 @@ def _variants():
 def _chain_arrays(spec, speed):
     from _legacy_chain import build_system
 
-    from drivenvh.runners.rattle import AMPLITUDE_FLOOR, _excitation
+    from drivenvh.assembly.rattle import AMPLITUDE_FLOOR, _excitation
 
     system, info = build_system(spec, base_dir=ROOT / "scenarios", speed=speed)
     mean, orders, amps, phases, _ = _excitation(spec, ROOT / "scenarios", speed)
