@@ -65,4 +65,21 @@ def write_result_file(path: Path, result: RunResult, spec: Any, base_dir: Path, 
 
     scenario_yaml = yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False)
     write_result(path, result, scenario_yaml=scenario_yaml, extra_attrs={
-        "scenario_dir": str(base_dir.absolute()), "runner_options": json.dumps(runner_options)})
+        "scenario_dir": str(base_dir.absolute()), "runner_options": json.dumps(runner_options)},
+        inputs=input_files(spec, base_dir))
+
+
+def input_files(spec: Any, base_dir: Path) -> dict[str, str]:
+    """Data files the scenario read (``engine.pressure.file`` -> content), embedded in result files
+    so that ``drivenvh rerun`` does not depend on them staying where they were."""
+    from drivenvh.errors import ScenarioError
+
+    pressure = getattr(getattr(spec, "engine", None), "pressure", None)
+    if getattr(pressure, "type", None) != "trace":
+        return {}
+    from drivenvh.io.pressure_trace import trace_text
+
+    try:
+        return {pressure.file: trace_text(pressure.file, base_dir)[0]}
+    except ScenarioError:
+        return {}          # the run itself reported why it could not read the trace

@@ -28,5 +28,6 @@ def _describe_properties(schema: dict[str, Any], cls: type) -> None:
 class StrictModel(BaseModel):
     """Unknown keys fail, values are validated (defaults too) and frozen after validation."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True,
+    # allow_inf_nan=False: 1e400, .inf and .nan are refused in every numeric field
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True, allow_inf_nan=False,
                               json_schema_extra=_describe_properties)
