@@ -135,3 +135,13 @@ def test_cli_modes_and_show_network(tmp_path):
     assert list(net["bodies"]) == ["crank", "secondary", "input_shaft", "wheel_1st", "wheel_2nd", "wheel_3rd"]
     r = runner.invoke(cli.app, ["modes", str(SCEN / "network-branched.yaml"), "--to", "nowhere"])
     assert r.exit_code == 2 and "--to nowhere: unknown body" in r.output
+
+
+def test_hybrid_p2_with_the_motor_realisation_takes_the_network_motor():
+    from drivenvh.runners.tipin import run_tipin
+
+    spec = load_scenario(SCEN / "network-hybrid-p2.yaml",
+                         ["simulation.duration=1.2 s", "controller.realisation=motor", "controller.shaper=none"])
+    r = run_tipin(spec, base_dir=SCEN)
+    assert r.success, r.message
+    assert any("replace controller.motor_bandwidth" in w for w in r.warnings)

@@ -35,9 +35,16 @@ def motor_controller(spec: Any) -> tuple[Any, list[str]]:
         return spec, []
     name, body, motor = asm.motor
     ctrl = spec.controller
+    if ctrl.realisation == "motor":
+        # the electric-machine realisation (controller.motor_*): the network's motor element is the machine
+        new = ctrl.model_copy(update={"motor_bandwidth": motor.bandwidth, "motor_delay": motor.delay,
+                                      "motor_max_torque": motor.max_torque, "motor_max_power": motor.max_power})
+        note = (f"tip-in through motor '{name}': its bandwidth, delay, torque and power limits replace "
+                "controller.motor_bandwidth, motor_delay, motor_max_torque and motor_max_power")
+        return spec.model_copy(update={"controller": new}), [note]
     if ctrl.realisation != "continuous":
         raise ScenarioError(f"controller.realisation: {ctrl.realisation} realises engine firings; a tip-in through "
-                            f"the motor element '{name}' needs realisation: continuous")
+                            f"the motor element '{name}' needs realisation: continuous or motor")
     from drivenvh.physics.motor import motor_time_constant, motor_torque_limit
 
     w = abs(float(asm.nominal_speed[body]))
