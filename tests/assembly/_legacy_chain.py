@@ -12,10 +12,10 @@ from typing import Any
 import numpy as np
 
 from drivenvh import units as U
+from drivenvh.assembly.rattle import AMPLITUDE_FLOOR, ChainInfo, _excitation, _fundamental_order
 from drivenvh.errors import ScenarioError
 from drivenvh.physics import gearset, oil
 from drivenvh.physics.isolation import stage_tables
-from drivenvh.assembly.rattle import AMPLITUDE_FLOOR, ChainInfo, _excitation, _fundamental_order
 from drivenvh.scenario.transmission import ConstantViscousDrag, OilDrag
 
 DEFAULT_DAMPING_RATIO = 0.05
