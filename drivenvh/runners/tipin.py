@@ -28,6 +28,7 @@ from drivenvh.assembly.tipin import (
 from drivenvh.errors import ScenarioError
 from drivenvh.metrics.tipin import METRIC_UNITS, _shuffle_band, residual_amplitude, tipin_metrics
 from drivenvh.physics import driveline as dl
+from drivenvh.physics import input_shapers as ish
 from drivenvh.physics import shaping as sh
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
@@ -301,14 +302,19 @@ def _robustness(errors, compare, shaper, run_one, evaluate, none_run, ev, ev_end
     for i, e in enumerate(errs):
         for j, name in enumerate(names):
             ratios[i, j] = evaluate(run_one(name, float(e)), none_run, ev, ev_end)["residual_ratio"]
-    r_true = 1.0 / (1.0 + errs)   # true / model frequency
-    rows = [[float(e), *ratios[i].tolist(), float(sh.ramp_residual_ratio(r_true[i])),
-             float(sh.two_step_residual_ratio(r_true[i]))] for i, e in enumerate(errs)]
+    # closed forms (undamped, no lag) against the design frequency: r / (1 + shaper_detuning)
+    r_design = 1.0 / (1.0 + errs) / (1.0 + spec_ctrl.shaper_detuning)
+    closed = {"ramp": sh.ramp_residual_ratio, "twostep": sh.two_step_residual_ratio,
+              "zvd": ish.zvd_residual_undamped, "zvdd": ish.zvdd_residual_undamped,
+              "ei": lambda r: ish.ei_residual_undamped(r, spec_ctrl.ei_tolerance)}
+    shown = [k for k in closed if k in ("ramp", "twostep") or k in names]
+    rows = [[float(e), *ratios[i].tolist(), *(float(closed[k](r_design[i])) for k in shown)]
+            for i, e in enumerate(errs)]
     tables.append(SummaryTable(
         "Residual-vibration ratio vs model error (model frequency = true x (1 + error)); closed forms are "
         "for an undamped plant without engine lag",
         [("model error", U.DIMENSIONLESS)] + [(nm, U.DIMENSIONLESS) for nm in names]
-        + [("ramp closed form", U.DIMENSIONLESS), ("twostep closed form", U.DIMENSIONLESS)], rows))
+        + [(f"{k} closed form", U.DIMENSIONLESS) for k in shown], rows))
     datasets["robustness/model_error"] = Dataset(errs, U.DIMENSIONLESS, "Relative model frequency error")
     for j, name in enumerate(names):
         datasets[f"robustness/{name}"] = Dataset(ratios[:, j], U.DIMENSIONLESS,
