@@ -11,7 +11,8 @@ import numpy as np
 from drivenvh import units as U
 from drivenvh.analysis.linear import linearise
 from drivenvh.analysis.threshold import _oil_temperature_for, _own_drag_needed, _scaled_drag, onset_analysis
-from drivenvh.assembly.rattle import build_system
+from drivenvh.assembly.network import scenario_network, wheel_drags
+from drivenvh.assembly.rattle import build_system, initial_state
 from drivenvh.metrics.rattle import _classify
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 from drivenvh.runners.rattle import _require_pairs, _simulate, _speeds
@@ -45,14 +46,10 @@ def run_threshold(spec: Any, *, base_dir: Path, speeds: list[float] | None = Non
         only for ``type: oil`` drag), ``pairs.<name>.check_above`` / ``check_below``
         (classification of the check runs); datasets ``map/...`` (speeds x pairs).
     """
-    from drivenvh.solvers import static_state
-
     _require_pairs(spec, "threshold")
     run_speeds = _speeds(spec, speeds)
-    tr = spec.transmission
-    drags = {p.name: p.drag for p in tr.pairs}
-    if tr.layshaft is not None:
-        drags[tr.layshaft.name] = tr.layshaft.drag
+    network, _labels = scenario_network(spec)
+    drags = wheel_drags(network)
     metrics: dict[str, Metric] = {}
     warnings: list[str] = []
     rows = []
@@ -62,7 +59,7 @@ def run_threshold(spec: Any, *, base_dir: Path, speeds: list[float] | None = Non
     success, message = True, ""
     for i_s, speed in enumerate(run_speeds):
         system, info = build_system(spec, base_dir=base_dir, speed=speed)
-        y0 = static_state(system, speed)
+        y0 = initial_state(system, info)
         M, C, K = linearise(system, y0, info.excitation_period)
         onset = onset_analysis(system, info, M, C, K)
         loose = [m for m, k in enumerate(info.mesh_kind) if k != "engaged"]
@@ -89,12 +86,12 @@ def run_threshold(spec: Any, *, base_dir: Path, speeds: list[float] | None = Non
         for j, m in enumerate(loose):
             name = info.mesh_names[m]
             thr = float(onset["threshold"][m])
-            drag = drags[name]
+            drag = drags.get(name)
             temp = float("nan")
             if isinstance(drag, OilDrag):
                 w = int(system.mesh_bodies[m, 1])
                 own_needed = _own_drag_needed(system, info, m, thr, {})
-                temp = _oil_temperature_for(drag, tr.oil, info.nominal_speed[w], own_needed)
+                temp = _oil_temperature_for(drag, network.oil, info.nominal_speed[w], own_needed)
                 if math.isnan(temp):
                     warnings.append(f"{rpm:.0f} rpm, {name}: even -40 degC oil does not reach the "
                                     f"threshold drag {thr:.4g} N*m")

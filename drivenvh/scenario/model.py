@@ -8,6 +8,7 @@ from pydantic import Field
 
 from drivenvh.scenario.base import StrictModel
 from drivenvh.scenario.engine import Engine, OperatingPoint
+from drivenvh.scenario.network import Network
 from drivenvh.scenario.simulation import Simulation
 from drivenvh.scenario.tipin import Controller, Driveline, Driver, ReducedPlant
 from drivenvh.scenario.transmission import EngineExcitation, Excitation, Isolation, SingleMass, Transmission
@@ -37,3 +38,6 @@ class Scenario(StrictModel):
     driver: Driver = Field(default_factory=Driver, description="The driver's torque demand (tip-in).")
     simulation: Simulation = Field(default_factory=Simulation, description="Duration, settling time and "
                                    "steps of the time integration.")
+    network: Network | None = Field(None, description="User-drawn torsional network (bodies and elements); "
+                                    "when given, rattle, threshold and modes use it instead of isolation "
+                                    "and transmission (docs/network.md).")

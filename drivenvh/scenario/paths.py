@@ -91,6 +91,11 @@ def _walk(model: Any, loc: Loc) -> tuple[Loc, Any]:
         if isinstance(part, str) and part in tagged and len(members) > 1:
             current = tagged[part]          # discriminator tag: not a data key
             continue
+        if len(members) == 1 and typing.get_origin(members[0]) is dict and isinstance(part, str):
+            args = typing.get_args(members[0])
+            current = args[1] if args else None     # a dict section (network bodies, elements): by key
+            data_loc.append(part)
+            continue
         if len(members) == 1 and typing.get_origin(members[0]) is not None and isinstance(part, int):
             args = typing.get_args(members[0])
             current = args[0] if args else None
@@ -173,9 +178,11 @@ def _annotation_units(obj: Any) -> str | None:
     return None
 
 
-def field_unit_at(loc: Loc, where: str, model: type[BaseModel] | None = None) -> str:
+def field_unit_at(loc: Loc, where: str, model: type[BaseModel] | None = None, data: Any = None) -> str:
     """SI unit label of the scenario field at ``loc`` (``""`` if it has none).
 
+    ``data`` (the base scenario) picks the variant of a ``type``-tagged union (a network element's
+    ``stiffness`` is N*m/rad on a spring, N/m on a tyre) and walks ``dict`` sections by key.
     Raises ScenarioError (one line, naming ``where``) if the schema has no such field.
     """
     if model is None:
@@ -185,6 +192,7 @@ def field_unit_at(loc: Loc, where: str, model: type[BaseModel] | None = None) ->
     current: Any = model
     info: FieldInfo | None = None
     path = format_loc(loc)
+    node = data
     for depth, part in enumerate(loc):
         members = _members(current)
         here = format_loc(loc[:depth]) or "(top level)"
@@ -194,10 +202,20 @@ def field_unit_at(loc: Loc, where: str, model: type[BaseModel] | None = None) ->
                 raise ScenarioError(f"{where}: {path}: {here} is not a list")
             current = typing.get_args(lists[0])[0]
             info = None
+            node = node[part] if isinstance(node, list) and -len(node) <= part < len(node) else None
             continue
         models = [m for m in members if isinstance(m, type) and issubclass(m, BaseModel)]
+        dicts = [m for m in members if typing.get_origin(m) is dict]
+        if not models and dicts:
+            current = typing.get_args(dicts[0])[1]
+            info = None
+            node = node.get(part) if isinstance(node, dict) else None
+            continue
         if not models:
             raise ScenarioError(f"{where}: {path}: {here} has no sub-fields")
+        if isinstance(node, dict) and len(models) > 1 and "type" in node:
+            tagged = [m for m in models if _tag_of(m) == node["type"]]
+            models = tagged or models
         owners = [m for m in models if part in m.model_fields]
         if not owners:
             known = sorted({name for m in models for name in m.model_fields})
@@ -206,6 +224,7 @@ def field_unit_at(loc: Loc, where: str, model: type[BaseModel] | None = None) ->
             raise ScenarioError(f"{where}: {path}: unknown field '{part}' in {here}{hint}")
         info = owners[0].model_fields[part]
         current = info.annotation
+        node = node.get(part) if isinstance(node, dict) else None
     if info is None:
         return _annotation_units(current) or ""
     return _annotation_units(info) or ""
@@ -264,5 +283,8 @@ def flatten_with_units(model: BaseModel, raw: Any, loc: tuple[str | int, ...] = 
         elif isinstance(value, list) and value and all(isinstance(v, BaseModel) for v in value):
             for i, item in enumerate(value):
                 yield from flatten_with_units(item, raw, (*here, i))
+        elif isinstance(value, dict) and value and all(isinstance(v, BaseModel) for v in value.values()):
+            for key, item in value.items():      # network bodies and elements, by name
+                yield from flatten_with_units(item, raw, (*here, key))
         else:
             yield format_loc(here), value, field_unit(model, name), _given(raw, here)
