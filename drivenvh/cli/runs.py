@@ -193,11 +193,13 @@ def modes(scenario: ScenarioArg = None,
               "--to", help="Body observed: gives the transmissibility theta_to/theta_from, 1 Hz..1 kHz.",
               show_default=False)] = None,
           rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
-          as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False) -> None:
+          as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
+          force: ForceOpt = False) -> None:
     """Linear modes of the scenario's network: frequencies, damping, shapes, energies, transmissibility, Campbell."""
     options = {"from_body": from_body, "to_body": to_body, "speeds": _speeds_or_exit(rpm)}
     run_and_report("modes", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["modes"](spec, base_dir=base_dir, **options), options)
+                   lambda spec, base_dir: RUNNERS["modes"](spec, base_dir=base_dir, **options), options,
+                   force=force)
 
 
 @app.command()
