@@ -92,8 +92,10 @@ def linear_analyses(system: Any, info: ChainInfo, state: np.ndarray, M: np.ndarr
                     K: np.ndarray) -> tuple[dict[str, Dataset], dict[str, Metric], SummaryTable]:
     """Modes, transmissibility (1 Hz..1 kHz) and Campbell table of the linearised chain.
 
-    ``M, C, K`` come from :func:`linearise` about ``state`` (needed for the local stiffness of the
-    isolation spring whose torque is the transmission input torque).
+    ``M, C, K`` come from :func:`linearise` about ``state``. The transmission input torque is the
+    torque of every element joining the two bodies of the input spring,
+    ``T_input = (-K[a, b] - i w C[a, b]) (theta_a - theta_b)``: the spring at its local stiffness
+    and a friction (hysteresis) element in parallel by its describing function.
     """
     f_n, shapes = torsional.natural_modes(M, K)
     f_d, zeta = torsional.damped_modes(M, C, K)
@@ -121,11 +123,10 @@ def linear_analyses(system: Any, info: ChainInfo, state: np.ndarray, M: np.ndarr
                           ("damping ratio", U.DIMENSIONLESS), ("dominant body", "")], rows)
     if info.input_spring is not None:
         a, b = (int(v) for v in system.spring_bodies[info.input_spring])
-        nb = system.n_bodies
-        k_in = float(stage_local_stiffness(state[nb + info.input_spring],
-                                           system.spring_stage_angle[info.input_spring],
-                                           system.spring_stage_stiffness[info.input_spring]))
-        c_in = float(system.spring_damping[info.input_spring])
+        # every element joining a and b carries the input torque: the spring at its local stiffness
+        # and a friction (hysteresis) element in parallel by its describing function (in K and C)
+        k_in = float(-K[a, b])
+        c_in = float(-C[a, b])
         freq = np.geomspace(*TRANSMISSIBILITY_HZ)
         h = torsional.spring_transmissibility(M, C, K, system.excitation_body, (a, b, k_in, c_in), freq)
         ds["transmissibility/frequency"] = Dataset(freq, U.HERTZ, "Frequency grid (cycles/s)")
