@@ -377,7 +377,9 @@ def main() -> int:
             if tally.ok > before:
                 valid[0] += 1
             if tally.cases % 100 == 0:
-                print(f"  {tally.cases} cases, {time.perf_counter() - start:.0f} s", file=sys.stderr)
+                print(f"  {tally.cases} cases, {time.perf_counter() - start:.0f} s: {tally.ok} valid, "
+                      f"{tally.clean_errors} clean errors, {tally.runs} runs ({tally.failed_runs} failed cleanly), "
+                      f"{tally.tracebacks} tracebacks, {tally.hangs} hangs", file=sys.stderr, flush=True)
 
         one()
     wall = time.perf_counter() - start

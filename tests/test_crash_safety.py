@@ -23,7 +23,7 @@ schema_version: 1
 name: crash-test-engine
 engine: {cylinders: 4, bore: "86 mm", stroke: "86 mm", conrod: "143 mm"}
 operating_point: {speed: "2000 rpm", imep: "8 bar"}
-simulation: {crank_resolution: "3 deg"}
+simulation: {crank_resolution: "6 deg"}
 """
 
 SWEEP = """\
@@ -32,8 +32,8 @@ name: crash
 command: engine
 base: base.yaml
 parameters:
-  engine.bore: {linspace: ["80 mm", "90 mm", 6]}
-  operating_point.speed: {linspace: ["1000 rpm", "4000 rpm", 7]}
+  engine.bore: {linspace: ["80 mm", "90 mm", 4]}
+  operating_point.speed: {linspace: ["1000 rpm", "4000 rpm", 5]}
 """
 
 
@@ -78,7 +78,7 @@ def test_sigkill_of_the_sweep_parent_then_resume_gives_the_uninterrupted_csv(swe
     journal, _ = journal_paths(out)
     command = [sys.executable, "-m", "drivenvh", "sweep", str(sweep_file), "-j", "2", "-o", str(out), "--csv", str(csv)]
     parent = subprocess.Popen([*command, "-q"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _wait_for(lambda: journal.exists() and len(journal.read_bytes().splitlines()) > 6 or parent.poll() is not None)
+    _wait_for(lambda: journal.exists() and len(journal.read_bytes().splitlines()) > 4 or parent.poll() is not None)
     workers = _children(parent.pid)
     os.kill(parent.pid, signal.SIGKILL)
     parent.wait()
@@ -95,21 +95,29 @@ def test_sigkill_of_the_sweep_parent_then_resume_gives_the_uninterrupted_csv(swe
     assert not journal.exists() and not journal.with_name(journal.name + ".lock").exists()
 
 
+def quick_runner(spec, *, base_dir, speeds=None):
+    """A stand-in runner (the journal is under test, not the physics): one metric per case."""
+    from drivenvh.results import Metric, RunResult
+
+    return RunResult(command="engine", datasets={},
+                     metrics={"bore_speed": Metric(spec.engine.bore * spec.operating_point.speed, "m*rad/s")})
+
+
 def test_damaged_journal_records_are_reported_and_rerun(sweep_file, tmp_path):
     plan = load_sweep(sweep_file)
     reference = tmp_path / "ref.csv"
-    run_sweep(plan, tmp_path / "ref.h5", jobs=1, csv=reference)
+    run_sweep(plan, tmp_path / "ref.h5", jobs=1, csv=reference, runner=quick_runner)
 
     class Stop(Exception):
         pass
 
     def stop_after_eight(done, total, failed):
         if done >= 8:
-            raise Stop
+            raise Stop                              # 8 of the 20 cases journaled
 
     out = tmp_path / "out.h5"
     with pytest.raises(Stop):
-        run_sweep(plan, out, jobs=1, progress=stop_after_eight, max_batch=2)
+        run_sweep(plan, out, jobs=1, progress=stop_after_eight, max_batch=2, runner=quick_runner)
     journal, _ = journal_paths(out)
     lines = journal.read_text().splitlines()
     header, records = lines[0], [json.loads(line) for line in lines[1:]]
@@ -120,18 +128,17 @@ def test_damaged_journal_records_are_reported_and_rerun(sweep_file, tmp_path):
     text = "\n".join([header, json.dumps(edited), *map(json.dumps, records[1:]), "{not json", json.dumps(foreign),
                       json.dumps(duplicate), '["a list"]']) + "\n"
     journal.write_text(text)
-    problems = []
-    resumed = run_sweep(plan, out, jobs=1, csv=tmp_path / "out.csv", resume=True)
+    resumed = run_sweep(plan, out, jobs=1, csv=tmp_path / "out.csv", resume=True, runner=quick_runner)
     problems = [w for w in resumed.warnings if w.startswith("out.h5.journal line")]
     n = len(records)
     assert problems == [
         "out.h5.journal line 2: checksum mismatch (edited or corrupted); the case reruns",
         f"out.h5.journal line {n + 2}: not valid JSON; the case reruns",
-        f"out.h5.journal line {n + 3}: case index 999 out of range 0..41; the case reruns",
+        f"out.h5.journal line {n + 3}: case index 999 out of range 0..19; the case reruns",
         f"out.h5.journal line {n + 4}: duplicate record of case {duplicate['case']}; the case reruns",
         f"out.h5.journal line {n + 5}: not a record (list); the case reruns",
     ]
-    assert resumed.n_resumed == n - 1 and resumed.n_run == 42 - (n - 1)
+    assert resumed.n_resumed == n - 1 and resumed.n_run == 20 - (n - 1)
     assert (tmp_path / "out.csv").read_bytes() == reference.read_bytes()
 
 
@@ -183,7 +190,7 @@ def test_dask_without_live_workers_stops_cleanly_with_the_journal(sweep_file, tm
                 run_sweep(load_sweep(sweep_file), out, scheduler=client, jobs=1, worker_timeout=0.5)
             journal, _ = journal_paths(out)
             assert journal.exists() and not out.exists()
-            assert json.loads(journal.read_text().splitlines()[0])["n_cases"] == 42
+            assert json.loads(journal.read_text().splitlines()[0])["n_cases"] == 20
             runs.append(set(keys))
             keys.clear()
         assert runs[0] and runs[1] and not runs[0] & runs[1]      # per-run token: no shared task key

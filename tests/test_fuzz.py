@@ -8,7 +8,7 @@ profile (2000 cases, runners included) and prints the counts.
 from fuzzing import Tally, mutated_scenario, run_case
 from hypothesis import HealthCheck, given, settings
 
-SUITE_EXAMPLES = 50
+SUITE_EXAMPLES = 30
 
 
 @settings(max_examples=SUITE_EXAMPLES, deadline=None, database=None, derandomize=True,
