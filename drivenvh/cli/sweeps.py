@@ -225,7 +225,6 @@ def sweep(
     try:
         plan = build_plan(sweep_or_scenario, command, param or [], combine, sets or [], store, metric)
         check_runner(plan)
-        validate_cases(plan)                # every case, before anything runs
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
     out_path = output if output is not None else _default_output(sweep_or_scenario, plan)
@@ -239,9 +238,18 @@ def sweep(
         needed, detail = sweep_memory(plan, workers)
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
+    checking = None
     if plan.n_cases > LARGE_SWEEP and not quiet:
         _err(f"sweep {plan.name}: {plan.n_cases} cases will need about {format_bytes(needed)} of memory ({detail}) "
              f"and about {format_bytes(plan.n_cases * 40 * (len(plan.parameters) + 8))} for the CSV")
+        checking = _Progress(f"validating {plan.name}") if sys.stderr.isatty() else None
+    try:
+        validate_cases(plan, progress=checking)        # every case, one at a time, before anything runs
+    except ScenarioError as exc:
+        raise _bad_input(exc.lines) from None
+    finally:
+        if checking is not None:
+            checking.stop()
     where = f"Dask {scheduler}" if scheduler else (f"{workers} processes" if workers > 1 else "this process")
     if not quiet:
         _err(f"sweep {plan.name}: {plan.n_cases} cases of {plan.command} ({plan.combine} of "

@@ -46,10 +46,16 @@ def case_data(base: dict[str, Any], locs: tuple[Loc, ...], values: tuple[Any, ..
     return data
 
 
-def validate_cases(plan: SweepPlan) -> None:
+VALIDATION_PROGRESS_EVERY = 1000
+"""Cases between two calls of the validation progress callback. [-]"""
+
+
+def validate_cases(plan: SweepPlan, progress: Callable[[int, int, int], None] | None = None) -> None:
     """Validate every case before anything runs; raise ScenarioError with one line per distinct problem.
 
     Problems that recur (same field, same kind) are listed once, with the first case and a count.
+    Cases are built and checked one at a time (memory flat in the case count); ``progress(done,
+    total, failed)`` is called every VALIDATION_PROGRESS_EVERY cases.
     """
     from pydantic import ValidationError
 
@@ -62,6 +68,8 @@ def validate_cases(plan: SweepPlan) -> None:
         lines[p.loc] = (label, int(line)) if line.isdigit() else (p.where, 0)
     found: dict[tuple[Any, ...], list[Any]] = {}
     for index in range(plan.n_cases):
+        if progress is not None and index % VALIDATION_PROGRESS_EVERY == 0:
+            progress(index, plan.n_cases, len(found))
         values = plan.case_values(index)
         data = case_data(plan.base_data, locs, values)
         try:
