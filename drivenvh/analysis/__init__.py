@@ -1,0 +1,1 @@
+"""Post-processing of simulated time series (pure numpy): order tracking, speed-binned metrics."""
