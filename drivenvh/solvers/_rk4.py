@@ -29,8 +29,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
+from drivenvh.solvers._forcing import MODE as _FORCING_MODE
+from drivenvh.solvers._forcing import N_PARAMS as _FORCING_PARAMS
+from drivenvh.solvers._forcing import engine_torque as _engine_torque
 from drivenvh.solvers._pwl import _pwl_advance, _pwl_apply, _pwl_build
 
 _REANCHOR = 256  # steps between exact cos/sin re-evaluations of the excitation phasors
@@ -103,6 +107,26 @@ def _rhs(y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb,
             out[off2 + f] = 0.0
     for i in range(nb):
         out[i] *= inv_j[i]
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def _rhs_t(y, tm, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p, ex_tab,
+           out):
+    """:func:`_rhs` at time ``tm`` plus the crank-angle engine forcing when ``ex_p[MODE] != 0``.
+
+    Forcing on: ``y[-1]`` is the crank angle; the engine torque at (theta, omega, tm) is added to the
+    excitation and the crank body's inertia becomes ``J_e + J_rec(theta)``
+    (:mod:`drivenvh.solvers._forcing`)."""
+    forced = ex_p[_FORCING_MODE] != 0.0
+    n = y.shape[0]
+    tq = 0.0
+    jr = 0.0
+    if forced:
+        tq, jr = _engine_torque(y[n - 1], y[exc_body], tm, ex_p, ex_tab)
+    _rhs(y, texc + tq, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, out)
+    if forced:
+        out[exc_body] *= 1.0 / (1.0 + jr * inv_j[exc_body])   # (T / J_e) * J_e / (J_e + J_rec)
+        out[n - 1] = y[exc_body]
 
 
 @njit(cache=True, _nrt=False)
@@ -191,23 +215,27 @@ def _set_rotation(omega, h, rc, rs):
 
 @njit(cache=True, inline="always", _nrt=False)
 def _rk4_stages(y, f, h, t_mid, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft,
-                mb, mp, ytmp, k2, k3, k4, y1, f1):
-    """Classical RK4 from (y, f = y') over h; writes y1 and f1 = y'(y1)."""
+                mb, mp, ytmp, k2, k3, k4, y1, f1, tm, ex_p, ex_tab):
+    """Classical RK4 from (y, f = y') over h starting at time tm; writes y1 and f1 = y'(y1)."""
     n = y.shape[0]
     hh = 0.5 * h
     for i in range(n):
         ytmp[i] = y[i] + hh * f[i]
-    _rhs(ytmp, t_mid, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, k2)
+    _rhs_t(ytmp, tm + hh, t_mid, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
+           ex_tab, k2)
     for i in range(n):
         ytmp[i] = y[i] + hh * k2[i]
-    _rhs(ytmp, t_mid, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, k3)
+    _rhs_t(ytmp, tm + hh, t_mid, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
+           ex_tab, k3)
     for i in range(n):
         ytmp[i] = y[i] + h * k3[i]
-    _rhs(ytmp, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, k4)
+    _rhs_t(ytmp, tm + h, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
+           ex_tab, k4)
     h6 = h / 6.0
     for i in range(n):
         y1[i] = y[i] + h6 * (f[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
-    _rhs(y1, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, f1)
+    _rhs_t(y1, tm + h, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
+           ex_tab, f1)
 
 
 @njit(cache=True, _nrt=False)
@@ -216,6 +244,26 @@ def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
             y0, bounds, rec_idx, n_cycles, dt, dt_free, out_step, max_steps,
             stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info,
             method, lev_dt, lev_free, u, e_tab, a_tab, built, rot_c, rot_s, wk, wi, pw_work):
+    """The kernel with the harmonic excitation table only (no crank-angle forcing)."""
+    _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
+                   sb, sang, sk, sc, fb, fk, ft, mb, mp,
+                   y0, bounds, rec_idx, n_cycles, dt, dt_free, out_step, max_steps,
+                   stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info,
+                   method, lev_dt, lev_free, u, e_tab, a_tab, built, rot_c, rot_s, wk, wi, pw_work,
+                   _NO_FORCING, _NO_TABLE)
+
+
+_NO_FORCING = np.zeros(_FORCING_PARAMS)   # MODE 0: forcing off (module constant, frozen into the kernel)
+_NO_TABLE = np.zeros((4, 2))
+
+
+@njit(cache=True, _nrt=False)
+def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
+                   sb, sang, sk, sc, fb, fk, ft, mb, mp,
+                   y0, bounds, rec_idx, n_cycles, dt, dt_free, out_step, max_steps,
+                   stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info,
+                   method, lev_dt, lev_free, u, e_tab, a_tab, built, rot_c, rot_s, wk, wi, pw_work, ex_p, ex_tab):
+    """The kernel; ``ex_p, ex_tab``: crank-angle forcing (:mod:`drivenvh.solvers._forcing`), theta = y[-1]."""
     nb = inv_j.shape[0]
     ns = sb.shape[0]
     nm = mb.shape[0]
@@ -313,7 +361,7 @@ def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
         zc[k] = math.cos(exc_om[k] * t + exc_ph[k])
         zs[k] = math.sin(exc_om[k] * t + exc_ph[k])
         texc += exc_amp[k] * zc[k]
-    _rhs(y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, f)
+    _rhs_t(y, t, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p, ex_tab, f)
 
     n_steps = 0
     n_events = 0
@@ -390,11 +438,11 @@ def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
                     else:
                         _pwl_advance(code, y, zc, zs, h, u, e_tab, a_tab, rot_c, rot_s, y1, pw_yb, pw_pc, pw_ps,
                                      pw_z, pw_t)
-                    _rhs(y1, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft,
-                         mb, mp, f1)
+                    _rhs_t(y1, t + h, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk,
+                           ft, mb, mp, ex_p, ex_tab, f1)
                 else:
                     _rk4_stages(y, f, h, t_mid, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc,
-                                fb, fk, ft, mb, mp, ytmp, k2, k3, k4, y1, f1)
+                                fb, fk, ft, mb, mp, ytmp, k2, k3, k4, y1, f1, t, ex_p, ex_tab)
                 if attempt == 0:
                     # --- contact-event detection on the Hermite cubics of each x (and F, non-pulling)
                     for m in range(nm):
@@ -513,7 +561,8 @@ def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
                 texc = exc_mean
                 for k in range(nh):
                     texc += exc_amp[k] * zc[k]
-                _rhs(y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, f)
+                _rhs_t(y, t, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
+                       ex_tab, f)
                 continue
             n_zero = 0
             # --- window metrics over [t, t + h]
@@ -646,7 +695,8 @@ def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
                 texc = exc_mean
                 for k in range(nh):
                     texc += exc_amp[k] * zc[k]
-                _rhs(y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, f)
+                _rhs_t(y, t, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
+                       ex_tab, f)
             if (n_steps & 63) == 0:
                 chk = 0.0
                 for i in range(n):

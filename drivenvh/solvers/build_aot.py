@@ -39,8 +39,9 @@ SIGNATURE = "void(" + ", ".join([
 
 
 def source_hash() -> int:
-    """63-bit hash of the kernel sources ``_rk4.py``, ``_pwl.py`` and of the signature. [-]"""
+    """63-bit hash of the kernel sources ``_rk4.py``, ``_pwl.py``, ``_forcing.py`` and of the signature. [-]"""
     digest = hashlib.sha256((HERE / "_rk4.py").read_bytes() + (HERE / "_pwl.py").read_bytes()
+                            + (HERE / "_forcing.py").read_bytes()
                             + SIGNATURE.encode()).hexdigest()
     return int(digest[:15], 16)
 

@@ -1,0 +1,1 @@
+"""Scenario -> plain arrays for the solvers (the schema stops here)."""

@@ -1,0 +1,81 @@
+"""Crank-angle engine forcing evaluated inside the compiled rattle kernel (numba, ``cache=True``).
+
+With ``engine.coupling: crank_angle`` the kernel carries the crank angle ``theta`` as its last
+state and evaluates, at every RK4 stage, the engine torque at the simulated angle and speed
+(:mod:`drivenvh.physics.transient` gives the same laws in numpy)::
+
+    T_e = P0(theta) + s(t) P1(theta) - C(theta) omega^2 - T_f tanh(omega / omega_s)
+          + T_starter(omega, t) + T_governor(omega, t)
+    (J_e + J_rec(theta)) omega' = T_e + (the other torques on the crank body)
+
+The tables ``P0, P1, J_rec, C`` cover one engine cycle on a uniform grid (``tab[:, na]`` repeats
+``tab[:, 0]``) and are interpolated linearly. ``p`` holds the scalar parameters at the indices
+below; ``p[MODE] == 0`` switches the forcing off (the kernel then uses its harmonic table only).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+MODE = 0              # 0: harmonic table only, 1: crank-angle forcing
+CYCLE = 1             # cycle angle [rad]
+TABLE_STEP = 2        # table spacing [rad]
+FRICTION = 3          # T_f [N*m]
+FRICTION_SPEED = 4    # omega_s of the tanh friction law [rad/s]
+FIRE_TIME = 5         # first firing [s]
+FIRE_RAMP = 6         # combustion build-up time [s]
+FIRE_STOP = 7         # key-off (fuel cut) [s]
+GOV_GAIN = 8          # governor gain g [N*m*s/rad] (0: no governor)
+GOV_SPEED0 = 9        # reference speed before the ramp [rad/s]
+GOV_SPEED1 = 10       # reference speed after the ramp [rad/s]
+GOV_RATE = 11         # signed ramp rate [rad/s^2]
+GOV_START = 12        # ramp start [s]
+GOV_INERTIA = 13      # feed-forward inertia [kg*m^2]
+STARTER_TORQUE = 14   # stall torque at the crank [N*m]
+STARTER_SPEED = 15    # free-running crank speed [rad/s]
+STARTER_STOP = 16     # starter disengaged [s]
+N_PARAMS = 17
+
+
+@njit(cache=True, _nrt=False)
+def reference_speed(t, p):  # pragma: no cover - numba
+    """Governor reference speed [rad/s] and acceleration [rad/s^2] at time ``t`` [s]."""
+    w0 = p[GOV_SPEED0]
+    w1 = p[GOV_SPEED1]
+    a = p[GOV_RATE]
+    t0 = p[GOV_START]
+    if t <= t0 or a == 0.0:
+        return w0, 0.0
+    w = w0 + a * (t - t0)
+    if (a > 0.0 and w >= w1) or (a < 0.0 and w <= w1):
+        return w1, 0.0
+    return w, a
+
+
+@njit(cache=True, _nrt=False)
+def engine_torque(theta, omega, t, p, tab):  # pragma: no cover - numba
+    """Engine torque on the crank [N*m] and the reciprocating inertia J_rec [kg*m^2] at (theta, omega, t)."""
+    na = tab.shape[1] - 1
+    u = theta / p[TABLE_STEP]
+    u -= na * math.floor(u / na)
+    i = int(u)
+    if i >= na:
+        i = na - 1
+    fr = u - i
+    p0 = tab[0, i] + fr * (tab[0, i + 1] - tab[0, i])
+    p1 = tab[1, i] + fr * (tab[1, i + 1] - tab[1, i])
+    jr = tab[2, i] + fr * (tab[2, i + 1] - tab[2, i])
+    cc = tab[3, i] + fr * (tab[3, i + 1] - tab[3, i])
+    s = 0.0
+    if p[FIRE_TIME] <= t < p[FIRE_STOP]:
+        ramp = p[FIRE_RAMP]
+        s = 1.0 if ramp <= 0.0 else min(1.0, (t - p[FIRE_TIME]) / ramp)
+    tq = p0 + s * p1 - cc * omega * omega - p[FRICTION] * math.tanh(omega / p[FRICTION_SPEED])
+    if p[STARTER_TORQUE] != 0.0 and t < p[STARTER_STOP]:
+        tq += p[STARTER_TORQUE] * max(0.0, 1.0 - omega / p[STARTER_SPEED])
+    if p[GOV_GAIN] != 0.0:
+        w_ref, a_ref = reference_speed(t, p)
+        tq += p[GOV_INERTIA] * a_ref + p[GOV_GAIN] * (w_ref - omega)
+    return tq, jr

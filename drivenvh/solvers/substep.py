@@ -1,0 +1,207 @@
+"""Exact sub-step input events for the tip-in plant: breaks of a piecewise-linear input inside a step.
+
+The tip-in kernels step the LTI plant ``x' = A x + B u`` with the first-order-hold map
+``x_{k+1} = Phi x_k + Gamma0 u_k+ + Gamma1 (u_{k+1}- - u_k+) / h`` (exact when the input is linear
+inside each step). A jump ``J`` or a slope change ``ds`` of the input at ``t_k + tau`` inside the
+step is not linear: the exact map adds the state-independent correction (docs/tipin.md §3)
+
+    delta = Gamma0(h - tau) J + Gamma1(h - tau) ds - Gamma1(h) (J + ds (h - tau)) / h
+
+with ``Gamma0(s) = int_0^s e^{A r} dr B`` and ``Gamma1(s) = int_0^s e^{A (s - r)} r dr B``: the
+difference between the true input's response over the step and that of the chord the
+first-order hold uses. The plant is linear, so the corrections superpose and propagate freely:
+``y = y_FOH + C x_c`` with ``x_c(k+1) = Phi x_c(k) + delta_k``. Breaks that fall on a grid point
+are exact already (right and left limits are sampled there).
+
+Functions
+---------
+:func:`pwl_breaks` (jumps and slope changes of a breakpoint list), :func:`shaped_breaks` (breaks of
+the delayed output of the finite shapers none / twostep / ramp), :func:`step_corrections`
+(``delta`` per step) and :func:`correction_outputs` (``C x_c`` on the grid).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+ON_GRID = 1e-9
+"""A break within ``ON_GRID * h`` of a grid point is on it (sampled there, no correction)."""
+
+
+def pwl_breaks(times, values):
+    """Distinct break times of a piecewise-linear signal with the jump and slope change at each.
+
+    Parameters
+    ----------
+    times : array_like
+        (p,) non-decreasing breakpoint times; a repeated time is a jump. [s]
+    values : array_like
+        (p,) values at the breakpoints. [unit of the signal]
+
+    Returns
+    -------
+    time, jump, slope_change : ndarray
+        (q,) break times [s], ``f(t+) - f(t-)`` [unit] and ``f'(t+) - f'(t-)`` [unit/s]; the signal is
+        constant before the first and after the last breakpoint.
+    """
+    tp = np.asarray(times, dtype=float)
+    vp = np.asarray(values, dtype=float)
+    ut, first = np.unique(tp, return_index=True)
+    last = np.concatenate([first[1:], [tp.size]]) - 1
+    out_t, out_j, out_s = [], [], []
+    for t, a, b in zip(ut, first, last, strict=True):
+        left_slope = (vp[a] - vp[a - 1]) / (tp[a] - tp[a - 1]) if a > 0 else 0.0
+        right_slope = (vp[b + 1] - vp[b]) / (tp[b + 1] - tp[b]) if b + 1 < tp.size else 0.0
+        jump = vp[b] - vp[a]
+        ds = right_slope - left_slope
+        if jump != 0.0 or ds != 0.0:
+            out_t.append(t)
+            out_j.append(jump)
+            out_s.append(ds)
+    return np.array(out_t), np.array(out_j), np.array(out_s)
+
+
+def shaped_breaks(times, values, shaper, delays=(0.0,), amplitudes=(1.0,), duration=0.0, transport_delay=0.0):
+    """Breaks of a finite shaper's output, delayed: none, twostep (weighted delayed copies) or ramp.
+
+    Parameters
+    ----------
+    times, values : array_like
+        Demand breakpoints. [s], [N*m]
+    shaper : str
+        ``none``, ``twostep`` (``amplitudes`` at ``delays``) or ``ramp`` (moving average over
+        ``duration``). [-]
+    delays : sequence of float
+        Delays of the twostep copies. [s]
+    amplitudes : sequence of float
+        Weights of the twostep copies. [-]
+    duration : float
+        Moving-average length of the ramp shaper. [s]
+    transport_delay : float
+        Engine transport delay added to every break. [s]
+
+    Returns
+    -------
+    time, jump, slope_change : ndarray
+        As :func:`pwl_breaks`. [s], [N*m], [N*m/s]
+
+    Notes
+    -----
+    The moving average ``r = (I(t) - I(t - T)) / T`` of a demand with jumps ``J_i`` has slope changes
+    ``+J_i/T`` at ``t_i`` and ``-J_i/T`` at ``t_i + T``; its curvature (from the demand's own slope
+    changes) is not a break and stays with the first-order hold (error ~ (omega h)^2 / 8).
+    """
+    t, j, s = pwl_breaks(times, values)
+    if shaper == "none":
+        parts = [(t, j, s)]
+    elif shaper == "twostep":
+        parts = [(t + d, a * j, a * s) for a, d in zip(amplitudes, delays, strict=True)]
+    elif shaper == "ramp":
+        if not duration > 0.0:
+            raise ValueError(f"`duration` must be > 0 for the ramp shaper, got {duration}")
+        z = np.zeros_like(j)
+        parts = [(t, z, j / duration), (t + duration, z, -j / duration)]
+    else:
+        raise ValueError(f"`shaper` must be none, twostep or ramp for exact breaks, got '{shaper}'")
+    tt = np.concatenate([p[0] for p in parts]) + transport_delay
+    order = np.argsort(tt, kind="stable")
+    return tt[order], np.concatenate([p[1] for p in parts])[order], np.concatenate([p[2] for p in parts])[order]
+
+
+def step_corrections(A, b, step, n_steps, break_time, jump, slope_change, start_time=0.0):
+    """Per-step state corrections ``delta`` for breaks strictly inside steps of the grid.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+        Plant matrix (with the engine lag as a state if any). [1/s]
+    b : ndarray, shape (n,)
+        Input column of the torque. [state unit / (N*m*s)]
+    step : float
+        Grid step h. [s]
+    n_steps : int
+        Number of steps (grid points minus one). [-]
+    break_time, jump, slope_change : array_like
+        Breaks of the plant input (:func:`shaped_breaks`). [s], [N*m], [N*m/s]
+    start_time : float
+        Time of grid point 0. [s]
+
+    Returns
+    -------
+    steps : ndarray of int64
+        (q,) step index k of each correction (applied from ``x_{k+1}`` on). [-]
+    deltas : ndarray
+        (q, n) corrections. [state units]
+    """
+    from drivenvh.physics.driveline import discretise_foh
+
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(b, dtype=float).reshape(-1, 1)
+    h = float(step)
+    _, _, g1_full = discretise_foh(A, B, h)
+    ks, ds = [], []
+    for tb, J, s in zip(np.atleast_1d(break_time), np.atleast_1d(jump), np.atleast_1d(slope_change), strict=True):
+        u = (tb - start_time) / h
+        k = int(np.floor(u + ON_GRID))
+        tau = (u - k) * h
+        if k < 0 or k >= n_steps or tau <= ON_GRID * h or tau >= (1.0 - ON_GRID) * h:
+            continue   # outside the run, or on a grid point (sampled exactly there)
+        rest = h - tau
+        _, g0, g1 = discretise_foh(A, B, rest)
+        delta = g0[:, 0] * J + g1[:, 0] * s - g1_full[:, 0] * (J + s * rest) / h
+        ks.append(k)
+        ds.append(delta)
+    if not ks:
+        return np.zeros(0, dtype=np.int64), np.zeros((0, A.shape[0]))
+    return np.array(ks, dtype=np.int64), np.array(ds)
+
+
+@njit(cache=True)
+def correction_outputs(Phi, C, steps, deltas, n):  # pragma: no cover - numba
+    """``C x_c`` at the n grid points, ``x_c(k+1) = Phi x_c(k) + sum of deltas of step k`` (x_c(0) = 0).
+
+    Parameters
+    ----------
+    Phi : ndarray, shape (nx, nx)
+        One-step transition. [-]
+    C : ndarray, shape (ny, nx)
+        Output rows. [output unit / state unit]
+    steps : ndarray of int64, shape (q,)
+        Step of each correction, ascending. [-]
+    deltas : ndarray, shape (q, nx)
+        Corrections. [state units]
+    n : int
+        Grid points. [-]
+
+    Returns
+    -------
+    ndarray, shape (n, ny)
+        Output corrections (zero before the first break). [output units]
+    """
+    nx = Phi.shape[0]
+    ny = C.shape[0]
+    Y = np.zeros((n, ny))
+    if steps.size == 0:
+        return Y
+    x = np.zeros(nx)
+    xn = np.empty(nx)
+    q = 0
+    for k in range(steps[0], n - 1):
+        for i in range(nx):
+            v = 0.0
+            for j in range(nx):
+                v += Phi[i, j] * x[j]
+            xn[i] = v
+        while q < steps.size and steps[q] == k:
+            for i in range(nx):
+                xn[i] += deltas[q, i]
+            q += 1
+        for i in range(nx):
+            x[i] = xn[i]
+        for i in range(ny):
+            v = 0.0
+            for j in range(nx):
+                v += C[i, j] * x[j]
+            Y[k + 1, i] = v
+    return Y

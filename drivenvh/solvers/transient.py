@@ -1,0 +1,179 @@
+"""Rattle kernel with crank-angle engine forcing: plain arrays in, :class:`KernelResult` out.
+
+:func:`simulate_forced` runs the same compiled event-located RK4 kernel as
+:func:`drivenvh.solvers.simulate`, with the crank angle appended as the last state and the engine
+torque evaluated at the simulated angle and speed at every stage (:mod:`drivenvh.solvers._forcing`).
+The harmonic excitation table of the :class:`TorsionalSystem` still acts (normally empty here).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from drivenvh.solvers import _forcing as F
+from drivenvh.solvers.system import KernelResult, TorsionalSystem
+
+FRICTION_SMOOTHING_SPEED = 1.0
+"""omega_s of the friction law T_f tanh(omega / omega_s) [rad/s]: the FMEP torque is constant above a
+few rad/s and goes smoothly through zero at standstill (no reversal of a stopped engine)."""
+
+
+@dataclass(frozen=True, eq=False)
+class CrankForcing:
+    """Engine torque at instantaneous crank angle and speed, with the transient laws (all SI).
+
+    Attributes
+    ----------
+    table : ndarray, shape (4, na)
+        P0 [N*m], P1 [N*m], J_rec [kg*m^2], C [kg*m^2/rad] on ``theta_j = j * cycle / na``
+        (:func:`drivenvh.physics.transient.crank_torque_tables`).
+    cycle_angle : float
+        Engine cycle. [rad]
+    friction_torque : float
+        FMEP torque T_f. [N*m]
+    fire_time, fire_ramp, fire_stop : float
+        First firing, combustion build-up time, key-off. [s]
+    governor_gain : float
+        0: no governor. [N*m*s/rad]
+    speed_start, speed_end, ramp_rate, ramp_start : float
+        Governor reference: hold, signed ramp, hold. [rad/s], [rad/s], [rad/s^2], [s]
+    governor_inertia : float
+        Feed-forward inertia. [kg*m^2]
+    starter_torque, starter_free_speed, starter_stop : float
+        Starter at the crank: stall torque, free-running speed, disengagement time. [N*m], [rad/s], [s]
+    """
+
+    table: np.ndarray
+    cycle_angle: float
+    friction_torque: float = 0.0
+    fire_time: float = 0.0
+    fire_ramp: float = 0.0
+    fire_stop: float = math.inf
+    governor_gain: float = 0.0
+    speed_start: float = 0.0
+    speed_end: float = 0.0
+    ramp_rate: float = 0.0
+    ramp_start: float = 0.0
+    governor_inertia: float = 0.0
+    starter_torque: float = 0.0
+    starter_free_speed: float = 1.0
+    starter_stop: float = 0.0
+    _closed: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        tab = np.ascontiguousarray(self.table, dtype=np.float64)
+        if tab.ndim != 2 or tab.shape[0] != 4 or tab.shape[1] < 2:
+            raise ValueError(f"`table` must have shape (4, na >= 2), got {tab.shape}")
+        object.__setattr__(self, "_closed", np.ascontiguousarray(np.concatenate([tab, tab[:, :1]], axis=1)))
+
+    def parameters(self) -> np.ndarray:
+        """The kernel's parameter vector (indices of :mod:`drivenvh.solvers._forcing`)."""
+        p = np.zeros(F.N_PARAMS)
+        p[F.MODE] = 1.0
+        p[F.CYCLE] = self.cycle_angle
+        p[F.TABLE_STEP] = self.cycle_angle / self.table.shape[1]
+        p[F.FRICTION] = self.friction_torque
+        p[F.FRICTION_SPEED] = FRICTION_SMOOTHING_SPEED
+        p[F.FIRE_TIME], p[F.FIRE_RAMP], p[F.FIRE_STOP] = self.fire_time, self.fire_ramp, self.fire_stop
+        p[F.GOV_GAIN], p[F.GOV_SPEED0], p[F.GOV_SPEED1] = self.governor_gain, self.speed_start, self.speed_end
+        p[F.GOV_RATE] = math.copysign(self.ramp_rate, self.speed_end - self.speed_start) if self.ramp_rate else 0.0
+        p[F.GOV_START], p[F.GOV_INERTIA] = self.ramp_start, self.governor_inertia
+        p[F.STARTER_TORQUE], p[F.STARTER_SPEED] = self.starter_torque, self.starter_free_speed
+        p[F.STARTER_STOP] = self.starter_stop
+        return p
+
+    @property
+    def kernel_table(self) -> np.ndarray:
+        """(4, na + 1) table with the first column repeated at the end (periodic interpolation)."""
+        return self._closed
+
+
+def simulate_forced(system: TorsionalSystem, y0: np.ndarray, forcing: CrankForcing, *, t_end: float,
+                    t_record: float, dt: float, output_step: float | None, cycle_period: float | None = None,
+                    dt_free: float | None = None, max_steps: int | None = None,
+                    initial_angle: float = 0.0) -> tuple[KernelResult, np.ndarray]:
+    """Integrate with the compiled kernel, engine torque at the simulated crank angle and speed.
+
+    Parameters
+    ----------
+    system : TorsionalSystem
+        The model; its excitation body is the crank.
+    y0 : array_like, shape (n_state,)
+        Initial state without the crank angle. [SI]
+    forcing : CrankForcing
+        Engine tables and transient laws.
+    t_end, t_record, dt, output_step, cycle_period, dt_free, max_steps :
+        As :func:`drivenvh.solvers.simulate`. [s], [s], [s], [s], [s], [s], [-]
+    initial_angle : float
+        Crank angle at ``t = 0`` from cylinder 1's firing TDC. [rad]
+
+    Returns
+    -------
+    result : KernelResult
+        As :func:`drivenvh.solvers.simulate` (method ``rk4_event``).
+    states : ndarray, shape (n_out, n_state + 1)
+        The full state at ``result.time``, the crank angle last. [SI, rad]
+    """
+    from drivenvh.solvers import (
+        _STATUS_MESSAGES,
+        _kernel_function,
+        _mesh_params,
+        _n_out,
+        _segment_bounds,
+        free_flight_step,
+    )
+    from drivenvh.solvers._rk4 import _kernel_forced
+
+    _kernel_function()   # the same cache/compile path as simulate (no-op if loaded)
+    y0 = np.ascontiguousarray(y0, dtype=np.float64)
+    if y0.shape != (system.n_state,):
+        raise ValueError(f"`y0` must have shape ({system.n_state},), got {y0.shape}")
+    if dt_free is None:
+        dt_free = free_flight_step(system, dt)
+    bounds, rec_idx, n_cycles = _segment_bounds(float(t_end), float(t_record), cycle_period)
+    n_out = _n_out(t_end, t_record, output_step)
+    if max_steps is None:
+        max_steps = int(20.0 * t_end / dt + 1e5)
+    nm = system.n_meshes
+    n = system.n_state + 1
+    y = np.append(y0, initial_angle)
+    stats = np.zeros((nm, 7))
+    cycle_peak = np.zeros((n_cycles, nm))
+    poincare = np.full((n_cycles + 1, n), np.nan)
+    t_out, y_out, f_out = np.zeros(n_out), np.zeros((n_out, n)), np.zeros((n_out, nm))
+    y_final = np.zeros(n)
+    info = np.zeros(4, dtype=np.int64)
+    nh = system.excitation_omega.size
+    big = n + 1 + 2 * nh
+    wk = np.zeros(10 * n + 2 * big + nm + 14 * nh)
+    wi = np.zeros(max(nm, 1), dtype=np.int64)
+    pwl = (0, 0, 0, 1.0, np.zeros((1, 1, 1, 1)), np.zeros((1, 1, 1)), np.zeros(1, dtype=np.int64),
+           np.zeros((1, 1)), np.zeros((1, 1)))
+    _kernel_forced(np.ascontiguousarray(1.0 / system.inertia), system.drag_constant, system.drag_viscous,
+                   int(system.excitation_body), float(system.excitation_mean), system.excitation_omega,
+                   system.excitation_amplitude, system.excitation_phase, system.spring_bodies,
+                   system.spring_stage_angle, system.spring_stage_stiffness, system.spring_damping,
+                   system.friction_bodies, system.friction_stiffness, system.friction_torque, system.mesh_bodies,
+                   _mesh_params(system), y, bounds, int(rec_idx), int(n_cycles), float(dt), float(dt_free),
+                   float(output_step) if n_out else 1.0, int(max_steps), stats, cycle_peak, poincare, t_out, y_out,
+                   f_out, y_final, info, *pwl, wk, wi, np.zeros((3, 1, 1)), forcing.parameters(),
+                   forcing.kernel_table)
+    status = int(info[0])
+    window = t_end - t_record
+    off = system.mesh_offset
+    res = KernelResult(
+        success=status == 0, message=_STATUS_MESSAGES.get(status, f"status {status}"), method="rk4_event",
+        t_record=float(t_record), t_end=float(t_end),
+        cycle_period=float(cycle_period) if cycle_period else float(window),
+        peak_force_drive=stats[:, 0].copy(), peak_force_coast=stats[:, 1].copy(),
+        rms_force=np.sqrt(stats[:, 2] / window), impacts_drive=stats[:, 3].astype(np.int64),
+        impacts_coast=stats[:, 4].astype(np.int64), contact_fraction=stats[:, 5] / window,
+        impact_energy=stats[:, 6].copy(), cycle_peak_force=cycle_peak, poincare=poincare[:, :-1].copy(),
+        time=t_out, mesh_x=y_out[:, off:off + nm].copy(),
+        mesh_v=system.mesh_velocity(y_out[:, :system.n_bodies]), mesh_force=f_out,
+        omega=y_out[:, :system.n_bodies].copy(), final_state=y_final[:-1].copy(),
+        n_steps=int(info[1]), n_events=int(info[2]))
+    return res, y_out
