@@ -118,8 +118,16 @@ def _window(name, n):
     raise ValueError(f"`window` must be one of {', '.join(WINDOWS)}, got '{name}'")
 
 
+def _detrended(xb):
+    """Blocks minus their least-squares straight line (a run-up's mean-speed ramp leaks otherwise)."""
+    n = xb.shape[1]
+    s = np.arange(n) - 0.5 * (n - 1)
+    slope = xb @ s / (s @ s)
+    return xb - xb.mean(axis=1, keepdims=True) - slope[:, None] * s[None, :]
+
+
 def order_track(time, signal, speed, orders, revolutions=8.0, overlap=0.5, samples_per_rev=None,
-                window="hann"):
+                window="hann", detrend=True):
     """Amplitude and phase of given engine orders vs speed (angle-domain Fourier per block).
 
     Parameters
@@ -140,6 +148,9 @@ def order_track(time, signal, speed, orders, revolutions=8.0, overlap=0.5, sampl
         Angle-grid density; default ``max(64, 16 max(orders))`` rounded up to a power of two. [1/rev]
     window : str
         ``hann`` or ``rectangular`` (see :data:`WINDOWS`). [-]
+    detrend : bool
+        Remove each block's straight line before the transform (order 0 is still the block mean):
+        the ramp of a run-up's mean speed would leak into the low orders. [-]
 
     Returns
     -------
@@ -165,15 +176,35 @@ def order_track(time, signal, speed, orders, revolutions=8.0, overlap=0.5, sampl
         samples_per_rev = int(2 ** np.ceil(np.log2(max(64.0, 16.0 * float(np.max(np.abs(k)))))))
     th = crank_angle(time, speed)
     ab, xb, t_mid, block_speed = _angle_blocks(time, signal, th, samples_per_rev, revolutions, overlap)
-    w = _window(window, ab.shape[1])
-    c = np.einsum("bj,j,bjk->bk", xb, w, np.exp(-1j * ab[:, :, None] * k[None, None, :])) / w.sum()
+    n = ab.shape[1]
+    w = _window(window, n)
+    mean = xb.mean(axis=1)
+    local = np.arange(n) * (TWO_PI / samples_per_rev)    # angle from each block's first sample
+    if detrend:
+        # weighted least squares of [1, s, cos k phi, sin k phi]: exact for a straight line (the mean
+        # speed ramp) plus the orders, where a plain transform of the line leaks into low orders
+        kk = k[k != 0.0]
+        G = np.column_stack([np.ones(n), local - local.mean(), np.cos(np.outer(local, kk)),
+                             np.sin(np.outer(local, kk))])
+        P = np.linalg.solve(G.T @ (w[:, None] * G), (G * w[:, None]).T)
+        coef = xb @ P.T
+        cs = np.zeros((xb.shape[0], k.size), dtype=complex)
+        cs[:, k != 0.0] = 0.5 * (coef[:, 2:2 + kk.size] - 1j * coef[:, 2 + kk.size:])
+    else:
+        bins = k * revolutions
+        if np.allclose(bins, np.round(bins), rtol=0, atol=1e-9) and np.all(bins >= 0):
+            # every order on a Fourier bin of the block: one FFT per block
+            cs = np.fft.rfft(xb * w, axis=1)[:, np.round(bins).astype(int)] / w.sum()
+        else:
+            cs = np.einsum("bj,j,jk->bk", xb, w, np.exp(-1j * np.outer(local, k))) / w.sum()
+    c = cs * np.exp(-1j * ab[:, :1] * k[None, :])        # phase referred to the crank angle
     amp = 2.0 * np.abs(c)
-    amp[:, k == 0.0] *= 0.5   # order 0 is the mean, not a cosine amplitude
+    amp[:, k == 0.0] = np.abs(mean)[:, None]   # order 0 is the block mean, not a cosine amplitude
     return OrderTrack(block_speed, t_mid, k, amp, np.angle(c))
 
 
 def order_map(time, signal, speed, max_order, revolutions=8.0, overlap=0.5, samples_per_rev=None,
-              window="hann"):
+              window="hann", detrend=True):
     """Order colour map: amplitude of every order ``j/R`` up to ``max_order`` vs speed.
 
     Parameters
@@ -182,8 +213,8 @@ def order_map(time, signal, speed, max_order, revolutions=8.0, overlap=0.5, samp
         As :func:`order_track`. [s], [any unit], [rad/s]
     max_order : float
         Highest order shown. [-]
-    revolutions, overlap, samples_per_rev, window :
-        As :func:`order_track`. [rev], [-], [1/rev], [-]
+    revolutions, overlap, samples_per_rev, window, detrend :
+        As :func:`order_track`. [rev], [-], [1/rev], [-], [-]
 
     Returns
     -------
@@ -200,8 +231,9 @@ def order_map(time, signal, speed, max_order, revolutions=8.0, overlap=0.5, samp
     _, xb, _, block_speed = _angle_blocks(time, signal, th, samples_per_rev, revolutions, overlap)
     n = xb.shape[1]
     w = _window(window, n)
-    spec = np.fft.rfft(xb * w, axis=1) * (2.0 / w.sum())
-    spec[:, 0] *= 0.5
+    mean = xb.mean(axis=1)
+    spec = np.fft.rfft((_detrended(xb) if detrend else xb) * w, axis=1) * (2.0 / w.sum())
+    spec[:, 0] = mean
     order_axis = np.arange(spec.shape[1]) * samples_per_rev / n
     keep = order_axis <= max_order + 1e-12
     return block_speed, order_axis[keep], np.abs(spec[:, keep])

@@ -31,7 +31,8 @@ def engine_tables(model: Any, points: int = TABLE_POINTS) -> np.ndarray:
 
 
 def crank_forcing(spec: Any, *, base_dir: Path, points: int = TABLE_POINTS, **laws: float) -> CrankForcing:
-    """:class:`CrankForcing` of the scenario's engine at its IMEP; ``laws`` set the transient fields."""
+    """:class:`CrankForcing` of the scenario's engine at its IMEP; ``laws`` set the transient fields
+    (or later, with ``dataclasses.replace``)."""
     from drivenvh.runners.engine import build_engine
 
     model = build_engine(spec, base_dir=base_dir)

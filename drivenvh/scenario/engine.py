@@ -8,6 +8,7 @@ from pydantic import Field, model_validator
 
 from drivenvh import units as U
 from drivenvh.scenario.base import StrictModel
+from drivenvh.scenario.profile import ConstantProfile, SpeedProfile
 from drivenvh.scenario.quantity import Q
 
 
@@ -89,6 +90,11 @@ class Engine(StrictModel):
                       "IMEP is load_fraction * full_load_imep.", gt=0) | None = None
     inertia: Q(U.KG_M2, "Crankshaft and front-end rotating inertia (without flywheel).", gt=0) \
         = "0.05 kg*m^2"
+    coupling: Literal["mean_speed", "crank_angle"] = Field(
+        "mean_speed", description="How the engine torque drives a time simulation: mean_speed = Fourier "
+        "table of the torque at the constant mean speed (rattle default); crank_angle = gas and "
+        "reciprocating-inertia torque evaluated at the simulated crank angle and speed, with the "
+        "variable inertia J_rec(theta) on the crank (always used by drivenvh runup).")
 
     @model_validator(mode="after")
     def _check_cylinder_lists(self) -> Engine:
@@ -110,7 +116,7 @@ class Engine(StrictModel):
 class OperatingPoint(StrictModel):
     """Steady engine speed, load and gear of the study."""
 
-    speed: Q(U.RAD_PER_S, "Mean engine speed.", gt=0) = "800 rpm"
+    speed: Q(U.RAD_PER_S, "Mean engine speed (with profile start: the idle speed).", gt=0) = "800 rpm"
     imep: Q(U.PASCAL, "Net indicated mean effective pressure (the load; pumping included).", ge=0) = "3 bar"
     load_fraction: float | None = Field(None, gt=0, le=1, description="Load as a fraction of "
                                         "engine.full_load_imep; when set it overrides imep [-]",
@@ -120,3 +126,6 @@ class OperatingPoint(StrictModel):
     firing_imep: list[Annotated[float, Field(ge=0)]] | None = Field(
         None, description="Per-firing IMEP multipliers applied in firing sequence, cycled (tip-in "
         "torque realisation) [-]")
+    profile: SpeedProfile = Field(default_factory=ConstantProfile,
+                                  description="Speed profile of drivenvh runup: constant, ramp (run-up / "
+                                  "run-down) or start (cranking, first firing, idle; optional key-off).")

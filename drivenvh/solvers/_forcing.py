@@ -5,12 +5,16 @@ state and evaluates, at every RK4 stage, the engine torque at the simulated angl
 (:mod:`drivenvh.physics.transient` gives the same laws in numpy)::
 
     T_e = P0(theta) + s(t) P1(theta) - C(theta) omega^2 - T_f tanh(omega / omega_s)
-          + T_starter(omega, t) + T_governor(omega, t)
+          + T_starter(omega, t) + clip(T_governor(omega, t), T_min, T_max)   (governor on in [t_on, t_off))
     (J_e + J_rec(theta)) omega' = T_e + (the other torques on the crank body)
 
-The tables ``P0, P1, J_rec, C`` cover one engine cycle on a uniform grid (``tab[:, na]`` repeats
-``tab[:, 0]``) and are interpolated linearly. ``p`` holds the scalar parameters at the indices
+The tables ``P0, P1, J_rec, C`` cover one engine cycle on a uniform grid, one row per angle
+(``tab[na]`` repeats ``tab[0]``), and are interpolated linearly. ``p`` holds the scalar parameters at the indices
 below; ``p[MODE] == 0`` switches the forcing off (the kernel then uses its harmonic table only).
+
+Numba caches the kernel per source file: after editing this file, delete
+``drivenvh/solvers/__pycache__/_rk4*.nb*`` (its cached kernel inlines the old code; the AOT build
+hashes this file and is rebuilt by ``make``).
 """
 
 from __future__ import annotations
@@ -36,7 +40,11 @@ GOV_INERTIA = 13      # feed-forward inertia [kg*m^2]
 STARTER_TORQUE = 14   # stall torque at the crank [N*m]
 STARTER_SPEED = 15    # free-running crank speed [rad/s]
 STARTER_STOP = 16     # starter disengaged [s]
-N_PARAMS = 17
+GOV_ON = 17           # governor acts from [s]
+GOV_OFF = 18          # ... until [s]
+GOV_MIN = 19          # governor torque limits [N*m]
+GOV_MAX = 20
+N_PARAMS = 21
 
 
 @njit(cache=True, _nrt=False)
@@ -57,25 +65,30 @@ def reference_speed(t, p):  # pragma: no cover - numba
 @njit(cache=True, _nrt=False)
 def engine_torque(theta, omega, t, p, tab):  # pragma: no cover - numba
     """Engine torque on the crank [N*m] and the reciprocating inertia J_rec [kg*m^2] at (theta, omega, t)."""
-    na = tab.shape[1] - 1
+    na = tab.shape[0] - 1
     u = theta / p[TABLE_STEP]
     u -= na * math.floor(u / na)
     i = int(u)
     if i >= na:
         i = na - 1
     fr = u - i
-    p0 = tab[0, i] + fr * (tab[0, i + 1] - tab[0, i])
-    p1 = tab[1, i] + fr * (tab[1, i + 1] - tab[1, i])
-    jr = tab[2, i] + fr * (tab[2, i + 1] - tab[2, i])
-    cc = tab[3, i] + fr * (tab[3, i + 1] - tab[3, i])
+    # rows are angles, columns P0, P1, J_rec, C: one lookup touches one cache line
+    p0 = tab[i, 0] + fr * (tab[i + 1, 0] - tab[i, 0])
+    p1 = tab[i, 1] + fr * (tab[i + 1, 1] - tab[i, 1])
+    jr = tab[i, 2] + fr * (tab[i + 1, 2] - tab[i, 2])
+    cc = tab[i, 3] + fr * (tab[i + 1, 3] - tab[i, 3])
     s = 0.0
     if p[FIRE_TIME] <= t < p[FIRE_STOP]:
         ramp = p[FIRE_RAMP]
         s = 1.0 if ramp <= 0.0 else min(1.0, (t - p[FIRE_TIME]) / ramp)
-    tq = p0 + s * p1 - cc * omega * omega - p[FRICTION] * math.tanh(omega / p[FRICTION_SPEED])
+    ws = omega / p[FRICTION_SPEED]
+    # tanh(20) = 1 - 8e-18: skip the transcendental away from standstill
+    fric = math.tanh(ws) if -20.0 < ws < 20.0 else (1.0 if ws > 0.0 else -1.0)
+    tq = p0 + s * p1 - cc * omega * omega - p[FRICTION] * fric
     if p[STARTER_TORQUE] != 0.0 and t < p[STARTER_STOP]:
         tq += p[STARTER_TORQUE] * max(0.0, 1.0 - omega / p[STARTER_SPEED])
-    if p[GOV_GAIN] != 0.0:
+    if p[GOV_GAIN] != 0.0 and p[GOV_ON] <= t < p[GOV_OFF]:
         w_ref, a_ref = reference_speed(t, p)
-        tq += p[GOV_INERTIA] * a_ref + p[GOV_GAIN] * (w_ref - omega)
+        tg = p[GOV_INERTIA] * a_ref + p[GOV_GAIN] * (w_ref - omega)
+        tq += min(max(tg, p[GOV_MIN]), p[GOV_MAX])
     return tq, jr

@@ -44,6 +44,10 @@ class CrankForcing:
         Feed-forward inertia. [kg*m^2]
     starter_torque, starter_free_speed, starter_stop : float
         Starter at the crank: stall torque, free-running speed, disengagement time. [N*m], [rad/s], [s]
+    governor_on, governor_off : float
+        The governor acts in [on, off). [s]
+    governor_min, governor_max : float
+        Limits of the governor torque. [N*m]
     """
 
     table: np.ndarray
@@ -61,13 +65,17 @@ class CrankForcing:
     starter_torque: float = 0.0
     starter_free_speed: float = 1.0
     starter_stop: float = 0.0
+    governor_on: float = 0.0
+    governor_off: float = math.inf
+    governor_min: float = -math.inf
+    governor_max: float = math.inf
     _closed: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         tab = np.ascontiguousarray(self.table, dtype=np.float64)
         if tab.ndim != 2 or tab.shape[0] != 4 or tab.shape[1] < 2:
             raise ValueError(f"`table` must have shape (4, na >= 2), got {tab.shape}")
-        object.__setattr__(self, "_closed", np.ascontiguousarray(np.concatenate([tab, tab[:, :1]], axis=1)))
+        object.__setattr__(self, "_closed", np.ascontiguousarray(np.concatenate([tab, tab[:, :1]], axis=1).T))
 
     def parameters(self) -> np.ndarray:
         """The kernel's parameter vector (indices of :mod:`drivenvh.solvers._forcing`)."""
@@ -83,11 +91,13 @@ class CrankForcing:
         p[F.GOV_START], p[F.GOV_INERTIA] = self.ramp_start, self.governor_inertia
         p[F.STARTER_TORQUE], p[F.STARTER_SPEED] = self.starter_torque, self.starter_free_speed
         p[F.STARTER_STOP] = self.starter_stop
+        p[F.GOV_ON], p[F.GOV_OFF] = self.governor_on, self.governor_off
+        p[F.GOV_MIN], p[F.GOV_MAX] = self.governor_min, self.governor_max
         return p
 
     @property
     def kernel_table(self) -> np.ndarray:
-        """(4, na + 1) table with the first column repeated at the end (periodic interpolation)."""
+        """(na + 1, 4) table, one row per angle, the first repeated at the end (periodic interpolation)."""
         return self._closed
 
 
