@@ -68,3 +68,4 @@ defaults:
 	cp scenarios/rattle-baseline.yaml drivenvh/defaults/rattle.yaml
 	cp scenarios/rattle-baseline.yaml drivenvh/defaults/threshold.yaml
 	cp scenarios/tipin-2nd-gear.yaml drivenvh/defaults/tipin.yaml
+	cp scenarios/runup-baseline.yaml drivenvh/defaults/runup.yaml

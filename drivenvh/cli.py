@@ -475,9 +475,16 @@ def _run_tipin(spec: Any, *, base_dir: Path, **options: Any) -> RunResult:
     return run_tipin(spec, base_dir=base_dir, **options)
 
 
+def _run_runup(spec: Any, *, base_dir: Path, **options: Any) -> RunResult:
+    from drivenvh.runners.runup import run_runup
+
+    return run_runup(spec, base_dir=base_dir, **options)
+
+
 # command name -> runner; `rerun` and `sweep` dispatch through this table
 RUNNERS: dict[str, Callable[..., RunResult]] = {
-    "engine": _run_engine, "rattle": _run_rattle, "threshold": _run_threshold, "tipin": _run_tipin}
+    "engine": _run_engine, "rattle": _run_rattle, "threshold": _run_threshold, "tipin": _run_tipin,
+    "runup": _run_runup}
 
 
 def _speeds_or_exit(rpm: str | None) -> list[float] | None:
@@ -551,6 +558,23 @@ def tipin(
                "speeds": _speeds_or_exit(rpm)}
     run_and_report("tipin", scenario, sets, output, as_json, csv, quiet,
                    lambda spec, base_dir: _run_tipin(spec, base_dir=base_dir, **options), options)
+
+
+@app.command()
+def runup(
+    scenario: ScenarioArg = None,
+    quantity: Annotated[str, typer.Option(
+        "--quantity", help="Signal to order-track: input_shaft_acceleration, crank_speed, isolation_twist or "
+        "mesh_force.<pair>.")] = "input_shaft_acceleration",
+    revolutions: Annotated[float, typer.Option("--revolutions", help="Order-tracking block length [rev]; the "
+                                               "order resolution is 1/revolutions.", min=1.0)] = 4.0,
+    output: OutputOpt = None, sets: SetOpt = None, as_json: JsonOpt = False, csv: CsvOpt = None,
+    quiet: QuietOpt = False,
+) -> None:
+    """Run-up, run-down or engine start (operating_point.profile) with crank-angle engine coupling."""
+    options = {"quantity": quantity, "revolutions": revolutions}
+    run_and_report("runup", scenario, sets, output, as_json, csv, quiet,
+                   lambda spec, base_dir: _run_runup(spec, base_dir=base_dir, **options), options)
 
 
 from drivenvh.cli_plot import plot  # noqa: E402  (light modules: heavy imports inside the commands)

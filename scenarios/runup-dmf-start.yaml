@@ -13,4 +13,4 @@ engine: {coupling: crank_angle}
 operating_point:
   profile: {type: start, starter_torque: "60 N*m", starter_free_speed: "250 rpm", starter_stop: "0.6 s",
             first_firing: "0.35 s", combustion_ramp: "0.15 s", governor_bandwidth: "1 Hz"}
-simulation: {duration: "1.5 s", settle: "0 s", step: "5 us", output_step: "50 us"}
+simulation: {duration: "1.5 s", settle: "0 s", step: "15 us", output_step: "50 us"}

@@ -13,7 +13,7 @@ EXAMPLES = sorted((ROOT / "scenarios").glob("*.yaml")) + sorted((ROOT / "scenari
 OLD_FORMAT = sorted((ROOT / "tests" / "data" / "scenarios_v1").glob("*.yaml"))
 # packaged default scenario of each runner -> the example it is a copy of
 DEFAULTS = {"engine": "engine-i4-gasoline.yaml", "rattle": "rattle-baseline.yaml",
-            "threshold": "rattle-baseline.yaml", "tipin": "tipin-2nd-gear.yaml"}
+            "threshold": "rattle-baseline.yaml", "tipin": "tipin-2nd-gear.yaml", "runup": "runup-baseline.yaml"}
 
 
 @pytest.mark.parametrize("path", EXAMPLES + OLD_FORMAT, ids=lambda p: str(p.relative_to(ROOT)))

@@ -23,7 +23,6 @@ from drivenvh.analysis import transient_metrics as tm
 from drivenvh.errors import ScenarioError
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 
-RAMP_TAIL = 0.1            # simulated time after the end of a ramp [s]
 BIN_RPM = 100.0            # width of the speed bins of the per-bin metrics [rpm]
 MIN_TRACK_RPM = 60.0       # order tracking only where the crank turns faster than this [rpm]
 TRACK_REVOLUTIONS = 4.0    # block length of the order tracking [rev]
@@ -41,15 +40,14 @@ def _chain_inertia(system: Any, info: Any) -> float:
 
 
 def _laws(spec: Any, j_chain: float, p1_mean: float) -> tuple[dict[str, float], float, float]:
-    """CrankForcing fields, initial crank speed [rad/s] and simulated duration [s] of the profile."""
+    """CrankForcing fields, initial crank speed [rad/s] and simulated duration [s] (simulation.duration)."""
     prof = spec.operating_point.profile
     idle = spec.operating_point.speed
     if prof.type == "ramp":
-        t_ramp = abs(prof.speed_end - prof.speed_start) / prof.rate
         laws = {"governor_gain": j_chain * 2 * math.pi * prof.governor_bandwidth, "speed_start": prof.speed_start,
                 "speed_end": prof.speed_end, "ramp_rate": prof.rate, "ramp_start": prof.hold,
                 "governor_inertia": j_chain}
-        return laws, prof.speed_start, prof.hold + t_ramp + RAMP_TAIL
+        return laws, prof.speed_start, spec.simulation.duration
     if prof.type == "start":
         stop = math.inf if prof.key_off is None else prof.key_off
         laws = {"fire_time": prof.first_firing, "fire_ramp": prof.combustion_ramp, "fire_stop": stop,
@@ -126,6 +124,12 @@ def run_runup(spec: Any, *, base_dir: Path, quantity: str = "input_shaft_acceler
     forcing = crank_forcing(spec, base_dir=base_dir)
     laws, w_start, t_end = _laws(spec, j_chain, float(np.mean(forcing.table[1])))
     forcing = dataclasses.replace(forcing, **laws)
+    warnings = list(info.warnings)
+    if prof.type == "ramp":
+        t_ramp_end = prof.hold + abs(prof.speed_end - prof.speed_start) / prof.rate
+        if t_end < t_ramp_end:
+            warnings.append(f"simulation.duration {t_end:.3g} s ends before the ramp ({t_ramp_end:.3g} s): the run "
+                            "covers part of it")
     dt = min(spec.simulation.step, contact_step(system))
     if t_end / dt > MAX_STEPS:
         raise ScenarioError(f"runup: {t_end:.3g} s at the contact step {dt:.3g} s needs {t_end / dt:.2g} steps, "
@@ -136,7 +140,6 @@ def run_runup(spec: Any, *, base_dir: Path, quantity: str = "input_shaft_acceler
     datasets: dict[str, Dataset] = dict(ds_lin)
     metrics: dict[str, Metric] = dict(mt_lin)
     tables: list[SummaryTable] = []
-    warnings = list(info.warnings)
     if not kr.success:
         return RunResult(command="runup", datasets=datasets, metrics=metrics, tables=tables, success=False,
                          message=kr.message, warnings=warnings)

@@ -16,7 +16,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = Path(__file__).resolve().parent
 RATTLE_SHORT = ["simulation.duration=0.3 s", "simulation.settle=0.1 s"]
-SHORT = {"engine": [], "rattle": RATTLE_SHORT, "threshold": RATTLE_SHORT, "tipin": []}
+SHORT = {"engine": [], "rattle": RATTLE_SHORT, "threshold": RATTLE_SHORT, "tipin": [],
+         "runup": ["simulation.duration=0.4 s"]}
 PAPER_COMMAND = {"excitation": "engine", "isolation": "rattle", "rattle": "rattle", "tipin": "tipin"}
 
 
