@@ -1,0 +1,55 @@
+"""Amplitude of a known damped mode in a sampled free response (least squares on the true pole)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def modal_residual_amplitude(time, signal, start, end, omega, damping_ratio, drift=True):
+    """Amplitude at ``start`` of the mode ``e^{lambda t}``, lambda = -zeta w + i w sqrt(1 - zeta^2), in a signal.
+
+    Parameters
+    ----------
+    time : array_like
+        (n,) sample times. [s]
+    signal : array_like
+        (n,) samples, e.g. the vehicle acceleration after the input has settled. [any unit]
+    start, end : float
+        Window of the fit. [s]
+    omega : float
+        Natural frequency of the mode, radians per second. [rad/s]
+    damping_ratio : float
+        Its damping ratio, < 1. [-]
+    drift : bool
+        Fit a constant plus a straight line next to the mode (a physical plant drifts slowly
+        with the road load); False fits a constant only. [-]
+
+    Returns
+    -------
+    float
+        ``|c|`` of ``x(t) = a + b (t - start) + Re(c e^{lambda (t - start)})`` fitted by least squares
+        over the window: the mode's amplitude when the window opens; nan if the window holds fewer
+        than 8 samples. [unit of the signal]
+
+    Notes
+    -----
+    Once the input is constant the plant output is its final value plus a sum of free modes; the
+    dominant (shuffle) mode's complex amplitude is the residue that input shaping tries to cancel,
+    ``S(lambda)`` times the unshaped one (docs/tipin.md §5). Fitting it on the *true* pole separates
+    it from the other, faster or non-oscillatory modes (the lag, a shaping filter's own poles), which
+    a peak-to-peak measure lumps in.
+    """
+    t = np.asarray(time, dtype=float)
+    x = np.asarray(signal, dtype=float)
+    i0, i1 = t.searchsorted(start, "left"), t.searchsorted(end, "right")
+    if i1 - i0 < 8:
+        return float("nan")
+    s = t[i0:i1] - start
+    wd = omega * np.sqrt(1.0 - damping_ratio**2)
+    env = np.exp(-damping_ratio * omega * s)
+    cols = [np.ones_like(s)] + ([s] if drift else []) + [env * np.cos(wd * s), env * np.sin(wd * s)]
+    G = np.column_stack(cols)
+    scale = np.abs(G).max(axis=0)
+    coef, *_ = np.linalg.lstsq(G / scale, x[i0:i1], rcond=None)
+    coef = coef / scale
+    return float(np.hypot(coef[-2], coef[-1]))

@@ -1,0 +1,37 @@
+"""Modal residual amplitude: recovered from synthetic free responses built with a known amplitude."""
+
+import numpy as np
+import pytest
+
+from drivenvh.analysis.modal_fit import modal_residual_amplitude
+
+W, Z = 2 * np.pi * 4.5, 0.05
+
+
+def mode(t, t0, amp, phase):
+    s = t - t0
+    return amp * np.exp(-Z * W * s) * np.cos(W * np.sqrt(1 - Z**2) * s + phase)
+
+
+def test_exact_for_mode_plus_line():
+    t = np.arange(0.0, 2.0, 1e-4)
+    x = 1.5 + 0.02 * (t - 0.4) + mode(t, 0.4, 0.37, 1.1)
+    assert modal_residual_amplitude(t, x, 0.4, 2.0, W, Z) == pytest.approx(0.37, rel=1e-9)
+
+
+def test_other_modes_are_largely_fitted_out():
+    t = np.arange(0.0, 2.5, 1e-4)
+    # a decaying lag (tau 20 ms) and a faster lightly damped mode at 31 Hz on top of the shuffle mode
+    s = t - 0.5
+    x = 1.0 + mode(t, 0.5, 0.05, -0.3) + 0.2 * np.exp(-s / 0.02) + 0.05 * np.exp(-2 * s) * np.cos(2 * np.pi * 31 * s)
+    # window from 5 lag time constants on (as the runner does): the amplitude there, not a p2p
+    start = 0.5 + 5 * 0.02
+    expected = 0.05 * np.exp(-Z * W * (start - 0.5))
+    assert modal_residual_amplitude(t, x, start, 2.5, W, Z) == pytest.approx(expected, rel=0.03)
+    tail = t >= start
+    assert np.ptp(x[tail]) > 2 * expected    # what a peak-to-peak ratio would lump in
+
+
+def test_short_window_is_nan():
+    t = np.arange(0.0, 1.0, 0.1)
+    assert np.isnan(modal_residual_amplitude(t, t, 0.5, 0.55, W, Z))
