@@ -33,7 +33,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=5)
     args = ap.parse_args()
     from drivenvh.assembly.transient import crank_forcing
-    from drivenvh.runners.rattle import build_system
+    from drivenvh.assembly.rattle import build_system
     from drivenvh.runners.runup import run_runup
     from drivenvh.scenario import load_scenario
     from drivenvh.solvers import contact_step, simulate, static_state

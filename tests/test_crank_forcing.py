@@ -69,7 +69,7 @@ def test_idle_speed_fluctuation_of_a_single_mass_is_tk_over_j_k_omega(spec):
     keep = res.time > 0.5
     tr = ot.order_track(res.time[keep], states[keep, 0], states[keep, 0], [2.0, 4.0], revolutions=4)
     # T_k from the engine module's constant-speed order spectrum (gas + inertia torque at Omega)
-    from drivenvh.runners.engine import build_engine
+    from drivenvh.assembly.engine import build_engine
 
     model = build_engine(spec, base_dir=ROOT / "scenarios")
     theta = np.arange(4096) * model.cycle_angle / 4096
@@ -86,7 +86,7 @@ def test_idle_speed_fluctuation_of_a_single_mass_is_tk_over_j_k_omega(spec):
 def test_small_fluctuation_limit_equals_the_mean_speed_excitation(spec):
     """Heavy crank: the crank-angle forcing and the mean-speed harmonic table drive a soft-coupled
     second body alike, and the difference vanishes as the crank inertia grows (fluctuation -> 0)."""
-    from drivenvh.runners.engine import crank_torque_harmonics
+    from drivenvh.assembly.engine import crank_torque_harmonics
 
     w0 = 800 * RPM
     forcing = crank_forcing(spec, base_dir=ROOT / "scenarios")

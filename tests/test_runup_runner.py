@@ -59,8 +59,9 @@ def test_runup_crank_speed_order_follows_the_steady_frequency_response():
     constant-speed order spectrum (the governor's feedback enters as crank damping)."""
     from drivenvh.physics import engine as E
     from drivenvh.physics import torsional
-    from drivenvh.runners.engine import build_engine
-    from drivenvh.runners.rattle import build_system, linearise
+    from drivenvh.assembly.engine import build_engine
+    from drivenvh.analysis.linear import linearise
+    from drivenvh.assembly.rattle import build_system
     from drivenvh.runners.runup import _chain_inertia
     from drivenvh.solvers import static_state
 

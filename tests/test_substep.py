@@ -7,6 +7,8 @@ from numpy.testing import assert_allclose
 
 from drivenvh.physics import driveline as dl
 from drivenvh.physics import shaping as sh
+from drivenvh.solvers import lti
+from drivenvh.solvers import signals
 from drivenvh.solvers import substep as ss
 
 W, Z, K = 2 * np.pi * 4.5, 0.05, 0.01   # shuffle 4.5 Hz, 5 % damping, gain [m/s^2 per N*m]
@@ -26,15 +28,15 @@ def closed_form(t, times, sizes):
 
 def simulate(shaper, dt, t_end=1.2, exact=True):
     A, B = dl.reduced_state_space(W, Z, K, 0.0)
-    phi, g0, g1 = dl.discretise_foh(A, B, dt)
+    phi, g0, g1 = lti.discretise_foh(A, B, dt)
     n = int(round(t_end / dt)) + 1
     t = np.arange(n) * dt
     tb, vb = np.array([0.0, T_STEP, T_STEP, t_end]), np.array([0.0, 0.0, DT_STEP, DT_STEP])
     amps, delays = sh.two_step_shaper(W, Z) if shaper == "twostep" else (np.array([1.0]), np.array([0.0]))
-    u0 = sum(a * sh.pwl_evaluate(tb, vb, t[:-1] - d, "right") for a, d in zip(amps, delays, strict=True))
-    u1 = sum(a * sh.pwl_evaluate(tb, vb, t[1:] - d, "left") for a, d in zip(amps, delays, strict=True))
+    u0 = sum(a * signals.pwl_evaluate(tb, vb, t[:-1] - d, "right") for a, d in zip(amps, delays, strict=True))
+    u1 = sum(a * signals.pwl_evaluate(tb, vb, t[1:] - d, "left") for a, d in zip(amps, delays, strict=True))
     C, D = np.array([[1.0, 0.0]]), np.zeros((1, 2))
-    y = dl.lti_outputs(phi, g0, g1, C, D, np.zeros(2), u0, u1, dt)[:, 0]
+    y = lti.lti_outputs(phi, g0, g1, C, D, np.zeros(2), u0, u1, dt)[:, 0]
     if exact:
         bt, bj, bs = ss.shaped_breaks(tb, vb, shaper, delays, amps)
         steps, deltas = ss.step_corrections(A, B[:, 0], dt, n - 1, bt, bj, bs)

@@ -1,1 +1,1 @@
-"""Post-processing of simulated time series (pure numpy): order tracking, speed-binned metrics."""
+"""Linear analyses of an assembled model: modes, transmissibility, Campbell table, rattle on-set threshold."""

@@ -1,1 +1,1 @@
-"""Scenario -> plain arrays for the solvers (the schema stops here)."""
+"""Model assembly: a validated scenario -> the plain arrays and records a kernel runs on (one module per model)."""

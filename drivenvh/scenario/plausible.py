@@ -67,10 +67,10 @@ def implausible_numbers(spec: Any, raw: dict[str, Any]) -> list[str]:
         ``"PATH: VALUE (a plain number, read as VALUE UNIT) is implausible for a KIND; did you mean
         "VALUE mm" or "VALUE um"? Write the unit in the file."``
     """
-    from drivenvh.scenario.introspect import flatten_with_units
+    from drivenvh.scenario.paths import flatten_with_units
 
     units = {path: unit for path, _, unit, _ in flatten_with_units(spec, raw)}
-    from drivenvh.scenario.loader import format_loc
+    from drivenvh.scenario.paths import format_loc
 
     out = []
     for loc, value in _plain_numbers(raw):

@@ -12,13 +12,13 @@ from typing import Annotated, Literal
 from pydantic import Field, model_validator
 
 from drivenvh import units as U
+from drivenvh.physics.shapers import SHAPER_NAMES
 from drivenvh.scenario.base import StrictModel
 from drivenvh.scenario.quantity import Q
 
 # steady vehicle acceleration per engine torque (gain K of G_p); not in drivenvh.units yet
 NS_PER_M_ROAD = U.NS_PER_M  # road-load slope F1 [N per m/s]
 
-SHAPERS = ("none", "lowpass", "precomp", "ramp", "twostep", "feedback", "predict")
 
 
 # --------------------------------------------------------------------------------------------
@@ -92,7 +92,7 @@ Driveline = Annotated[ReducedPlant | PhysicalPlant, Field(discriminator="type")]
 class Controller(StrictModel):
     """Torque-request shaping and the engine's realisation of the request (paper sections 4.2 to 4.6)."""
 
-    shaper: Literal["none", "lowpass", "precomp", "ramp", "twostep", "feedback", "predict"] = Field(
+    shaper: Literal[SHAPER_NAMES] = Field(  # type: ignore[valid-type]
         "none", description="How the controller shapes the driver's torque request: none (passed through), "
         "lowpass (Butterworth filter), precomp (notch pre-compensator), ramp (the controller's rate-limited "
         "ramp over one shuffle period; not driver.profile: ramp, which is the pedal), twostep (two steps half "

@@ -134,7 +134,7 @@ def step_corrections(A, b, step, n_steps, break_time, jump, slope_change, start_
     deltas : ndarray
         (q, n) corrections. [state units]
     """
-    from drivenvh.physics.driveline import discretise_foh
+    from drivenvh.solvers.lti import discretise_foh
 
     A = np.asarray(A, dtype=float)
     B = np.asarray(b, dtype=float).reshape(-1, 1)

@@ -127,15 +127,9 @@ def simulate_forced(system: TorsionalSystem, y0: np.ndarray, forcing: CrankForci
     states : ndarray, shape (n_out, n_state + 1)
         The full state at ``result.time``, the crank angle last. [SI, rad]
     """
-    from drivenvh.solvers import (
-        _STATUS_MESSAGES,
-        _kernel_function,
-        _mesh_params,
-        _n_out,
-        _segment_bounds,
-        free_flight_step,
-    )
     from drivenvh.solvers._rk4 import _kernel_forced
+    from drivenvh.solvers.rattle import _STATUS_MESSAGES, _kernel_function, _mesh_params, free_flight_step
+    from drivenvh.solvers.system import n_outputs, segment_bounds
 
     _kernel_function()   # the same cache/compile path as simulate (no-op if loaded)
     y0 = np.ascontiguousarray(y0, dtype=np.float64)
@@ -143,8 +137,8 @@ def simulate_forced(system: TorsionalSystem, y0: np.ndarray, forcing: CrankForci
         raise ValueError(f"`y0` must have shape ({system.n_state},), got {y0.shape}")
     if dt_free is None:
         dt_free = free_flight_step(system, dt)
-    bounds, rec_idx, n_cycles = _segment_bounds(float(t_end), float(t_record), cycle_period)
-    n_out = _n_out(t_end, t_record, output_step)
+    bounds, rec_idx, n_cycles = segment_bounds(float(t_end), float(t_record), cycle_period)
+    n_out = n_outputs(t_end, t_record, output_step)
     if max_steps is None:
         max_steps = int(20.0 * t_end / dt + 1e5)
     nm = system.n_meshes
