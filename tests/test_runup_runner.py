@@ -57,11 +57,11 @@ def test_runup_crank_speed_order_follows_the_steady_frequency_response():
     """A run-up slow against the isolation mode: the crank speed's 2nd order equals T_2(Omega) times the
     linearised chain's steady response |i 2 Omega H_crank(2 Omega)|, T_2 from the engine's
     constant-speed order spectrum (the governor's feedback enters as crank damping)."""
+    from drivenvh.analysis.linear import linearise
+    from drivenvh.assembly.engine import build_engine
+    from drivenvh.assembly.rattle import build_system
     from drivenvh.physics import engine as E
     from drivenvh.physics import torsional
-    from drivenvh.assembly.engine import build_engine
-    from drivenvh.analysis.linear import linearise
-    from drivenvh.assembly.rattle import build_system
     from drivenvh.runners.runup import _chain_inertia
     from drivenvh.solvers import static_state
 

@@ -7,8 +7,7 @@ from numpy.testing import assert_allclose
 
 from drivenvh.physics import driveline as dl
 from drivenvh.physics import shaping as sh
-from drivenvh.solvers import lti
-from drivenvh.solvers import signals
+from drivenvh.solvers import lti, signals
 from drivenvh.solvers import substep as ss
 
 W, Z, K = 2 * np.pi * 4.5, 0.05, 0.01   # shuffle 4.5 Hz, 5 % damping, gain [m/s^2 per N*m]

@@ -10,6 +10,7 @@ import numpy as np
 
 from drivenvh.assembly.rattle import ChainInfo, _drag_parts
 from drivenvh.physics import gearset, torsional
+from drivenvh.physics.laws import LAW_KELVIN_VOIGT
 from drivenvh.scenario.transmission import (
     OilDrag,
 )
@@ -56,7 +57,10 @@ def onset_analysis(system: Any, info: ChainInfo, M: np.ndarray, C: np.ndarray, K
     (:func:`drivenvh.physics.gearset.onset_drag_torque`, reported as ``threshold_rigid``).
     The threshold used is the same statement for the compliant linear mesh: the mesh force is the
     static ``T_drag/r_w`` plus the steady fluctuation ``F_dyn = k x_dyn + c v_dyn`` of the linearised
-    chain, so contact holds iff ``T_drag >= T_min = r_w max_t(-F_dyn)``. It equals the rigid formula
+    chain. The criterion is the one the simulation applies: with the ``kelvin_voigt`` law the teeth
+    separate when the displacement leaves the contact, ``x < b/2``, i.e. when the static deflection
+    ``T_drag/(r_w k)`` plus ``x_dyn`` turns negative, so ``T_min = r_w k max_t(-x_dyn)``; with
+    ``non_pulling`` contact ends when the force would pull, ``T_min = r_w max_t(-F_dyn)``. It equals the rigid formula
     when the mesh mode lies far above the excitation and the drag is constant, and also covers a
     viscous load on an engaged wheel and a layshaft carrying loose gears.
     """
@@ -84,7 +88,13 @@ def onset_analysis(system: Any, info: ChainInfo, M: np.ndarray, C: np.ndarray, K
         j_eff = float(np.sum(system.inertia[sub] * ratio ** 2))
         d_eff = float(np.sum(drag_all[sub] * ratio))
         decel = gearset.max_deceleration(acc)
-        thr = max(0.0, float(rw * np.max(-f_dyn)))
+        if system.mesh_law[m] == LAW_KELVIN_VOIGT:
+            # the simulation separates the teeth when x falls below b/2 (displacement criterion):
+            # contact holds iff the static deflection T_drag / (r_w k) exceeds max(-x_dyn)
+            thr = max(0.0, float(rw * system.mesh_stiffness[m] * np.max(-x_dyn)))
+        else:
+            # non_pulling: the force is clipped at zero, contact is lost when F = k x + c v < 0
+            thr = max(0.0, float(rw * np.max(-f_dyn)))
         out["pinion_deceleration"][m] = decel
         out["inertia"][m] = j_eff
         out["drag"][m] = d_eff

@@ -8,6 +8,7 @@ import numpy as np
 
 from drivenvh import units as U
 from drivenvh.assembly.tipin import Plant, Run
+from drivenvh.metrics.modal_fit import modal_residual_amplitude
 from drivenvh.solvers.tipin import _first_reaching
 
 RIPPLE_CUTOFF_FACTOR = 3.0  # pulses: the residual shuffle is measured below 3 f_p (firing ripple removed)
@@ -81,9 +82,21 @@ def residual_amplitude(time, acceleration, start, end):
     return float(a.max() - a.min())
 
 
+def modal_residual(time, acceleration, start, end, plant):
+    """Amplitude of the plant's shuffle mode in the acceleration over [start, end], fitted on the true
+    pole (:func:`drivenvh.metrics.modal_fit.modal_residual_amplitude`; a physical plant drifts with
+    the road load, so a straight line is fitted next to it). [m/s^2]"""
+    return modal_residual_amplitude(time, acceleration, start, end, plant.omega, plant.zeta,
+                                    drift=plant.kind == "physical")
+
+
 METRIC_UNITS = {"p2p_acceleration": (U.M_PER_S2, "Peak-to-peak acceleration after the first peak (shuffle)"),
                 "first_overshoot": (U.DIMENSIONLESS, "First peak over the final acceleration change, minus 1"),
                 "max_jerk": (U.M_PER_S3, "Largest |jerk| after the event"),
                 "delay_90": (U.SECOND, "Time to 90% of the demanded acceleration change"),
-                "peak_time": (U.SECOND, "Time of the first peak after the event"),
-                "residual_ratio": (U.DIMENSIONLESS, "Residual shuffle p2p relative to the unshaped run")}
+                "peak_time": (U.SECOND, "Time of the largest acceleration (tip-out: smallest) in the event "
+                              "window, after the event"),
+                "residual_ratio": (U.DIMENSIONLESS, "Amplitude of the shuffle mode once the input has settled "
+                                   "(fitted on the true plant pole), relative to the unshaped run"),
+                "residual_p2p_ratio": (U.DIMENSIONLESS, "Peak-to-peak acceleration over the residual window "
+                                       "relative to the unshaped run")}

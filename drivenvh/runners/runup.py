@@ -101,9 +101,9 @@ def run_runup(spec: Any, *, base_dir: Path, quantity: str = "input_shaft_acceler
     RunResult
         ``command="runup"``.
     """
-    from drivenvh.assembly.transient import crank_forcing
     from drivenvh.analysis.linear import linear_analyses, linearise
     from drivenvh.assembly.rattle import build_system
+    from drivenvh.assembly.transient import crank_forcing
     from drivenvh.solvers import contact_step, static_state
     from drivenvh.solvers.transient import simulate_forced
 

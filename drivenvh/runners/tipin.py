@@ -26,7 +26,7 @@ from drivenvh.assembly.tipin import (
     pulse_table,
 )
 from drivenvh.errors import ScenarioError
-from drivenvh.metrics.tipin import METRIC_UNITS, _shuffle_band, residual_amplitude, tipin_metrics
+from drivenvh.metrics.tipin import METRIC_UNITS, _shuffle_band, modal_residual, residual_amplitude, tipin_metrics
 from drivenvh.physics import driveline as dl
 from drivenvh.physics import shaping as sh
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
@@ -153,10 +153,19 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
                  + run.hold_period)
         key = (id(none_run), start, end)   # the unshaped residual, once per window (run kept: id stays unique)
         if key not in plain_residual or plain_residual[key][0] is not none_run:
-            plain_residual[key] = (none_run, residual_amplitude(t, _shuffle_band(none_run, plant), start, end))
-        plain = plain_residual[key][1]
-        shaped = plain if run is none_run else residual_amplitude(t, _shuffle_band(run, plant), start, end)
+            band = _shuffle_band(none_run, plant)
+            plain_residual[key] = (none_run, residual_amplitude(t, band, start, end),
+                                   modal_residual(t, band, start, end, plant))
+        _, plain_p2p, plain = plain_residual[key]
+        if run is none_run:
+            shaped_p2p, shaped = plain_p2p, plain
+        else:
+            band = _shuffle_band(run, plant)
+            shaped_p2p, shaped = residual_amplitude(t, band, start, end), modal_residual(t, band, start, end, plant)
+        # the shuffle mode's amplitude once the input has settled (fitted on the true pole), and the
+        # older peak-to-peak ratio over the same window (it also counts the lag tail and other modes)
         res["residual_ratio"] = shaped / plain if plain > 0 else float("nan")
+        res["residual_p2p_ratio"] = shaped_p2p / plain_p2p if plain_p2p > 0 else float("nan")
         return res
 
     def run_one(name: str, err: float, pl: Plant = plant, realisation: str | None = None,

@@ -14,11 +14,13 @@ from drivenvh.physics import shaping as sh
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
 from drivenvh.solvers import _cascade_generated as cascade
 from drivenvh.solvers import lti, signals
+from drivenvh.solvers import substep as ss
 
 PULSE_TAIL_PERIODS = 3.0  # cut-off periods the approximation problem extends past the end of the run
 PULSE_SAMPLES_PER_FIRING = 25  # rows per firing interval of the pulse approximation problem
 PULSE_MAX_MATRIX = 20_000_000  # largest rows x firings of that problem (160 MB)
 PULSE_HARMONICS = 40  # firing-frequency harmonics in the periodic start of a pulse train
+EXACT_SHAPERS = ("none", "twostep", "ramp")   # piecewise-linear requests: breaks located inside the step
 # shaping filter y = 1 u + 0 (no state) in the padded form of _shape, for the fused kernels
 IDENTITY_FILTER = (np.zeros((2, 2)), np.zeros((2, 1)), np.zeros((2, 1)), np.zeros(2), 1.0, np.zeros(2))
 
@@ -121,6 +123,16 @@ def simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float, 
         gain = 0.0
     delay = int(round(ctrl.transport_delay / dt))
     lo, hi = -ctrl.motoring_torque, ctrl.max_torque
+    correction = None
+    if gain == 0.0 and not hold and Phi.shape[0] == 1 and shaper in EXACT_SHAPERS:
+        # exact events: the request is piecewise linear with known breaks; shape the demand delayed by
+        # the exact transport delay (shaping, clipping and delay commute here) and correct the steps
+        # that hold a break (solvers/substep.py). Only while the request stays inside the limits.
+        e0, e1, _ = _shape(shaper, t, tb + ctrl.transport_delay, vb, ctrl, w_model, z_model)
+        if min(e0.min(), e1.min()) >= lo and max(e0.max(), e1.max()) <= hi:
+            r0, r1, delay = e0, e1, 0
+            correction = _break_correction(plant, tau, dt, n, shaper, tb, vb, w_model, z_model,
+                                           ctrl.transport_delay, Phi[0], C[0])
     if gain == 0.0 and not hold and Phi.shape[0] == 1 and padded is not None:
         # open loop, no firing hold, no lash, small plant: filter, clip, delay and plant in one pass
         P6, G06, G16, C6 = padded
@@ -129,7 +141,10 @@ def simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float, 
         kernel = cascade.cascade_outputs4 if P6.shape[0] == 4 else cascade.cascade_outputs6
         fast, slow, requested = kernel(P6, G06, G16, C6, D[0], x6, r0, r1, dt, setup.every,
                                        *(filt or IDENTITY_FILTER), lo, hi, delay, plant.base_torque)
-        return _run(plant, setup, fast.T, slow.T, requested, w_model, z_model, hold)
+        fast, slow = fast.T, slow.T
+        if correction is not None:
+            fast, slow = fast + correction[:, :2], slow + correction[::setup.every, 2:]
+        return _run(plant, setup, fast, slow, requested, w_model, z_model, hold)
     r0, r1 = _filtered(r0, r1, filt, dt)
     if gain == 0.0 and not hold and Phi.shape[0] == 1:
         # open loop, no firing hold, no lash: the input is known in advance (lean kernel, any size)
@@ -141,6 +156,8 @@ def simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float, 
         else:
             u0, u1 = requested, end
         Y = lti.lti_outputs(Phi[0], G0[0], G1[0], C[0], D[0], x0, u0, u1, dt)
+        if correction is not None:
+            Y = Y + correction
         full = np.empty(requested.size + 1)
         full[:-1], full[-1] = requested, requested[-1]
         return _run(plant, setup, Y[:, :2], Y[::setup.every, 2:], full[::setup.every], w_model, z_model, hold)
@@ -155,6 +172,22 @@ def simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float, 
         sh.firing_angle(setup.cylinders, setup.strokes), speed_row, 0.0 if plant.speed_index >= 0 else plant.speed,
         0, plant.half_gap, Phi, G0, G1, C, D, x0, plant.base_torque)
     return _run(plant, setup, Y[:, :2], Y[::setup.every, 2:], requested[::setup.every], w_model, z_model, hold)
+
+
+def _break_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str, tb: np.ndarray, vb: np.ndarray,
+                      w_model: float, z_model: float, delay: float, phi: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """Output corrections (n, ny) for the request's jumps and kinks inside steps (docs/tipin.md §3)."""
+    amps, delays, length = np.ones(1), np.zeros(1), 0.0
+    if shaper == "twostep":
+        amps, delays = sh.two_step_shaper(w_model, z_model)
+    elif shaper == "ramp":
+        length = sh.ramp_shaper_duration(w_model, z_model)
+    bt, bj, bs = ss.shaped_breaks(tb, vb, shaper, delays, amps, length, delay)
+    A, B = plant.A[0], plant.B[0]
+    if tau > 0.0:
+        A, B = dl.add_first_order_lag(A, B, tau)
+    steps, deltas = ss.step_corrections(A, B[:, 0], dt, n - 1, bt, bj, bs)
+    return ss.correction_outputs(phi, C, steps, deltas, n)
 
 
 def _simulate_pulses(spec, setup: Setup, plant: Plant, shaper: str, r0: np.ndarray, r1: np.ndarray,

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from drivenvh.analysis.modal_fit import modal_residual_amplitude
+from drivenvh.metrics.modal_fit import modal_residual_amplitude
 
 W, Z = 2 * np.pi * 4.5, 0.05
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def modal_residual_amplitude(time, signal, start, end, omega, damping_ratio, drift=True):
+def modal_residual_amplitude(time, signal, start, end, omega, damping_ratio, drift=True, max_samples=4000):
     """Amplitude at ``start`` of the mode ``e^{lambda t}``, lambda = -zeta w + i w sqrt(1 - zeta^2), in a signal.
 
     Parameters
@@ -23,6 +23,9 @@ def modal_residual_amplitude(time, signal, start, end, omega, damping_ratio, dri
     drift : bool
         Fit a constant plus a straight line next to the mode (a physical plant drifts slowly
         with the road load); False fits a constant only. [-]
+    max_samples : int
+        The window is thinned to at most this many samples (evenly strided); the fit of a mode far
+        below the sampling rate does not need more. [-]
 
     Returns
     -------
@@ -44,12 +47,14 @@ def modal_residual_amplitude(time, signal, start, end, omega, damping_ratio, dri
     i0, i1 = t.searchsorted(start, "left"), t.searchsorted(end, "right")
     if i1 - i0 < 8:
         return float("nan")
-    s = t[i0:i1] - start
+    stride = max(1, -(-(i1 - i0) // max_samples))
+    s = t[i0:i1:stride] - start
+    xs = x[i0:i1:stride]
     wd = omega * np.sqrt(1.0 - damping_ratio**2)
     env = np.exp(-damping_ratio * omega * s)
     cols = [np.ones_like(s)] + ([s] if drift else []) + [env * np.cos(wd * s), env * np.sin(wd * s)]
     G = np.column_stack(cols)
     scale = np.abs(G).max(axis=0)
-    coef, *_ = np.linalg.lstsq(G / scale, x[i0:i1], rcond=None)
+    coef, *_ = np.linalg.lstsq(G / scale, xs, rcond=None)
     coef = coef / scale
     return float(np.hypot(coef[-2], coef[-1]))
