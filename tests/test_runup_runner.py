@@ -94,3 +94,17 @@ def test_runup_crank_speed_order_follows_the_steady_frequency_response():
     clear = expected > 0.6 * expected.max()
     assert clear.sum() > 5
     assert_allclose(amp[pick][clear], expected[clear], rtol=0.02)
+
+
+def test_runup_result_file_round_trips_and_plots(start, tmp_path):
+    pytest.importorskip("matplotlib")
+    from drivenvh import plots
+    from drivenvh.io.result_file import write_result_file
+
+    spec, r = start
+    path = tmp_path / "start.h5"
+    write_result_file(path, r, spec, SCEN, {"quantity": "isolation_twist"})
+    written = plots.plot_result_file(path, tmp_path, "png")
+    names = sorted(p.name for p in written)
+    assert any("order-map" in n for n in names) and any("frequency-map" in n for n in names)
+    assert all(p.stat().st_size > 1000 for p in written)

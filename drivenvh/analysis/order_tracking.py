@@ -239,7 +239,7 @@ def order_map(time, signal, speed, max_order, revolutions=8.0, overlap=0.5, samp
     return block_speed, order_axis[keep], np.abs(spec[:, keep])
 
 
-def frequency_map(time, signal, speed, block_duration, overlap=0.5, max_frequency=None):
+def frequency_map(time, signal, speed, block_duration, overlap=0.5, max_frequency=None, return_time=False):
     """Frequency waterfall: Hann-windowed short-time amplitude spectra vs speed.
 
     Parameters
@@ -256,6 +256,8 @@ def frequency_map(time, signal, speed, block_duration, overlap=0.5, max_frequenc
         Fraction by which consecutive blocks overlap. Default 0.5. [-]
     max_frequency : float, optional
         Highest frequency kept (default: Nyquist). [Hz]
+    return_time : bool
+        Also return the mid-time of each block (fourth value). [-]
 
     Returns
     -------
@@ -281,6 +283,8 @@ def frequency_map(time, signal, speed, block_duration, overlap=0.5, max_frequenc
     spec[:, 0] *= 0.5
     freq = np.fft.rfftfreq(n, dt)
     keep = freq <= (max_frequency if max_frequency is not None else freq[-1])
+    if return_time:
+        return w_sp[idx].mean(axis=1), freq[keep], spec[:, keep], t[idx].mean(axis=1)
     return w_sp[idx].mean(axis=1), freq[keep], spec[:, keep]
 
 

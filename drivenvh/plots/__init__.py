@@ -36,6 +36,7 @@ from drivenvh.plots.rattle import (
     plot_transmissibility,
     roll_off_slope,
 )
+from drivenvh.plots.runup import plot_runup
 from drivenvh.plots.sweep import plot_sweep, sweep_table
 from drivenvh.plots.tipin import (
     SPECTRUM_PAD,
@@ -48,7 +49,7 @@ from drivenvh.plots.tipin import (
 )
 
 __all__ = [
-    "PLOTTERS", "SPECTRUM_PAD", "PlotDataError", "PlotDependencyError", "plot_campbell", "plot_engine",
+    "PLOTTERS", "SPECTRUM_PAD", "plot_runup", "PlotDataError", "PlotDependencyError", "plot_campbell", "plot_engine",
     "plot_engine_cycle", "plot_engine_order_map", "plot_phase_comparison", "plot_phase_portraits", "plot_rattle",
     "plot_result_file", "plot_sweep", "plot_threshold", "plot_tipin", "plot_tipin_response", "plot_tipin_robustness",
     "plot_tipin_speed_limit", "plot_tipin_spectrum", "plot_transmissibility", "roll_off_slope",
@@ -61,7 +62,7 @@ __all__ = [
 # --------------------------------------------------------------------------------------------
 # the plot-kind registry: result command -> function drawing every figure of such a file
 PLOTTERS = {"engine": plot_engine, "rattle": plot_rattle, "threshold": plot_threshold, "tipin": plot_tipin,
-            "sweep": plot_sweep}
+            "sweep": plot_sweep, "runup": plot_runup}
 
 
 def plot_result_file(path: str | Path, out_dir: str | Path = Path("results/plots"), fmt: str = "png") -> list[Path]:

@@ -186,12 +186,14 @@ def run_runup(spec: Any, *, base_dir: Path, quantity: str = "input_shaft_acceler
                                                f"(rows: blocks of {revolutions:g} rev, columns: orders)",
                                                attrs={"quantity": quantity})
         datasets["order_map/speed"] = Dataset(sp_map, U.RAD_PER_S, "Mean crank speed of each block")
+        datasets["order_map/time"] = Dataset(tr.time, U.SECOND, "Mid-time of each block")
         datasets["order_map/order"] = Dataset(ord_axis, U.DIMENSIONLESS, "Order axis")
         datasets["order_map/amplitude"] = Dataset(amp_map, unit, f"Order spectrum of the {what} per block",
                                                   attrs={"quantity": quantity})
     if (t[i1 - 1] - t[i0]) >= 2 * FREQ_BLOCK:
-        sp_f, f_axis, amp_f = ot.frequency_map(t[i0:i1], x[i0:i1], w[i0:i1], FREQ_BLOCK)
+        sp_f, f_axis, amp_f, t_f = ot.frequency_map(t[i0:i1], x[i0:i1], w[i0:i1], FREQ_BLOCK, return_time=True)
         datasets["frequency_map/speed"] = Dataset(sp_f, U.RAD_PER_S, "Mean crank speed of each block")
+        datasets["frequency_map/time"] = Dataset(t_f, U.SECOND, "Mid-time of each block")
         datasets["frequency_map/frequency"] = Dataset(f_axis, U.HERTZ, "Frequency axis (cycles/s)")
         datasets["frequency_map/amplitude"] = Dataset(amp_f, unit, f"Spectrum of the {what} per block",
                                                       attrs={"quantity": quantity})
