@@ -122,3 +122,17 @@ def test_small_fluctuation_limit_equals_the_mean_speed_excitation(spec):
         errors.append(np.abs(twist - twist_ref).max() / np.ptp(twist_ref))
     assert errors[0] < 1e-3           # 0.2 % speed fluctuation
     assert errors[1] < 0.5 * errors[0]   # and it shrinks with the fluctuation
+
+
+def test_rattle_runner_honours_crank_angle_coupling():
+    """`drivenvh rattle` with engine.coupling: crank_angle: the same chain, the crank speed fluctuation
+    (0.7 % at idle with the 0.17 kg*m^2 crank) as with the mean-speed table to a few per cent."""
+    from drivenvh.runners.rattle import run_rattle
+
+    short = ["simulation.duration=0.6 s", "simulation.settle=0.3 s"]
+    path = ROOT / "scenarios" / "rattle-baseline.yaml"
+    ref = run_rattle(load_scenario(path, short), base_dir=path.parent)
+    new = run_rattle(load_scenario(path, [*short, "engine.coupling=crank_angle"]), base_dir=path.parent)
+    assert ref.success and new.success
+    w_ref, w_new = ref.datasets["speed_0/omega"].data[:, 0], new.datasets["speed_0/omega"].data[:, 0]
+    assert_allclose(np.ptp(w_new), np.ptp(w_ref), rtol=0.05)

@@ -38,3 +38,18 @@ def crank_forcing(spec: Any, *, base_dir: Path, points: int = TABLE_POINTS, **la
     model = build_engine(spec, base_dir=base_dir)
     return CrankForcing(table=engine_tables(model, points), cycle_angle=model.cycle_angle,
                         friction_torque=model.friction_torque, **laws)
+
+
+_FORCING_CACHE: dict = {}
+
+
+def cached_crank_forcing(spec: Any, *, base_dir: Path) -> CrankForcing:
+    """:func:`crank_forcing` without transient laws, memoised on the engine and operating-point values
+    (the Wiebe model costs ~0.5 s; a rattle run and its twin need the same tables)."""
+    op = spec.operating_point
+    key = (spec.engine.model_dump_json(), op.imep, op.load_fraction, str(base_dir))
+    if key not in _FORCING_CACHE:
+        if len(_FORCING_CACHE) > 16:
+            _FORCING_CACHE.clear()
+        _FORCING_CACHE[key] = crank_forcing(spec, base_dir=base_dir)
+    return _FORCING_CACHE[key]

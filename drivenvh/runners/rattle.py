@@ -29,7 +29,10 @@ TWIN_PERTURBATION = 1e-9          # 1 nm start perturbation of the twin run [m]
 # --------------------------------------------------------------------------------------------
 # simulation and its reduction
 # --------------------------------------------------------------------------------------------
-def _simulate(system: Any, y0: np.ndarray, spec: Any, info: ChainInfo, *, keep_series: bool) -> Any:
+def _simulate(system: Any, y0: np.ndarray, spec: Any, info: ChainInfo, *, keep_series: bool,
+              base_dir: Path | None = None) -> Any:
+    """The kernel run of one speed; with ``engine.coupling: crank_angle`` (and ``base_dir``) the engine
+    torque is evaluated at the simulated crank angle and speed instead of the mean-speed table."""
     from drivenvh.solvers import contact_step, simulate
 
     sim = spec.simulation
@@ -41,6 +44,21 @@ def _simulate(system: Any, y0: np.ndarray, spec: Any, info: ChainInfo, *, keep_s
             f"simulation: {sim.duration:g} s at the contact step {dt:.3g} s (0.35/omega_mesh of the stiffest mesh) "
             f"needs {sim.duration / dt:.2g} steps, more than {MAX_CONTACT_STEPS:.0e}: check the wheel inertias and "
             "mesh stiffnesses of transmission.pairs (a typo of 1e-3 in an inertia shortens the step 30x)")
+    if base_dir is not None and spec.engine.coupling == "crank_angle":
+        import dataclasses
+
+        from drivenvh.assembly.transient import cached_crank_forcing
+        from drivenvh.solvers.transient import simulate_forced
+
+        if spec.excitation.type != "engine":
+            raise ScenarioError("engine.coupling: crank_angle needs excitation: {type: engine} (the engine model "
+                                "drives the crank)")
+        free = dataclasses.replace(system, excitation_mean=0.0, excitation_omega=np.zeros(0),
+                                   excitation_amplitude=np.zeros(0), excitation_phase=np.zeros(0))
+        kr, _ = simulate_forced(free, y0, cached_crank_forcing(spec, base_dir=base_dir), t_end=sim.duration,
+                                t_record=sim.settle, dt=dt, output_step=out_step,
+                                cycle_period=info.excitation_period)
+        return kr
     return simulate(system, y0, t_end=sim.duration, t_record=sim.settle, dt=dt,
                     output_step=out_step, cycle_period=info.excitation_period)
 
@@ -100,7 +118,7 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
             datasets.update(ds)
             metrics.update(mt)
         onset = onset_analysis(system, info, M, C, K)
-        kr = _simulate(system, y0, spec, info, keep_series=series)
+        kr = _simulate(system, y0, spec, info, keep_series=series, base_dir=base_dir)
         prefix = f"speed_{i_s}." if multi else ""
         g = f"speed_{i_s}/"
         rpm = speed / U.RPM_TO_RAD_PER_S
@@ -123,7 +141,7 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
             y_twin = y0.copy()
             off = system.mesh_offset
             y_twin[off: off + system.n_meshes] += TWIN_PERTURBATION
-            tw = _simulate(system, y_twin, spec, info, keep_series=False)
+            tw = _simulate(system, y_twin, spec, info, keep_series=False, base_dir=base_dir)
             # trajectory sensitivity: largest change of a per-cycle peak force, relative to the peak
             ref_peak = max(float(np.max(kr.cycle_peak_force, initial=0.0)), 1e-12)
             divergence = float(np.max(np.abs(tw.cycle_peak_force - kr.cycle_peak_force),

@@ -103,7 +103,7 @@ def run_runup(spec: Any, *, base_dir: Path, quantity: str = "input_shaft_acceler
     """
     from drivenvh.analysis.linear import linear_analyses, linearise
     from drivenvh.assembly.rattle import build_system
-    from drivenvh.assembly.transient import crank_forcing
+    from drivenvh.assembly.transient import cached_crank_forcing
     from drivenvh.solvers import contact_step, static_state
     from drivenvh.solvers.transient import simulate_forced
 
@@ -122,7 +122,7 @@ def run_runup(spec: Any, *, base_dir: Path, quantity: str = "input_shaft_acceler
     free = dataclasses.replace(system, excitation_mean=0.0, excitation_omega=np.zeros(0),
                                excitation_amplitude=np.zeros(0), excitation_phase=np.zeros(0))
     j_chain = _chain_inertia(system, info)
-    forcing = crank_forcing(spec, base_dir=base_dir)
+    forcing = cached_crank_forcing(spec, base_dir=base_dir)
     laws, w_start, t_end = _laws(spec, j_chain, float(np.mean(forcing.table[1])))
     forcing = dataclasses.replace(forcing, **laws)
     warnings = list(info.warnings)
