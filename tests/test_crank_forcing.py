@@ -136,3 +136,26 @@ def test_rattle_runner_honours_crank_angle_coupling():
     assert ref.success and new.success
     w_ref, w_new = ref.datasets["speed_0/omega"].data[:, 0], new.datasets["speed_0/omega"].data[:, 0]
     assert_allclose(np.ptp(w_new), np.ptp(w_ref), rtol=0.05)
+
+
+def test_per_firing_imep_tables_carry_each_firings_work(spec):
+    """firing_imep [1, 0.5, 1.2] on 4 cylinders repeats after 3 cycles; over them the gas work is the sum of
+    the firings' indicated work f_j IMEP V_d1 (every f_j IMEP here is above the motored loop's IMEP)."""
+    from drivenvh.assembly.engine import build_engine
+    from drivenvh.assembly.transient import engine_tables
+
+    pattern = [1.0, 0.5, 1.2]
+    model = build_engine(spec, base_dir=ROOT / "scenarios")
+    table, period = engine_tables(model, 4096, pattern)
+    assert_allclose(period, 3 * model.cycle_angle)
+    eng = spec.engine
+    vd1 = np.pi / 4 * eng.bore**2 * eng.stroke
+    work = (table[0] + table[1]).mean() * period
+    firings = 3 * eng.cylinders
+    expected = sum(pattern[j % 3] for j in range(firings)) * spec.operating_point.imep * vd1
+    assert_allclose(work, expected, rtol=1e-3)
+    # the first firing (cylinder 1 at 0) has f = 1, the second in sequence (cylinder 3) f = 0.5: its
+    # combustion torque peak is smaller than the nominal one
+    nominal, _ = engine_tables(model, 4096)
+    window = slice(4096 // 4, 4096 // 2)
+    assert table[1][window].max() < 0.7 * nominal[1][window].max()

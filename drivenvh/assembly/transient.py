@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from drivenvh.errors import ScenarioError
 from drivenvh.physics import engine as E
 from drivenvh.physics import transient as TR
 from drivenvh.solvers.transient import CrankForcing
@@ -16,28 +18,56 @@ TABLE_POINTS = 8192
 interpolation error of the gas torque, ~ (d theta)^2 / 8 max|T''|, stays below 1e-5 of its peak."""
 
 
-def engine_tables(model: Any, points: int = TABLE_POINTS) -> np.ndarray:
-    """(4, points) tables P0, P1, J_rec, C of an :class:`drivenvh.runners.engine.EngineModel`."""
-    theta = np.arange(points) * model.cycle_angle / points
+MAX_TABLE_CYCLES = 64
+"""Longest per-firing IMEP pattern the tables unroll (lcm(pattern, cylinders) / cylinders cycles)."""
+
+
+def _per_cycle_scales(model: Any, multipliers: Any) -> tuple[np.ndarray, int]:
+    """(N, M) combustion scales for IMEP multipliers cycled over the firing sequence, and M."""
+    n = model.cylinders
+    pattern = np.asarray(multipliers, dtype=float)
+    m = math.lcm(pattern.size, n) // n
+    if m > MAX_TABLE_CYCLES:
+        raise ScenarioError(f"operating_point.firing_imep: a pattern of {pattern.size} firings on {n} cylinders "
+                            f"repeats after {m} cycles, more than {MAX_TABLE_CYCLES}")
+    rank = np.argsort(np.argsort(model.firing_angle))        # place of each cylinder in the firing sequence
+    out = np.zeros((n, m))
+    for i, cyl in enumerate(model.models):
+        factor = model.scales[i] / cyl.combustion_scale(model.imep) if model.scales[i] else 0.0
+        for c in range(m):
+            f = pattern[(c * n + rank[i]) % pattern.size]
+            # IMEP f * imep of this firing; below the motored loop's IMEP: no combustion (misfire)
+            s = (f * model.imep * cyl.swept_volume - cyl.motored_work) / cyl.combustion_work
+            out[i, c] = factor * max(0.0, s)
+    return out, m
+
+
+def engine_tables(model: Any, points: int = TABLE_POINTS, firing_imep: Any = None) -> tuple[np.ndarray, float]:
+    """Tables P0, P1, J_rec, C (4, M points) of an :class:`drivenvh.assembly.engine.EngineModel` and their
+    period M Theta_c: one cycle, or the M cycles of a per-firing IMEP pattern (multipliers of the IMEP,
+    cycled in firing sequence)."""
+    scales, m = (model.scales, 1) if firing_imep is None else _per_cycle_scales(model, firing_imep)
+    period = m * model.cycle_angle
+    theta = np.arange(points * m) * period / (points * m)
     g = model.geometry
 
     def kin(local):
         return E.piston_kinematics(local, g.crank_radius, g.conrod_length, g.pin_offset)
 
-    tabs = TR.crank_torque_tables(theta, model.firing_angle, [m.motored for m in model.models],
-                                  [m.combustion for m in model.models], model.scales, g.piston_area, kin,
-                                  model.reciprocating_mass, model.crankcase_pressure)
-    return np.array(tabs)
+    tabs = TR.crank_torque_tables(theta, model.firing_angle, [c.motored for c in model.models],
+                                  [c.combustion for c in model.models], scales, g.piston_area, kin,
+                                  model.reciprocating_mass, model.crankcase_pressure, model.cycle_angle)
+    return np.array(tabs), period
 
 
 def crank_forcing(spec: Any, *, base_dir: Path, points: int = TABLE_POINTS, **laws: float) -> CrankForcing:
-    """:class:`CrankForcing` of the scenario's engine at its IMEP; ``laws`` set the transient fields
-    (or later, with ``dataclasses.replace``)."""
+    """:class:`CrankForcing` of the scenario's engine at its IMEP (and ``operating_point.firing_imep``);
+    ``laws`` set the transient fields (or later, with ``dataclasses.replace``)."""
     from drivenvh.assembly.engine import build_engine
 
     model = build_engine(spec, base_dir=base_dir)
-    return CrankForcing(table=engine_tables(model, points), cycle_angle=model.cycle_angle,
-                        friction_torque=model.friction_torque, **laws)
+    table, period = engine_tables(model, points, spec.operating_point.firing_imep)
+    return CrankForcing(table=table, cycle_angle=period, friction_torque=model.friction_torque, **laws)
 
 
 _FORCING_CACHE: dict = {}
@@ -47,7 +77,7 @@ def cached_crank_forcing(spec: Any, *, base_dir: Path) -> CrankForcing:
     """:func:`crank_forcing` without transient laws, memoised on the engine and operating-point values
     (the Wiebe model costs ~0.5 s; a rattle run and its twin need the same tables)."""
     op = spec.operating_point
-    key = (spec.engine.model_dump_json(), op.imep, op.load_fraction, str(base_dir))
+    key = (spec.engine.model_dump_json(), op.imep, op.load_fraction, str(op.firing_imep), str(base_dir))
     if key not in _FORCING_CACHE:
         if len(_FORCING_CACHE) > 16:
             _FORCING_CACHE.clear()

@@ -138,7 +138,7 @@ def governor_torque(speed, reference_speed, reference_acceleration, inertia, gai
 
 
 def crank_torque_tables(theta, firing_angle, motored_pressure, combustion_pressure, scales, piston_area,
-                        crank_kinematics, reciprocating_mass, crankcase_pressure=0.0):
+                        crank_kinematics, reciprocating_mass, crankcase_pressure=0.0, cycle_angle=None):
     """Per-cycle tables P0, P1, J_rec and C of the crank torque at instantaneous speed.
 
     Parameters
@@ -151,7 +151,8 @@ def crank_torque_tables(theta, firing_angle, motored_pressure, combustion_pressu
         Per cylinder: pressure without combustion [Pa], and combustion pressure per unit scale
         [Pa], as functions of the crank angle from that cylinder's firing TDC [rad] (periodic).
     scales : array_like
-        (N,) combustion scale of each cylinder at the scenario's IMEP (cylinder factors included). [-]
+        (N,) combustion scale of each cylinder at the scenario's IMEP (cylinder factors included), or
+        (N, M): one per cylinder and engine cycle when ``theta`` spans M cycles (per-firing IMEP). [-]
     piston_area : float
         Piston crown area. [m^2]
     crank_kinematics : callable
@@ -161,6 +162,9 @@ def crank_torque_tables(theta, firing_angle, motored_pressure, combustion_pressu
         Per cylinder. [kg]
     crankcase_pressure : float
         Pressure under the piston. [Pa]
+    cycle_angle : float, optional
+        One engine cycle; needed with (N, M) ``scales``: the firing of cylinder i in cycle c owns the
+        angles within half a cycle of its TDC ``phi_i + c Theta``. [rad]
 
     Returns
     -------
@@ -178,10 +182,16 @@ def crank_torque_tables(theta, firing_angle, motored_pressure, combustion_pressu
     p1 = np.zeros_like(th)
     jr = np.zeros_like(th)
     cc = np.zeros_like(th)
+    sc = np.asarray(scales, dtype=float)
+    if sc.ndim == 2 and cycle_angle is None:
+        raise ValueError("per-cycle `scales` (N, M) need `cycle_angle`")
     for phi, mot, comb, s in zip(np.asarray(firing_angle, dtype=float), motored_pressure, combustion_pressure,
-                                 np.asarray(scales, dtype=float), strict=True):
+                                 sc, strict=True):
         local = th - phi
         _, dx, d2x = crank_kinematics(local)
+        if np.ndim(s):
+            cyc = np.mod(np.floor((local + 0.5 * cycle_angle) / cycle_angle).astype(int), s.size)
+            s = s[cyc]
         p0 += (mot(local) - crankcase_pressure) * piston_area * dx
         p1 += s * comb(local) * piston_area * dx
         jr += reciprocating_mass * dx * dx

@@ -110,7 +110,8 @@ def run_engine(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
 
     warnings = []
     if spec.operating_point.firing_imep is not None:
-        warnings.append("operating_point.firing_imep is used by the tip-in torque realisation only; the engine "
+        warnings.append("operating_point.firing_imep is used by the crank-angle coupling only (rattle with "
+                        "engine.coupling crank_angle, runup); the engine "
                         "command evaluates the steady cycle of every cylinder at its IMEP and cylinder factor")
     if isinstance(spec.engine.pressure, TracePressure) and not spec.engine.pressure.scale_to_imep \
             and ("imep" in spec.operating_point.model_fields_set or spec.operating_point.load_fraction):

@@ -232,7 +232,7 @@ def run_runup(spec: Any, *, base_dir: Path, quantity: str = "input_shaft_acceler
         z1 = float(ds_lin["modes/damping_ratio"].data[0])
         w_crit = 2 * math.pi * f1 / firing_order
         # on the cycle-mean speed: the firing pulsation itself would cross the level many times
-        w_mean = tm.cycle_mean_speed(t, states[:, -1], forcing.cycle_angle)
+        w_mean = tm.cycle_mean_speed(t, states[:, -1], math.pi * spec.engine.strokes)
         datasets["cycle_mean_speed"] = Dataset(w_mean, U.RAD_PER_S, "Crank speed averaged over the last cycle")
         times, _ = tm.level_crossings(t, w_mean, w_crit)
         metrics["resonance.speed"] = Metric(w_crit, U.RAD_PER_S, f"crank speed where the firing order "

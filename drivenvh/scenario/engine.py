@@ -124,8 +124,8 @@ class OperatingPoint(StrictModel):
     gear: int = Field(0, ge=0, le=12, description="Engaged gear number (0 = neutral) [-]",
                       json_schema_extra={"units": U.DIMENSIONLESS})
     firing_imep: list[Annotated[float, Field(ge=0)]] | None = Field(
-        None, description="Per-firing IMEP multipliers applied in firing sequence, cycled (tip-in "
-        "torque realisation) [-]")
+        None, description="Per-firing IMEP multipliers applied in firing sequence, cycled (0 = misfire); "
+        "used by the crank-angle coupling (engine.coupling crank_angle, drivenvh runup) [-]")
     profile: SpeedProfile = Field(default_factory=ConstantProfile,
                                   description="Speed profile of drivenvh runup: constant, ramp (run-up / "
                                   "run-down) or start (cranking, first firing, idle; optional key-off).")

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -186,6 +187,7 @@ def _periodic_work(pressure_fn, geometry, cycle_angle):
     return float(np.sum(pressure_fn(theta) * dvolume) * (cycle_angle / WORK_QUADRATURE_POINTS))
 
 
+@functools.lru_cache(maxsize=64)   # pure, frozen inputs and result; two ODE solves (~0.5 s) per call
 def wiebe_pressure_model(geometry, params, strokes=4):
     """Built-in cylinder pressure: polytropic compression/expansion with Wiebe heat release.
 
