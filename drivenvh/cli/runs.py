@@ -7,9 +7,10 @@ Exit codes: 0 success, 1 a simulation that failed (the result file is still writ
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -47,10 +48,14 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
                    call: Callable[[Any, Path], RunResult], runner_options: dict[str, Any] | None = None) -> None:
     """Everything a runner command shares: load, run, write atomically, print, exit code."""
     quiet = quiet or as_json
+    spec = None
     with _interrupt_guard() as interrupted:
         try:
             source, spec = _load(scenario, sets, command, quiet)
-            result = call(spec, source.base_dir)
+            with numerical_warnings() as numerical:
+                result = call(spec, source.base_dir)
+            if numerical:
+                result = dataclasses.replace(result, warnings=[*result.warnings, *numerical])
             missing = [f"the scenario has no `{name}` section: {command} used the schema's default {name}"
                        for name in COMMANDS[command].sections if name not in source.data]
             if missing:
@@ -64,10 +69,15 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
                 raise KeyboardInterrupt
         except ScenarioError as exc:
             raise _bad_input(exc.lines) from None
-        except SolverError as exc:
+        except (SolverError, ArithmeticError, ValueError, RuntimeError, MemoryError) as exc:
+            # ArithmeticError/ValueError/RuntimeError/MemoryError: degenerate input the schema let
+            # through (e.g. 5e-324 kg) that broke a factorisation or a division: a failed simulation
+            if spec is None:
+                raise
             from drivenvh.results import RunResult
 
-            result = RunResult(command=command, datasets={}, metrics={}, success=False, message=str(exc))
+            result = RunResult(command=command, datasets={}, metrics={}, success=False,
+                               message=failure_message(exc))
             out_path = output if output is not None else _default_output(source, command)
             write_result_file(out_path, result, spec, source.base_dir, runner_options or {})
         except KeyboardInterrupt:
@@ -85,6 +95,43 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
     if not result.success:
         _err(f"error: {command} failed: {result.message}")
         raise typer.Exit(code=1)
+
+
+@contextlib.contextmanager
+def numerical_warnings() -> Iterator[list[str]]:
+    """Collect numpy's RuntimeWarnings (overflow, invalid value, ...) of a run as one line each.
+
+    Degenerate input (``5e-324 kg``) makes numpy warn before the runner reports the failure;
+    the two-line warning with a source line would look like a crash. The list fills on exit.
+    """
+    import warnings
+
+    lines: list[str] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        try:
+            yield lines
+        finally:
+            seen = set()
+            for item in caught:
+                if not issubclass(item.category, RuntimeWarning):
+                    warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
+                    continue
+                text = f"numerical: {item.message} ({Path(item.filename).name}:{item.lineno})"
+                if text not in seen:
+                    seen.add(text)
+                    lines.append(text)
+
+
+def failure_message(exc: BaseException) -> str:
+    """One line for a failed simulation: the SolverError's message, or the kind and text of an
+    unexpected numerical error (clipped)."""
+    from drivenvh.safety import clip
+
+    if isinstance(exc, SolverError):
+        return str(exc)
+    text = " ".join(str(exc).split()) or "no detail"
+    return f"simulation failed: {type(exc).__name__}: {clip(text, 200)}"
 
 
 @app.command()
