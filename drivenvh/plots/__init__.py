@@ -65,7 +65,7 @@ __all__ = [
 # --------------------------------------------------------------------------------------------
 # the plot-kind registry: result command -> function drawing every figure of such a file
 PLOTTERS = {"engine": plot_engine, "rattle": plot_rattle, "threshold": plot_threshold, "tipin": plot_tipin,
-            "sweep": plot_sweep, "design": plot_design, "fit": plot_fit}
+            "sweep": plot_sweep, "design": plot_design, "fit": plot_fit, "runup": plot_runup}
 
 
 def plot_result_file(path: str | Path, out_dir: str | Path = Path("results/plots"), fmt: str = "png") -> list[Path]:
