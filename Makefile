@@ -73,3 +73,4 @@ defaults:
 	cp scenarios/rattle-baseline.yaml drivenvh/defaults/threshold.yaml
 	cp scenarios/tipin-2nd-gear.yaml drivenvh/defaults/tipin.yaml
 	cp scenarios/runup-baseline.yaml drivenvh/defaults/runup.yaml
+	cp scenarios/network-branched.yaml drivenvh/defaults/modes.yaml

@@ -114,13 +114,64 @@ def gear_ratio(spec) -> float:
 def build_plant(spec, speed: float) -> Plant:
     """Plant arrays of the scenario at engine speed ``speed`` [rad/s] (memoised on the plain values)."""
     key = ("plant", _plain(spec.driveline), _plain(spec.driver), spec.controller.assumed_payload,
-           spec.operating_point.gear, float(speed))
+           spec.operating_point.gear, float(speed),
+           spec.network.model_dump_json() if spec.driveline.type == "network" and spec.network else "")
     return _cached(key, lambda: _build_plant(spec, speed, key))
+
+
+def _network_plant(spec, speed: float, key: tuple) -> Plant:
+    """The tip-in :class:`Plant` of a network driveline at ``speed`` (docs/network.md).
+
+    Parameters
+    ----------
+    spec : drivenvh.scenario.model.Scenario
+        With ``driveline.type: network`` and a ``network`` section.
+    speed : float
+        Mean speed of the reference (engine) body. [rad/s]
+    key : tuple
+        Cache key of the plant's discretisations.
+
+    Returns
+    -------
+    Plant
+        ``kind="physical"``, one regime (no lash).
+    """
+    from drivenvh.assembly.network import assemble
+    from drivenvh.assembly.network_linear import linearise_network
+    from drivenvh.assembly.network_plant import network_state_space, quasi_steady_state
+
+    p = spec.driveline
+    if spec.network is None:
+        raise ScenarioError("driveline.type: network needs a `network` section (docs/network.md)")
+    if spec.controller.assumed_payload is not None:
+        raise ScenarioError("controller.assumed_payload needs driveline type physical (a network has no payload "
+                            "field; change the vehicle body's inertia instead)")
+    asm = assemble(spec.network, speed=speed, for_simulation=False)
+    if asm.absorbers:
+        raise ScenarioError(f"network.elements.{asm.absorbers[0].name}: tip-in does not take pendulum absorbers")
+    lin = linearise_network(asm)
+    ss = network_state_space(asm, lin, vehicle=p.vehicle, wheel_radius=p.wheel_radius,
+                             road_load_constant=p.road_load_constant, road_load_linear=p.road_load_linear,
+                             shaft=p.shaft)
+    drv = spec.driver
+    if drv.profile == "table":
+        base = drv.table[0].torque
+    else:
+        base = ss.road_torque if drv.base_torque is None else drv.base_torque
+    x0 = quasi_steady_state(ss, lin, base, ss.input_body)
+    omega, zeta = dl.oscillatory_modes(ss.A_no_road)
+    if omega.size == 0:
+        raise ScenarioError("network: the tip-in plant has no oscillatory mode (everything overdamped)")
+    w, z = float(omega[0]), float(zeta[0])
+    return Plant("physical", (ss.A,), (ss.B,), x0, base, w, z, w, z, (ss.accel,), (ss.shaft,), ss.speed_index,
+                 speed, ss.measure_row, ss.engine_inertia, ss.dc_accel, 0.0, key)
 
 
 def _build_plant(spec, speed: float, key: tuple) -> Plant:
     p = spec.driveline
     drv = spec.driver
+    if p.type == "network":
+        return _network_plant(spec, speed, key)
     if p.type == "reduced":
         w, z = 2.0 * math.pi * p.resonance_frequency, p.damping_ratio
         base = drv.table[0].torque if drv.profile == "table" else (drv.base_torque or 0.0)

@@ -46,6 +46,7 @@ COMMANDS: dict[str, Command] = {c.name: c for c in (
     Command("threshold", "drivenvh.runners.threshold:run_threshold", sweepable=False),
     Command("tipin", "drivenvh.runners.tipin:run_tipin", sections=("driveline", "controller", "driver")),
     Command("runup", "drivenvh.runners.runup:run_runup", sections=("engine", "isolation", "transmission")),
+    Command("modes", "drivenvh.runners.modes:run_modes"),
     Command("design", "drivenvh.runners.design:run_design", sweepable=False,
             sections=("driveline", "controller", "driver")),
     Command("fit", "drivenvh.runners.fit:run_fit", sweepable=False),
