@@ -145,3 +145,21 @@ def test_hybrid_p2_with_the_motor_realisation_takes_the_network_motor():
     r = run_tipin(spec, base_dir=SCEN)
     assert r.success, r.message
     assert any("replace controller.motor_bandwidth" in w for w in r.warnings)
+
+
+def test_motor_step_reaches_63_percent_at_its_time_constant():
+    from drivenvh.runners.tipin import run_tipin
+
+    spec = load_scenario(SCEN / "network-hybrid-p2.yaml",
+                         ["simulation.duration=0.3 s", "simulation.settle=0 s", "simulation.output_step=0.1 ms",
+                          "controller.shaper=none"])
+    r = run_tipin(spec, base_dir=SCEN)
+    assert r.success, r.message
+    t = r.datasets["time"].data
+    torque = r.datasets["realised_torque"].data
+    tau, delay = 1.0 / (2 * math.pi * 50.0), 2e-3      # the motor element: 50 Hz bandwidth, 2 ms dead time
+    t0, step = spec.driver.start_time, spec.driver.torque_step
+    base = float(np.interp(t0 - 1e-3, t, torque))
+    # first-order lag after the dead time: 1 - exp(-1) of the step at t0 + delay + tau
+    assert_allclose(float(np.interp(t0 + delay + tau, t, torque)) - base, (1 - math.exp(-1)) * step, rtol=2e-3)
+    assert_allclose(float(np.interp(t0 + delay + 5 * tau, t, torque)) - base, (1 - math.exp(-5)) * step, rtol=2e-3)
