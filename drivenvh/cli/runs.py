@@ -1,4 +1,5 @@
-"""Runner commands: ``engine``, ``rattle``, ``threshold``, ``modes``, ``tipin`` (load, run, write, print, exit code).
+"""Runner commands: ``engine``, ``rattle``, ``threshold``, ``modes``, ``tipin``, ``runup`` (load, run, write, print,
+exit code).
 
 Precedence of settings: CLI option (``--shaper``, ``--rpm``, ``--set``) > scenario file > schema default.
 Exit codes: 0 success, 1 a simulation that failed (the result file is still written, with
@@ -231,3 +232,20 @@ def tipin(
                "speeds": _speeds_or_exit(rpm)}
     run_and_report("tipin", scenario, sets, output, as_json, csv, quiet,
                    lambda spec, base_dir: RUNNERS["tipin"](spec, base_dir=base_dir, **options), options, force=force)
+
+
+@app.command()
+def runup(
+    scenario: ScenarioArg = None,
+    quantity: Annotated[str, typer.Option(
+        "--quantity", help="Signal to order-track: input_shaft_acceleration, crank_speed, isolation_twist or "
+        "mesh_force.<pair>.")] = "input_shaft_acceleration",
+    revolutions: Annotated[float, typer.Option("--revolutions", help="Order-tracking block length [rev]; the "
+                                               "order resolution is 1/revolutions.", min=1.0)] = 4.0,
+    output: OutputOpt = None, sets: SetOpt = None, as_json: JsonOpt = False, csv: CsvOpt = None,
+    quiet: QuietOpt = False, force: ForceOpt = False,
+) -> None:
+    """Run-up, run-down or engine start (operating_point.profile) with crank-angle engine coupling."""
+    options = {"quantity": quantity, "revolutions": revolutions}
+    run_and_report("runup", scenario, sets, output, as_json, csv, quiet,
+                   lambda spec, base_dir: RUNNERS["runup"](spec, base_dir=base_dir, **options), options, force=force)
