@@ -23,13 +23,15 @@ import sys
 import unicodedata
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 from drivenvh.display import Column
 
 GAP = 2                 # spaces between columns
 DEFAULT_WIDTH = 80      # piped output without COLUMNS
 TRANSPOSE_MAX_ROWS = 3  # tables this short are transposed before they are split
-BREAK_AFTER = "_./-"    # a long header word may break after these characters
+BREAK_AFTER = "_./-"    # a long header word may break after these characters (before a letter)
+MIN_SAVING = 4          # a header is replaced by a legend letter only if that saves this many columns
 
 
 def terminal_width(wide: bool = False) -> int | None:
@@ -60,7 +62,7 @@ def _pieces(text: str) -> list[tuple[str, bool]]:
     for w, word in enumerate(text.split()):
         start = 0
         for i, ch in enumerate(word):
-            if ch in BREAK_AFTER and i < len(word) - 1:
+            if ch in BREAK_AFTER and i < len(word) - 1 and word[i + 1].isalpha():   # never inside 0.9x
                 out.append((word[start:i + 1], w > 0 and start == 0))
                 start = i + 1
         out.append((word[start:], w > 0 and start == 0))
@@ -142,10 +144,11 @@ _KEYS = [chr(c) for c in range(ord("A"), ord("Z") + 1)]
 def _abbreviate(cols: list[_Col], width: int, n_key: int = 1) -> tuple[list[_Col], list[int]] | None:
     """Replace the headers that cost most width by legend letters (in column order) until the table fits.
 
-    Key columns keep their names; a header is abbreviated only when that saves at least two columns.
+    Key columns keep their names; a header is abbreviated only when that saves at least
+    ``MIN_SAVING`` columns (else splitting the table reads better than a legend).
     """
     saving = {k: cols[k].minimum() - max(cols[k].cells_width(), 1) for k in range(n_key, len(cols))}
-    order = [k for k in sorted(saving, key=lambda k: -saving[k]) if saving[k] >= 2][:len(_KEYS)]
+    order = [k for k in sorted(saving, key=lambda k: -saving[k]) if saving[k] >= MIN_SAVING][:len(_KEYS)]
     chosen: set[int] = set()
     for k in order:
         chosen.add(k)
@@ -208,7 +211,7 @@ def _transpose(columns: Sequence[Column]) -> list[Column]:
     """One row per original column: quantity (with unit), then one column per original row."""
     key = columns[0]
     names = [f"{c.name} [{c.unit}]" if c.unit else c.name for c in columns[1:]]
-    out = [Column("", "", names, False)]
+    out = [Column(f"{key.name} [{key.unit}]" if key.unit else key.name, "", names, False)]
     for r, label in enumerate(key.cells):
         cells = [c.cells[r] if r < len(c.cells) else "" for c in columns[1:]]
         out.append(Column(label, "", cells, True))     # right-aligned: mostly numbers
@@ -251,6 +254,14 @@ def _split(title: str, columns: Sequence[Column], width: int, rule_char: str) ->
         current.append(column)
     if current:
         blocks.append(current)
+    # as many blocks as the greedy packing needs, but with their columns shared out evenly
+    n = len(blocks)
+    if n > 1:
+        size = -(-len(rest) // n)
+        even = [rest[i:i + size] for i in range(0, len(rest), size)]
+        if len(even) == n and all(_fit("", keys + b, width, rule_char, allow_transpose=False) is not None
+                                  for b in even):
+            blocks = even
     lines: list[str] = []
     for b, block in enumerate(blocks):
         part = f"{title} ({b + 1}/{len(blocks)})" if len(blocks) > 1 else title
@@ -278,3 +289,35 @@ def render(title: str, columns: Sequence[Column], width: int | None = DEFAULT_WI
         assert width is not None
         lines = _split(title, columns, width, rule_char)
     return "\n".join(lines)
+
+
+def format_tables(tables: Sequence[Any], width: int | None = DEFAULT_WIDTH, system: str = "display",
+                  unicode: bool = True) -> str:
+    """Summary tables (``title``, ``columns`` of (name, SI unit), ``rows``) as text, in display units."""
+    from drivenvh.display import display_columns
+
+    blocks = []
+    for table in tables:
+        columns = display_columns(table.columns, table.rows, system, pretty=unicode)
+        # a column without a single value (checks that were not run, no failure message) says nothing
+        columns = [c for c in columns if any(cell.strip() for cell in c.cells)] or columns
+        blocks.append(render(table.title, columns, width, unicode))
+    return "\n\n".join(blocks)
+
+
+def print_tables(tables: Sequence[Any], *, wide: bool = False, system: str = "display", file: Any = None) -> None:
+    """Print summary tables on ``file`` (stdout): fitted to :func:`terminal_width`, display units.
+
+    The pretty unit labels (µm, °C, N·m) and the box rule are used when the stream can encode
+    them, ASCII (um, degC, N*m, ``-``) otherwise.
+    """
+    stream = file if file is not None else sys.stdout
+    encoding = getattr(stream, "encoding", None) or "ascii"
+    try:
+        "µ°·²─".encode(encoding)
+        unicode = True
+    except (UnicodeEncodeError, LookupError):
+        unicode = False
+    text = format_tables(tables, terminal_width(wide), system, unicode)
+    if text:
+        print(text, file=stream)
