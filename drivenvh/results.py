@@ -58,6 +58,9 @@ class RunResult:
         ``False`` and a reason when a simulation failed; the file is still written.
     warnings : list of str
         Soft problems the user must see (also stored in the file).
+    group_attrs : dict
+        Group path inside the command group (``"speed_0"``) -> attributes of that HDF5 group
+        (``{"speed": 83.78, "speed.unit": "rad/s"}``).
     """
 
     command: str
@@ -67,3 +70,4 @@ class RunResult:
     success: bool = True
     message: str = ""
     warnings: list[str] = field(default_factory=list)
+    group_attrs: dict[str, dict[str, Any]] = field(default_factory=dict)

@@ -31,6 +31,7 @@ GAP = 2                 # spaces between columns
 DEFAULT_WIDTH = 80      # piped output without COLUMNS
 TRANSPOSE_MAX_ROWS = 3  # tables this short are transposed before they are split
 BREAK_AFTER = "_./-"    # a long header word may break after these characters (before a letter)
+WRAP_TEXT_ABOVE = 24    # a text cell longer than this may wrap at spaces (descriptions, messages)
 MIN_SAVING = 4          # a header is replaced by a legend letter only if that saves this many columns
 
 
@@ -107,10 +108,20 @@ class _Col:
         return f"[{self.column.unit}]" if self.column.unit and not self.key else ""
 
     def cells_width(self) -> int:
+        """Narrowest width without cutting: a text cell longer than WRAP_TEXT_ABOVE may wrap at spaces."""
+        widths = []
+        for c in self.column.cells:
+            n = cell_len(c)
+            if not self.column.numeric and n > WRAP_TEXT_ABOVE:
+                n = max(WRAP_TEXT_ABOVE, min_wrap_width(c))
+            widths.append(n)
+        return max(widths, default=0)
+
+    def full_cells(self) -> int:
         return max((cell_len(c) for c in self.column.cells), default=0)
 
     def natural(self) -> int:
-        return max(self.cells_width(), cell_len(self.header), cell_len(self.unit_line))
+        return max(self.full_cells(), cell_len(self.header), cell_len(self.unit_line))
 
     def minimum(self) -> int:
         return max(self.cells_width(), min_wrap_width(self.header), cell_len(self.unit_line))
@@ -135,6 +146,11 @@ def _widths(cols: Sequence[_Col], width: int | None) -> list[int] | None:
         if 0 < need <= spare:
             widths[k] += need
             spare -= need
+    for k in range(len(cols)):                 # what is left widens wrapped text columns
+        if spare and not cols[k].column.numeric and widths[k] < natural[k]:
+            grow = min(spare, natural[k] - widths[k])
+            widths[k] += grow
+            spare -= grow
     return widths
 
 

@@ -73,7 +73,7 @@ def test_default_output_path_and_table(patched, write, tmp_path, monkeypatch):
     result = runner.invoke(cli.app, ["engine", str(scenario)])
     assert result.exit_code == 0, result.output
     assert (tmp_path / "results" / "demo-engine.h5").exists()
-    assert "mean" in result.stdout and "[N*m]" in result.stdout
+    assert "mean" in result.stdout and "[N·m]" in result.stdout
     assert "wrote results/demo-engine.h5" in result.stderr
 
 
@@ -117,10 +117,12 @@ def test_summary_and_rerun(patched, write, tmp_path):
     assert json.loads(again.stdout)["metrics"] == json.loads(shown.stdout)["metrics"]
 
 
-def test_show_prints_si_and_given(write):
+def test_show_prints_display_units_and_si_on_request(write):
     result = runner.invoke(cli.app, ["show", str(write("demo.yaml", GOOD))])
     assert result.exit_code == 0
-    assert "engine.bore" in result.stdout and "0.086" in result.stdout and "86 mm" in result.stdout
+    assert "engine.bore" in result.stdout and "86 mm" in result.stdout
+    si = runner.invoke(cli.app, ["show", str(write("demo.yaml", GOOD)), "--units", "si"])
+    assert "0.086 m" in si.stdout and "86 mm" in si.stdout            # SI value; as given
 
 
 def test_schema_has_units():

@@ -97,3 +97,18 @@ def test_to_datatree_matches_the_file(tmp_path):
     assert tree["speed_0"]["omega"].dims == ("time", "body")
     on_disk = xr.open_datatree(write_result(tmp_path / "r.h5", result, scenario_yaml=""), engine="h5netcdf")
     assert tree["speed_0/poincare"].dims == on_disk["rattle/speed_0/poincare"].dims
+
+
+def test_group_attributes_round_trip_and_reach_xarray(tmp_path):
+    from dataclasses import replace
+
+    result = replace(sample(), group_attrs={"speed_0": {"speed": 83.78, "speed.unit": "rad/s", "rpm": 800.0}})
+    path = write_result(tmp_path / "r.h5", result, scenario_yaml="")
+    back, _ = read_result(path)
+    assert back.group_attrs["speed_0"] == {"speed": 83.78, "speed.unit": "rad/s", "rpm": 800.0}
+    with h5py.File(path) as f:
+        assert f["rattle/speed_0"].attrs["rpm"] == 800.0
+    pytest.importorskip("xarray")
+    from drivenvh.io.dims import to_datatree
+
+    assert to_datatree(back)["speed_0"].attrs["rpm"] == 800.0

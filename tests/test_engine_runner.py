@@ -124,7 +124,8 @@ def test_speed_range_gives_order_map_and_inertia_scales_with_speed_squared():
     # gas torque does not depend on speed: total - inertia is the same at every speed
     gas = result.datasets["torque_total"].data - result.datasets["torque_inertia"].data
     assert_allclose(gas, np.broadcast_to(gas[0], gas.shape), rtol=0, atol=1e-9 * np.abs(gas).max())
-    assert {"rpm_800.order_2.amplitude", "rpm_3200.mean_torque", "rpm_1600.order_0p5.phase"} <= set(result.metrics)
+    assert {"speed_0.order_2.amplitude", "speed_2.mean_torque", "speed_1.order_0p5.phase"} <= set(result.metrics)
+    assert_allclose(result.metrics["speed_2.speed"].value, 3200 * 2 * np.pi / 60, rtol=1e-12)
     assert "mean_torque" not in result.metrics
 
 

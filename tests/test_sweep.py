@@ -207,7 +207,7 @@ def test_grid_runs_and_metrics_follow_the_parameters(base, write, tmp_path):
         assert munits["displacement"] == "m^3"
         assert handle.attrs["command"] == "sweep" and handle.attrs["sweep_sha256"] == plan.sha256
     header = (tmp_path / "out.csv").read_text().splitlines()[0].split(",")
-    assert header[:4] == ["case", "engine.bore [m]", "operating_point.speed [rad/s]", "success"]
+    assert header[:4] == ["case", "engine.bore [mm]", "operating_point.speed [rpm]", "success"]   # display units
     assert not journal_paths(tmp_path / "out.h5")[0].exists()
 
 

@@ -37,3 +37,8 @@ def main_callback(
                                           callback=_version_callback, is_eager=True)] = False,
 ) -> None:
     """Driveline NVH simulator. Run `drivenvh COMMAND --help` for a command's options."""
+    from drivenvh import firstrun
+    from drivenvh.cli._common import json_errors
+
+    json_errors(None)                       # a command with --json turns it on for itself
+    firstrun.set_handler(firstrun.stderr_notice)

@@ -29,9 +29,27 @@ SetOpt = Annotated[list[str] | None, typer.Option(
     "--set", help="Override a scenario field, PATH=VALUE, e.g. \"transmission.pairs[0].backlash=0.12 mm\". "
     "Repeatable; validated like the file.", show_default=False)]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print the summary as one JSON object on stdout, nothing else.")]
-CsvOpt = Annotated[Path | None, typer.Option("--csv", help="Also write the summary table(s) as CSV.",
-                                              show_default=False)]
+CsvOpt = Annotated[Path | None, typer.Option(
+    "--csv", help="Also write the summary tables as CSV, one table per file: PATH.csv holds the first, "
+    "PATH-<table>.csv the others; a folder (existing, or a path without suffix) gets <table>.csv files.",
+    show_default=False)]
 QuietOpt = Annotated[bool, typer.Option("-q", "--quiet", help="Print nothing but errors.")]
+
+
+def _check_units(value: str) -> str:
+    from drivenvh.display import SYSTEMS
+
+    if value not in SYSTEMS:
+        raise typer.BadParameter(f"expected one of {', '.join(SYSTEMS)}, got '{value}'")
+    return value
+
+
+UnitsOpt = Annotated[str, typer.Option(
+    "--units", callback=_check_units, help="Units of the printed tables and CSV files: display (rpm, degC, um, "
+    "N*m/deg, bar, ms ...; see docs/units.md) or si. Result files are always SI.")]
+WideOpt = Annotated[bool, typer.Option(
+    "--wide", help="Print tables at their natural width instead of fitting them to the terminal "
+    "(COLUMNS, else the terminal's width, else 80).")]
 RpmOpt = Annotated[str | None, typer.Option(
     "--rpm", help="Engine speed [rpm]: one value (1500), a list (800,1000,1200) or a range START:STOP:COUNT "
     "(800:6000:27).", show_default=False)]
@@ -86,30 +104,15 @@ def _default_output(source: ScenarioSource, command: str) -> Path:
     return Path("results") / f"{stem}-{command}.h5"
 
 
-def print_tables(tables: list[SummaryTable]) -> None:
-    """Print summary tables with units in the column headers (rich, on stdout)."""
-    from rich.console import Console
-    from rich.markup import escape
-    from rich.table import Table
+def print_tables(tables: list[SummaryTable], units: str = "display", wide: bool = False) -> None:
+    """Print summary tables on stdout in display units (or SI), fitted to the terminal width.
 
-    # a pipe or file gets the full table, a terminal its own width
-    console = Console(width=None if sys.stdout.isatty() else 240)
-    for table in tables:
-        rich_table = Table(title=escape(table.title), title_justify="left", min_width=min(len(table.title), 200))
-        for name, unit in table.columns:
-            header = f"{name}\n[{unit}]" if unit and unit != "-" else name
-            rich_table.add_column(escape(header), justify="right" if unit else "left")
-        for row in table.rows:
-            rich_table.add_row(*[escape(_format_cell(v)) for v in row])
-        console.print(rich_table)
+    No value is ever cut: headers wrap, long ones go to a legend, wide tables are split
+    (:mod:`drivenvh.tables`). ``wide`` prints the natural layout.
+    """
+    from drivenvh.tables import print_tables as _print
 
-
-def _format_cell(value: Any) -> str:
-    if isinstance(value, float):
-        if value != value:  # NaN
-            return "-"
-        return f"{value:.5g}"
-    return str(value)
+    _print(tables, wide=wide, system=units)
 
 
 @contextlib.contextmanager
@@ -170,10 +173,27 @@ def echo_err(line: str) -> None:
     typer.echo(line, err=True)
 
 
+_JSON_ERRORS: dict[str, str | None] = {"command": None}   # set by a command running with --json
+
+
+def json_errors(command: str | None) -> None:
+    """From now on (this process) bad input is also reported as one JSON object on stdout."""
+    _JSON_ERRORS["command"] = command
+
+
 def bad_input(lines: list[str]) -> typer.Exit:
-    """Print each problem as ``error: ...`` on stderr; the caller raises the returned exit 2."""
+    """Print each problem as ``error: ...`` on stderr; the caller raises the returned exit 2.
+
+    Under ``--json`` (see :func:`json_errors`) stdout also gets one object, so that a script
+    reading stdout sees the failure: ``{"command", "success": false, "exit_code": 2, "errors": [...]}``.
+    """
     for line in lines:
         echo_err(f"error: {line}")
+    if _JSON_ERRORS["command"] is not None:
+        import json
+
+        typer.echo(json.dumps({"command": _JSON_ERRORS["command"], "success": False, "exit_code": 2,
+                               "message": "bad input", "errors": list(lines)}))
     return typer.Exit(code=2)
 
 

@@ -19,7 +19,7 @@ from drivenvh.cli._common import bad_input as _bad_input
 from drivenvh.cli._common import echo_err as _err
 from drivenvh.errors import ScenarioError, SolverError
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
-from drivenvh.runners import COMMANDS, RUNNERS
+from drivenvh.runners import COMMANDS, RUNNERS, missing_requirements
 
 if TYPE_CHECKING:
     from drivenvh.results import RunResult
@@ -32,10 +32,13 @@ from drivenvh.cli._common import (
     RpmOpt,
     ScenarioArg,
     SetOpt,
+    UnitsOpt,
+    WideOpt,
     _default_output,
     _interrupt_guard,
     _load,
     _speeds_or_exit,
+    json_errors,
     parse_number_list,
     print_tables,
 )
@@ -44,15 +47,22 @@ from drivenvh.io.result_file import _json_default, summary_json, write_result_fi
 
 def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, output: Path | None,
                    as_json: bool, csv: Path | None, quiet: bool,
-                   call: Callable[[Any, Path], RunResult], runner_options: dict[str, Any] | None = None) -> None:
+                   call: Callable[[Any, Path], RunResult], runner_options: dict[str, Any] | None = None,
+                   units: str = "display", wide: bool = False) -> None:
     """Everything a runner command shares: load, run, write atomically, print, exit code."""
     quiet = quiet or as_json
     with _interrupt_guard() as interrupted:
         try:
             source, spec = _load(scenario, sets, command, quiet)
+            refused = missing_requirements(command, source.data, f"{source.label}:1")
+            if refused:
+                raise ScenarioError(refused)
             result = call(spec, source.base_dir)
+            from drivenvh.scenario.plausible import implausible_numbers
+
             missing = [f"the scenario has no `{name}` section: {command} used the schema's default {name}"
                        for name in COMMANDS[command].sections if name not in source.data]
+            missing += implausible_numbers(spec, source.data)
             if missing:
                 result = dataclasses.replace(result, warnings=[*missing, *result.warnings])
             if interrupted():
@@ -73,12 +83,13 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
         except KeyboardInterrupt:
             _err(f"drivenvh {command}: interrupted; no result file written")
             raise typer.Exit(code=130) from None
-    if csv is not None:
-        write_tables_csv(csv, result.tables)
+    csv_files = write_tables_csv(csv, result.tables, units) if csv is not None else []
     if as_json:
         typer.echo(json.dumps(summary_json(result, source.label, out_path), default=_json_default))
     elif not quiet:
-        print_tables(result.tables)
+        print_tables(result.tables, units, wide)
+        for path in csv_files:
+            _err(f"wrote {path}")
         for warning in result.warnings:
             _err(f"warning: {warning}")
         _err(f"wrote {out_path}")
@@ -89,20 +100,26 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
 
 @app.command()
 def engine(scenario: ScenarioArg = None, rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
-           as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False) -> None:
+           as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
+           units: UnitsOpt = "display", wide: WideOpt = False) -> None:
     """Engine excitation torque: gas + reciprocating inertia over a cycle and its order spectrum."""
+    json_errors("engine" if as_json else None)
     options = {"speeds": _speeds_or_exit(rpm)}
     run_and_report("engine", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["engine"](spec, base_dir=base_dir, **options), options)
+                   lambda spec, base_dir: RUNNERS["engine"](spec, base_dir=base_dir, **options),
+                   options, units, wide)
 
 
 @app.command()
 def rattle(scenario: ScenarioArg = None, rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
-           as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False) -> None:
+           as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
+           units: UnitsOpt = "display", wide: WideOpt = False) -> None:
     """Gear rattle: engine -> isolation -> gear pairs with backlash; impacts and forces per loose gear."""
+    json_errors("rattle" if as_json else None)
     options = {"speeds": _speeds_or_exit(rpm)}
     run_and_report("rattle", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["rattle"](spec, base_dir=base_dir, **options), options)
+                   lambda spec, base_dir: RUNNERS["rattle"](spec, base_dir=base_dir, **options),
+                   options, units, wide)
 
 
 @app.command()
@@ -111,11 +128,14 @@ def threshold(scenario: ScenarioArg = None, rpm: RpmOpt = None,
                                                   "simulations (drag 10% above and below); off for large maps.")]
               = True,
               output: OutputOpt = None, sets: SetOpt = None,
-              as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False) -> None:
+              as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
+              units: UnitsOpt = "display", wide: WideOpt = False) -> None:
     """Rattle on-set: per loose gear, the minimum drag torque and oil temperature for no rattle."""
+    json_errors("threshold" if as_json else None)
     options = {"speeds": _speeds_or_exit(rpm), "check": check}
     run_and_report("threshold", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["threshold"](spec, base_dir=base_dir, **options), options)
+                   lambda spec, base_dir: RUNNERS["threshold"](spec, base_dir=base_dir, **options),
+                   options, units, wide)
 
 
 @app.command()
@@ -133,9 +153,10 @@ def tipin(
         "ratio of the selected shaper (of every shaper with --compare).", show_default=False)] = None,
     rpm: RpmOpt = None,
     output: OutputOpt = None, sets: SetOpt = None, as_json: JsonOpt = False, csv: CsvOpt = None,
-    quiet: QuietOpt = False,
+    quiet: QuietOpt = False, units: UnitsOpt = "display", wide: WideOpt = False,
 ) -> None:
     """Tip-in / tip-out shuffle with input torque shaping."""
+    json_errors("tipin" if as_json else None)
     if shaper is not None and shaper not in SHAPERS:
         raise _bad_input([f"--shaper {shaper}: expected one of {', '.join(SHAPERS)}"])
     try:
@@ -145,4 +166,5 @@ def tipin(
     options = {"shaper": shaper, "model_error": model_error, "compare": compare, "robustness": errors,
                "speeds": _speeds_or_exit(rpm)}
     run_and_report("tipin", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["tipin"](spec, base_dir=base_dir, **options), options)
+                   lambda spec, base_dir: RUNNERS["tipin"](spec, base_dir=base_dir, **options),
+                   options, units, wide)

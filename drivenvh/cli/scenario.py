@@ -16,18 +16,36 @@ from drivenvh.runners import RUNNERS
 if TYPE_CHECKING:
     pass
 from drivenvh.cli._app import app
-from drivenvh.cli._common import CsvOpt, JsonOpt, QuietOpt, SetOpt, _read_or_exit, print_tables
+from drivenvh.cli._common import (
+    CsvOpt,
+    JsonOpt,
+    QuietOpt,
+    SetOpt,
+    UnitsOpt,
+    WideOpt,
+    _read_or_exit,
+    json_errors,
+    print_tables,
+)
 from drivenvh.io.result_file import _json_default, summary_json, write_result_file, write_tables_csv
 
 
 @app.command()
 def validate(files: Annotated[list[Path], typer.Argument(help="Scenario or sweep YAML files.", show_default=False)],
+             command: Annotated[str | None, typer.Option(
+                 "--command", help="Also check that each scenario has what this command needs "
+                 "(rattle, threshold: gear pairs; tipin: a driveline), as the command itself would.",
+                 show_default=False)] = None,
              quiet: QuietOpt = False) -> None:
     """Check scenario and sweep files; one line per problem (file:line: field: expected). Exit 2 if any is bad."""
+    from drivenvh.runners import COMMANDS
+
+    if command is not None and command not in COMMANDS:
+        raise _bad_input([f"--command {command}: expected one of {', '.join(COMMANDS)}"])
     failed = 0
     for path in files:
         try:
-            what = _validate_one(path)
+            what = _validate_one(path, command)
         except ScenarioError as exc:
             failed += 1
             for line in exc.lines:
@@ -39,9 +57,14 @@ def validate(files: Annotated[list[Path], typer.Argument(help="Scenario or sweep
         raise typer.Exit(code=2)
 
 
-def _validate_one(path: Path) -> str:
-    """Validate a scenario, or a sweep file and every case it expands to; return a short description."""
-    from drivenvh.scenario.loader import load_scenario, parse_yaml_text
+def _validate_one(path: Path, command: str | None = None) -> str:
+    """Validate a scenario, or a sweep file and every case it expands to; return a short description.
+
+    Plain numbers far outside their field's range are reported as warnings (on stderr).
+    """
+    from drivenvh.runners import missing_requirements
+    from drivenvh.scenario.loader import load_source, parse_yaml_text, validate_source
+    from drivenvh.scenario.plausible import implausible_numbers
 
     if path.is_file():
         try:
@@ -57,7 +80,15 @@ def _validate_one(path: Path) -> str:
             plan = load_sweep(path)
             validate_cases(plan)
             return f"sweep {plan.name}: {plan.n_cases} {plan.command} cases"
-    return str(load_scenario(path).name)
+    source = load_source(path)
+    spec = validate_source(source)
+    if command is not None:
+        refused = missing_requirements(command, source.data, f"{source.label}:1")
+        if refused:
+            raise ScenarioError(refused)
+    for line in implausible_numbers(spec, source.data):
+        _err(f"warning: {source.label}: {line}")
+    return str(spec.name) + (f", ready for {command}" if command else "")
 
 
 @app.command()
@@ -65,8 +96,10 @@ def show(
     scenario: Annotated[Path, typer.Argument(help="Scenario YAML.", show_default=False)],
     sets: SetOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the resolved scenario (SI) as JSON.")] = False,
+    units: UnitsOpt = "display",
+    wide: WideOpt = False,
 ) -> None:
-    """Print the resolved scenario (extends and --set applied, defaults filled): SI value and input."""
+    """Print the resolved scenario (extends and --set applied, defaults filled): value, unit and input."""
     from drivenvh.scenario.loader import load_source, validate_source
     from drivenvh.scenario.paths import flatten_with_units
 
@@ -78,11 +111,24 @@ def show(
     if as_json:
         typer.echo(json.dumps(spec.model_dump(mode="json"), indent=2))
         return
+    from drivenvh.display import display_value
     from drivenvh.results import SummaryTable
 
-    rows = [[path, value, unit, given] for path, value, unit, given in flatten_with_units(spec, source.data)]
-    print_tables([SummaryTable(f"{source.label}: {spec.name}",
-                               [("field", ""), ("value (SI)", ""), ("unit", ""), ("as given", "")], rows)])
+    rows = []
+    for path, value, unit, given in flatten_with_units(spec, source.data):
+        if unit and isinstance(value, int | float) and not isinstance(value, bool):
+            text, label = display_value(value, unit, units)
+        elif unit and isinstance(value, list) and all(isinstance(v, int | float) for v in value):
+            shown = [display_value(v, unit, units) for v in value]
+            text, label = "[" + ", ".join(t for t, _ in shown) + "]", shown[0][1] if shown else ""
+        else:
+            text, label = (value if isinstance(value, str) else json.dumps(value)), ""
+        shown = f"{text} {label}".strip()
+        given_text = given if isinstance(given, str) else json.dumps(given)
+        # "as given" only where it says more than the value (a unit string, "(default)")
+        rows.append([path, shown, "" if given_text in (text, shown) else given_text])
+    print_tables([SummaryTable(f"{source.label}: {spec.name} (values in {'SI' if units == 'si' else 'display'} units)",
+                               [("field", ""), ("value", ""), ("as given", "")], rows)], units, wide)
 
 
 @app.command()
@@ -110,8 +156,11 @@ def scenario_json_schema() -> dict[str, Any]:
 def summary(
     result_file: Annotated[Path, typer.Argument(help="Result file (.h5).", show_default=False)],
     as_json: JsonOpt = False,
+    units: UnitsOpt = "display",
+    wide: WideOpt = False,
 ) -> None:
     """Print the summary table stored in a result file."""
+    json_errors("summary" if as_json else None)
     result, meta = _read_or_exit(result_file)
     if as_json:
         typer.echo(json.dumps(summary_json(result, str(meta.get("scenario_name", "")), result_file),
@@ -119,7 +168,7 @@ def summary(
         return
     _err(f"{result_file}: {result.command}, drivenvh {meta.get('drivenvh_version')}, created {meta.get('created')}, "
          f"success={result.success}")
-    print_tables(result.tables)
+    print_tables(result.tables, units, wide)
 
 
 @app.command()
@@ -132,17 +181,22 @@ def rerun(
     as_json: JsonOpt = False,
     csv: CsvOpt = None,
     quiet: QuietOpt = False,
+    units: UnitsOpt = "display",
+    wide: WideOpt = False,
 ) -> None:
     """Reproduce a result from the scenario and options embedded in its file."""
     import yaml
 
+    json_errors("rerun" if as_json else None)
     from drivenvh.scenario.loader import scenario_from_data
 
     result, meta = _read_or_exit(result_file)
     command = result.command
     if command not in RUNNERS:
-        raise _bad_input([f"{result_file}: a `{command}` result cannot be rerun; run the sweep again with "
-                          "`drivenvh sweep ... --resume` or from its sweep file"])
+        name = (result.group_attrs.get("", {}) or {}).get("name", "SWEEP")
+        raise _bad_input([f"{result_file}: is a sweep result; `rerun` reproduces one run. Rerun the sweep from "
+                          f"its sweep file: `drivenvh sweep {name}.yaml` (add --resume to continue an interrupted "
+                          "one; the definition is stored in /sweep/definition)"])
     options = json.loads(meta.get("runner_options", "{}"))
     base_dir = Path(meta.get("scenario_dir", "."))
     try:
@@ -156,12 +210,41 @@ def rerun(
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
     write_result_file(out_path, new, spec, base_dir, options)
-    if csv is not None:
-        write_tables_csv(csv, new.tables)
+    csv_files = write_tables_csv(csv, new.tables, units) if csv is not None else []
     if as_json:
         typer.echo(json.dumps(summary_json(new, str(result_file), out_path), default=_json_default))
     elif not quiet:
-        print_tables(new.tables)
+        print_tables(new.tables, units, wide)
+        for path in csv_files:
+            _err(f"wrote {path}")
         _err(f"wrote {out_path}")
     if not new.success:
         raise typer.Exit(code=1)
+
+
+@app.command()
+def export(
+    result_file: Annotated[Path, typer.Argument(help="Result file (.h5) of any command, a sweep too.",
+                                                show_default=False)],
+    fmt: Annotated[str, typer.Option("--format", help="csv, parquet (needs pyarrow) or netcdf (needs xarray and "
+                                     "h5netcdf).")] = "csv",
+    output_dir: Annotated[Path | None, typer.Option(
+        "-o", "--output-dir", help="Folder for the files (created). Default: next to RESULT_FILE.",
+        show_default=False)] = None,
+    units: UnitsOpt = "display",
+    quiet: QuietOpt = False,
+) -> None:
+    """Write a result file as plain tables, one file per table (summary tables, each series, a sweep's
+    cases), or as one netCDF file; prints the files written."""
+    from drivenvh.io.export import FORMATS, export_result
+
+    if fmt not in FORMATS:
+        raise _bad_input([f"--format {fmt}: expected one of {', '.join(FORMATS)}"])
+    _read_or_exit(result_file)                 # a clean error for a missing or foreign file
+    try:
+        files = export_result(result_file, fmt, output_dir or result_file.parent, units)
+    except ScenarioError as exc:
+        raise _bad_input(exc.lines) from None
+    if not quiet:
+        for path in files:
+            typer.echo(str(path))

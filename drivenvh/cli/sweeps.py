@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from drivenvh.cli._common import UnitsOpt, WideOpt, json_errors
 from drivenvh.cli._common import bad_input as _bad_input
 from drivenvh.cli._common import echo_err as _err
 from drivenvh.errors import ScenarioError, SolverError
@@ -38,24 +39,32 @@ def build_plan(path: Path | None, command: str | None, params: list[str], combin
     """A sweep file (``--param`` adds parameters), or a scenario file with ``--param``."""
     from drivenvh.sweeps.plan import SWEEP_COMMANDS, is_sweep_data, load_sweep, read_sweep_file, sweep_from_scenario
 
+    if path is not None and not params and path.is_file():
+        data = read_sweep_file(path)[0]
+        if isinstance(data, dict) and not is_sweep_data(data) and "base" not in data and "parameters" not in data:
+            raise ScenarioError(f"{path}: this is a scenario, not a sweep file: add --command "
+                                f"({'|'.join(SWEEP_COMMANDS)}) and --param PATH=VALUES, e.g. --command rattle "
+                                "--param \"transmission.pairs[0].backlash=50 um,100 um\"")
     if path is not None and (not params or is_sweep_data(read_sweep_file(path)[0])):
         plan = load_sweep(path, sets=sets, command=command, combine=combine, store=store, extra_params=params)
         if metrics:
             from dataclasses import replace
 
-            plan = replace(plan, metrics=tuple(metrics))
+            plan = replace(plan, metrics=tuple(metrics), metrics_option=True)
         return plan
     if not params:
         raise ScenarioError("give a sweep file (with base, command, parameters), or a scenario with --command "
                             "and at least one --param PATH=VALUES")
+    from dataclasses import replace
     if command is None:
         raise ScenarioError(f"--command: required with a scenario and --param; one of {', '.join(SWEEP_COMMANDS)}")
     if path is None:
         from drivenvh.cli._common import default_scenario_path
 
         path = default_scenario_path(command)
-    return sweep_from_scenario(path, params, command=command, combine=combine or "grid", sets=sets,
+    plan = sweep_from_scenario(path, params, command=command, combine=combine or "grid", sets=sets,
                                metrics=metrics, store=store or "summary")
+    return replace(plan, metrics_option=bool(metrics))
 
 
 def _default_output(path: Path | None, plan: SweepPlan) -> Path:
@@ -177,12 +186,15 @@ def sweep(
     as_json: Annotated[bool, typer.Option(
         "--json", help="Print one JSON object (counts, units, every case) on stdout, nothing else.")] = False,
     quiet: Annotated[bool, typer.Option("-q", "--quiet", help="Print nothing but errors.")] = False,
+    units: UnitsOpt = "display",
+    wide: WideOpt = False,
 ) -> None:
     """Run a parameter sweep: every case validated first, run in parallel, one HDF5 file and a CSV."""
     from drivenvh.sweeps.cases import validate_cases
     from drivenvh.sweeps.executors import default_jobs
     from drivenvh.sweeps.run import check_runner, run_sweep
 
+    json_errors("sweep" if as_json else None)
     quiet = quiet or as_json
     try:
         plan = build_plan(sweep_or_scenario, command, param or [], combine, sets or [], store, metric)
@@ -200,7 +212,7 @@ def sweep(
     bar = _Progress(f"{plan.name}") if not quiet and sys.stderr.isatty() else None
     try:
         outcome = run_sweep(plan, out_path, jobs=jobs, scheduler=scheduler, resume=resume, csv=csv_path,
-                            progress=bar, validate=False)
+                            progress=bar, validate=False, csv_units=units)
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
     except SolverError as exc:
@@ -224,7 +236,7 @@ def sweep(
     if as_json:
         typer.echo(json.dumps(outcome_json(plan, outcome), allow_nan=False))
     elif not quiet:
-        _report(plan, outcome)
+        _report(plan, outcome, units, wide)
     if outcome.n_failed:
         _err(f"error: {outcome.n_failed} of {outcome.n_cases} cases failed; first errors:")
         from drivenvh.sweeps.cases import describe_case
@@ -234,7 +246,7 @@ def sweep(
         raise typer.Exit(code=1)
 
 
-def _report(plan: SweepPlan, outcome: SweepOutcome) -> None:
+def _report(plan: SweepPlan, outcome: SweepOutcome, units: str = "display", wide: bool = False) -> None:
     from drivenvh.cli._common import print_tables
     from drivenvh.results import SummaryTable
 
@@ -251,7 +263,7 @@ def _report(plan: SweepPlan, outcome: SweepOutcome) -> None:
         if len(keep) < len(outcome.columns) - (0 if outcome.n_failed else 1):
             title += f" ({len(keep) - n_par - 2} of {len(outcome.columns) - n_par - 3} metrics; all in {outcome.csv})"
         print_tables([SummaryTable(title, [outcome.columns[k] for k in keep],
-                                   [[row[k] for k in keep] for row in outcome.rows])])
+                                   [[row[k] for k in keep] for row in outcome.rows])], units, wide)
     for warning in outcome.warnings[:10]:
         _err(f"warning: {warning}")
     rate = outcome.n_run / outcome.wall_time if outcome.wall_time > 0 else 0.0

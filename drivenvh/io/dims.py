@@ -237,6 +237,8 @@ def to_datatree(result: Any) -> Any:
             node(group)[target][name] = xr.Variable(("case",), column, {"units": unit})
         if "case" not in node(group)["coords"]:
             node(group)["coords"]["case"] = ("case", np.arange(n))
+    for path, attrs in getattr(result, "group_attrs", {}).items():
+        node(path).setdefault("attrs", {}).update({k: _attr_value(v) for k, v in attrs.items()})
     tree: dict[str, Any] = {}
     for group, parts in nodes.items():
         ds = xr.Dataset(data_vars=parts["vars"], coords=parts["coords"], attrs=parts.get("attrs", {}))

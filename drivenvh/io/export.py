@@ -24,7 +24,7 @@ from drivenvh.errors import ScenarioError
 FORMATS = ("csv", "parquet", "netcdf")
 
 
-def _slug(text: str) -> str:
+def table_slug(text: str) -> str:
     slug = re.sub(r"[^A-Za-z0-9]+", "-", text).strip("-").lower()
     return slug[:60] or "table"
 
@@ -38,7 +38,7 @@ def result_tables(result: Any) -> list[tuple[str, list[tuple[str, str]], list[li
     tables: list[tuple[str, list[tuple[str, str]], list[list[Any]]]] = []
     seen: set[str] = set()
     for table in result.tables:
-        name = _slug(table.title)
+        name = table_slug(table.title)
         while name in seen:
             name += "-2"
         seen.add(name)

@@ -115,6 +115,10 @@ def write_result(path: str | os.PathLike[str], result: RunResult, *, scenario_ya
         group = handle.create_group(result.command)
         for name, dataset in result.datasets.items():
             write_dataset(group, name, dataset)
+        for group_path, attrs in result.group_attrs.items():
+            target = group.require_group(group_path) if group_path else group
+            for key, value in attrs.items():
+                target.attrs[key] = _to_attr(value)
         attach_scales(group, plan_dimensions({name: (np.shape(d.data), d.attrs) for name, d in result.datasets.items()
                                               if not np.asarray(d.data).dtype.names}))
         write_summary(handle, result)
@@ -137,6 +141,7 @@ def read_result(path: str | os.PathLike[str]) -> tuple[RunResult, dict[str, Any]
         meta = {key: _from_attr(value) for key, value in handle.attrs.items()}
         command = str(meta["command"])
         datasets: dict[str, Dataset] = {}
+        group_attrs: dict[str, dict[str, Any]] = {}
         if command in handle:
             def visit(name: str, obj: Any) -> None:
                 if isinstance(obj, h5py.Dataset) and DIM_MARK not in obj.attrs:
@@ -151,6 +156,13 @@ def read_result(path: str | os.PathLike[str]) -> tuple[RunResult, dict[str, Any]
                         units = ",".join(extra["units"])
                     datasets[name] = Dataset(np.asarray(data), units, str(obj.attrs.get("description", "")), extra)
             handle[command].visititems(visit)
+
+            def visit_groups(name: str, obj: Any) -> None:
+                if isinstance(obj, h5py.Group) and len(obj.attrs):
+                    group_attrs[name] = {k: _from_attr(v) for k, v in obj.attrs.items()}
+            handle[command].visititems(visit_groups)
+            if len(handle[command].attrs):
+                group_attrs[""] = {k: _from_attr(v) for k, v in handle[command].attrs.items()}
         attrs = {key: _from_attr(value) for key, value in handle["summary"].attrs.items()}
     metrics = {}
     for key, value in attrs.items():
@@ -161,5 +173,5 @@ def read_result(path: str | os.PathLike[str]) -> tuple[RunResult, dict[str, Any]
               for t in json.loads(attrs.get("tables_json", "[]"))]
     result = RunResult(command=command, datasets=datasets, metrics=metrics, tables=tables,
                        success=bool(meta.get("success", True)), message=str(meta.get("message", "")),
-                       warnings=json.loads(meta.get("warnings", "[]")))
+                       warnings=json.loads(meta.get("warnings", "[]")), group_attrs=group_attrs)
     return result, meta

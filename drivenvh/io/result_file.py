@@ -11,22 +11,28 @@ if TYPE_CHECKING:
     from drivenvh.results import RunResult, SummaryTable
 
 
-def write_tables_csv(path: Path, tables: list[SummaryTable]) -> None:
-    """CSV of the summary table(s): header ``name [unit]``; several tables separated by a ``# title`` line."""
-    import csv
-    import io
+def write_tables_csv(path: Path, tables: list[SummaryTable], units: str = "display") -> list[Path]:
+    """The summary tables as CSV, one clean table per file; returns the files written.
 
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
+    ``path`` ending in a suffix (``out.csv``) receives the first table and ``out-<table>.csv`` each
+    further one; an existing folder or a path without suffix receives ``<table>.csv`` files.
+    Headers are ``name [unit]`` with ASCII, pint-parsable units; values are in display units
+    (``units="si"``: SI) with 12 significant digits (:func:`drivenvh.display.csv_columns`).
+    """
+    from drivenvh.io.export import table_slug, write_csv_table
+
+    path = Path(path)
+    folder = path.is_dir() or not path.suffix
+    written = []
     for i, table in enumerate(tables):
-        if len(tables) > 1:
-            if i:
-                buffer.write("\n")
-            buffer.write(f"# {table.title}\n")
-        writer.writerow([f"{n} [{u}]" if u else n for n, u in table.columns])
-        writer.writerows(table.rows)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(buffer.getvalue(), encoding="utf-8")
+        slug = table_slug(table.title)
+        if folder:
+            target = path / f"{slug}.csv"
+        else:
+            target = path if i == 0 else path.with_name(f"{path.stem}-{slug}{path.suffix}")
+        write_csv_table(target, [tuple(c) for c in table.columns], [list(r) for r in table.rows], units)
+        written.append(target)
+    return written
 
 
 def summary_json(result: RunResult, scenario: str, output: Path | None) -> dict[str, Any]:

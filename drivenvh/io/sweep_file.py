@@ -48,15 +48,28 @@ def csv_cell(value: Any) -> str:
     return canonical_json(value)
 
 
-def write_csv(path: Path, columns: list[tuple[str, str]], rows: list[list[Any]]) -> None:
-    """Write the table atomically; header cells ``name [unit]``."""
+def write_csv(path: Path, columns: list[tuple[str, str]], rows: list[list[Any]], units: str = "display") -> None:
+    """Write the table atomically; header cells ``name [unit]``, values in display units (or SI).
+
+    Each numeric column is converted to its display unit (:mod:`drivenvh.display`) and written
+    with 12 significant digits: a backlash swept as ``"60 um"`` is ``60`` in a ``[um]`` column.
+    """
     import csv as csv_module
     import io
 
+    from drivenvh.display import convert, display_unit, format_csv
+
+    shown = [display_unit(u, [row[k] for row in rows], units) if u else None for k, (_, u) in enumerate(columns)]
     buffer = io.StringIO()
     writer = csv_module.writer(buffer, lineterminator="\n")
-    writer.writerow([f"{n} [{u}]" if u else n for n, u in columns])
-    writer.writerows([[csv_cell(v) for v in row] for row in rows])
+    writer.writerow([f"{n} [{shown[k].label}]" if shown[k] else n for k, (n, _) in enumerate(columns)])
+
+    def cell(value: Any, unit: Any) -> str:
+        if unit is not None and isinstance(value, int | float) and not isinstance(value, bool):
+            return format_csv(convert(value, unit)) if value == value else ""
+        return csv_cell(value)
+
+    writer.writerows([[cell(v, shown[k]) for k, v in enumerate(row)] for row in rows])
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     tmp.write_text(buffer.getvalue(), encoding="utf-8")

@@ -13,14 +13,13 @@ def _order_label(order: float) -> str:
     return f"{order:g}".replace(".", "p")
 
 
-def _rpm_label(rpm: float) -> str:
-    return "rpm_" + f"{rpm:.6g}".replace(".", "p")
-
-
 def engine_metrics(imep: float, displacement: float, gas: np.ndarray, friction_torque: float, mean: np.ndarray,
                    peak: np.ndarray, low: np.ndarray, spectrum: TorqueHarmonics, rpm: np.ndarray, *,
                    single: bool) -> dict[str, Metric]:
-    """Flat metrics of the engine command; per-speed names are prefixed ``rpm_<rpm>.`` unless ``single``.
+    """Flat metrics of the engine command; per-speed names are prefixed ``speed_<k>.`` unless ``single``.
+
+    ``k`` indexes the speeds as given (``--rpm``), as in every command; ``speed_<k>.speed`` says
+    which speed it is (docs/results-format.md, "Metrics over several speeds").
 
     Parameters
     ----------
@@ -44,7 +43,10 @@ def engine_metrics(imep: float, displacement: float, gas: np.ndarray, friction_t
         "friction_torque": Metric(friction_torque, U.NEWTON_METRE, "FMEP V_d / (pi strokes)."),
     }
     for i in range(rpm.size):
-        prefix = "" if single else _rpm_label(rpm[i]) + "."
+        prefix = "" if single else f"speed_{i}."
+        if not single:
+            metrics[prefix + "speed"] = Metric(float(rpm[i]) * U.RPM_TO_RAD_PER_S, U.RAD_PER_S,
+                                               f"engine speed ({rpm[i]:.0f} rpm)")
         metrics[prefix + "mean_torque"] = Metric(float(mean[i]), U.NEWTON_METRE, "Mean crankshaft torque.")
         metrics[prefix + "peak_to_peak_torque"] = Metric(float(peak[i] - low[i]), U.NEWTON_METRE,
                                                          "Peak-to-peak crankshaft torque over one cycle.")

@@ -121,6 +121,7 @@ def _pair_metrics(prefix: str, kr: Any, info: ChainInfo, onset: dict[str, np.nda
     return mt, row
 
 
-PAIR_COLUMNS = [("pair", ""), ("class", ""), ("peak", U.NEWTON), ("RMS", U.NEWTON),
-                ("impacts/firing", U.PER_CYCLE), ("coast share", U.DIMENSIONLESS),
-                ("contact", U.DIMENSIONLESS), ("rattle index", U.WATT), ("onset margin", U.DIMENSIONLESS)]
+# the printed table; each header is the metric name (pairs.<pair>.<header>) of its column
+PAIR_COLUMNS = [("pair", ""), ("classification", ""), ("peak_impact_force", U.NEWTON), ("rms_force", U.NEWTON),
+                ("impacts_per_firing_cycle", U.PER_CYCLE), ("double_sided_share", U.DIMENSIONLESS),
+                ("contact_share", U.DIMENSIONLESS), ("rattle_index", U.WATT), ("onset_margin", U.DIMENSIONLESS)]

@@ -52,7 +52,35 @@ def _check_format(fmt: str) -> str:
     return fmt
 
 
+def tidy_ticks(fig: Any) -> None:
+    """Readable tick labels on every linear axis: no offset (``+1.234e3``), plain numbers between
+    1e-3 and 1e4 and a shared ``x10^n`` outside that range, at most about six ticks (never
+    ``0.000060.00007`` run together)."""
+    from matplotlib.ticker import MaxNLocator, ScalarFormatter
+
+    for ax in fig.axes:
+        for axis, scale in ((ax.xaxis, ax.get_xscale()), (ax.yaxis, ax.get_yscale())):
+            if scale != "linear" or not isinstance(axis.get_major_formatter(), ScalarFormatter):
+                continue
+            formatter = ScalarFormatter(useOffset=False, useMathText=True)
+            formatter.set_powerlimits((-3, 4))
+            axis.set_major_formatter(formatter)
+            if type(axis.get_major_locator()).__name__ == "AutoLocator":
+                axis.set_major_locator(MaxNLocator(nbins=6, steps=[1, 2, 2.5, 5, 10]))
+
+
+def display_axis(values: Any, unit: str) -> tuple[np.ndarray, str]:
+    """SI values -> (values in the display unit of :mod:`drivenvh.display`, its label for the axis)."""
+    from drivenvh.display import display_unit
+
+    x = np.asarray(values, dtype=float)
+    finite = x[np.isfinite(x)]
+    du = display_unit(unit, [float(np.max(np.abs(finite)))] if finite.size else [], "display")
+    return x * du.scale + du.offset, (du.pretty if unit not in ("", "-") else "")
+
+
 def _save(fig: Any, out_dir: Path, stem: str, fmt: str) -> Path:
+    tidy_ticks(fig)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"{stem}.{_check_format(fmt)}"
@@ -84,8 +112,12 @@ def _save_small_png(fig: Any, path: Path) -> None:
 
 
 def axis_label(name: str, unit: str) -> str:
-    """``"name [unit]"``; no brackets for dimensionless or empty units."""
-    return f"{name} [{unit}]" if unit and unit not in ("-", "") else name
+    """``"name [unit]"`` with the printed unit label (``N·m``, ``°C``, ``µm``); no brackets for
+    dimensionless or empty units."""
+    from drivenvh.display import PRETTY_SI
+
+    pretty = {**PRETTY_SI, "um": "µm", "us": "µs", "N*m/deg": "N·m/deg", "N/um": "N/µm"}
+    return f"{name} [{pretty.get(unit, unit)}]" if unit and unit not in ("-", "") else name
 
 
 def scenario_data(meta: dict[str, Any]) -> dict[str, Any]:

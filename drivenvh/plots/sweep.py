@@ -18,6 +18,7 @@ from drivenvh.plots._common import (
     _pyplot,
     _save,
     axis_label,
+    display_axis,
     scenario_name,
 )
 from drivenvh.plots.rattle import CLASS_MARKERS
@@ -94,6 +95,79 @@ def _is_geometric(values: np.ndarray) -> bool:
     return bool(np.allclose(r, r[0], rtol=1e-6)) and not np.allclose(np.diff(v), v[1] - v[0], rtol=1e-6)
 
 
+MAX_VALUE_TICKS = 8            # a log axis of at most this many swept values is labelled at the values
+
+
+def _log_scale(ax: Any, which: str, values: np.ndarray) -> None:
+    """Log axis; with few swept values, one plain label per value (25, 50, 100, 200), no minor labels."""
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
+
+    (ax.set_xscale if which == "x" else ax.set_yscale)("log")
+    axis = ax.xaxis if which == "x" else ax.yaxis
+    unique = np.unique(np.asarray(values, dtype=float)[np.isfinite(values)])
+    labels = [f"{v:.3g}" for v in unique]
+    if 0 < unique.size <= MAX_VALUE_TICKS and all(len(t) <= 5 for t in labels):
+        axis.set_major_locator(FixedLocator(unique))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}"))
+    axis.set_minor_formatter(NullFormatter())         # decade labels only: never 2x10^1 3x10^1 run together
+
+
+def _categorical(values: np.ndarray) -> bool:
+    return values.dtype.kind in "OSUb"
+
+
+def _shown(values: np.ndarray, unit: str) -> tuple[np.ndarray, str]:
+    """Numeric column -> (values in the display unit, its label)."""
+    return display_axis(values.astype(float), unit)
+
+
+def _group_label(names: list[str], values: tuple[Any, ...], units: list[str]) -> str:
+    parts = []
+    for name, value, unit in zip(names, values, units, strict=True):
+        text = value if isinstance(value, str) else f"{value:.4g}"
+        parts.append(text if len(names) == 1 and isinstance(value, str) else f"{_short(name)} = {text}"
+                     + (f" {unit}" if unit and not isinstance(value, str) else ""))
+    return ", ".join(parts)
+
+
+def _plot_categorical(plt: Any, table: dict[str, tuple[np.ndarray, str]], params: list[str], metric: str,
+                      z: np.ndarray, zlabel: str, head: str, out_dir: Path, stem: str, slug: str,
+                      fmt: str) -> Path:
+    """A sweep with a word among its parameters: a line per category (and per value of the others)."""
+    numeric = [p for p in params if not _categorical(table[p][0])]
+    fig, ax = plt.subplots(figsize=(WIDTH * 0.75, PANEL_HEIGHT + 0.6))
+    if numeric:
+        xname = numeric[0]
+        x, xunit = _shown(table[xname][0], table[xname][1])
+        others = [p for p in params if p != xname]
+        shown_others = [(_shown(table[p][0], table[p][1]) if not _categorical(table[p][0]) else (table[p][0], ""))
+                        for p in others]
+        keys = list(zip(*[v for v, _ in shown_others], strict=True)) if others else [()] * len(x)
+        groups = list(dict.fromkeys(keys))
+        if len(groups) > 2 * MAX_CURVES:
+            groups = [groups[i] for i in np.unique(np.linspace(0, len(groups) - 1, 2 * MAX_CURVES).round()
+                                                  .astype(int))]
+        cmap = plt.get_cmap("tab10")
+        for n, key in enumerate(groups):
+            sel = np.array([k == key for k in keys])
+            order = np.argsort(x[sel])
+            ax.plot(x[sel][order], z[sel][order], "o-", ms=3, lw=1.1, color=cmap(n % 10),
+                    label=_group_label(others, key, [u for _, u in shown_others]))
+        if _is_geometric(x):
+            _log_scale(ax, "x", x)
+        ax.set_xlabel(axis_label(_short(xname), xunit))
+    else:
+        labels = [", ".join(str(table[p][0][i]) for p in params) for i in range(len(z))]
+        ax.bar(range(len(z)), z, color="tab:blue")
+        ax.set_xticks(range(len(z)), labels, rotation=30 if len(z) > 4 else 0, ha="right" if len(z) > 4 else "center")
+        ax.set_xlabel(", ".join(_short(p) for p in params))
+    ax.set_ylabel(zlabel)
+    _legend(ax, loc="best", fontsize=7)
+    ax.set_title(f"{head}: {_short(metric)}", fontsize=9)
+    fig.tight_layout()
+    return _save(fig, out_dir, f"{stem}-{slug}", fmt)
+
+
 def plot_sweep(result: RunResult, meta: dict[str, Any], out_dir: Path, fmt: str = "png", *,
                stem: str = "sweep", metrics: Sequence[str] | None = None, scales: dict[str, float] | None = None,
                labels: dict[str, str] | None = None, title: str | None = None,
@@ -137,8 +211,17 @@ def plot_sweep(result: RunResult, meta: dict[str, Any], out_dir: Path, fmt: str 
     head = title or f"sweep {scenario_name(result, meta)}"
     files = []
 
+    def pvalues(p: str) -> np.ndarray:
+        if p in scales:
+            return table[p][0].astype(float) * scales[p]
+        return _shown(table[p][0], table[p][1])[0]
+
     def plabel(p: str) -> str:
-        return labels.get(p, axis_label(_short(p), table[p][1] if p not in scales else ""))
+        if p in labels:
+            return labels[p]
+        return axis_label(_short(p), "" if p in scales else _shown(table[p][0], table[p][1])[1])
+
+    categorical = any(_categorical(table[p][0]) for p in params)
 
     classes = table.get(next((n for n in table if n.endswith("classification")), ""), (None, ""))[0]
     grid = len(params) >= 2 and len(np.unique(table[params[0]][0])) * len(np.unique(table[params[1]][0])) \
@@ -147,11 +230,15 @@ def plot_sweep(result: RunResult, meta: dict[str, Any], out_dir: Path, fmt: str 
         if metric not in table:
             raise PlotDataError(f"sweep: metric '{metric}' not in the file; it has "
                                 f"{', '.join(n for n in table if n not in params)}")
-        z = np.where(success, table[metric][0].astype(float), np.nan)
-        zlabel = labels.get(metric, axis_label(_short(metric), table[metric][1]))
+        zs, zunit = _shown(table[metric][0], table[metric][1])
+        z = np.where(success, zs, np.nan)
+        zlabel = labels.get(metric, axis_label(_short(metric), zunit))
         slug = re.sub(r"[^A-Za-z0-9]+", "-", metric).strip("-")
+        if categorical:
+            files.append(_plot_categorical(plt, table, params, metric, z, zlabel, head, out_dir, stem, slug, fmt))
+            continue
         if not grid:
-            x = table[params[0]][0].astype(float) * scales.get(params[0], 1.0)
+            x = pvalues(params[0])
             order = np.argsort(x)
             fig, ax = plt.subplots(figsize=(WIDTH * 0.75, PANEL_HEIGHT + 0.3))
             ax.plot(x[order], z[order], "-", lw=1.0, color="0.5")
@@ -167,7 +254,7 @@ def plot_sweep(result: RunResult, meta: dict[str, Any], out_dir: Path, fmt: str 
                 ax.axvline(value, color="k", ls="--", lw=0.9, label=text)
             _legend(ax, loc="best")
             if _is_geometric(x):
-                ax.set_xscale("log")
+                _log_scale(ax, "x", x)
             ax.set_xlabel(plabel(params[0]))
             ax.set_ylabel(zlabel)
             ax.set_title(f"{head}: {_short(metric)}", fontsize=9)
@@ -175,8 +262,8 @@ def plot_sweep(result: RunResult, meta: dict[str, Any], out_dir: Path, fmt: str 
             files.append(_save(fig, out_dir, f"{stem}-{slug}", fmt))
             continue
         p0, p1 = params[0], params[1]
-        v0 = table[p0][0].astype(float) * scales.get(p0, 1.0)
-        v1 = table[p1][0].astype(float) * scales.get(p1, 1.0)
+        v0 = pvalues(p0)
+        v1 = pvalues(p1)
         u0, u1 = np.unique(v0), np.unique(v1)
         zz = np.full((u0.size, u1.size), np.nan)
         cls = np.full((u0.size, u1.size), "", dtype=object)
@@ -193,7 +280,7 @@ def plot_sweep(result: RunResult, meta: dict[str, Any], out_dir: Path, fmt: str 
                 ax.plot(xa, za[j], "o-", ms=2.5, lw=1.1, color=cmap(n / max(len(picks) - 1, 1)),
                         label=f"{other[j]:.3g}")
             if _is_geometric(xa):
-                ax.set_xscale("log")
+                _log_scale(ax, "x", xa)
             ax.set_xlabel(plabel(xl))
             _legend(ax, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3, fontsize=7, title=plabel(ol),
                     title_fontsize=7)
@@ -206,9 +293,9 @@ def plot_sweep(result: RunResult, meta: dict[str, Any], out_dir: Path, fmt: str 
         mesh = ax.pcolormesh(_edges(u1), _edges(u0), np.ma.masked_invalid(zz), cmap="magma", shading="flat")
         fig.colorbar(mesh, ax=ax, label=zlabel)
         if _is_geometric(u1):
-            ax.set_xscale("log")
+            _log_scale(ax, "x", u1)
         if _is_geometric(u0):
-            ax.set_yscale("log")
+            _log_scale(ax, "y", u0)
         if classes is not None:
             markers = {"no_rattle": ("o", "white", "no rattle"), "single_sided": ("^", "cyan", "single-sided")}
             for key, (mk, colour, label) in markers.items():

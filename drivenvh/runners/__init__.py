@@ -32,20 +32,51 @@ class Command:
         A sweep file may name it as its ``command``.
     sections : tuple of str
         Scenario sections the command reads; running on a file without them warns (defaults used).
+    requires : tuple of (str, str)
+        ``(data path, what it is)`` the file must give: no default stands in for them (a tip-in
+        without a ``driveline`` would simulate an invented car). Checked by ``validate --command``
+        and before the run.
     """
 
     name: str
     target: str
     sweepable: bool = True
     sections: tuple[str, ...] = ()
+    requires: tuple[tuple[str, str], ...] = ()
 
 
 COMMANDS: dict[str, Command] = {c.name: c for c in (
     Command("engine", "drivenvh.runners.engine:run_engine", sections=("engine",)),
-    Command("rattle", "drivenvh.runners.rattle:run_rattle"),
-    Command("threshold", "drivenvh.runners.threshold:run_threshold", sweepable=False),
-    Command("tipin", "drivenvh.runners.tipin:run_tipin", sections=("driveline", "controller", "driver")),
+    Command("rattle", "drivenvh.runners.rattle:run_rattle",
+            requires=(("transmission.pairs", "at least one gear pair (see scenarios/rattle-baseline.yaml)"),)),
+    Command("threshold", "drivenvh.runners.threshold:run_threshold", sweepable=False,
+            requires=(("transmission.pairs", "at least one gear pair (see scenarios/rattle-baseline.yaml)"),)),
+    Command("tipin", "drivenvh.runners.tipin:run_tipin", sections=("driveline", "controller", "driver"),
+            requires=(("driveline", "the vehicle's driveline (inertias, shafts, tyre and mass; see "
+                                    "scenarios/tipin-2nd-gear.yaml) and does not invent a car"),)),
 )}
+
+
+def missing_requirements(command: str, data: dict[str, Any], where: str) -> list[str]:
+    """``file:line: path: ...`` for each required part of ``command`` the scenario data lacks.
+
+    Parameters
+    ----------
+    command : str
+        A key of :data:`COMMANDS`. [-]
+    data : dict
+        The scenario as written (``extends`` merged, ``--set`` applied), before defaults. [-]
+    where : str
+        ``file:line`` to report (the top of the file). [-]
+    """
+    out = []
+    for path, what in COMMANDS[command].requires:
+        node: Any = data
+        for part in path.split("."):
+            node = node.get(part) if isinstance(node, dict) else None
+        if not node:
+            out.append(f"{where}: {path}: missing; `drivenvh {command}` needs {what}")
+    return out
 
 SWEEP_COMMANDS = tuple(name for name, c in COMMANDS.items() if c.sweepable)
 

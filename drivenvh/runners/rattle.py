@@ -90,6 +90,8 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
     warnings: list[str] = []
     success, message = True, ""
     multi = len(run_speeds) > 1
+    overview: list[list[Any]] = []          # several speeds: one table, a row per speed and pair
+    group_attrs: dict[str, dict[str, Any]] = {}
     for i_s, speed in enumerate(run_speeds):
         system, info = build_system(spec, base_dir=base_dir, speed=speed)
         warnings += [w for w in info.warnings if w not in warnings]
@@ -104,6 +106,8 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
         prefix = f"speed_{i_s}." if multi else ""
         g = f"speed_{i_s}/"
         rpm = speed / U.RPM_TO_RAD_PER_S
+        group_attrs[f"speed_{i_s}"] = {"speed": speed, "speed.unit": U.RAD_PER_S, "rpm": rpm,
+                                       "metric_prefix": prefix}
         metrics[prefix + "speed"] = Metric(speed, U.RAD_PER_S, f"engine speed ({rpm:.0f} rpm)")
         metrics[prefix + "time_step"] = Metric(min(spec.simulation.step, contact_step(system)), U.SECOND,
                                                "integration step used while a mesh is in contact "
@@ -145,6 +149,14 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
             mt, row = _pair_metrics(prefix, kr, info, onset, m, name)
             metrics.update(mt)
             rows.append(row)
+            p = f"{prefix}pairs.{name}."
+            if not mt[p + "analytic_agrees"].value:
+                margin = float(mt[p + "onset_margin"].value)
+                warnings.append(f"{rpm:.0f} rpm, {name}: the analytic on-set margin {margin:+.2f} predicts "
+                                f"{mt[p + 'analytic_prediction'].value}, the simulation gives "
+                                f"{mt[p + 'classification'].value}. The linearised threshold does not hold for "
+                                "this chain (friction or a stage kink near the operating twist): trust the "
+                                "simulation")
             if not series:
                 continue
             pg = f"{g}pairs/{name}/"
@@ -155,15 +167,28 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
             datasets[pg + "force"] = Dataset(kr.mesh_force[:, m].astype(np.float32), U.NEWTON,
                                              "mesh force (decimated)")
             datasets[pg + "cycle_peak_force"] = Dataset(kr.cycle_peak_force[:, m], U.NEWTON,
-                                                        "peak |F| per excitation cycle")
+                                                        "peak |F| per excitation cycle",
+                                                        attrs={"dims": ["cycle"]})
         if series:
             _store_series(datasets, g, kr, info)
-        title = f"Gear rattle at {rpm:.0f} rpm: {label}"
-        tables.append(SummaryTable(title, PAIR_COLUMNS, rows))
+        if multi:
+            overview += [[rpm, row[0], _short_label(label), *row[1:]] for row in rows]
+        else:
+            tables.append(SummaryTable(f"Gear rattle at {rpm:.0f} rpm: {label}", PAIR_COLUMNS, rows))
         if i_s == 0:
             tables.append(mode_table)
+    if multi:
+        tables.insert(0, SummaryTable("Gear rattle by engine speed", [("rpm", U.RPM), PAIR_COLUMNS[0],
+                                      ("periodicity", ""), *PAIR_COLUMNS[1:]], overview))
     return RunResult(command="rattle", datasets=datasets, metrics=metrics, tables=tables,
-                     success=success, message=message, warnings=warnings)
+                     success=success, message=message, warnings=warnings, group_attrs=group_attrs)
+
+
+def _short_label(label: str) -> str:
+    """``"periodic (period 2 firing cycles)"`` -> ``"period 2"``; chaotic, aperiodic unchanged."""
+    if label.startswith("periodic (period "):
+        return "period " + label[len("periodic (period "):].split(" ")[0]
+    return label
 
 
 def _store_series(datasets: dict[str, Dataset], g: str, kr: Any, info: ChainInfo) -> None:
@@ -172,4 +197,5 @@ def _store_series(datasets: dict[str, Dataset], g: str, kr: Any, info: ChainInfo
     datasets[g + "omega"] = Dataset(kr.omega.astype(np.float32), U.RAD_PER_S,
                                     "body speeds (columns: bodies)", attrs={"bodies": info.body_names})
     datasets[g + "poincare"] = Dataset(kr.poincare, "SI", "state at excitation-cycle boundaries "
-                                       "[omega | twists | mesh x | friction torques]")
+                                       "[omega | twists | mesh x | friction torques]",
+                                       attrs={"dims": ["cycle_boundary", "state"]})

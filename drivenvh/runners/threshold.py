@@ -123,8 +123,7 @@ def run_threshold(spec: Any, *, base_dir: Path, speeds: list[float] | None = Non
                                                     "threshold (expected no_rattle)")
                 metrics[p + "check_below"] = Metric(below, "", "simulated class with drag at 0.9x "
                                                     "threshold (expected rattle)")
-            rows.append([f"{rpm:.0f}", name, thr, float(onset["drag"][m]), float(onset["margin"][m]),
-                         temp - 273.15 if not math.isnan(temp) else float("nan"), above, below])
+            rows.append([rpm, name, thr, float(onset["drag"][m]), float(onset["margin"][m]), temp, above, below])
             t_row.append(thr)
             temp_row.append(temp)
             mg_row.append(float(onset["margin"][m]))
@@ -143,8 +142,9 @@ def run_threshold(spec: Any, *, base_dir: Path, speeds: list[float] | None = Non
                                     "scenario's drag (rows: speeds, columns: pairs)", attrs={"pairs": names}),
     }
     table = SummaryTable("Rattle on-set threshold (paper §3.3)",
-                         [("rpm", U.RPM), ("pair", ""), ("min drag", U.NEWTON_METRE),
-                          ("drag", U.NEWTON_METRE), ("margin", U.DIMENSIONLESS),
-                          ("oil temperature", "degC"), ("sim at 1.1x", ""), ("sim at 0.9x", "")], rows)
+                         # headers are the metric names (pairs.<pair>.<header>); check_above: drag at 1.1x
+                         [("rpm", U.RPM), ("pair", ""), ("drag_threshold", U.NEWTON_METRE),
+                          ("drag_torque", U.NEWTON_METRE), ("onset_margin", U.DIMENSIONLESS),
+                          ("oil_temperature", U.KELVIN), ("check_above", ""), ("check_below", "")], rows)
     return RunResult(command="threshold", datasets=datasets, metrics=metrics, tables=[table],
                      success=success, message=message, warnings=warnings)

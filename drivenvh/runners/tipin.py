@@ -208,8 +208,9 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
     tables.append(SummaryTable(
         f"Tip-in shaping ({ev.name} {ev.change:+.4g} N*m at {ev.time:.4g} s; f_p = {f_p:.4g} Hz, "
         f"zeta_p = {plant.zeta:.3g})",
-        [("shaper", ""), ("p2p acceleration", U.M_PER_S2), ("first overshoot", U.DIMENSIONLESS),
-         ("max jerk", U.M_PER_S3), ("delay to 90 %", U.SECOND), ("residual ratio", U.DIMENSIONLESS)],
+        # headers are the metric names (shapers.<shaper>.<header>)
+        [("shaper", ""), ("p2p_acceleration", U.M_PER_S2), ("first_overshoot", U.DIMENSIONLESS),
+         ("max_jerk", U.M_PER_S3), ("delay_90", U.SECOND), ("residual_ratio", U.DIMENSIONLESS)],
         rows if (compare or shaper == "none") else [r for r in rows if r[0] in ("none", shaper)]))
 
     datasets["time"] = Dataset(_decimate(t, every), U.SECOND, "Simulation time")

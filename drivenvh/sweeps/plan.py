@@ -95,6 +95,7 @@ class SweepPlan:
     options: dict[str, Any] = field(default_factory=dict)
     label: str = "<sweep>"
     description: str = ""
+    metrics_option: bool = False        # the metrics came from --metric (errors name the option)
 
     @property
     def n_cases(self) -> int:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import fnmatch
 import inspect
 import time
@@ -89,7 +90,7 @@ def runner_options(plan: SweepPlan, runner_ref: str | Runner) -> dict[str, Any]:
 def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, scheduler: Any = None,
               resume: bool = False, csv: Path | None = None, progress: ProgressCallback | None = None,
               runner: str | Runner | None = None, max_batch: int = MAX_BATCH,
-              validate: bool = True) -> SweepOutcome:
+              validate: bool = True, csv_units: str = "display") -> SweepOutcome:
     """Run every case of ``plan`` and write ``output`` (HDF5) and ``csv``.
 
     Parameters
@@ -115,6 +116,8 @@ def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, schedul
         Upper bound of cases per task.
     validate : bool
         Validate every case before running (the CLI always does).
+    csv_units : {"display", "si"}
+        Units of the CSV columns (``60 um`` is 60 in a ``[um]`` column); the HDF5 file is SI.
 
     Raises
     ------
@@ -162,7 +165,7 @@ def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, schedul
             close = getattr(stream, "close", None)
             if close is not None:
                 close()
-        outcome = _finish(plan, output, csv, journal, set(todo), workers, start)
+        outcome = _finish(plan, output, csv, journal, set(todo), workers, start, csv_units)
     except ScenarioError:
         if not resume:
             journal.remove()      # a definition problem found while running: nothing worth resuming
@@ -179,19 +182,23 @@ def _check_metric_patterns(plan: SweepPlan, record: dict[str, Any]) -> None:
     names = list(record["metrics"])
     missing = [p for p in plan.metrics if not any(fnmatch.fnmatchcase(n, p) for n in names)]
     if missing:
-        raise ScenarioError(f"{plan.label}: metrics: {', '.join(missing)} matches no metric of {plan.command} "
+        where = f"--metric {', '.join(missing)}" if plan.metrics_option else \
+            f"{plan.label}: metrics: {', '.join(missing)}"
+        close = sorted({n for p in missing for n in difflib.get_close_matches(p, names, n=3, cutoff=0.6)})
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
+        raise ScenarioError(f"{where}: matches no metric of {plan.command}{hint} "
                             f"(`drivenvh {plan.command} BASE --json` lists the names)")
 
 
 def _finish(plan: SweepPlan, output: Path, csv: Path | None, journal: Journal, ran: set[int], workers: int,
-            start: float) -> SweepOutcome:
+            start: float, csv_units: str = "display") -> SweepOutcome:
     records = [journal.records[i] for i in sorted(journal.records)]
     if len(records) != plan.n_cases:
         raise SolverError(f"internal error: {len(records)} of {plan.n_cases} cases finished")
     write_sweep_file(output, plan, records, journal.series_dir)
     columns, rows = summary_table(plan, records)
     if csv is not None:
-        write_csv(csv, columns, rows)
+        write_csv(csv, columns, rows, csv_units)
     failures = [(r["case"], r["message"]) for r in records if not r["success"]]
     warnings = sorted({f"case {r['case']}: {w}" for r in records for w in r.get("warnings", [])})
     return SweepOutcome(output=output, csv=csv, n_cases=plan.n_cases, n_failed=len(failures),
