@@ -54,6 +54,10 @@ COMMANDS: dict[str, Command] = {c.name: c for c in (
     Command("tipin", "drivenvh.runners.tipin:run_tipin", sections=("driveline", "controller", "driver"),
             requires=(("driveline", "the vehicle's driveline (inertias, shafts, tyre and mass; see "
                                     "scenarios/tipin-2nd-gear.yaml) and does not invent a car"),)),
+    Command("design", "drivenvh.runners.design:run_design", sweepable=False,
+            sections=("driveline", "controller", "driver"),
+            requires=(("driveline", "the vehicle's driveline (see scenarios/tipin-2nd-gear.yaml)"),)),
+    Command("fit", "drivenvh.runners.fit:run_fit", sweepable=False),
 )}
 
 
