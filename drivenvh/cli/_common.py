@@ -173,12 +173,18 @@ def echo_err(line: str) -> None:
     typer.echo(line, err=True)
 
 
-_JSON_ERRORS: dict[str, str | None] = {"command": None}   # set by a command running with --json
+# the command running with --json; one command runs per process, and the app's callback and
+# `plot` reset it for the next invocation in the same process (tests, embedding)
+_JSON_ERRORS: dict[str, str | None] = {"command": None}
 
 
 def json_errors(command: str | None) -> None:
-    """From now on (this process) bad input is also reported as one JSON object on stdout."""
+    """Bad input of the running command is also reported as one JSON object on stdout (``--json``)."""
     _JSON_ERRORS["command"] = command
+
+
+def _json_command() -> str | None:
+    return _JSON_ERRORS["command"]
 
 
 def bad_input(lines: list[str]) -> typer.Exit:
@@ -189,10 +195,11 @@ def bad_input(lines: list[str]) -> typer.Exit:
     """
     for line in lines:
         echo_err(f"error: {line}")
-    if _JSON_ERRORS["command"] is not None:
+    command = _json_command()
+    if command is not None:
         import json
 
-        typer.echo(json.dumps({"command": _JSON_ERRORS["command"], "success": False, "exit_code": 2,
+        typer.echo(json.dumps({"command": command, "success": False, "exit_code": 2,
                                "message": "bad input", "errors": list(lines)}))
     return typer.Exit(code=2)
 

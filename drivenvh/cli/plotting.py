@@ -31,6 +31,9 @@ def plot(
 ) -> None:
     """Draw the figures a result file supports (engine torque and orders, rattle phase portraits,
     transmissibility, Campbell, tip-in responses, robustness, sweep curves and heat maps)."""
+    from drivenvh.cli._common import json_errors
+
+    json_errors(None)                       # plot has no --json: plain error lines
     if fmt.lower() not in FORMATS:
         raise _fail(f"--format: expected one of {', '.join(FORMATS)}, got '{fmt}'")
     if not result_file.exists():
