@@ -99,6 +99,9 @@ def show(
     as_json: Annotated[bool, typer.Option("--json", help="Print the resolved scenario (SI) as JSON.")] = False,
     units: UnitsOpt = "display",
     wide: WideOpt = False,
+    network: Annotated[bool, typer.Option("--network", help="Print the scenario's torsional network (its `network` "
+                                          "section, or isolation and transmission expanded): bodies and elements. "
+                                          "With --json: the network section, ready to paste.")] = False,
 ) -> None:
     """Print the resolved scenario (extends and --set applied, defaults filled): value, unit and input."""
     from drivenvh.scenario.loader import load_source, validate_source
@@ -107,8 +110,18 @@ def show(
     try:
         source = load_source(scenario, sets or [])
         spec = validate_source(source)
+        if network:
+            from drivenvh.runners.network_info import network_tables
+
+            net, tables = network_tables(spec, base_dir=source.base_dir)
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
+    if network:
+        if as_json:
+            typer.echo(json.dumps({"network": net.model_dump(mode="json")}, indent=2))
+        else:
+            print_tables(tables, units, wide)
+        return
     if as_json:
         typer.echo(json.dumps(spec.model_dump(mode="json"), indent=2))
         return
@@ -120,8 +133,8 @@ def show(
         if unit and isinstance(value, int | float) and not isinstance(value, bool):
             text, label = display_value(value, unit, units)
         elif unit and isinstance(value, list) and all(isinstance(v, int | float) for v in value):
-            shown = [display_value(v, unit, units) for v in value]
-            text, label = "[" + ", ".join(t for t, _ in shown) + "]", shown[0][1] if shown else ""
+            parts = [display_value(v, unit, units) for v in value]
+            text, label = "[" + ", ".join(t for t, _ in parts) + "]", parts[0][1] if parts else ""
         else:
             text, label = (value if isinstance(value, str) else json.dumps(value)), ""
         shown = f"{text} {label}".strip()

@@ -16,7 +16,7 @@ import numpy as np
 from drivenvh import units as U
 from drivenvh.analysis.linear import linear_analyses, linearise
 from drivenvh.analysis.threshold import onset_analysis
-from drivenvh.assembly.rattle import ChainInfo, build_system
+from drivenvh.assembly.rattle import ChainInfo, build_system, initial_state
 from drivenvh.errors import ScenarioError
 from drivenvh.metrics.rattle import PAIR_COLUMNS, TWIN_DIVERGED, _pair_metrics, _state_scale, periodicity
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
@@ -53,6 +53,13 @@ def _speeds(spec: Any, speeds: list[float] | None) -> list[float]:
 
 
 def _require_pairs(spec: Any, command: str) -> None:
+    if spec.network is not None:
+        from drivenvh.scenario.network import MeshElement
+
+        if not any(isinstance(e, MeshElement) and e.backlash > 0 for e in spec.network.elements.values()):
+            raise ScenarioError(f"network.elements: `drivenvh {command}` needs at least one mesh with backlash "
+                                f"(scenario '{spec.name}' has none)")
+        return
     if not spec.transmission.pairs:
         raise ScenarioError(f"transmission.pairs: `drivenvh {command}` needs at least one gear pair "
                             f"(scenario '{spec.name}' has none; see scenarios/rattle-baseline.yaml)")
@@ -80,7 +87,7 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
         several speeds are run), datasets ``speed_<i>/...`` (decimated series, Poincare section),
         ``modes/``, ``transmissibility/``, ``campbell/`` (linearised at the first speed).
     """
-    from drivenvh.solvers import contact_step, static_state
+    from drivenvh.solvers import contact_step
 
     _require_pairs(spec, "rattle")
     run_speeds = _speeds(spec, speeds)
@@ -95,7 +102,7 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
     for i_s, speed in enumerate(run_speeds):
         system, info = build_system(spec, base_dir=base_dir, speed=speed)
         warnings += [w for w in info.warnings if w not in warnings]
-        y0 = static_state(system, speed)
+        y0 = initial_state(system, info)
         M, C, K = linearise(system, y0, info.excitation_period)
         if i_s == 0:
             ds, mt, mode_table = linear_analyses(system, info, y0, M, C, K)
