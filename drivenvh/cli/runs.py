@@ -1,8 +1,9 @@
-"""Runner commands: ``engine``, ``rattle``, ``threshold``, ``modes``, ``tipin`` (load, run, write, print, exit code).
+"""Runner commands: ``engine``, ``rattle``, ``threshold``, ``modes``, ``tipin``, ``runup`` (load, run, write, print,
+exit code).
 
 Precedence of settings: CLI option (``--shaper``, ``--rpm``, ``--set``) > scenario file > schema default.
 Exit codes: 0 success, 1 a simulation that failed (the result file is still written, with
-``success = False``), 2 bad input (nothing written), 130 interrupted.
+``success = False``), 2 bad input (nothing written), 130 interrupted (Ctrl-C), 143 terminated (SIGTERM).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import typer
 
 from drivenvh.cli._common import bad_input as _bad_input
 from drivenvh.cli._common import echo_err as _err
-from drivenvh.errors import ScenarioError, SolverError
+from drivenvh.errors import ScenarioError, SolverError, Terminated, interrupt_exit_code
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
 from drivenvh.runners import COMMANDS, RUNNERS, missing_requirements
 
@@ -27,6 +28,7 @@ if TYPE_CHECKING:
 from drivenvh.cli._app import app
 from drivenvh.cli._common import (
     CsvOpt,
+    ForceOpt,
     JsonOpt,
     OutputOpt,
     QuietOpt,
@@ -43,14 +45,16 @@ from drivenvh.cli._common import (
     parse_number_list,
     print_tables,
 )
+from drivenvh.io.outputs import check_outputs
 from drivenvh.io.result_file import _json_default, summary_json, write_result_file, write_tables_csv
+from drivenvh.limits import check_run
 
 
 def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, output: Path | None,
                    as_json: bool, csv: Path | None, quiet: bool,
                    call: Callable[[Any, Path], RunResult], runner_options: dict[str, Any] | None = None,
-                   units: str = "display", wide: bool = False) -> None:
-    """Everything a runner command shares: load, run, write atomically, print, exit code."""
+                   force: bool = False, units: str = "display", wide: bool = False) -> None:
+    """Everything a runner command shares: load, check outputs, run, write atomically, print, exit code."""
     quiet = quiet or as_json
     spec = None
     with _interrupt_guard() as interrupted:
@@ -59,6 +63,10 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
             refused = missing_requirements(command, source.data, f"{source.label}:1")
             if refused:
                 raise ScenarioError(refused)
+            out_path = output if output is not None else _default_output(source, command)
+            check_outputs({"-o": out_path, "--csv": csv}, [*source.inputs, *data_inputs(spec, source.base_dir)],
+                          command=command, results=["-o"], force=force)
+            check_run(command, spec, runner_options or {})       # memory estimate against --max-memory
             with numerical_warnings() as numerical:
                 result = call(spec, source.base_dir)
             if numerical:
@@ -71,12 +79,11 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
             if missing:
                 result = dataclasses.replace(result, warnings=[*missing, *result.warnings])
             if interrupted():
-                raise KeyboardInterrupt
-            out_path = output if output is not None else _default_output(source, command)
+                raise interrupted()
             write_result_file(out_path, result, spec, source.base_dir, runner_options or {})
             if interrupted():           # the signal landed where Python could only ignore it
                 out_path.unlink(missing_ok=True)
-                raise KeyboardInterrupt
+                raise interrupted()
         except ScenarioError as exc:
             raise _bad_input(exc.lines) from None
         except (SolverError, ArithmeticError, ValueError, RuntimeError, MemoryError) as exc:
@@ -88,11 +95,11 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
 
             result = RunResult(command=command, datasets={}, metrics={}, success=False,
                                message=failure_message(exc))
-            out_path = output if output is not None else _default_output(source, command)
             write_result_file(out_path, result, spec, source.base_dir, runner_options or {})
-        except KeyboardInterrupt:
-            _err(f"drivenvh {command}: interrupted; no result file written")
-            raise typer.Exit(code=130) from None
+        except KeyboardInterrupt as exc:
+            _err(f"drivenvh {command}: {'terminated' if isinstance(exc, Terminated) else 'interrupted'}; "
+                 "no result file written")
+            raise typer.Exit(code=interrupt_exit_code(exc)) from None
     csv_files = write_tables_csv(csv, result.tables, units) if csv is not None else []
     if as_json:
         typer.echo(json.dumps(summary_json(result, source.label, out_path), default=_json_default))
@@ -134,6 +141,14 @@ def numerical_warnings() -> Iterator[list[str]]:
                     lines.append(text)
 
 
+def data_inputs(spec: Any, base_dir: Path) -> list[Path]:
+    """Data files a scenario reads (the pressure trace), resolved like the runner resolves them."""
+    pressure = getattr(getattr(spec, "engine", None), "pressure", None)
+    if getattr(pressure, "type", None) != "trace":
+        return []
+    return [Path(base_dir) / pressure.file]
+
+
 def failure_message(exc: BaseException) -> str:
     """One line for a failed simulation: the SolverError's message, or the kind and text of an
     unexpected numerical error (clipped)."""
@@ -148,25 +163,25 @@ def failure_message(exc: BaseException) -> str:
 @app.command()
 def engine(scenario: ScenarioArg = None, rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
            as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
-           units: UnitsOpt = "display", wide: WideOpt = False) -> None:
+           force: ForceOpt = False, units: UnitsOpt = "display", wide: WideOpt = False) -> None:
     """Engine excitation torque: gas + reciprocating inertia over a cycle and its order spectrum."""
     json_errors("engine" if as_json else None)
     options = {"speeds": _speeds_or_exit(rpm)}
     run_and_report("engine", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["engine"](spec, base_dir=base_dir, **options),
-                   options, units, wide)
+                   lambda spec, base_dir: RUNNERS["engine"](spec, base_dir=base_dir, **options), options,
+                   force=force, units=units, wide=wide)
 
 
 @app.command()
 def rattle(scenario: ScenarioArg = None, rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
            as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
-           units: UnitsOpt = "display", wide: WideOpt = False) -> None:
+           force: ForceOpt = False, units: UnitsOpt = "display", wide: WideOpt = False) -> None:
     """Gear rattle: engine -> isolation -> gear pairs with backlash; impacts and forces per loose gear."""
     json_errors("rattle" if as_json else None)
     options = {"speeds": _speeds_or_exit(rpm)}
     run_and_report("rattle", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["rattle"](spec, base_dir=base_dir, **options),
-                   options, units, wide)
+                   lambda spec, base_dir: RUNNERS["rattle"](spec, base_dir=base_dir, **options), options,
+                   force=force, units=units, wide=wide)
 
 
 @app.command()
@@ -176,13 +191,13 @@ def threshold(scenario: ScenarioArg = None, rpm: RpmOpt = None,
               = True,
               output: OutputOpt = None, sets: SetOpt = None,
               as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
-              units: UnitsOpt = "display", wide: WideOpt = False) -> None:
+              force: ForceOpt = False, units: UnitsOpt = "display", wide: WideOpt = False) -> None:
     """Rattle on-set: per loose gear, the minimum drag torque and oil temperature for no rattle."""
     json_errors("threshold" if as_json else None)
     options = {"speeds": _speeds_or_exit(rpm), "check": check}
     run_and_report("threshold", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["threshold"](spec, base_dir=base_dir, **options),
-                   options, units, wide)
+                   lambda spec, base_dir: RUNNERS["threshold"](spec, base_dir=base_dir, **options), options,
+                   force=force, units=units, wide=wide)
 
 
 @app.command()
@@ -194,11 +209,13 @@ def modes(scenario: ScenarioArg = None,
               "--to", help="Body observed: gives the transmissibility theta_to/theta_from, 1 Hz..1 kHz.",
               show_default=False)] = None,
           rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
-          as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False) -> None:
+          as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
+          force: ForceOpt = False) -> None:
     """Linear modes of the scenario's network: frequencies, damping, shapes, energies, transmissibility, Campbell."""
     options = {"from_body": from_body, "to_body": to_body, "speeds": _speeds_or_exit(rpm)}
     run_and_report("modes", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["modes"](spec, base_dir=base_dir, **options), options)
+                   lambda spec, base_dir: RUNNERS["modes"](spec, base_dir=base_dir, **options), options,
+                   force=force)
 
 
 @app.command()
@@ -216,7 +233,8 @@ def tipin(
         "ratio of the selected shaper (of every shaper with --compare).", show_default=False)] = None,
     rpm: RpmOpt = None,
     output: OutputOpt = None, sets: SetOpt = None, as_json: JsonOpt = False, csv: CsvOpt = None,
-    quiet: QuietOpt = False, units: UnitsOpt = "display", wide: WideOpt = False,
+    quiet: QuietOpt = False,
+    force: ForceOpt = False, units: UnitsOpt = "display", wide: WideOpt = False,
 ) -> None:
     """Tip-in / tip-out shuffle with input torque shaping."""
     json_errors("tipin" if as_json else None)
@@ -229,5 +247,24 @@ def tipin(
     options = {"shaper": shaper, "model_error": model_error, "compare": compare, "robustness": errors,
                "speeds": _speeds_or_exit(rpm)}
     run_and_report("tipin", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["tipin"](spec, base_dir=base_dir, **options),
-                   options, units, wide)
+                   lambda spec, base_dir: RUNNERS["tipin"](spec, base_dir=base_dir, **options), options,
+                   force=force, units=units, wide=wide)
+
+
+@app.command()
+def runup(
+    scenario: ScenarioArg = None,
+    quantity: Annotated[str, typer.Option(
+        "--quantity", help="Signal to order-track: input_shaft_acceleration, crank_speed, isolation_twist or "
+        "mesh_force.<pair>.")] = "input_shaft_acceleration",
+    revolutions: Annotated[float, typer.Option("--revolutions", help="Order-tracking block length [rev]; the "
+                                               "order resolution is 1/revolutions.", min=1.0)] = 4.0,
+    output: OutputOpt = None, sets: SetOpt = None, as_json: JsonOpt = False, csv: CsvOpt = None,
+    quiet: QuietOpt = False, force: ForceOpt = False, units: UnitsOpt = "display", wide: WideOpt = False,
+) -> None:
+    """Run-up, run-down or engine start (operating_point.profile) with crank-angle engine coupling."""
+    json_errors("runup" if as_json else None)
+    options = {"quantity": quantity, "revolutions": revolutions}
+    run_and_report("runup", scenario, sets, output, as_json, csv, quiet,
+                   lambda spec, base_dir: RUNNERS["runup"](spec, base_dir=base_dir, **options), options,
+                   force=force, units=units, wide=wide)

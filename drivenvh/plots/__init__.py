@@ -38,6 +38,7 @@ from drivenvh.plots.rattle import (
     plot_transmissibility,
     roll_off_slope,
 )
+from drivenvh.plots.runup import plot_runup
 from drivenvh.plots.shaping import plot_design, plot_fit
 from drivenvh.plots.sweep import plot_sweep, sweep_table
 from drivenvh.plots.tipin import (
@@ -51,7 +52,7 @@ from drivenvh.plots.tipin import (
 )
 
 __all__ = [
-    "PLOTTERS", "SPECTRUM_PAD", "PlotDataError", "PlotDependencyError", "plot_campbell", "plot_design",
+    "PLOTTERS", "SPECTRUM_PAD", "plot_runup", "PlotDataError", "PlotDependencyError", "plot_campbell", "plot_design",
     "plot_engine", "plot_engine_cycle", "plot_engine_order_map", "plot_fit", "plot_phase_comparison",
     "plot_phase_portraits", "plot_rattle", "plot_result_file", "plot_sweep", "plot_threshold", "plot_tipin",
     "plot_tipin_response", "plot_tipin_robustness", "plot_tipin_speed_limit", "plot_tipin_spectrum",
@@ -64,7 +65,7 @@ __all__ = [
 # --------------------------------------------------------------------------------------------
 # the plot-kind registry: result command -> function drawing every figure of such a file
 PLOTTERS = {"engine": plot_engine, "rattle": plot_rattle, "threshold": plot_threshold, "tipin": plot_tipin,
-            "sweep": plot_sweep, "design": plot_design, "fit": plot_fit}
+            "sweep": plot_sweep, "design": plot_design, "fit": plot_fit, "runup": plot_runup}
 
 
 def plot_result_file(path: str | Path, out_dir: str | Path = Path("results/plots"), fmt: str = "png") -> list[Path]:

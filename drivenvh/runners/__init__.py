@@ -54,6 +54,7 @@ COMMANDS: dict[str, Command] = {c.name: c for c in (
     Command("tipin", "drivenvh.runners.tipin:run_tipin", sections=("driveline", "controller", "driver"),
             requires=(("driveline|network", "the vehicle's driveline (inertias, shafts, tyre and mass; see "
                                             "scenarios/tipin-2nd-gear.yaml) and does not invent a car"),)),
+    Command("runup", "drivenvh.runners.runup:run_runup", sections=("engine", "isolation", "transmission")),
     Command("modes", "drivenvh.runners.modes:run_modes"),
     Command("design", "drivenvh.runners.design:run_design", sweepable=False,
             sections=("driveline", "controller", "driver"),
