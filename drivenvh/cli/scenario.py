@@ -197,6 +197,20 @@ def _runner_keywords(command: str) -> list[str]:
     return [n for n, p in parameters.items() if p.kind is inspect.Parameter.KEYWORD_ONLY and n != "base_dir"]
 
 
+def _sweep_name(path: Path) -> str | None:
+    """The sweep's name when ``path`` is a sweep result file, else None (also for unreadable files)."""
+    try:
+        import h5py
+
+        with h5py.File(path, "r") as handle:
+            if handle.attrs.get("command") in ("sweep", b"sweep") and "sweep" in handle:
+                name = handle["sweep"].attrs.get("name", "SWEEP")
+                return name.decode() if isinstance(name, bytes) else str(name)
+    except (OSError, KeyError):
+        return None
+    return None
+
+
 @app.command()
 def rerun(
     result_file: Annotated[Path, typer.Argument(help="Result file (.h5) whose embedded scenario is run again.",
@@ -216,7 +230,11 @@ def rerun(
     from drivenvh.scenario.loader import parse_yaml_text, scenario_from_data
 
     json_errors("rerun" if as_json else None)
-
+    sweep_name = _sweep_name(result_file)
+    if sweep_name is not None:
+        raise _bad_input([f"{result_file}: is a sweep result; `rerun` reproduces one run. Rerun the sweep from "
+                          f"its sweep file: `drivenvh sweep {sweep_name}.yaml` (add --resume to continue an "
+                          "interrupted one; the definition is stored in /sweep/definition)"])
     result, meta = _read_or_exit(result_file)
     command = result.command
     if command not in RUNNERS:
