@@ -262,6 +262,12 @@ def run_runup(spec: Any, *, base_dir: Path, quantity: str = "input_shaft_acceler
         reach = np.nonzero(w >= 0.95 * idle)[0]
         metrics["start.time_to_idle"] = Metric(float(t[reach[0]]) if reach.size else float("nan"), U.SECOND,
                                                "First time at 95 % of the idle speed")
+    summary = [k for k in ("speed.min", "speed.max", "resonance.speed", "resonance.crossings",
+                           "resonance.time_in_band", "isolation.peak_twist", "isolation.stop_angle",
+                           "isolation.stop_impacts", "start.speed_dip", "start.time_to_idle") if k in metrics]
+    tables.append(SummaryTable(f"Transient ({prof.type} profile, crank-angle coupling)",
+                               [("quantity", ""), ("value", ""), ("unit", "")],
+                               [[k, metrics[k].value, metrics[k].unit] for k in summary]))
     metrics["runup.steps"] = Metric(kr.n_steps, U.DIMENSIONLESS, "Integration steps")
     metrics["runup.events"] = Metric(kr.n_events, U.DIMENSIONLESS, "Located contact events")
     tables.append(mode_table)
