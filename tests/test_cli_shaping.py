@@ -17,8 +17,9 @@ def test_design_prints_writes_the_tuned_scenario_and_the_result(tmp_path):
     tuned, out = tmp_path / "tuned.yaml", tmp_path / "d.h5"
     result = runner.invoke(cli.app, ["design", str(ROOT / "scenarios" / "tipin-2nd-gear.yaml"), "--shaper", "zvd",
                                      "--error", "-0.3:0.3", "--max-delay", "0.25", "--tuned", str(tuned),
-                                     "-o", str(out)])
+                                     "-o", str(out), "--plot"])
     assert result.exit_code == 0, result.output
+    assert (tmp_path / "plots" / "d-sensitivity.png").stat().st_size > 1000   # via the plots registry
     assert "Pareto front" in result.stdout and "Tuned scenario" in result.stdout
     spec = load_scenario(tuned)               # the written scenario runs as it is
     assert spec.controller.shaper == "zvd" and abs(spec.controller.shaper_detuning) > 0.01
@@ -30,8 +31,9 @@ def test_fit_writes_a_scenario_with_the_fitted_plant(tmp_path):
     csv = ROOT / "scenarios" / "data" / "tipin-measured-synthetic.csv"
     fitted = tmp_path / "fitted.yaml"
     result = runner.invoke(cli.app, ["fit", "tipin", str(csv), "--columns", "time,torque,acceleration",
-                                     "--fitted", str(fitted), "-o", str(tmp_path / "f.h5")])
+                                     "--fitted", str(fitted), "-o", str(tmp_path / "f.h5"), "--plot"])
     assert result.exit_code == 0, result.output
+    assert (tmp_path / "plots" / "f-measured.png").stat().st_size > 1000
     assert "f_p" in result.stdout and "+-" in result.stdout
     data = yaml.safe_load(fitted.read_text())
     assert data["driveline"]["type"] == "reduced"

@@ -74,6 +74,8 @@ def plot_fit(result: RunResult, meta: dict[str, Any], out_dir: Path, fmt: str = 
     bx.set_xlabel(axis_label("time", U.SECOND))
     m = result.metrics
     f, z = m["fit.resonance_frequency"], m["fit.damping_ratio"]
-    ax.set_title(f"{scenario_name(result, meta)}: f_p = {f.value:.4g} Hz, zeta_p = {z.value:.3g}", fontsize=9)
+    title = next((t.title for t in result.tables if t.title.startswith("Reduced plant fitted to")), "")
+    source = title.split(" fitted to ", 1)[1].split(" (", 1)[0] if title else scenario_name(result, meta)
+    ax.set_title(f"{source}: f_p = {f.value:.4g} Hz, zeta_p = {z.value:.3g} (measured vs fitted)", fontsize=9)
     fig.tight_layout()
     return [_save(fig, out_dir, f"{stem}-measured", fmt)]
