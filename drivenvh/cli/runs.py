@@ -1,4 +1,4 @@
-"""Runner commands: ``engine``, ``rattle``, ``threshold``, ``tipin`` (load, run, write, print, exit code).
+"""Runner commands: ``engine``, ``rattle``, ``threshold``, ``modes``, ``tipin`` (load, run, write, print, exit code).
 
 Precedence of settings: CLI option (``--shaper``, ``--rpm``, ``--set``) > scenario file > schema default.
 Exit codes: 0 success, 1 a simulation that failed (the result file is still written, with
@@ -163,6 +163,22 @@ def threshold(scenario: ScenarioArg = None, rpm: RpmOpt = None,
     options = {"speeds": _speeds_or_exit(rpm), "check": check}
     run_and_report("threshold", scenario, sets, output, as_json, csv, quiet,
                    lambda spec, base_dir: RUNNERS["threshold"](spec, base_dir=base_dir, **options), options)
+
+
+@app.command()
+def modes(scenario: ScenarioArg = None,
+          from_body: Annotated[str | None, typer.Option(
+              "--from", help="Body receiving the harmonic torque of the transmissibility (default: the engine's "
+              "body).", show_default=False)] = None,
+          to_body: Annotated[str | None, typer.Option(
+              "--to", help="Body observed: gives the transmissibility theta_to/theta_from, 1 Hz..1 kHz.",
+              show_default=False)] = None,
+          rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
+          as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False) -> None:
+    """Linear modes of the scenario's network: frequencies, damping, shapes, energies, transmissibility, Campbell."""
+    options = {"from_body": from_body, "to_body": to_body, "speeds": _speeds_or_exit(rpm)}
+    run_and_report("modes", scenario, sets, output, as_json, csv, quiet,
+                   lambda spec, base_dir: RUNNERS["modes"](spec, base_dir=base_dir, **options), options)
 
 
 @app.command()

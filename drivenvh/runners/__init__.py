@@ -45,6 +45,7 @@ COMMANDS: dict[str, Command] = {c.name: c for c in (
     Command("rattle", "drivenvh.runners.rattle:run_rattle"),
     Command("threshold", "drivenvh.runners.threshold:run_threshold", sweepable=False),
     Command("tipin", "drivenvh.runners.tipin:run_tipin", sections=("driveline", "controller", "driver")),
+    Command("modes", "drivenvh.runners.modes:run_modes"),
     Command("design", "drivenvh.runners.design:run_design", sweepable=False,
             sections=("driveline", "controller", "driver")),
     Command("fit", "drivenvh.runners.fit:run_fit", sweepable=False),

@@ -86,6 +86,9 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
     RunResult
         ``command="tipin"``.
     """
+    from drivenvh.runners.tipin_network import motor_controller
+
+    spec, motor_notes = motor_controller(spec)
     ctrl = spec.controller
     shaper = ctrl.shaper if shaper is None else shaper
     if shaper not in SHAPERS:
@@ -105,7 +108,7 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
     setup = Setup(dt, n, (n - 1) * dt, spec.engine.cylinders, spec.engine.strokes, every)
     t = _time_grid(n, dt)
     cache: dict = {("time", n, dt): t}
-    warnings: list[str] = []
+    warnings: list[str] = list(motor_notes)
     datasets: dict[str, Dataset] = {}
     metrics: dict[str, Metric] = {}
     tables: list[SummaryTable] = []
@@ -143,7 +146,7 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
                         f"twice the shuffle resonance ({2 * f_p:.3g} Hz): torque shaping cannot work "
                         f"below {n_speed / U.RPM_TO_RAD_PER_S:.0f} rpm (Nyquist){note}")
 
-    if plant.kind == "physical":
+    if spec.driveline.type == "physical":
         tables.append(_mode_table(spec))
 
     ev = events[0]

@@ -427,9 +427,16 @@ def validate_source(source: ScenarioSource) -> Any:
 
     _check_version(source)
     try:
-        return Scenario.model_validate(source.data)
+        spec = Scenario.model_validate(source.data)
     except ValidationError as exc:
         raise ScenarioError([_message(e, source, Scenario) for e in exc.errors()]) from None
+    if spec.network is not None:
+        from drivenvh.scenario.network import network_problems
+
+        problems = network_problems(spec.network)
+        if problems:
+            raise ScenarioError([f"{_where(source, loc)}: {format_loc(loc)}: {msg}" for loc, msg in problems])
+    return spec
 
 
 def load_source(path: str | os.PathLike[str], overrides: typing.Iterable[str] = ()) -> ScenarioSource:

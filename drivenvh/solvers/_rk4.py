@@ -20,9 +20,15 @@ Per step (regimes of all meshes held fixed, so the right-hand side is smooth ins
    ``F' = k v + c v'``): peak ``|F|`` at the cubic's interior extrema, ``integral F^2`` in closed
    form, decimated output by Hermite interpolation of the whole state.
 
-Accuracy is truncation-limited (4th order): contact events are located to round-off, so no
-step straddles a contact change.  ``dt`` applies whenever any mesh is in contact, ``dt_free``
-when all meshes fly freely (there the stiffest remaining mode sets the step).
+4. element events (issue #11): the Hermite cubics of the spring twists, friction torques and
+   relative speeds locate spring-stage kinks and friction stick/slip switches the same way
+   (:func:`_element_events`); the step ends there, a stick -> slip switch sets ``T_f`` to the
+   slip torque exactly.
+
+Accuracy is truncation-limited (4th order): contact and element events are located to round-off,
+so no step straddles a contact change, a kink or a stick/slip switch.  ``dt`` applies whenever
+any mesh is in contact, ``dt_free`` when all meshes fly freely (there the stiffest remaining mode
+sets the step).
 """
 
 from __future__ import annotations
@@ -31,11 +37,12 @@ import math
 
 from numba import njit
 
+from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit
+from drivenvh.solvers._events import EVENT_KINK, EVENT_SLIP, _element_events, _element_residual
 from drivenvh.solvers._pwl import _pwl_advance, _pwl_apply, _pwl_build
 
 _REANCHOR = 256  # steps between exact cos/sin re-evaluations of the excitation phasors
 _MAX_ZERO_EVENTS = 8  # consecutive zero-length regime switches tolerated before giving up
-_BISECT_ITER = 60  # bisection iterations on the Hermite cubic (2^-60 of the step)
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
@@ -103,68 +110,6 @@ def _rhs(y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb,
             out[off2 + f] = 0.0
     for i in range(nb):
         out[i] *= inv_j[i]
-
-
-@njit(cache=True, _nrt=False)
-def _cubic_eval(c0, c1, c2, c3, s):
-    return c0 + s * (c1 + s * (c2 + s * c3))
-
-
-@njit(cache=True, _nrt=False)
-def _critical_points(c1, c2, c3):
-    """Roots in (0, 1) of c1 + 2 c2 s + 3 c3 s^2, sorted; missing ones are -1."""
-    r1 = -1.0
-    r2 = -1.0
-    a = 3.0 * c3
-    b = 2.0 * c2
-    if abs(a) <= 1e-14 * (abs(b) + abs(c1)):
-        if b != 0.0:
-            r1 = -c1 / b
-    else:
-        disc = b * b - 4.0 * a * c1
-        if disc >= 0.0:
-            sq = math.sqrt(disc)
-            q = -0.5 * (b + sq) if b >= 0.0 else -0.5 * (b - sq)
-            r1 = q / a
-            r2 = c1 / q if q != 0.0 else -1.0
-    if not (0.0 < r1 < 1.0):
-        r1 = -1.0
-    if not (0.0 < r2 < 1.0):
-        r2 = -1.0
-    if r1 > r2:
-        r1, r2 = r2, r1
-    return r1, r2
-
-
-@njit(cache=True, _nrt=False)
-def _first_exit(c0, c1, c2, c3, tol):
-    """First s in [0, 1] where g(s) = c0 + c1 s + c2 s^2 + c3 s^3 drops below -tol; 2.0 if none."""
-    if c0 < -tol:
-        return 0.0
-    r1, r2 = _critical_points(c1, c2, c3)
-    lo = 0.0
-    for k in range(3):
-        if k == 0:
-            s = r1
-        elif k == 1:
-            s = r2
-        else:
-            s = 1.0
-        if s < 0.0:
-            continue
-        if _cubic_eval(c0, c1, c2, c3, s) < -tol:
-            hi = s
-            if _cubic_eval(c0, c1, c2, c3, lo) <= 0.0:
-                return lo
-            for _ in range(_BISECT_ITER):
-                mid = 0.5 * (lo + hi)
-                if _cubic_eval(c0, c1, c2, c3, mid) > 0.0:
-                    lo = mid
-                else:
-                    hi = mid
-            return hi
-        lo = s
-    return 2.0
 
 
 @njit(cache=True, _nrt=False)
@@ -306,6 +251,12 @@ def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
                 regime[m] = 2 * regime[m]
     _set_rotation(exc_om, dt, rc_dt, rs_dt)
     _set_rotation(exc_om, dt_free, rc_fr, rs_fr)
+    # element events only where there are elements to switch (the pwl path has none)
+    locate = nf > 0
+    for s_ in range(ns):
+        for j in range(1, sk.shape[1]):
+            if sk[s_, j] != 0.0:
+                locate = True
 
     t = bounds[0]
     texc = exc_mean
@@ -360,6 +311,7 @@ def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
             event_s = 2.0
             event_new = 0
             event_kind = 0
+            event_lev = 0.0
             h_full = h
             for attempt in range(3):
                 # --- RK4 step of length h with frozen regimes
@@ -463,6 +415,11 @@ def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
                                 if sx < event_s:
                                     event_s, event_m, event_kind = sx, m, 1
                                     event_new = 2 * side if (r == 1 or r == -1) else side
+                    if locate:
+                        # --- element events (network issue #11): spring-stage kinks, friction stick/slip
+                        es, ek, ei, el = _element_events(y, y1, f, f1, h, nb, ns, off2, sb, sang, sk, fb, ft)
+                        if ek > 0 and es < event_s:
+                            event_s, event_m, event_kind, event_lev = es, ei, ek, el
                     if event_m < 0 or event_s >= 1.0:
                         event_m = -1
                         break
@@ -473,6 +430,19 @@ def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
                 elif attempt == 1:
                     # one Newton correction of the event time on the re-integrated state
                     m = event_m
+                    if event_kind >= EVENT_KINK:
+                        g, gd = _element_residual(event_kind, m, event_lev, y1, f1, nb, off2, sb, fb)
+                        if gd != 0.0:
+                            dh = -g / gd
+                            if abs(dh) < 0.1 * h and h + dh > 0.0:
+                                h = min(h + dh, h_full)
+                            else:
+                                break
+                        else:
+                            break
+                        if attempt < 2:
+                            _set_rotation(exc_om, h, rc, rs)
+                        continue
                     hb = mp[m, 4]
                     x1 = y1[off + m]
                     v1 = f1[off + m]
@@ -629,7 +599,12 @@ def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
                 elif tf < -ft[fi]:
                     y[off2 + fi] = -ft[fi]
                     refresh = True
-            if event_m >= 0:
+            if event_m >= 0 and event_kind >= EVENT_KINK:
+                if event_kind == EVENT_SLIP:
+                    y[off2 + event_m] = event_lev      # slipping from here: exactly at the slip torque
+                n_events += 1
+                refresh = True
+            elif event_m >= 0:
                 m = event_m
                 new_r = event_new
                 if regime[m] == 0:

@@ -288,7 +288,7 @@ def build_parameters(raw: dict[str, Any], lines: dict[Loc, tuple[str, int]], lab
         if loc in seen:
             raise ScenarioError(f"{where}: parameters: {path} is given twice (also at {seen[loc]})")
         seen[loc] = where
-        unit = field_unit_at(loc, where)
+        unit = field_unit_at(loc, where, data=base_data)
         set_value(base_data, loc, None, label=f"{where}: parameters:")   # the path exists in the base
         params.append(Parameter(path, loc, expand_values(definition, unit, where, path), unit, where))
     return tuple(params)
