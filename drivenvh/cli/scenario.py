@@ -16,7 +16,7 @@ from drivenvh.runners import RUNNERS
 if TYPE_CHECKING:
     pass
 from drivenvh.cli._app import app
-from drivenvh.cli._common import CsvOpt, JsonOpt, QuietOpt, SetOpt, _read_or_exit, print_tables
+from drivenvh.cli._common import CsvOpt, ForceOpt, JsonOpt, QuietOpt, SetOpt, _read_or_exit, print_tables
 from drivenvh.io.result_file import _json_default, summary_json, write_result_file, write_tables_csv
 
 
@@ -136,6 +136,17 @@ def summary(
     print_tables(result.tables)
 
 
+def _runner_keywords(command: str) -> list[str]:
+    """Keyword options the runner of ``command`` accepts (what ``runner_options`` may hold)."""
+    import inspect
+
+    from drivenvh.runners import COMMANDS
+    from drivenvh.sweeps.cases import resolve_runner
+
+    parameters = inspect.signature(resolve_runner(COMMANDS[command].target)).parameters
+    return [n for n, p in parameters.items() if p.kind is inspect.Parameter.KEYWORD_ONLY and n != "base_dir"]
+
+
 @app.command()
 def rerun(
     result_file: Annotated[Path, typer.Argument(help="Result file (.h5) whose embedded scenario is run again.",
@@ -146,25 +157,36 @@ def rerun(
     as_json: JsonOpt = False,
     csv: CsvOpt = None,
     quiet: QuietOpt = False,
+    force: ForceOpt = False,
 ) -> None:
     """Reproduce a result from the scenario and options embedded in its file."""
-    import yaml
-
-    from drivenvh.scenario.loader import scenario_from_data
+    from drivenvh.io.result_file import runner_options_of
+    from drivenvh.scenario.loader import parse_yaml_text, scenario_from_data
 
     result, meta = _read_or_exit(result_file)
     command = result.command
     if command not in RUNNERS:
         raise _bad_input([f"{result_file}: a `{command}` result cannot be rerun; run the sweep again with "
                           "`drivenvh sweep ... --resume` or from its sweep file"])
-    options = json.loads(meta.get("runner_options", "{}"))
-    base_dir = Path(meta.get("scenario_dir", "."))
+    base_dir = Path(str(meta.get("scenario_dir", ".")))
     try:
-        spec = scenario_from_data(yaml.safe_load(meta["scenario"]), label=f"{result_file}:/scenario")
+        options = runner_options_of(result_file, meta, _runner_keywords(command))
+        data, _ = parse_yaml_text(meta["scenario"], f"{result_file}:/scenario")     # bounded, plain data
+        if not isinstance(data, dict):
+            raise ScenarioError(f"{result_file}: attribute `scenario`: expected a scenario mapping")
+        spec = scenario_from_data(data, label=f"{result_file}:/scenario")
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
     runner = RUNNERS[command]
     out_path = output or result_file.with_name(f"{result_file.stem}-rerun.h5")
+    from drivenvh.io.outputs import check_outputs
+    from drivenvh.limits import check_run
+
+    try:
+        check_outputs({"-o": out_path, "--csv": csv}, [result_file], command=command, results=["-o"], force=force)
+        check_run(command, spec, options)
+    except ScenarioError as exc:
+        raise _bad_input(exc.lines) from None
     from drivenvh.io.hdf5 import read_inputs
     from drivenvh.io.pressure_trace import embedded_traces
 
