@@ -21,7 +21,7 @@ from drivenvh.cli._common import bad_input as _bad_input
 from drivenvh.cli._common import echo_err as _err
 from drivenvh.errors import ScenarioError, SolverError, Terminated, interrupt_exit_code
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
-from drivenvh.runners import COMMANDS, RUNNERS
+from drivenvh.runners import COMMANDS, RUNNERS, missing_requirements
 
 if TYPE_CHECKING:
     from drivenvh.results import RunResult
@@ -35,10 +35,13 @@ from drivenvh.cli._common import (
     RpmOpt,
     ScenarioArg,
     SetOpt,
+    UnitsOpt,
+    WideOpt,
     _default_output,
     _interrupt_guard,
     _load,
     _speeds_or_exit,
+    json_errors,
     parse_number_list,
     print_tables,
 )
@@ -50,13 +53,16 @@ from drivenvh.limits import check_run
 def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, output: Path | None,
                    as_json: bool, csv: Path | None, quiet: bool,
                    call: Callable[[Any, Path], RunResult], runner_options: dict[str, Any] | None = None,
-                   force: bool = False) -> None:
+                   force: bool = False, units: str = "display", wide: bool = False) -> None:
     """Everything a runner command shares: load, check outputs, run, write atomically, print, exit code."""
     quiet = quiet or as_json
     spec = None
     with _interrupt_guard() as interrupted:
         try:
             source, spec = _load(scenario, sets, command, quiet)
+            refused = missing_requirements(command, source.data, f"{source.label}:1")
+            if refused:
+                raise ScenarioError(refused)
             out_path = output if output is not None else _default_output(source, command)
             check_outputs({"-o": out_path, "--csv": csv}, [*source.inputs, *data_inputs(spec, source.base_dir)],
                           command=command, results=["-o"], force=force)
@@ -65,8 +71,11 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
                 result = call(spec, source.base_dir)
             if numerical:
                 result = dataclasses.replace(result, warnings=[*result.warnings, *numerical])
+            from drivenvh.scenario.plausible import implausible_numbers
+
             missing = [f"the scenario has no `{name}` section: {command} used the schema's default {name}"
                        for name in COMMANDS[command].sections if name not in source.data]
+            missing += implausible_numbers(spec, source.data)
             if missing:
                 result = dataclasses.replace(result, warnings=[*missing, *result.warnings])
             if interrupted():
@@ -91,12 +100,13 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
             _err(f"drivenvh {command}: {'terminated' if isinstance(exc, Terminated) else 'interrupted'}; "
                  "no result file written")
             raise typer.Exit(code=interrupt_exit_code(exc)) from None
-    if csv is not None:
-        write_tables_csv(csv, result.tables)
+    csv_files = write_tables_csv(csv, result.tables, units) if csv is not None else []
     if as_json:
         typer.echo(json.dumps(summary_json(result, source.label, out_path), default=_json_default))
     elif not quiet:
-        print_tables(result.tables)
+        print_tables(result.tables, units, wide)
+        for path in csv_files:
+            _err(f"wrote {path}")
         for warning in result.warnings:
             _err(f"warning: {warning}")
         _err(f"wrote {out_path}")
@@ -153,21 +163,25 @@ def failure_message(exc: BaseException) -> str:
 @app.command()
 def engine(scenario: ScenarioArg = None, rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
            as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
-           force: ForceOpt = False) -> None:
+           force: ForceOpt = False, units: UnitsOpt = "display", wide: WideOpt = False) -> None:
     """Engine excitation torque: gas + reciprocating inertia over a cycle and its order spectrum."""
+    json_errors("engine" if as_json else None)
     options = {"speeds": _speeds_or_exit(rpm)}
     run_and_report("engine", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["engine"](spec, base_dir=base_dir, **options), options, force=force)
+                   lambda spec, base_dir: RUNNERS["engine"](spec, base_dir=base_dir, **options), options,
+                   force=force, units=units, wide=wide)
 
 
 @app.command()
 def rattle(scenario: ScenarioArg = None, rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
            as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
-           force: ForceOpt = False) -> None:
+           force: ForceOpt = False, units: UnitsOpt = "display", wide: WideOpt = False) -> None:
     """Gear rattle: engine -> isolation -> gear pairs with backlash; impacts and forces per loose gear."""
+    json_errors("rattle" if as_json else None)
     options = {"speeds": _speeds_or_exit(rpm)}
     run_and_report("rattle", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["rattle"](spec, base_dir=base_dir, **options), options, force=force)
+                   lambda spec, base_dir: RUNNERS["rattle"](spec, base_dir=base_dir, **options), options,
+                   force=force, units=units, wide=wide)
 
 
 @app.command()
@@ -177,12 +191,13 @@ def threshold(scenario: ScenarioArg = None, rpm: RpmOpt = None,
               = True,
               output: OutputOpt = None, sets: SetOpt = None,
               as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
-           force: ForceOpt = False) -> None:
+              force: ForceOpt = False, units: UnitsOpt = "display", wide: WideOpt = False) -> None:
     """Rattle on-set: per loose gear, the minimum drag torque and oil temperature for no rattle."""
+    json_errors("threshold" if as_json else None)
     options = {"speeds": _speeds_or_exit(rpm), "check": check}
     run_and_report("threshold", scenario, sets, output, as_json, csv, quiet,
                    lambda spec, base_dir: RUNNERS["threshold"](spec, base_dir=base_dir, **options), options,
-                   force=force)
+                   force=force, units=units, wide=wide)
 
 
 @app.command()
@@ -219,9 +234,10 @@ def tipin(
     rpm: RpmOpt = None,
     output: OutputOpt = None, sets: SetOpt = None, as_json: JsonOpt = False, csv: CsvOpt = None,
     quiet: QuietOpt = False,
-    force: ForceOpt = False,
+    force: ForceOpt = False, units: UnitsOpt = "display", wide: WideOpt = False,
 ) -> None:
     """Tip-in / tip-out shuffle with input torque shaping."""
+    json_errors("tipin" if as_json else None)
     if shaper is not None and shaper not in SHAPERS:
         raise _bad_input([f"--shaper {shaper}: expected one of {', '.join(SHAPERS)}"])
     try:
@@ -231,7 +247,8 @@ def tipin(
     options = {"shaper": shaper, "model_error": model_error, "compare": compare, "robustness": errors,
                "speeds": _speeds_or_exit(rpm)}
     run_and_report("tipin", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["tipin"](spec, base_dir=base_dir, **options), options, force=force)
+                   lambda spec, base_dir: RUNNERS["tipin"](spec, base_dir=base_dir, **options), options,
+                   force=force, units=units, wide=wide)
 
 
 @app.command()
@@ -243,9 +260,11 @@ def runup(
     revolutions: Annotated[float, typer.Option("--revolutions", help="Order-tracking block length [rev]; the "
                                                "order resolution is 1/revolutions.", min=1.0)] = 4.0,
     output: OutputOpt = None, sets: SetOpt = None, as_json: JsonOpt = False, csv: CsvOpt = None,
-    quiet: QuietOpt = False, force: ForceOpt = False,
+    quiet: QuietOpt = False, force: ForceOpt = False, units: UnitsOpt = "display", wide: WideOpt = False,
 ) -> None:
     """Run-up, run-down or engine start (operating_point.profile) with crank-angle engine coupling."""
+    json_errors("runup" if as_json else None)
     options = {"quantity": quantity, "revolutions": revolutions}
     run_and_report("runup", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["runup"](spec, base_dir=base_dir, **options), options, force=force)
+                   lambda spec, base_dir: RUNNERS["runup"](spec, base_dir=base_dir, **options), options,
+                   force=force, units=units, wide=wide)

@@ -97,6 +97,7 @@ class SweepPlan:
     options: dict[str, Any] = field(default_factory=dict)
     label: str = "<sweep>"
     description: str = ""
+    metrics_option: bool = False        # the metrics came from --metric (errors name the option)
     inputs: tuple[Path, ...] = ()
     """Files the plan was read from (sweep file, base and its extends chain): never overwritten."""
 
