@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The field's baseline for gear rattle: ``scipy.integrate.solve_ivp`` (RK45) with a plain-Python RHS.
 
-This is what a user writes without drivenvh (compare ``../shared/bench/ref_scipy.py``): the
+This is what a user writes without drivenvh (compare ``docs/reference/ref_scipy.py``): the
 MODEL.md R1/R2 equations in the relative state ``[w_p, x_1, w_w1, ..., x_N, w_wN]``, ``cos`` per
 right-hand-side call, RK45 with the tolerances that just reach 1 % on the peak force
 (R1: rtol 1e-6, atol 1e-11 m on x; R2: rtol 1e-7, atol 1e-12 m; atol 1e-6 rad/s on speeds,

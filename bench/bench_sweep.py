@@ -1,4 +1,4 @@
-"""Benchmark of sweep S1 (../shared/bench/MODEL.md section 2): R1 with 40 backlash values x 25 viscosity factors.
+"""Benchmark of sweep S1 (docs/reference/MODEL.md section 2): R1 with 40 backlash values x 25 viscosity factors.
 
 Measures, on this machine:
 

@@ -1,6 +1,6 @@
 """T1 tip-in benchmark: drivenvh (exact discretisation) against a scipy solve_ivp RK45 baseline.
 
-The baseline is the naive-user solution of ../shared/bench/MODEL.md section 4 written here
+The baseline is the naive-user solution of docs/reference/MODEL.md section 4 written here
 independently: a plain-Python right-hand side of [phi, w_e, w_v, T_e, q, q'] integrated by RK45
 (rtol 1e-6, atol 1e-9, t_eval every 0.1 ms), once unshaped and once with the pre-compensator. The
 drivenvh figure is ``run_tipin`` on bench/t1.yaml (the same plain + precomp pair, metrics and
@@ -32,7 +32,7 @@ from drivenvh.runners.tipin import run_tipin
 from drivenvh.scenario import load_scenario
 
 HERE = Path(__file__).resolve().parent
-TARGET_RATIO = 20.0  # issue 5: at least 20x the solve_ivp baseline
+TARGET_RATIO = 20.0  # required: at least 20x the solve_ivp baseline
 
 
 def t1_parameters() -> dict[str, float]:

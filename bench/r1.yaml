@@ -2,7 +2,7 @@
 # Reference (RESULTS.md): peak 62.182 N, RMS 4.629 N, 13.065 impacts per firing cycle, 7.7 % back-flank.
 schema_version: 1
 name: R1
-description: "Reference rattle model R1 (../shared/bench/MODEL.md section 2)"
+description: "Reference rattle model R1 (docs/reference/MODEL.md section 2)"
 engine: {cylinders: 4, strokes: 4}
 operating_point: {speed: "1000 rpm"}
 excitation:

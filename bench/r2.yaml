@@ -3,7 +3,7 @@
 # 56.895 impacts per firing cycle in total, 5.3 % back-flank impacts.
 schema_version: 1
 name: R2
-description: "Reference rattle model R2 (../shared/bench/MODEL.md section 3)"
+description: "Reference rattle model R2 (docs/reference/MODEL.md section 3)"
 engine: {cylinders: 4, strokes: 4}
 operating_point: {speed: "1000 rpm"}
 excitation:

@@ -1,7 +1,7 @@
 schema_version: 1
 name: t1-tipin
 description: >
-  Reference model T1 of ../shared/bench/MODEL.md section 4 as a physical plant: J_e = 0.20 kg*m^2,
+  Reference model T1 of docs/reference/MODEL.md section 4 as a physical plant: J_e = 0.20 kg*m^2,
   2nd gear 2.0 x final drive 4.0 (i = 8), m = 1500 kg, r = 0.31 m, driveline stiffness 150 N*m/rad
   and damping 0.50 N*m*s/rad at the engine (x i^2 = 64 at the wheels), road load 200 N + 5 N/(m/s),
   engine lag 0.02 s, steady at 2000 rpm, +80 N*m step at 0.1 s, 2.1 s simulated on a 0.1 ms grid.

@@ -446,7 +446,7 @@ def study_viscosity_backlash(ctx: Context) -> Study:
     if periodic.size:
         chaotic = int(sum("chaotic" in str(p) for p in periodic))
         st.notes.append(f"{chaotic} of {periodic.size} cases are classified chaotic by the runner's twin-run check "
-                        "(cf. ../shared/bench/RESULTS.md: about 40 % of sweep S1 is trajectory-sensitive).")
+                        "(cf. docs/reference/RESULTS.md: about 40 % of sweep S1 is trajectory-sensitive).")
     return st
 
 

@@ -83,7 +83,7 @@ def test_mean_torque_is_imep_minus_fmep_times_vd_over_4pi():
     e = spec.engine
     vd = e.cylinders * np.pi * e.bore**2 / 4 * e.stroke   # pin offset 0.5 mm changes the stroke by 2e-6
     m = result.metrics
-    # definition of IMEP: work IMEP V_d per 4 pi of crank angle; issue tolerance 0.5 %
+    # definition of IMEP: work IMEP V_d per 4 pi of crank angle; tolerance 0.5 %
     assert_allclose(m["mean_gas_torque"].value, spec.operating_point.imep * vd / (4 * np.pi), rtol=5e-3)
     assert_allclose(m["mean_torque"].value, (spec.operating_point.imep - e.fmep) * vd / (4 * np.pi), rtol=5e-3)
     # inertia torque has zero mean (derivative of a periodic function)
@@ -106,7 +106,7 @@ def test_tabulated_diesel_trace_mean_gas_torque_from_independent_p_dv():
     imep = np.sum(0.5 * (p_c[1:] + p_c[:-1]) * np.diff(v_c)) / (area * e.stroke)   # 1-deg trapezoid on dV
     result = run_engine(spec, base_dir=SCENARIOS)
     vd = e.cylinders * area * e.stroke
-    # 1-deg table integrated two different ways (trapezoid vs spline on a 0.5 deg grid): issue tolerance 0.5 %
+    # 1-deg table integrated two different ways (trapezoid vs spline on a 0.5 deg grid): tolerance 0.5 %
     assert_allclose(result.metrics["mean_gas_torque"].value, imep * vd / (4 * np.pi), rtol=5e-3)
     assert 9e5 < imep < 11e5   # the file was generated for 10 bar
 
@@ -135,7 +135,7 @@ def test_crank_resolution_convergence():
         s = modified(spec, simulation={"crank_resolution": np.deg2rad(float(step.split()[0]))})
         amps.append(run_engine(s, base_dir=SCENARIOS).datasets["order_amplitude"].data[0])
     significant = amps[1] > 1e-6 * amps[1].max()
-    # issue requirement: 0.5 deg vs 0.1 deg within 0.2 % on the order amplitudes
+    # required: 0.5 deg vs 0.1 deg within 0.2 % on the order amplitudes
     assert_allclose(amps[0][significant], amps[1][significant], rtol=2e-3)
 
 

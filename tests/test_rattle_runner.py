@@ -1,6 +1,6 @@
 """Runners `rattle` and `threshold`: reference cases R1/R2, on-set threshold, Fig. 7 trends, DMF.
 
-Expected values come from ../shared/bench/RESULTS.md (R1, R2) or from closed forms written out
+Expected values come from docs/reference/RESULTS.md (R1, R2) or from closed forms written out
 here; nothing is taken from drivenvh's own output.
 """
 
@@ -47,7 +47,7 @@ def _metric(result, name):
 def test_r1_reference():
     r = run_rattle(_load(BENCH / "r1.yaml"), base_dir=BENCH)
     assert r.success, r.message
-    # RESULTS.md: peak 62.1822 N, RMS 4.6291 N (exact pwl reference), 0.1 % asked by the issue
+    # RESULTS.md: peak 62.1822 N, RMS 4.6291 N (exact pwl reference), 0.1 % accuracy required
     assert_allclose(_metric(r, "pairs.pair1.peak_impact_force"), 62.182, rtol=1e-3)
     assert_allclose(_metric(r, "pairs.pair1.rms_force"), 4.629, rtol=1e-3)
     # 13.065 impacts per firing cycle over 66.67 cycles = 871 impacts, 67 of them (7.7 %) back flank
@@ -256,7 +256,7 @@ def test_linear_datasets_present_and_shaped():
 
 def test_zero_backlash_matches_linear_frequency_response():
     # b = 0 with the Kelvin-Voigt law is the linear mesh: the steady speed fluctuation of the input
-    # shaft at each excitation order equals |i w H(w)| T_k of the M, C, K chain (issue: within 1 %)
+    # shaft at each excitation order equals |i w H(w)| T_k of the M, C, K chain (within 1 %)
     from drivenvh.analysis.linear import linearise
     from drivenvh.assembly.rattle import build_system
     from drivenvh.physics import torsional
@@ -275,7 +275,7 @@ def test_zero_backlash_matches_linear_frequency_response():
     for om, amp in zip(system.excitation_omega, system.excitation_amplitude, strict=True):
         sim_amp = 2 * abs(np.mean(w_p * np.exp(-1j * om * t)))
         lin_amp = abs(1j * om * torsional.frequency_response(M, C, K, 0, [om / (2 * np.pi)])[0, 0]) * amp
-        # the issue asks 1 %; both are exact for a linear chain (measured 3e-7), 1e-4 leaves room
+        # 1 % required; both are exact for a linear chain (measured 3e-7), 1e-4 leaves room
         # for the e^-8 settling residue
         assert_allclose(sim_amp, lin_amp, rtol=1e-4)
 

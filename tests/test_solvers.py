@@ -197,7 +197,7 @@ def test_zero_backlash_matches_linear_frequency_response(method):
         sim_amp = np.hypot(coef[1::2], coef[2::2])
         lin = _linear_r1_response(s, s.excitation_omega, s.excitation_amplitude, s.excitation_phase)
         lin_amp = np.abs([v[idx] for v in lin])
-        # linear algebra of the same chain; 1 % is the issue's criterion (expected agreement ~1e-5)
+        # linear algebra of the same chain; 1 % is the acceptance criterion (expected agreement ~1e-5)
         assert_allclose(sim_amp, lin_amp, rtol=1e-2)
         assert_allclose(sim_amp, lin_amp, rtol=1e-4)  # what RK4 at 0.35/omega (or exact stepping) gives
 
@@ -208,7 +208,7 @@ def test_halving_dt_changes_r1_peak_force_below_one_percent(dt):
     y0 = static_state(s, OMEGA0)
     a = simulate(s, y0, t_end=3.0, t_record=1.0, dt=dt, output_step=None, cycle_period=FIRING)
     b = simulate(s, y0, t_end=3.0, t_record=1.0, dt=0.5 * dt, output_step=None, cycle_period=FIRING)
-    assert_allclose(a.peak_force, b.peak_force, rtol=1e-2)  # issue criterion
+    assert_allclose(a.peak_force, b.peak_force, rtol=1e-2)  # acceptance criterion
     assert_allclose(a.rms_force, b.rms_force, rtol=2e-2)
     assert a.impacts[0] == b.impacts[0]
 

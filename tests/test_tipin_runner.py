@@ -41,7 +41,7 @@ def value(result, name):
 def test_t1_reference_p2p():
     spec = load_scenario(ROOT / "bench" / "t1.yaml")
     res = run_tipin(spec, base_dir=ROOT / "bench")
-    # RESULTS.md T1, four independent solvers agree on the 4-5 digits quoted: 0.1 % as the issue asks
+    # RESULTS.md T1, four independent solvers agree on the 4-5 digits quoted: 0.1 % required
     assert_allclose(value(res, "unshaped.p2p_acceleration"), 1.7584, rtol=1e-3)
     assert_allclose(value(res, "p2p_acceleration"), 0.0518, rtol=1e-3)
     # the physical plant's mode is the two-inertia closed form (k/i^2, J_e, m r^2/i^2)
@@ -73,7 +73,7 @@ def test_precomp_exact_model_gives_the_target_overshoot(zeta_m):
     # 8 s: the unshaped zeta = 0.05 mode must have decayed (e^-10) before a_final is read
     res = run_tipin(reduced(zeta=0.05, duration="8 s", shaper="precomp", target_damping=zeta_m), base_dir=ROOT)
     expected = np.exp(-np.pi * zeta_m / np.sqrt(1 - zeta_m**2))
-    # the issue's 1 %; the discretisation is exact, sampling the peak at 0.1 ms costs < 1e-5
+    # 1 % required; the discretisation is exact, sampling the peak at 0.1 ms costs < 1e-5
     assert_allclose(value(res, "first_overshoot"), expected, rtol=1e-2)
     # and the unshaped plant overshoots by its own damping
     assert_allclose(value(res, "unshaped.first_overshoot"), np.exp(-np.pi * 0.05 / np.sqrt(1 - 0.05**2)),
@@ -83,7 +83,7 @@ def test_precomp_exact_model_gives_the_target_overshoot(zeta_m):
 @pytest.mark.parametrize("shaper", ["ramp", "twostep"])
 def test_ramp_and_twostep_cancel_an_exactly_known_undamped_mode(shaper):
     res = run_tipin(reduced(shaper=shaper), base_dir=ROOT)
-    assert value(res, "residual_ratio") < 0.01   # the issue: below 1 % of `none`
+    assert value(res, "residual_ratio") < 0.01   # required: below 1 % of `none`
 
 
 def test_robustness_follows_the_closed_forms():
@@ -97,7 +97,7 @@ def test_robustness_follows_the_closed_forms():
     assert_allclose(res.datasets["robustness/model_error"].data, errors, rtol=0, atol=1e-15)
     for name, expected in closed.items():
         got = res.datasets[f"robustness/{name}"].data
-        # the issue: within 2 % of none's amplitude
+        # required: within 2 % of none's amplitude
         assert_allclose(got, expected, rtol=0, atol=0.02, err_msg=name)
     # the tabulated curve: one row per model error, one column per shaper plus the closed forms
     table = res.tables[-1]

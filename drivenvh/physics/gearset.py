@@ -7,9 +7,8 @@ Pure numpy functions of arrays; no state, no I/O.  Sign conventions follow
 
 References
 ----------
-.. [1] K. Togai, M. Platten, "Input torque shaping for driveline NVH" (paper in
-   ``../shared/paper/togai-platten-input-torque-shaping.txt``), sections 2.2 and 3.3.
-.. [2] ``../shared/bench/MODEL.md``, section 2 (reference mesh law of R1/R2).
+.. [1] K. Togai, M. Platten, "Input torque shaping for driveline NVH" (paper), sections 2.2 and 3.3.
+.. [2] ``docs/reference/MODEL.md``, section 2 (reference mesh law of R1/R2).
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ from drivenvh.physics.shapers import SHAPER_NAMES
 from drivenvh.scenario.base import StrictModel
 from drivenvh.scenario.quantity import Q
 
-# steady vehicle acceleration per engine torque (gain K of G_p); not in drivenvh.units yet
+# steady vehicle acceleration per engine torque (gain K of G_p)
 NS_PER_M_ROAD = U.NS_PER_M  # road-load slope F1 [N per m/s]
 
 

@@ -1,4 +1,4 @@
-"""Scenario sections: ``isolation``, ``transmission``, ``excitation`` (owned by the rattle issue).
+"""Scenario sections: ``isolation``, ``transmission``, ``excitation``.
 
 Angles of every gear are counted positive in its own running direction; a mesh's relative
 displacement is ``x = r_p*theta_p - r_w*theta_w`` along the line of action (docs/rattle.md).

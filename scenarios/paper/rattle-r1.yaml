@@ -2,7 +2,7 @@ schema_version: 1
 name: paper-rattle-r1
 description: >
   Paper section 3 (Fig. 4, 5, 7): the most basic rattling system, one loose gear pair on an input
-  shaft driven by the 4-cylinder firing orders (reference model R1 of ../shared/bench/MODEL.md:
+  shaft driven by the 4-cylinder firing orders (reference model R1 of docs/reference/MODEL.md:
   1000 rpm, 2nd-order fluctuation 30 % of the 50 N*m mean torque at the transmission input).
   Drag on the loose wheel T0 + c_visc * omega; c_visc stands for the lubricant viscosity. The
   sweeps rattle-viscosity-backlash.yaml and rattle-onset.yaml vary it.

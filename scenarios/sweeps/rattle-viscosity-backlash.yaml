@@ -1,6 +1,6 @@
 # Paper Fig. 7: gear rattle sensitivity to lubricant viscosity and backlash.
 # One loose gear pair driven by a 4-cylinder firing-order torque at 1000 rpm (the reference model R1
-# of ../shared/bench/MODEL.md, written out here); the oil viscosity acts through the viscous drag
+# of docs/reference/MODEL.md, written out here); the oil viscosity acts through the viscous drag
 # coefficient of the loose wheel, c = 5e-4 N*m*s/rad x viscosity factor 0.2 ... 5.
 #   drivenvh sweep scenarios/sweeps/rattle-viscosity-backlash.yaml
 # 4 backlash values x 7 viscosity factors = 28 cases, a few seconds on 2 cores. Expect the peak impact

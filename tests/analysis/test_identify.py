@@ -36,7 +36,7 @@ def test_bundled_synthetic_measurement_recovers_the_two_inertia_mode():
     m = read_measurement(CSV, min_span=1.0)
     fit = fit_reduced_plant(m.time, m.torque, m.acceleration)
     f, z = fit.values["resonance_frequency"], fit.values["damping_ratio"]
-    assert abs(f / F_TRUE - 1) < 0.01          # issue #16: within 1 % at 20 dB SNR
+    assert abs(f / F_TRUE - 1) < 0.01          # required: within 1 % at 20 dB SNR
     assert abs(z / ZETA_TRUE - 1) < 0.10       # and 10 %
     # the static gain is the rigid-body acceleration per torque, (r/i) / sum J
     assert_allclose(fit.values["gain"], (0.31 / RATIO) / (JE + JV), rtol=0.02)

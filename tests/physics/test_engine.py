@@ -193,7 +193,7 @@ def test_wiebe_net_work_equals_imep_times_displacement(strokes):
     scale = model.combustion_scale(imep)
     theta = grid(np.pi * strokes, 0.05) - 0.5 * np.pi * strokes
     work = independent_work(theta, model.pressure(theta, scale))
-    # trapezoid at 0.05 deg on dV vs the model's own quadrature: ~1e-6 apart; issue tolerance 0.5 %
+    # trapezoid at 0.05 deg on dV vs the model's own quadrature: ~1e-6 apart; tolerance 0.5 %
     assert_allclose(work, imep * np.pi * BORE**2 / 4 * 2 * R, rtol=1e-4)
 
 
@@ -229,7 +229,7 @@ def test_mean_gas_torque_equals_imep_vd_over_4pi_wiebe():
     gas, _, _ = E.cylinder_torques(theta, angles, [lambda t: model.pressure(t, scale)] * 4, GEO, 0.5, 300.0,
                                    crankcase_pressure=1e5)
     vd_total = 4 * np.pi * BORE**2 / 4 * 2 * R
-    # issue tolerance 0.5 %; the crankcase term integrates to zero over a cycle
+    # tolerance 0.5 %; the crankcase term integrates to zero over a cycle
     assert_allclose(gas.sum(axis=0).mean(), 9e5 * vd_total / (4 * np.pi), rtol=5e-3)
 
 
@@ -248,7 +248,7 @@ def test_mean_gas_torque_equals_work_over_4pi_for_tabulated_trace():
     imep = work / (area * 2 * R)
     theta = grid(4 * np.pi, 0.5)
     gas = E.gas_torque(theta, model.pressure(theta), GEO, 1e5)
-    # 1-deg table + periodic spline vs adaptive quadrature of the analytic integrand: issue tolerance 0.5 %
+    # 1-deg table + periodic spline vs adaptive quadrature of the analytic integrand: tolerance 0.5 %
     assert_allclose(gas.mean(), imep * area * 2 * R / (4 * np.pi), rtol=5e-3)
     # scaled to a requested IMEP, the independent closed integral of p dV hits it
     scale = model.combustion_scale(12e5)
@@ -330,7 +330,7 @@ def test_crank_resolution_convergence_of_orders():
                                              [lambda t: model.pressure(t, scale)] * 4, GEO, 0.5, 2000 * np.pi / 30)
         spectra.append(E.order_spectrum((gas + inertia).sum(axis=0), 4 * np.pi, 12.0))
     significant = spectra[1].amplitudes > 1e-6 * spectra[1].amplitudes.max()
-    # issue requirement: 0.5 deg vs 0.1 deg within 0.2 % on the (non-vanishing) order amplitudes
+    # required: 0.5 deg vs 0.1 deg within 0.2 % on the (non-vanishing) order amplitudes
     assert_allclose(spectra[0].amplitudes[significant], spectra[1].amplitudes[significant], rtol=2e-3)
 
 

@@ -2,17 +2,17 @@
 
 Sources
 -------
-- ``../shared/bench/MODEL.md`` sections 1-3: the normative definition of R1 (one loose pair) and
+- ``docs/reference/MODEL.md`` sections 1-3: the normative definition of R1 (one loose pair) and
   R2 (three loose pairs on one input shaft), their excitation, drag, initial condition and the
   metric definitions (peak = continuous max |F| over 1..3 s, RMS = sqrt of the time integral of
   F^2 over 2 s, impacts = free-flight -> contact transitions, 66.67 firing cycles).
-- ``../shared/bench/RESULTS.md`` section 0: reference values from exact piecewise-linear stepping
+- ``docs/reference/RESULTS.md`` section 0: reference values from exact piecewise-linear stepping
   (dt 2.5e-6, K = 20), cross-checked by DOP853 at rtol 1e-12 (peak 0.012 % apart = its 1 us
   sampling error; identical impact counts).  R1: peak 62.1822 N, RMS 4.6291 N, 13.065
   impacts/cycle, 7.7 % back-flank impacts.  R2: peak 100.802 N (pair 3; pairs 61.70 / 70.00 /
   100.80 N), 56.895 impacts/cycle in total, 5.3 % back flank.
 
-The issue's acceptance is 0.1 % on forces and exact impact counts.  Both models are periodic
+The acceptance is 0.1 % on forces and exact impact counts.  Both models are periodic
 (period 1 and 2 firing cycles), so trajectory convergence is well defined.
 """
 
