@@ -5,9 +5,9 @@ independently: a plain-Python right-hand side of [phi, w_e, w_v, T_e, q, q'] int
 (rtol 1e-6, atol 1e-9, t_eval every 0.1 ms), once unshaped and once with the pre-compensator. The
 drivenvh figure is ``run_tipin`` on bench/t1.yaml (the same plain + precomp pair, metrics and
 datasets included). Timings are medians of in-process repeats after a warm-up (numba JIT or its
-cache); the warm-up is printed separately. run_tipin keeps plant-level arrays (plant matrices,
-their discretisation, the mode table, the time grid) across calls; for reference the same call is
-also timed with those caches emptied before each call (what a fresh scenario costs). Also timed: a
+cache); the warm-up is printed separately. The warm calls pass one BoundedCache (plant matrices,
+their discretisation, the mode table, the time grid kept across calls); for reference the same call
+is also timed without it (a fresh cache per call: what a new scenario costs). Also timed: a
 13-point ``--robustness`` sweep (the scenario's shaper at each model error: 13 simulations plus the
 unshaped one).
 
@@ -26,7 +26,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from drivenvh.assembly import tipin as A
-from drivenvh.runners import tipin as T
+from drivenvh.cache import BoundedCache
 from drivenvh.runners import tipin_chain
 from drivenvh.runners.tipin import run_tipin
 from drivenvh.scenario import load_scenario
@@ -76,7 +76,7 @@ def scipy_t1(P: dict[str, float], precomp: bool) -> float:
     return float(tail.max() - tail.min())
 
 
-def _simulations_only(spec):
+def _simulations_only(spec, plants):
     """The two simulations of run_tipin (shaper + engine + plant), without metrics and datasets."""
     every = max(1, int(round(spec.simulation.output_step / spec.simulation.step)))
     n = int(round(spec.simulation.duration / spec.simulation.step)) + 1
@@ -84,10 +84,11 @@ def _simulations_only(spec):
                     spec.engine.strokes, every)
 
     def run():
-        plant = A.build_plant(spec, spec.operating_point.speed)
+        plant = A.build_plant(spec, spec.operating_point.speed, plants)
         tb, vb, _ = A.demand_breakpoints(spec.driver, plant.base_torque, setup.t_end)
         cache: dict = {}
-        return [tipin_chain.simulate(spec, setup, plant, name, 0.0, spec.controller.realisation, tb, vb, cache)
+        return [tipin_chain.simulate(spec, setup, plant, name, 0.0, spec.controller.realisation, tb, vb, cache,
+                                     plants)
                 for name in ("none", "precomp")]
 
     return run
@@ -101,9 +102,10 @@ def main(argv: list[str] | None = None) -> int:
     P = t1_parameters()
     spec = load_scenario(HERE / "t1.yaml")
     t0 = time.perf_counter()
-    res = run_tipin(spec, base_dir=HERE)
+    plants = BoundedCache()
+    res = run_tipin(spec, base_dir=HERE, cache=plants)
     warm = time.perf_counter() - t0
-    sims = _simulations_only(spec)
+    sims = _simulations_only(spec, plants)
     sims()
 
     # interleaved repeats: the machine is shared, so each round times all three under the same load
@@ -113,12 +115,10 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         base_p2p = (scipy_t1(P, False), scipy_t1(P, True))
         t1 = time.perf_counter()
-        res = run_tipin(spec, base_dir=HERE)
+        res = run_tipin(spec, base_dir=HERE, cache=plants)
         t2 = time.perf_counter()
         sims()
         t3 = time.perf_counter()
-        A._CACHE.clear()
-        T._GRID.clear()
         t4 = time.perf_counter()
         run_tipin(spec, base_dir=HERE)
         t5 = time.perf_counter()
@@ -130,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     rob = []
     for _ in range(max(3, args.repeat // 3)):
         t0 = time.perf_counter()
-        run_tipin(spec, base_dir=HERE, robustness=errors)
+        run_tipin(spec, base_dir=HERE, robustness=errors, cache=plants)
         rob.append(time.perf_counter() - t0)
 
     med = {k: statistics.median(v) for k, v in walls.items()}
@@ -145,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{low['run_tipin'] * 1e3:8.2f} ms   p2p {plain:.4f} / {shaped:.4f} m/s^2")
     print(f"  drivenvh simulations only (shaper + engine + plant): {med['simulate'] * 1e3:8.2f} ms "
           f"{low['simulate'] * 1e3:8.2f} ms")
-    print(f"  drivenvh run_tipin with its plant-level caches emptied first: {med['fresh'] * 1e3:8.2f} ms "
+    print(f"  drivenvh run_tipin with a fresh plant cache (none passed): {med['fresh'] * 1e3:8.2f} ms "
           f"{low['fresh'] * 1e3:8.2f} ms")
     print(f"  first call incl. JIT cache load: {warm:.2f} s")
     for name in ("run_tipin", "simulate", "fresh"):

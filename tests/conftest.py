@@ -1,10 +1,12 @@
-"""Shared fixtures."""
+"""Shared fixtures. The tiers: closed_form/, reference/, golden/, interface/ (docs/architecture.md)."""
 
+import sys
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))   # test helpers in tests/ (tablecheck)
 
 
 @pytest.fixture

@@ -13,29 +13,22 @@ from pathlib import Path
 
 import numpy as np
 
+from drivenvh.cache import BoundedCache
 from drivenvh.errors import ScenarioError
 from drivenvh.physics import driveline as dl
 from drivenvh.scenario.tipin import PhysicalPlant
 from drivenvh.solvers import lti
 
 UNROLLED_STATES = (4, 6)  # cascade.cascade_outputs4 / 6 (2 or 3 inertias + lag); smaller plants are zero-padded
-CACHE_ENTRIES = 512  # plant-level arrays kept across calls (at most a few kB each); emptied when full
-
-_CACHE: dict = {}
 
 
-def _cached(key: tuple, build):
-    """``build()``, memoised across calls on ``key``, a tuple of plain values (never object ids).
+def _cached(cache: BoundedCache | None, key: tuple, build):
+    """``build()``, memoised in the caller's ``cache`` (None: built every time).
 
     Only arrays that depend on the plant, the grid and the controller's constants are kept (plant
-    matrices, discretisations, mode tables); every simulation runs anew. Callers do not mutate them.
+    matrices, discretisations, mode tables); every simulation runs anew.
     """
-    value = _CACHE.get(key)
-    if value is None:
-        if len(_CACHE) >= CACHE_ENTRIES:
-            _CACHE.clear()
-        value = _CACHE[key] = build()
-    return value
+    return build() if cache is None else cache.get(key, build)
 
 
 def _plain(section) -> tuple:
@@ -111,11 +104,11 @@ def gear_ratio(spec) -> float:
     return dl.overall_ratio(p.gear_ratios[gear - 1], p.final_drive)
 
 
-def build_plant(spec, speed: float) -> Plant:
-    """Plant arrays of the scenario at engine speed ``speed`` [rad/s] (memoised on the plain values)."""
+def build_plant(spec, speed: float, cache: BoundedCache | None = None) -> Plant:
+    """Plant arrays of the scenario at engine speed ``speed`` [rad/s] (memoised on the plain values in ``cache``)."""
     key = ("plant", _plain(spec.driveline), _plain(spec.driver), spec.controller.assumed_payload,
            spec.operating_point.gear, float(speed))
-    return _cached(key, lambda: _build_plant(spec, speed, key))
+    return _cached(cache, key, lambda: _build_plant(spec, speed, key))
 
 
 def _build_plant(spec, speed: float, key: tuple) -> Plant:
@@ -294,13 +287,13 @@ def _padded(arrays: tuple) -> tuple | None:
     return P6, G06, G16, C6
 
 
-def _system(plant: Plant, tau: float, hold: bool, dt: float) -> tuple:
+def _system(plant: Plant, tau: float, hold: bool, dt: float, cache: BoundedCache | None = None) -> tuple:
     """system_arrays and their padded regime 0, memoised on the plant's plain values."""
     def build():
         arrays = system_arrays(plant, tau, hold, dt)
         return arrays, _padded(arrays)
 
-    return _cached(("system", plant.key, float(tau), hold, float(dt)), build) if plant.key else build()
+    return _cached(cache, ("system", plant.key, float(tau), hold, float(dt)), build) if plant.key else build()
 
 
 def pulse_table(spec, base_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float]:

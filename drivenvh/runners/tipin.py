@@ -18,13 +18,13 @@ from drivenvh.assembly.tipin import (
     Plant,
     Run,
     Setup,
-    _cached,
     _plain,
     build_plant,
     demand_breakpoints,
     physical_mode,
     pulse_table,
 )
+from drivenvh.cache import BoundedCache
 from drivenvh.errors import ScenarioError
 from drivenvh.metrics.tipin import METRIC_UNITS, _shuffle_band, residual_amplitude, tipin_metrics
 from drivenvh.physics import driveline as dl
@@ -38,17 +38,6 @@ LAG_SETTLE = 5.0  # lag time constants after which the lag transient is over (e^
 HZ_PER_RAD_S = 1.0 / (2.0 * math.pi)
 
 
-_GRID: dict = {}   # the last time grid only: it has up to MAX_STEPS samples
-
-
-def _time_grid(n: int, dt: float) -> np.ndarray:
-    """``np.arange(n) * dt`` [s], kept for the last (n, dt) across calls; shared, never written."""
-    if (n, dt) not in _GRID:
-        _GRID.clear()
-        _GRID[(n, dt)] = np.arange(n) * dt
-    return _GRID[(n, dt)]
-
-
 # --------------------------------------------------------------------------------------------
 # the command
 # --------------------------------------------------------------------------------------------
@@ -58,7 +47,7 @@ def _decimate(x: np.ndarray, every: int) -> np.ndarray:
 
 def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: float | None = None,
               compare: bool = False, robustness: list[float] | None = None,
-              speeds: list[float] | None = None) -> RunResult:
+              speeds: list[float] | None = None, cache: BoundedCache | None = None) -> RunResult:
     """Tip-in / tip-out simulation with input torque shaping.
 
     Parameters
@@ -78,6 +67,9 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
         Model errors for the residual-ratio table per shaper (paper Fig. 11). [-]
     speeds : list of float, optional
         Engine speeds for the firing-rate sweep (torque held between firings). [rad/s]
+    cache : BoundedCache, optional
+        The caller's memo of plant-level arrays (plant matrices, discretisations, filters, mode
+        table), reused across calls with the same plain values; a fresh one per call if omitted.
 
     Returns
     -------
@@ -98,15 +90,16 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
                             f"tip-in needs a step of about 0.1 ms")
     every = max(1, int(round(spec.simulation.output_step / dt)))
     setup = Setup(dt, n, (n - 1) * dt, spec.engine.cylinders, spec.engine.strokes, every)
-    t = _time_grid(n, dt)
-    cache: dict = {("time", n, dt): t}
+    plants = BoundedCache() if cache is None else cache
+    t = plants.last(("time", n, dt), lambda: np.arange(n) * dt)   # up to MAX_STEPS samples: the last grid only
+    run_cache: dict = {("time", n, dt): t}
     warnings: list[str] = []
     datasets: dict[str, Dataset] = {}
     metrics: dict[str, Metric] = {}
     tables: list[SummaryTable] = []
 
     speed = spec.operating_point.speed
-    plant = build_plant(spec, speed)
+    plant = build_plant(spec, speed, plants)
     base_lo, base_hi = -ctrl.motoring_torque, ctrl.max_torque
     if not base_lo <= plant.base_torque <= base_hi:
         raise ScenarioError(f"driver base torque {plant.base_torque:.4g} N*m is outside the engine's "
@@ -136,7 +129,7 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
                         f"below {n_speed / U.RPM_TO_RAD_PER_S:.0f} rpm (Nyquist){note}")
 
     if plant.kind == "physical":
-        tables.append(_mode_table(spec))
+        tables.append(_mode_table(spec, plants))
 
     ev = events[0]
     ends = [e.time for e in events[1:]] + [setup.t_end]   # each event's window ends at the next one
@@ -162,12 +155,13 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
     def run_one(name: str, err: float, pl: Plant = plant, realisation: str | None = None,
                 bp=(tb, vb)) -> Run:
         try:
-            return simulate(spec, setup, pl, name, err, realisation or ctrl.realisation, bp[0], bp[1], cache)
+            return simulate(spec, setup, pl, name, err, realisation or ctrl.realisation, bp[0], bp[1], run_cache,
+                            plants)
         except FloatingPointError as exc:
             raise _Failed(f"shaper {name}: {exc}") from None
 
     if ctrl.realisation == "pulses":
-        cache["pulse_table"] = pulse_table(spec, base_dir)
+        run_cache["pulse_table"] = pulse_table(spec, base_dir)
     try:
         none_run = run_one("none", error)
         names = list(SHAPERS) if compare else (["none"] if shaper == "none" else ["none", shaper])
@@ -226,7 +220,7 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
         _robustness(robustness, compare, shaper, run_one, evaluate, none_run, ev, ev_end, plant,
                     datasets, metrics, tables, ctrl.realisation)
     if speeds:
-        _speed_sweep(speeds, compare, shaper, error, spec, setup, cache, evaluate, ev, ev_end, datasets,
+        _speed_sweep(speeds, compare, shaper, error, spec, setup, run_cache, plants, evaluate, ev, ev_end, datasets,
                      tables, warnings, f_p)
     return RunResult("tipin", datasets, metrics, tables, warnings=warnings)
 
@@ -254,9 +248,9 @@ def _add_series(datasets: dict, group: str, run: Run, every: int) -> None:
                                                    "Engine speed")
 
 
-def _mode_table(spec) -> SummaryTable:
+def _mode_table(spec, plants: BoundedCache) -> SummaryTable:
     key = ("modes", _plain(spec.driveline), spec.controller.assumed_payload, spec.operating_point.gear)
-    title, cols, rows = _cached(key, lambda: _mode_rows(spec))
+    title, cols, rows = plants.get(key, lambda: _mode_rows(spec))
     return SummaryTable(title, list(cols), [list(r) for r in rows])   # copies: the cached rows stay as built
 
 
@@ -308,7 +302,7 @@ def _robustness(errors, compare, shaper, run_one, evaluate, none_run, ev, ev_end
             float(np.nanmax(ratios[:, j])), U.DIMENSIONLESS, "Largest residual ratio over the model errors")
 
 
-def _speed_sweep(speeds, compare, shaper, error, spec, setup, cache, evaluate, ev, ev_end, datasets, tables,
+def _speed_sweep(speeds, compare, shaper, error, spec, setup, cache, plants, evaluate, ev, ev_end, datasets, tables,
                  warnings, f_p) -> None:
     names = [s for s in SHAPERS if s != "none"] if (compare or shaper == "none") else [shaper]
     # the sweep shows the firing-rate limit: the torque is held between firings, or made of pulses
@@ -321,11 +315,11 @@ def _speed_sweep(speeds, compare, shaper, error, spec, setup, cache, evaluate, e
     ratios = np.empty((w.size, len(names)))
     fire = sh.firing_frequency(w, setup.cylinders, setup.strokes)
     for i, wi in enumerate(w):
-        pl = build_plant(spec, float(wi))
+        pl = build_plant(spec, float(wi), plants)
         tb, vb, _ = demand_breakpoints(spec.driver, pl.base_torque, setup.t_end)
-        none_run = simulate(spec, setup, pl, "none", error, realisation, tb, vb, cache)
+        none_run = simulate(spec, setup, pl, "none", error, realisation, tb, vb, cache, plants)
         for j, name in enumerate(names):
-            run = simulate(spec, setup, pl, name, error, realisation, tb, vb, cache)
+            run = simulate(spec, setup, pl, name, error, realisation, tb, vb, cache, plants)
             ratios[i, j] = evaluate(run, none_run, ev, ev_end)["residual_ratio"]
     rows = [[float(wi / U.RPM_TO_RAD_PER_S), float(fire[i]), float(fire[i] / (2 * f_p)), *ratios[i].tolist()]
             for i, wi in enumerate(w)]

@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from drivenvh.assembly.tipin import Plant, Run, Setup, _cached, _system
+from drivenvh.cache import BoundedCache
 from drivenvh.errors import ScenarioError
 from drivenvh.physics import driveline as dl
 from drivenvh.physics import shaping as sh
@@ -24,7 +25,8 @@ IDENTITY_FILTER = (np.zeros((2, 2)), np.zeros((2, 1)), np.zeros((2, 1)), np.zero
 
 
 def _shape(name: str, t: np.ndarray, tb: np.ndarray, vb: np.ndarray, ctrl, w_model: float,
-           z_model: float, demand_cache: dict | None = None) -> tuple[np.ndarray, np.ndarray, tuple | None]:
+           z_model: float, demand_cache: dict | None = None, plants: BoundedCache | None = None
+           ) -> tuple[np.ndarray, np.ndarray, tuple | None]:
     """Shaper input at the start and end of every step, and the shaping filter still to apply to it.
 
     The filter (None: the input is the shaped request already) is the discretised realisation
@@ -53,7 +55,7 @@ def _shape(name: str, t: np.ndarray, tb: np.ndarray, vb: np.ndarray, ctrl, w_mod
     dt = t[1] - t[0]
     key = ("filter", name, w_model, z_model, ctrl.lowpass_order, ctrl.lowpass_cutoff, ctrl.target_damping,
            ctrl.feedback_damping, float(dt), float(vb[0]))
-    filt = _cached(key, lambda: _shaping_filter(name, ctrl, w_model, z_model, dt, vb[0]))
+    filt = _cached(plants, key, lambda: _shaping_filter(name, ctrl, w_model, z_model, dt, vb[0]))
     if len(filt) == 6:
         return d0, d1, filt
     phi, g0, g1, C, D, x_ss = filt[0]    # more than 2 states: applied here
@@ -91,8 +93,12 @@ def _filtered(u0: np.ndarray, u1: np.ndarray, filt: tuple | None, dt: float) -> 
 
 
 def simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float, realisation: str,
-             tb: np.ndarray, vb: np.ndarray, cache: dict) -> Run:
-    """One tip-in simulation of ``shaper`` with the controller's model off by ``model_error``."""
+             tb: np.ndarray, vb: np.ndarray, cache: dict, plants: BoundedCache | None = None) -> Run:
+    """One tip-in simulation of ``shaper`` with the controller's model off by ``model_error``.
+
+    ``cache`` holds what this invocation shares between its runs (time grid, demand samples, pulse
+    table); ``plants`` the caller's memo of plant-level arrays (filters, discretisations).
+    """
     ctrl = spec.controller
     dt, n = setup.dt, setup.n
     if ("time", n, dt) not in cache:
@@ -100,13 +106,13 @@ def simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float, 
     t = cache[("time", n, dt)]
     w_model = plant.model_omega * (1.0 + model_error)
     z_model = plant.model_zeta
-    r0, r1, filt = _shape(shaper, t, tb, vb, ctrl, w_model, z_model, cache)
+    r0, r1, filt = _shape(shaper, t, tb, vb, ctrl, w_model, z_model, cache, plants)
     if realisation == "pulses":
         r0, r1 = _filtered(r0, r1, filt, dt)
         return _simulate_pulses(spec, setup, plant, shaper, r0, r1, w_model, z_model, cache)
     hold = realisation == "zoh"
     tau = ctrl.torque_lag
-    arrays, padded = _system(plant, tau, hold, dt)
+    arrays, padded = _system(plant, tau, hold, dt, plants)
     Phi, G0, G1, C, D = arrays
     nx = Phi.shape[1]
     x0 = plant.x0

@@ -6,11 +6,13 @@ Runs in worker processes; the runner is named by ``"package.module:function"`` a
 from __future__ import annotations
 
 import fnmatch
+import inspect
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from drivenvh.cache import BoundedCache
 from drivenvh.errors import ScenarioError, SolverError
 from drivenvh.runners import load_runner
 from drivenvh.scenario.loader import ScenarioSource, _message
@@ -20,6 +22,8 @@ from drivenvh.sweeps.plan import SweepPlan
 MAX_ERROR_LINES = 20        # distinct validation errors listed before "... and N more"
 
 Runner = Callable[..., Any]
+
+CACHE_OPTION = "cache"     # runner keyword: a BoundedCache the caller owns (one per batch of cases)
 
 
 # --------------------------------------------------------------------------------------------
@@ -137,13 +141,23 @@ def run_case(runner: Runner, base: dict[str, Any], locs: tuple[Loc, ...], values
     return record
 
 
+def _accepts(runner: Runner, keyword: str) -> bool:
+    try:
+        return keyword in inspect.signature(runner).parameters
+    except (TypeError, ValueError):
+        return False
+
+
 def run_batch(payload: dict[str, Any]) -> list[dict[str, Any]]:
     """Run a batch of cases (the task sent to a worker). Returns one record per case."""
     runner = resolve_runner(payload["runner"])
+    options = dict(payload["options"])
+    if CACHE_OPTION not in options and _accepts(runner, CACHE_OPTION):
+        options[CACHE_OPTION] = BoundedCache()     # the batch's memo of plant-level arrays, dropped with it
     out = []
     for index, values in payload["cases"]:
         record = run_case(runner, payload["base"], payload["locs"], tuple(values), Path(payload["base_dir"]),
-                          payload["options"], payload["metrics"], payload["store_full"])
+                          options, payload["metrics"], payload["store_full"])
         record["case"] = index
         out.append(record)
     return out

@@ -39,6 +39,7 @@ def firing_torque_pulse(theta, model, geometry, imep=None, crankcase_pressure=0.
 
     Examples
     --------
+    >>> from drivenvh.physics.engine import CrankGeometry, WiebeParameters, wiebe_pressure_model
     >>> geo = CrankGeometry(bore=0.086, crank_radius=0.043, conrod_length=0.143, compression_ratio=10.5)
     >>> model = wiebe_pressure_model(geo, WiebeParameters())
     >>> theta = np.linspace(-2 * np.pi, 2 * np.pi, 4000, endpoint=False)

@@ -18,7 +18,7 @@ from drivenvh.runners.tipin import run_tipin
 from drivenvh.scenario import load_scenario
 from drivenvh.scenario.model import Scenario
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 RPM = 2 * np.pi / 60
 
 

@@ -17,7 +17,7 @@ from drivenvh.runners.engine import run_engine
 from drivenvh.scenario import load_scenario
 from drivenvh.scenario.model import Scenario
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = ROOT / "scenarios"
 RPM = 2 * np.pi / 60   # rad/s per rpm
 

@@ -330,7 +330,7 @@ def test_cli_param_mode_json(base, tmp_path):
 # --------------------------------------------------------------------------------------------
 # rattle runner and the example sweeps
 # --------------------------------------------------------------------------------------------
-EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "scenarios" / "sweeps").glob("*.yaml"))
+EXAMPLES = sorted((Path(__file__).resolve().parents[2] / "scenarios" / "sweeps").glob("*.yaml"))
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
@@ -343,7 +343,7 @@ def test_example_sweeps_validate_every_case(path):
 
 def test_rattle_sweep_reaches_the_drag(tmp_path):
     """Swept drag coefficient reaches the rattle model: T_drag = T0 + c * Omega0 * r_p / r_w."""
-    fig7 = Path(__file__).resolve().parent.parent / "scenarios" / "sweeps" / "rattle-viscosity-backlash.yaml"
+    fig7 = Path(__file__).resolve().parents[2] / "scenarios" / "sweeps" / "rattle-viscosity-backlash.yaml"
     plan = load_sweep(fig7, sets=["simulation.duration=0.25 s", "simulation.settle=0.1 s"],
                       extra_params=["transmission.pairs[0].backlash=50 um",
                                     "transmission.pairs[0].drag.viscous_coefficient=2e-4,5e-4,1e-3"])
@@ -382,7 +382,7 @@ def test_dead_worker_stops_the_sweep_and_keeps_the_journal(base, write, tmp_path
 
 def test_sweep_file_example_in_docs_validates(tmp_path):
     """The sweep file shown in docs/sweeps.md is valid, every case included (docs cannot rot)."""
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     text = (root / "docs" / "sweeps.md").read_text()
     example = re.search(r"## The sweep file\n\n```yaml\n(.*?)```", text, re.S).group(1)
     (tmp_path / "sweeps").mkdir()

@@ -23,7 +23,7 @@ from drivenvh.io.hdf5 import read_result
 from drivenvh.io.result_file import write_result_file
 from drivenvh.scenario.loader import load_source, validate_source
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 PAPER = ROOT / "scenarios" / "paper"
 RPM = np.pi / 30.0
 MAX_FIGURE_BYTES = 150_000          # committed paper figures stay small

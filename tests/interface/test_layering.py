@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-PACKAGE = Path(__file__).resolve().parent.parent / "drivenvh"
+PACKAGE = Path(__file__).resolve().parents[2] / "drivenvh"
 MODULES = sorted(PACKAGE.rglob("*.py"))
 
 # room -> imports it must not make (a prefix matches the module and its submodules)

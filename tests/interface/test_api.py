@@ -12,7 +12,7 @@ import pytest
 import drivenvh
 from drivenvh.errors import ScenarioError
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SHORT = {"simulation.duration": "0.5 s", "simulation.settle": "0.2 s"}
 R1 = ROOT / "bench" / "r1.yaml"
 

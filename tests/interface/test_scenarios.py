@@ -7,7 +7,7 @@ import pytest
 from drivenvh.cli._common import default_scenario_path
 from drivenvh.scenario import load_scenario
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = sorted((ROOT / "scenarios").glob("*.yaml")) + sorted((ROOT / "scenarios" / "paper").glob("*.yaml")) \
     + sorted((ROOT / "bench").glob("*.yaml"))
 OLD_FORMAT = sorted((ROOT / "tests" / "data" / "scenarios_v1").glob("*.yaml"))

@@ -9,8 +9,8 @@ import pytest
 
 import drivenvh.physics
 
-MODULES = [importlib.import_module(f"drivenvh.physics.{m.name}")
-           for m in pkgutil.iter_modules(drivenvh.physics.__path__)]
+MODULES = [importlib.import_module(m.name)
+           for m in pkgutil.walk_packages(drivenvh.physics.__path__, "drivenvh.physics.")]
 
 
 def public_functions():

@@ -19,7 +19,7 @@ from drivenvh.scenario import load_scenario
 from drivenvh.scenario.loader import load_source
 from drivenvh.scenario.model import Scenario
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 BENCH = ROOT / "bench"
 SCEN = ROOT / "scenarios"
 
