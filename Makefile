@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP_RUN := $(VENV)/.installed-run
 STAMP_DEV := $(VENV)/.installed-dev
 
-.PHONY: demo test test-fast lint bench paper golden scenarios install clean defaults
+.PHONY: demo test test-fast lint typecheck generate bench paper golden scenarios install clean defaults
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -32,9 +32,17 @@ demo: $(STAMP_RUN)
 	$(BIN)/drivenvh validate scenarios/*.yaml scenarios/sweeps/*.yaml
 	$(BIN)/drivenvh rattle scenarios/rattle-baseline.yaml
 
-## make test: install dev extras and run the whole test suite
-test: $(STAMP_DEV)
+## make test: install dev extras, type-check drivenvh/ and run the whole test suite
+test: $(STAMP_DEV) typecheck
 	$(BIN)/python -m pytest -q
+
+## make typecheck: mypy on drivenvh/ (configuration in pyproject.toml)
+typecheck: $(STAMP_DEV)
+	$(BIN)/python -m mypy
+
+## make generate: rewrite generated code (drivenvh/solvers/_cascade_generated.py) from its generator
+generate: $(STAMP_DEV)
+	$(BIN)/python tools/gen_cascade_kernels.py
 
 test-fast: $(STAMP_DEV)
 	$(BIN)/python -m pytest -q -m "not slow"

@@ -41,13 +41,13 @@ class BoundedCache:
             if len(self._entries) >= self.max_entries:
                 self._entries.clear()
             value = self._entries[key] = build()
-        return value  # type: ignore[no-any-return]
+        return value
 
     def last(self, key: Hashable, build: Callable[[], T]) -> T:
         """``build()``, kept only while ``key`` is the last one asked for (one large array, e.g. a time grid)."""
         if self._last is None or self._last[0] != key:
             self._last = (key, build())
-        return self._last[1]  # type: ignore[no-any-return]
+        return self._last[1]
 
     def clear(self) -> None:
         self._entries.clear()

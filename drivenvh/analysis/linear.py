@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from drivenvh import units as U
@@ -11,6 +9,7 @@ from drivenvh.assembly.rattle import ChainInfo
 from drivenvh.physics import torsional
 from drivenvh.physics.isolation import jenkins_describing_function, stage_local_stiffness
 from drivenvh.results import Dataset, Metric, SummaryTable
+from drivenvh.solvers.system import TorsionalSystem
 
 TRANSMISSIBILITY_HZ = (1.0, 1000.0, 301)   # frequency grid of the transmissibility (Hz, Hz, points)
 CAMPBELL_RPM = (500.0, 6000.0, 56)         # rpm grid of the Campbell table
@@ -22,7 +21,7 @@ DF_SAMPLES = 1024                           # samples per period for the twist a
 # --------------------------------------------------------------------------------------------
 # linear analyses
 # --------------------------------------------------------------------------------------------
-def linearise(system: Any, state: np.ndarray, period: float | None = None
+def linearise(system: TorsionalSystem, state: np.ndarray, period: float | None = None
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """M, C, K about ``state``: meshes in contact, staged springs at their local stiffness.
 
@@ -88,7 +87,7 @@ def linearise(system: Any, state: np.ndarray, period: float | None = None
     return build(k_f, c_f)
 
 
-def linear_analyses(system: Any, info: ChainInfo, state: np.ndarray, M: np.ndarray, C: np.ndarray,
+def linear_analyses(system: TorsionalSystem, info: ChainInfo, state: np.ndarray, M: np.ndarray, C: np.ndarray,
                     K: np.ndarray) -> tuple[dict[str, Dataset], dict[str, Metric], SummaryTable]:
     """Modes, transmissibility (1 Hz..1 kHz) and Campbell table of the linearised chain.
 

@@ -13,11 +13,12 @@ from drivenvh.physics import gearset, torsional
 from drivenvh.scenario.transmission import (
     OilDrag,
 )
+from drivenvh.solvers.system import TorsionalSystem
 
 THRESHOLD_T_RANGE = (233.15, 423.15)       # oil temperatures searched by `threshold`: -40..150 degC [K]
 
 
-def _subtree(system: Any, root: int, start: int) -> list[int]:
+def _subtree(system: TorsionalSystem, root: int, start: int) -> list[int]:
     """Bodies reached from ``start`` without passing through ``root``."""
     adj: dict[int, list[int]] = {i: [] for i in range(system.n_bodies)}
     for bodies in (system.spring_bodies, system.mesh_bodies, system.friction_bodies):
@@ -35,7 +36,7 @@ def _subtree(system: Any, root: int, start: int) -> list[int]:
     return sorted(seen)
 
 
-def onset_analysis(system: Any, info: ChainInfo, M: np.ndarray, C: np.ndarray, K: np.ndarray
+def onset_analysis(system: TorsionalSystem, info: ChainInfo, M: np.ndarray, C: np.ndarray, K: np.ndarray
                    ) -> dict[str, np.ndarray]:
     """Analytic rattle on-set check (paper §3.3) for every mesh.
 
@@ -97,7 +98,7 @@ def onset_analysis(system: Any, info: ChainInfo, M: np.ndarray, C: np.ndarray, K
 # --------------------------------------------------------------------------------------------
 # threshold
 # --------------------------------------------------------------------------------------------
-def _scaled_drag(system: Any, info: ChainInfo, targets: dict[int, float]) -> Any:
+def _scaled_drag(system: TorsionalSystem, info: ChainInfo, targets: dict[int, float]) -> TorsionalSystem:
     """System with the drag of each wheel body set to ``targets[body]`` at its nominal speed."""
     dc, dv = system.drag_constant.copy(), system.drag_viscous.copy()
     for b, target in targets.items():
@@ -110,7 +111,7 @@ def _scaled_drag(system: Any, info: ChainInfo, targets: dict[int, float]) -> Any
     return replace(system, drag_constant=dc, drag_viscous=dv)
 
 
-def _own_drag_needed(system: Any, info: ChainInfo, m: int, total: float,
+def _own_drag_needed(system: TorsionalSystem, info: ChainInfo, m: int, total: float,
                      drags: dict[int, float]) -> float:
     """Drag the wheel of mesh ``m`` itself must have for a carried total of ``total``. [N*m]
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,10 @@ from drivenvh.scenario.model import Scenario
 
 MIN_MAX_ORDER = 12.0
 """Orders are reported at least up to this order. [-]"""
+
+
+def _pressure_at(model: E.CylinderPressureModel, scale: float, theta: np.ndarray) -> np.ndarray:
+    return model.pressure(theta, scale)
 
 
 @dataclass(frozen=True)
@@ -74,7 +79,7 @@ class EngineModel:
     @property
     def pressure_functions(self) -> list[Callable[[np.ndarray], np.ndarray]]:
         """Pressure [Pa] of each cylinder vs its own crank angle from firing TDC [rad]."""
-        return [lambda t, m=m, s=s: m.pressure(t, s) for m, s in zip(self.models, self.scales, strict=True)]
+        return [partial(_pressure_at, m, s) for m, s in zip(self.models, self.scales, strict=True)]
 
     def cylinder_torques(self, theta, speed, acceleration=0.0):
         """Gas torque, inertia torque [N*m] and pressure [Pa], each (N, n), at engine crank angle `theta` [rad],

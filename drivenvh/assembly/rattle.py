@@ -19,11 +19,13 @@ from drivenvh.errors import ScenarioError
 from drivenvh.physics import gearset, oil
 from drivenvh.physics.isolation import stage_tables
 from drivenvh.physics.laws import CONTACT_LAWS
+from drivenvh.scenario.model import Scenario
 from drivenvh.scenario.transmission import (
     ConstantViscousDrag,
     OilDrag,
     OrderExcitation,
 )
+from drivenvh.solvers.system import TorsionalSystem
 
 DEFAULT_DAMPING_RATIO = 0.05      # mesh damping ratio when neither damping nor ratio is given [-]
 AMPLITUDE_FLOOR = 1e-9            # harmonics below this share of the largest are dropped [-]
@@ -93,7 +95,7 @@ def _fundamental_order(orders: np.ndarray) -> float:
     return num / den
 
 
-def _excitation(spec: Any, base_dir: Path, speed: float) -> tuple[float, np.ndarray, np.ndarray,
+def _excitation(spec: Scenario, base_dir: Path, speed: float) -> tuple[float, np.ndarray, np.ndarray,
                                                                   np.ndarray, bool]:
     """Mean, orders, amplitudes, phases and whether it acts on the crank (through isolation)."""
     exc = spec.excitation
@@ -109,7 +111,7 @@ def _excitation(spec: Any, base_dir: Path, speed: float) -> tuple[float, np.ndar
             np.asarray(h.phases, float), True)
 
 
-def build_system(spec: Any, *, base_dir: Path, speed: float) -> tuple[Any, ChainInfo]:
+def build_system(spec: Scenario, *, base_dir: Path, speed: float) -> tuple[TorsionalSystem, ChainInfo]:
     """Translate a scenario into kernel arrays at one engine speed.
 
     Parameters
@@ -134,7 +136,6 @@ def build_system(spec: Any, *, base_dir: Path, speed: float) -> tuple[Any, Chain
     [layshaft], one wheel per gear pair. With ``excitation: {type: orders, applied_at:
     transmission_input}`` the isolation is bypassed and body 0 is the input shaft.
     """
-    from drivenvh.solvers import TorsionalSystem
 
     tr = spec.transmission
     mean, orders, amps, phases, at_crank = _excitation(spec, base_dir, speed)

@@ -16,6 +16,7 @@ import numpy as np
 from drivenvh.cache import BoundedCache
 from drivenvh.errors import ScenarioError
 from drivenvh.physics import driveline as dl
+from drivenvh.scenario.model import Scenario
 from drivenvh.scenario.tipin import PhysicalPlant
 from drivenvh.solvers import lti
 
@@ -104,7 +105,7 @@ def gear_ratio(spec) -> float:
     return dl.overall_ratio(p.gear_ratios[gear - 1], p.final_drive)
 
 
-def build_plant(spec, speed: float, cache: BoundedCache | None = None) -> Plant:
+def build_plant(spec: Scenario, speed: float, cache: BoundedCache | None = None) -> Plant:
     """Plant arrays of the scenario at engine speed ``speed`` [rad/s] (memoised on the plain values in ``cache``)."""
     key = ("plant", _plain(spec.driveline), _plain(spec.driver), spec.controller.assumed_payload,
            spec.operating_point.gear, float(speed))
@@ -232,14 +233,14 @@ def demand_breakpoints(driver, base: float, t_end: float) -> tuple[np.ndarray, n
         events = [Event(ts, -dT, tp, "tipout")]
     else:
         events = [Event(ts, dT, tp, "tipin"), Event(ts + driver.hold_time, -dT, tp, "tipout")]
-    times, vals, level = [0.0], [base], base
+    times_list, vals_list, level = [0.0], [base], base
     for e in events:
-        times += [e.time, e.time + e.duration]
-        vals += [level, level + e.change]
+        times_list += [e.time, e.time + e.duration]
+        vals_list += [level, level + e.change]
         level += e.change
-    times.append(max(t_end, times[-1]))
-    vals.append(level)
-    return np.array(times), np.array(vals), events
+    times_list.append(max(t_end, times_list[-1]))
+    vals_list.append(level)
+    return np.array(times_list), np.array(vals_list), events
 
 
 # --------------------------------------------------------------------------------------------

@@ -83,7 +83,7 @@ def result_tables(result: Any) -> list[tuple[str, list[tuple[str, str]], list[li
                     data.append(values[:, k])
         if len(columns) > 1:
             name = (group.replace("/", ".") + "." if group else "") + posixpath.basename(coord)
-            tables.append((name, columns, SeriesRows(data)))
+            tables.append((name, columns, SeriesRows(data)))  # type: ignore[arg-type]
     return tables
 
 

@@ -10,6 +10,7 @@ import numpy as np
 from drivenvh import units as U
 from drivenvh.assembly.rattle import ChainInfo
 from drivenvh.results import Metric
+from drivenvh.solvers.system import TorsionalSystem
 
 MAX_PERIOD = 8                    # longest period (in excitation cycles) the Poincare check looks for
 POINCARE_TOL = 1e-6               # periodic if states repeat to this share of backlash / speed [-]
@@ -17,7 +18,7 @@ POINCARE_CHECK = 8                # number of cycle pairs compared [-]
 TWIN_DIVERGED = 0.1               # twin run diverged if a per-cycle peak force changes by > 10 % [-]
 
 
-def _state_scale(system: Any, info: ChainInfo) -> np.ndarray:
+def _state_scale(system: TorsionalSystem, info: ChainInfo) -> np.ndarray:
     """Per-state scale for comparing Poincare states (speeds, twists, mesh x, friction)."""
     nb, ns, nm, nf = system.n_bodies, system.n_springs, system.n_meshes, system.n_friction
     scale = np.empty(system.n_state)

@@ -23,6 +23,7 @@ Figure kinds (paper: Togai & Platten, figure numbers in brackets):
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from drivenvh.plots._common import PlotDataError, PlotDependencyError, _check_format, _pyplot
@@ -60,8 +61,9 @@ __all__ = [
 # dispatch
 # --------------------------------------------------------------------------------------------
 # the plot-kind registry: result command -> function drawing every figure of such a file
-PLOTTERS = {"engine": plot_engine, "rattle": plot_rattle, "threshold": plot_threshold, "tipin": plot_tipin,
-            "sweep": plot_sweep}
+PLOTTERS: dict[str, Callable[..., list[Path]]] = {
+    "engine": plot_engine, "rattle": plot_rattle, "threshold": plot_threshold, "tipin": plot_tipin,
+    "sweep": plot_sweep}
 
 
 def plot_result_file(path: str | Path, out_dir: str | Path = Path("results/plots"), fmt: str = "png") -> list[Path]:

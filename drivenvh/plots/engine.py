@@ -134,7 +134,7 @@ def plot_engine_order_map(result: RunResult, meta: dict[str, Any], out_dir: Path
     size = 60.0 * a / max(float(a.max()), 1e-300)
     rr = np.broadcast_to(rpm[:, None], freq.shape)
     sc = ax2.scatter(rr.ravel(), freq.ravel(), s=size.ravel(), c=a.ravel(), cmap="viridis", edgecolors="none")
-    for k in np.flatnonzero(keep):
+    for k in np.flatnonzero(keep).tolist():
         if float(orders[k]).is_integer() and orders[k] % 2 == 0:
             ax2.plot(rpm, rpm / 60.0 * orders[k], color="0.6", lw=0.5, zorder=0)
             ax2.annotate(f"{orders[k]:g}", (rpm[-1], rpm[-1] / 60.0 * orders[k]), fontsize=7,

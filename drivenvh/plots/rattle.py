@@ -237,7 +237,8 @@ def plot_transmissibility(entries: Sequence[tuple[str, RunResult]], out_dir: Pat
         mag = _get(result, "transmissibility/magnitude", "transmissibility").data
         db = 20.0 * np.log10(np.abs(mag))
         colour = colours[n % len(colours)]
-        band = bands[n] if bands is not None and bands[n] is not None else (f[-1] / math.sqrt(10.0), f[-1])
+        band: tuple[float, float] = (bands[n] if bands is not None and bands[n] is not None  # type: ignore[assignment]
+                                      else (f[-1] / math.sqrt(10.0), f[-1]))
         slope = roll_off_slope(f, mag, band)
         ax.semilogx(f, db, color=colour, lw=1.4, label=f"{label}: {slope:.0f} dB/decade at {band[0]:.0f}-"
                     f"{band[1]:.0f} Hz")

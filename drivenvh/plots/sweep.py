@@ -57,7 +57,7 @@ def sweep_table(result: RunResult) -> dict[str, tuple[np.ndarray, str]]:
     out: dict[str, tuple[np.ndarray, str]] = {}
     for key in ("parameters", "metrics"):
         ds = _get(result, key, "sweep")
-        for name, unit in zip(ds.data.dtype.names, _table_units(ds), strict=True):
+        for name, unit in zip(ds.data.dtype.names or (), _table_units(ds), strict=True):
             col = ds.data[name]
             if col.dtype.kind in "OSU":
                 col = np.array([_text(v) for v in col])
@@ -67,7 +67,7 @@ def sweep_table(result: RunResult) -> dict[str, tuple[np.ndarray, str]]:
 
 def sweep_parameters(result: RunResult) -> list[str]:
     """Swept field paths, in definition order."""
-    return [n for n in _get(result, "parameters", "sweep").data.dtype.names if n != "case"]
+    return [n for n in _get(result, "parameters", "sweep").data.dtype.names or () if n != "case"]
 
 
 def _default_metrics(table: dict[str, tuple[np.ndarray, str]], params: list[str]) -> list[str]:

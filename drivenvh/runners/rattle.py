@@ -20,6 +20,8 @@ from drivenvh.assembly.rattle import ChainInfo, build_system
 from drivenvh.errors import ScenarioError
 from drivenvh.metrics.rattle import PAIR_COLUMNS, TWIN_DIVERGED, _pair_metrics, _state_scale, periodicity
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
+from drivenvh.scenario.model import Scenario
+from drivenvh.solvers.system import KernelResult, TorsionalSystem
 
 # a run above this many steps at the contact step (~ minutes) is refused as a likely input error
 MAX_CONTACT_STEPS = 5e7
@@ -29,7 +31,8 @@ TWIN_PERTURBATION = 1e-9          # 1 nm start perturbation of the twin run [m]
 # --------------------------------------------------------------------------------------------
 # simulation and its reduction
 # --------------------------------------------------------------------------------------------
-def _simulate(system: Any, y0: np.ndarray, spec: Any, info: ChainInfo, *, keep_series: bool) -> Any:
+def _simulate(system: TorsionalSystem, y0: np.ndarray, spec: Scenario, info: ChainInfo, *,
+              keep_series: bool) -> KernelResult:
     from drivenvh.solvers import contact_step, simulate
 
     sim = spec.simulation
@@ -45,20 +48,20 @@ def _simulate(system: Any, y0: np.ndarray, spec: Any, info: ChainInfo, *, keep_s
                     output_step=out_step, cycle_period=info.excitation_period)
 
 
-def _speeds(spec: Any, speeds: list[float] | None) -> list[float]:
+def _speeds(spec: Scenario, speeds: list[float] | None) -> list[float]:
     out = [float(s) for s in speeds] if speeds else [float(spec.operating_point.speed)]
     if any(s <= 0 for s in out):
         raise ScenarioError(f"speeds must be > 0 rad/s, got {out}")
     return out
 
 
-def _require_pairs(spec: Any, command: str) -> None:
+def _require_pairs(spec: Scenario, command: str) -> None:
     if not spec.transmission.pairs:
         raise ScenarioError(f"transmission.pairs: `drivenvh {command}` needs at least one gear pair "
                             f"(scenario '{spec.name}' has none; see scenarios/rattle-baseline.yaml)")
 
 
-def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, series: bool = True) -> RunResult:
+def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = None, series: bool = True) -> RunResult:
     """Gear rattle at one or several engine speeds.
 
     Parameters

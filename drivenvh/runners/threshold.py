@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -15,6 +14,7 @@ from drivenvh.assembly.rattle import build_system
 from drivenvh.metrics.rattle import _classify
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 from drivenvh.runners.rattle import _require_pairs, _simulate, _speeds
+from drivenvh.scenario.model import Scenario
 from drivenvh.scenario.transmission import (
     OilDrag,
 )
@@ -22,7 +22,7 @@ from drivenvh.scenario.transmission import (
 CHECK_FACTORS = (1.1, 0.9)                  # drag factors on the threshold for the simulation check [-]
 
 
-def run_threshold(spec: Any, *, base_dir: Path, speeds: list[float] | None = None,
+def run_threshold(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = None,
                   check: bool = True) -> RunResult:
     """Minimum drag torque (and oil temperature) for no rattle, per loose gear, over speeds.
 

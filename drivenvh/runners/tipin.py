@@ -32,6 +32,7 @@ from drivenvh.physics import shaping as sh
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 from drivenvh.runners.tipin_chain import simulate
+from drivenvh.scenario.model import Scenario
 
 MAX_STEPS = 5_000_000  # 40 MB per float64 state channel; beyond that the step is surely a typo
 LAG_SETTLE = 5.0  # lag time constants after which the lag transient is over (e^-5 < 1 %)
@@ -45,7 +46,7 @@ def _decimate(x: np.ndarray, every: int) -> np.ndarray:
     return np.asarray(x[::every], dtype=np.float32)
 
 
-def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: float | None = None,
+def run_tipin(spec: Scenario, *, base_dir: Path, shaper: str | None = None, model_error: float | None = None,
               compare: bool = False, robustness: list[float] | None = None,
               speeds: list[float] | None = None, cache: BoundedCache | None = None) -> RunResult:
     """Tip-in / tip-out simulation with input torque shaping.
@@ -242,7 +243,7 @@ def _add_series(datasets: dict, group: str, run: Run, every: int) -> None:
                                                         "Driveshaft torque at the wheels (all shafts)")
     if run.firing_time is not None:
         datasets[group + "firing_time"] = Dataset(run.firing_time, U.SECOND, "Firing TDC times (pulses)")
-        datasets[group + "firing_imep"] = Dataset(run.firing_imep, U.PASCAL, "IMEP chosen for each firing")
+        datasets[group + "firing_imep"] = Dataset(np.asarray(run.firing_imep), U.PASCAL, "IMEP chosen for each firing")
     if run.engine_speed is not None:
         datasets[group + "engine_speed"] = Dataset(_decimate(run.engine_speed, 1), U.RAD_PER_S,
                                                    "Engine speed")

@@ -13,6 +13,7 @@ from drivenvh.errors import ScenarioError
 from drivenvh.physics import driveline as dl
 from drivenvh.physics import shaping as sh
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
+from drivenvh.scenario.model import Scenario
 from drivenvh.solvers import _cascade_generated as cascade
 from drivenvh.solvers import lti, signals
 
@@ -34,7 +35,7 @@ def _shape(name: str, t: np.ndarray, tb: np.ndarray, vb: np.ndarray, ctrl, w_mod
     :func:`_filtered` applies it. Larger filters are applied here.
     """
     t0, t1 = t[:-1], t[1:]
-    key = ("demand", id(tb), id(vb))
+    key: tuple = ("demand", id(tb), id(vb))
     if demand_cache is not None and key in demand_cache:
         d0, d1 = demand_cache[key][2:]
     else:
@@ -92,7 +93,7 @@ def _filtered(u0: np.ndarray, u1: np.ndarray, filt: tuple | None, dt: float) -> 
     return lti.lti_response2(phi2, g02, g12, C2, D, x2, u0, u1, dt)
 
 
-def simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float, realisation: str,
+def simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_error: float, realisation: str,
              tb: np.ndarray, vb: np.ndarray, cache: dict, plants: BoundedCache | None = None) -> Run:
     """One tip-in simulation of ``shaper`` with the controller's model off by ``model_error``.
 
@@ -133,7 +134,7 @@ def simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float, 
         x6 = np.zeros(P6.shape[0])
         x6[:nx] = x0
         kernel = cascade.cascade_outputs4 if P6.shape[0] == 4 else cascade.cascade_outputs6
-        fast, slow, requested = kernel(P6, G06, G16, C6, D[0], x6, r0, r1, dt, setup.every,
+        fast, slow, requested = kernel(P6, G06, G16, C6, D[0], x6, r0, r1, dt, setup.every,  # type: ignore[call-arg]
                                        *(filt or IDENTITY_FILTER), lo, hi, delay, plant.base_torque)
         return _run(plant, setup, fast.T, slow.T, requested, w_model, z_model, hold)
     r0, r1 = _filtered(r0, r1, filt, dt)

@@ -265,7 +265,7 @@ def _fill_variant_tags(data: dict[str, Any], loc: Loc, original: dict[str, Any])
             default = info.get_default(call_default_factory=True)
             if isinstance(node, dict) and "type" not in node and len(members) > 1 and isinstance(default, BaseModel):
                 if not _raw_value(original, prefix)[0]:       # only mappings --set itself created
-                    node["type"] = default.type
+                    node["type"] = getattr(default, "type")  # noqa: B009  (a variant model's tag field)
             tagged = {_tag_of(m): m for m in members}
             model = tagged.get(node.get("type")) if isinstance(node, dict) and tagged else _walk(model, (part,))[1]
         if node is None:

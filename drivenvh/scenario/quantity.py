@@ -35,7 +35,7 @@ def registry() -> Any:
     """The shared pint registry (built on first use: pint costs ~0.3 s to import and set up)."""
     import pint
 
-    ureg = pint.UnitRegistry(autoconvert_offset_to_baseunit=True, cache_folder=":auto:")
+    ureg: Any = pint.UnitRegistry(autoconvert_offset_to_baseunit=True, cache_folder=":auto:")
     ureg.define("cSt = 1e-6 m**2/s")   # centistokes, oil kinematic viscosity
     return ureg
 

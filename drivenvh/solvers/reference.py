@@ -11,6 +11,7 @@ It is slow (seconds per simulated second at tight tolerances): use it on short r
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -85,8 +86,8 @@ def _events(system: TorsionalSystem, regime: np.ndarray):
         for level, direction, new_r in specs:
             def fn(t, y, *args, _i=off + m, _lev=level):
                 return y[_i] - _lev
-            fn.terminal = True
-            fn.direction = direction
+            fn.terminal = True  # type: ignore[attr-defined]
+            fn.direction = direction  # type: ignore[attr-defined]
             out.append((fn, m, new_r, off + m, level))
     return out
 
@@ -195,18 +196,19 @@ def simulate_reference(system: TorsionalSystem, y0: np.ndarray, *, t_end: float,
             success, message = False, f"solve_ivp failed: {sol.message}"
             break
         t_stop = float(sol.t[-1])
-        hit = None
+        hit: tuple[float, int, Any] | None = None
         if sol.status == 1:
             for j, te in enumerate(sol.t_events):
                 if len(te) and (hit is None or te[0] < hit[0]):
                     hit = (float(te[0]), j, sol.y_events[j][0])
+            assert hit is not None      # status 1: a terminal event fired
             t_stop = hit[0]
         # solve_ivp checks event signs only at its step ends: a shallow graze (a dip out of contact,
         # or a brief touch, inside one step) is found on the sampled dense output and located there
         graze = _sampled_crossing(sol.sol, evs, t, t_stop, sample_step)
         if graze is not None:
             hit = graze
-            t_stop = hit[0]
+            t_stop = graze[0]
         # --- metrics on [t, t_stop] within the window
         a, b = max(t, t_record), t_stop
         if b > a:

@@ -60,7 +60,7 @@ def validate_cases(plan: SweepPlan) -> None:
     from drivenvh.scenario.model import Scenario
 
     locs = tuple(p.loc for p in plan.parameters)
-    lines = {(): (plan.label, 0)}
+    lines: dict[Loc, tuple[str, int]] = {(): (plan.label, 0)}
     for p in plan.parameters:
         label, _, line = p.where.rpartition(":")
         lines[p.loc] = (label, int(line)) if line.isdigit() else (p.where, 0)
@@ -82,9 +82,9 @@ def validate_cases(plan: SweepPlan) -> None:
         return
     out = []
     for message, index, count in list(found.values())[:MAX_ERROR_LINES]:
-        values = describe_case(plan, index)
+        case = describe_case(plan, index)
         more = f" and {count - 1} more case{'s' if count > 2 else ''}" if count > 1 else ""
-        out.append(f"{message} [case {index}{more}; {values}]")
+        out.append(f"{message} [case {index}{more}; {case}]")
     if len(found) > MAX_ERROR_LINES:
         out.append(f"... and {len(found) - MAX_ERROR_LINES} more distinct errors")
     raise ScenarioError(out)

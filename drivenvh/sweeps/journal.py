@@ -67,7 +67,7 @@ class Journal:
             self.handle.truncate(valid)
             self.handle.seek(valid)
         else:
-            self.handle = path.open("wb")
+            self.handle = path.open("wb")  # type: ignore[assignment]
             header = {"drivenvh_sweep_journal": JOURNAL_FORMAT, "sha256": sha256, "n_cases": n_cases}
             self.handle.write((json.dumps(header) + "\n").encode())
             self._sync()
