@@ -66,6 +66,9 @@ def show(
     scenario: Annotated[Path, typer.Argument(help="Scenario YAML.", show_default=False)],
     sets: SetOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the resolved scenario (SI) as JSON.")] = False,
+    network: Annotated[bool, typer.Option("--network", help="Print the scenario's torsional network (its `network` "
+                                          "section, or isolation and transmission expanded): bodies and elements. "
+                                          "With --json: the network section, ready to paste.")] = False,
 ) -> None:
     """Print the resolved scenario (extends and --set applied, defaults filled): SI value and input."""
     from drivenvh.scenario.loader import load_source, validate_source
@@ -74,8 +77,18 @@ def show(
     try:
         source = load_source(scenario, sets or [])
         spec = validate_source(source)
+        if network:
+            from drivenvh.runners.network_info import network_tables
+
+            net, tables = network_tables(spec, base_dir=source.base_dir)
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
+    if network:
+        if as_json:
+            typer.echo(json.dumps({"network": net.model_dump(mode="json")}, indent=2))
+        else:
+            print_tables(tables)
+        return
     if as_json:
         typer.echo(json.dumps(spec.model_dump(mode="json"), indent=2))
         return
