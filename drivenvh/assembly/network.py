@@ -349,23 +349,23 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
                 friction.append((name, index[el.between[0]], index[el.between[1]],
                                  el.hysteresis_stick_stiffness, el.hysteresis_torque))
         elif isinstance(el, ShaftElement):
-            n = el.segments
+            n_seg = el.segments
             a_name, b_name = el.between
-            if n == 1:
+            if n_seg == 1:
                 spring(name, a_name, b_name, np.array([0.0]), np.array([el.stiffness]), el.damping)
             else:
-                nodes = [a_name] + [f"{name}_{k}" for k in range(1, n)] + [b_name]
+                nodes = [a_name] + [f"{name}_{k}" for k in range(1, n_seg)] + [b_name]
                 for inner in nodes[1:-1]:
                     index[inner] = len(names)
                     names.append(inner)
-                    inertia.append(el.inertia / n)
-                for k in range(n):
-                    spring(f"{name}_{k + 1}", nodes[k], nodes[k + 1], np.array([0.0]), np.array([n * el.stiffness]),
-                           n * el.damping)
+                    inertia.append(el.inertia / n_seg)
+                for k in range(n_seg):
+                    spring(f"{name}_{k + 1}", nodes[k], nodes[k + 1], np.array([0.0]), np.array([n_seg * el.stiffness]),
+                           n_seg * el.damping)
             if el.inertia > 0:
                 for end in (a_name, b_name):
                     if end != GROUND:
-                        inertia[index[end]] += el.inertia / (2 * n)
+                        inertia[index[end]] += el.inertia / (2 * n_seg)
         elif isinstance(el, ClutchElement):
             if el.state == "engaged":
                 friction.append((name, index[el.between[0]], index[el.between[1]], el.stick_stiffness,
@@ -482,11 +482,11 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
         held_by_drag = not (beyond & loaded) and not any(g[0] in beyond for g in ground) and \
             (engine is None or engine not in beyond)
         kinds.append("loose" if el.backlash > 0 and held_by_drag else "engaged")
-    for m, (_name, p, w, el) in enumerate(meshes):
-        if kinds[m] == "loose" and el.state == "auto":
+    for mi, (_name, p, w, el) in enumerate(meshes):
+        if kinds[mi] == "loose" and el.state == "auto":
             beyond = _subtree_beyond(tree_adj, p, w)
-            if any(kinds[q] == "loose" and meshes[q][1] in beyond for q in range(len(meshes)) if q != m):
-                kinds[m] = "constant_mesh"
+            if any(kinds[q] == "loose" and meshes[q][1] in beyond for q in range(len(meshes)) if q != mi):
+                kinds[mi] = "constant_mesh"
     if for_simulation:
         for name, p, w, el in meshes:
             if el.backlash > 0 and engine in _subtree_beyond(tree_adj, p, w):

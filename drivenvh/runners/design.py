@@ -17,6 +17,7 @@ from drivenvh import units as U
 from drivenvh.analysis import design as D
 from drivenvh.errors import ScenarioError
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
+from drivenvh.scenario.model import Scenario
 
 DEFAULT_KINDS = ("zvd", "ei", "precomp")
 CURVE_POINTS = 61          # model errors of the plotted sensitivity curves [-]
@@ -70,7 +71,7 @@ def _describe(kind: str, params) -> str:
     return ", ".join(f"{n} {v:.4g}" for n, v in zip(D.KINDS[kind].parameters, params, strict=True))
 
 
-def run_design(spec, *, base_dir: Path, kinds=None, errors=None, max_delay=None, max_jerk=None) -> RunResult:
+def run_design(spec: Scenario, *, base_dir: Path, kinds=None, errors=None, max_delay=None, max_jerk=None) -> RunResult:
     """Robust design of each shaper kind, the Pareto front and the settings of the best design.
 
     Parameters

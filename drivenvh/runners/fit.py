@@ -17,13 +17,14 @@ from drivenvh.analysis import identify as ID
 from drivenvh.errors import ScenarioError
 from drivenvh.io.measurement import read_measurement
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
+from drivenvh.scenario.model import Scenario
 
 FITTED_TABLE = "Fitted scenario"
 NAMES = {"resonance_frequency": "f_p", "damping_ratio": "zeta_p", "gain": "K", "dead_time": "dead time",
          "offset": "acceleration offset"}
 
 
-def run_fit(spec, *, base_dir: Path, measurement, columns=("time", "torque", "acceleration"),
+def run_fit(spec: Scenario, *, base_dir: Path, measurement, columns=("time", "torque", "acceleration"),
             confidence=0.95) -> RunResult:
     """Fit f_p, zeta_p, K, dead time and offset to a measured tip-in.
 

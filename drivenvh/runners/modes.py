@@ -17,6 +17,7 @@ import numpy as np
 from drivenvh import units as U
 from drivenvh.errors import ScenarioError
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
+from drivenvh.scenario.model import Scenario
 
 TRANSMISSIBILITY_HZ = (1.0, 1000.0, 301)   # frequency grid (Hz, Hz, points), log-spaced
 AMPLITUDE_FLOOR = 1e-9                     # harmonics below this share of the largest are dropped [-]
@@ -72,7 +73,7 @@ def _dof_index(lin: Any, name: str, option: str) -> int:
     return lin.dofs.index(name)
 
 
-def run_modes(spec: Any, *, base_dir: Path, from_body: str | None = None, to_body: str | None = None,
+def run_modes(spec: Scenario, *, base_dir: Path, from_body: str | None = None, to_body: str | None = None,
               speeds: list[float] | None = None) -> RunResult:
     """Modes, transmissibility and Campbell table of the scenario's network.
 

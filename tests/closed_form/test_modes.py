@@ -19,7 +19,7 @@ DEG = math.pi / 180.0
 
 
 def _branched_matrices():
-    """M and K of scenarios/network-branched.yaml, typed in from docs/network.md."""
+    """M and K of scenarios/network-branched.yaml, typed in by hand from its elements."""
     names = ["crank", "secondary", "input", "output", "differential", "wheel_left", "wheel_right", "vehicle"]
     J = np.array([0.14, 0.05, 0.0035, 0.006, 0.02, 1.0, 1.0, 135.0])
     ix = {n: i for i, n in enumerate(names)}
