@@ -32,6 +32,8 @@ JsonOpt = Annotated[bool, typer.Option("--json", help="Print the summary as one 
 CsvOpt = Annotated[Path | None, typer.Option("--csv", help="Also write the summary table(s) as CSV.",
                                               show_default=False)]
 QuietOpt = Annotated[bool, typer.Option("-q", "--quiet", help="Print nothing but errors.")]
+ForceOpt = Annotated[bool, typer.Option("--force", help="Replace an existing output file even if it is not a "
+                                        "result of this command.")]
 RpmOpt = Annotated[str | None, typer.Option(
     "--rpm", help="Engine speed [rpm]: one value (1500), a list (800,1000,1200) or a range START:STOP:COUNT "
     "(800:6000:27).", show_default=False)]
@@ -113,18 +115,22 @@ def _format_cell(value: Any) -> str:
 
 
 @contextlib.contextmanager
-def _interrupt_guard() -> Iterator[Callable[[], bool]]:
+def _interrupt_guard() -> Iterator[Callable[[], type[BaseException] | None]]:
     """Remember a Ctrl-C even when Python swallows its KeyboardInterrupt.
 
     A SIGINT that arrives inside a finaliser or a weakref callback (numpy, h5py) is printed as
     "Exception ignored" and lost; the run would then finish and write its file. The handler records
     the signal, so the caller can check at safe points and exit 130 without a result file.
+    SIGTERM is handled the same way (exit 143). The yielded function returns the exception class
+    to raise (KeyboardInterrupt or Terminated) once a signal was seen, else None.
     """
+    from drivenvh.errors import Terminated
+
     seen = []
 
     def handler(signum: int, frame: Any) -> None:
         seen.append(signum)
-        raise KeyboardInterrupt
+        raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
 
     def quiet_unraisable(unraisable: Any) -> None:
         if not issubclass(unraisable.exc_type, KeyboardInterrupt):   # the swallowed Ctrl-C: recorded above
@@ -132,26 +138,27 @@ def _interrupt_guard() -> Iterator[Callable[[], bool]]:
 
     try:
         previous = signal.signal(signal.SIGINT, handler)
+        previous_term = signal.signal(signal.SIGTERM, handler)      # SIGTERM behaves like Ctrl-C
     except ValueError:              # not the main thread (e.g. embedded use): nothing to guard
-        yield lambda: False
+        yield lambda: None
         return
     previous_hook, sys.unraisablehook = sys.unraisablehook, quiet_unraisable
     try:
-        yield lambda: bool(seen)
+        yield lambda: (Terminated if seen[-1] == signal.SIGTERM else KeyboardInterrupt) if seen else None
     finally:
         signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGTERM, previous_term)
         sys.unraisablehook = previous_hook
 
 
 def _read_or_exit(result_file: Path) -> tuple[RunResult, dict[str, Any]]:
-    if not result_file.exists():
-        raise _bad_input([f"{result_file}: file not found"])
-    from drivenvh.io.hdf5 import read_result
+    """A result file with every attribute checked (edited or foreign files: one line, exit 2)."""
+    from drivenvh.io.result_file import read_result_checked
 
     try:
-        return read_result(result_file)
-    except (OSError, KeyError) as exc:
-        raise _bad_input([f"{result_file}: not a drivenvh result file ({exc})"]) from None
+        return read_result_checked(result_file)
+    except ScenarioError as exc:
+        raise _bad_input(exc.lines) from None
 
 
 # ------------------------------------------------------------------------------------------------

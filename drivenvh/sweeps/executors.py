@@ -27,11 +27,43 @@ def plan_batches(cases: list[int], workers: int, max_batch: int = MAX_BATCH) -> 
     return batches
 
 
+PR_SET_PDEATHSIG = 1        # linux/prctl.h
+
+
+def die_with_parent() -> bool:
+    """Ask Linux to SIGKILL this process when its parent dies (``prctl(PR_SET_PDEATHSIG)``).
+
+    A sweep parent killed by SIGKILL (an out-of-memory killer, ``timeout -s KILL``, a scheduler's
+    hard limit) then leaves no orphaned workers computing on. Returns False where unsupported
+    (not Linux): there the workers notice the broken pipe when they report their next batch.
+    """
+    import signal
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    parent = os.getppid()            # the pool's parent (or the forkserver, which dies with it)
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
+            return False
+    except (OSError, AttributeError):
+        return False
+    if os.getppid() != parent:           # the parent died before the prctl: nobody to report to
+        os._exit(1)
+    return True
+
+
 def _worker_init(runner_ref: str | Runner) -> None:
-    """Pool initializer: ignore Ctrl-C (the parent handles it) and import the runner once."""
+    """Pool initializer: die with the parent, ignore Ctrl-C (the parent handles it and stops the
+    workers), the default SIGTERM (inherited Python handlers dropped), import the runner once."""
     import signal
 
+    die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     with contextlib.suppress(Exception):
         resolve_runner(runner_ref)
 
@@ -106,23 +138,48 @@ def _dask_client(scheduler: Any, workers: int) -> tuple[Any, Any, bool]:
         raise ScenarioError(f"--scheduler {scheduler}: cannot connect to a Dask scheduler ({exc})") from None
 
 
-def _run_dask(payloads: list[dict[str, Any]], scheduler: Any, workers: int,
-              tag: str) -> Iterator[list[dict[str, Any]]]:
-    from distributed import as_completed
+WORKER_TIMEOUT_S = 60.0
+"""Default of ``--worker-timeout``: a Dask sweep with no live worker for this long stops. [s]"""
+
+
+def _run_dask(payloads: list[dict[str, Any]], scheduler: Any, workers: int, tag: str,
+              worker_timeout: float = WORKER_TIMEOUT_S) -> Iterator[list[dict[str, Any]]]:
+    """Run the batches on Dask; task keys carry ``tag`` and a per-run token (two sweeps of one
+    definition on one cluster never share a key). With no live worker for ``worker_timeout``
+    seconds the sweep stops with a SolverError; the caller's journal keeps the finished cases."""
+    import time
+    import uuid
+
+    from distributed import wait
 
     client, cluster, owned = _dask_client(scheduler, workers)
+    token = uuid.uuid4().hex[:8]
     futures = []
     try:
-        futures = [client.submit(run_batch, payload, key=f"drivenvh-sweep-{tag}-{i}", pure=False)
+        futures = [client.submit(run_batch, payload, key=f"drivenvh-sweep-{tag}-{token}-{i}", pure=False)
                    for i, payload in enumerate(payloads)]
+        index = {future.key: i for i, future in enumerate(futures)}
         yield []
-        for future in as_completed(futures):
+        pending = set(futures)
+        last_alive = time.monotonic()
+        while pending:
             try:
-                yield future.result()
-            except Exception as exc:  # noqa: BLE001 - infrastructure failure (worker lost), not a case failure
-                cases = [c for c, _ in payloads[futures.index(future)]["cases"]]
-                raise SolverError(f"Dask task for cases {cases[0]}..{cases[-1]} failed ({type(exc).__name__}: "
-                                  f"{exc}); --resume reruns the unfinished cases") from None
+                done, pending = wait(pending, timeout=min(1.0, worker_timeout), return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                done = set()
+            for future in done:
+                try:
+                    yield future.result()
+                except Exception as exc:  # noqa: BLE001 - infrastructure failure (worker lost), not a case failure
+                    cases = [c for c, _ in payloads[index[future.key]]["cases"]]
+                    raise SolverError(f"Dask task for cases {cases[0]}..{cases[-1]} failed ({type(exc).__name__}: "
+                                      f"{exc}); --resume reruns the unfinished cases") from None
+            now = time.monotonic()
+            if done or _live_workers(client):
+                last_alive = now
+            elif now - last_alive > worker_timeout:
+                raise SolverError(f"no Dask worker alive for {worker_timeout:g} s (--worker-timeout); "
+                                  f"{len(pending)} task(s) unfinished, --resume reruns them")
     finally:
         with contextlib.suppress(Exception):
             client.cancel(futures)
@@ -132,6 +189,13 @@ def _run_dask(payloads: list[dict[str, Any]], scheduler: Any, workers: int,
             if cluster is not None:
                 with contextlib.suppress(Exception):
                     cluster.close()
+
+
+def _live_workers(client: Any) -> int:
+    try:
+        return len(client.scheduler_info().get("workers", {}))
+    except Exception:  # noqa: BLE001 - the scheduler itself is gone: no worker either
+        return 0
 
 
 def default_jobs() -> int:
