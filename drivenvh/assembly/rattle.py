@@ -18,7 +18,11 @@ import numpy as np
 
 from drivenvh.assembly.network import drag_parts as _drag_parts  # noqa: F401 - re-exported (analysis)
 from drivenvh.errors import ScenarioError
-from drivenvh.scenario.transmission import OrderExcitation
+from drivenvh.scenario.model import Scenario
+from drivenvh.scenario.transmission import (
+    OrderExcitation,
+)
+from drivenvh.solvers.system import TorsionalSystem
 
 AMPLITUDE_FLOOR = 1e-9            # harmonics below this share of the largest are dropped [-]
 
@@ -57,7 +61,7 @@ def _fundamental_order(orders: np.ndarray) -> float:
     return num / den
 
 
-def _excitation(spec: Any, base_dir: Path, speed: float) -> tuple[float, np.ndarray, np.ndarray,
+def _excitation(spec: Scenario, base_dir: Path, speed: float) -> tuple[float, np.ndarray, np.ndarray,
                                                                   np.ndarray, bool]:
     """Mean, orders, amplitudes, phases and whether it acts on the crank (through isolation)."""
     exc = spec.excitation
@@ -73,7 +77,7 @@ def _excitation(spec: Any, base_dir: Path, speed: float) -> tuple[float, np.ndar
             np.asarray(h.phases, float), True)
 
 
-def build_system(spec: Any, *, base_dir: Path, speed: float) -> tuple[Any, ChainInfo]:
+def build_system(spec: Scenario, *, base_dir: Path, speed: float) -> tuple[TorsionalSystem, ChainInfo]:
     """Translate a scenario into kernel arrays at one engine speed.
 
     Parameters

@@ -79,11 +79,11 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
             if missing:
                 result = dataclasses.replace(result, warnings=[*missing, *result.warnings])
             if interrupted():
-                raise interrupted()
+                raise interrupted()  # type: ignore[misc]
             write_result_file(out_path, result, spec, source.base_dir, runner_options or {})
             if interrupted():           # the signal landed where Python could only ignore it
                 out_path.unlink(missing_ok=True)
-                raise interrupted()
+                raise interrupted()  # type: ignore[misc]
         except ScenarioError as exc:
             raise _bad_input(exc.lines) from None
         except (SolverError, ArithmeticError, ValueError, RuntimeError, MemoryError) as exc:
@@ -146,7 +146,7 @@ def data_inputs(spec: Any, base_dir: Path) -> list[Path]:
     pressure = getattr(getattr(spec, "engine", None), "pressure", None)
     if getattr(pressure, "type", None) != "trace":
         return []
-    return [Path(base_dir) / pressure.file]
+    return [Path(base_dir) / pressure.file]  # type: ignore[union-attr]
 
 
 def failure_message(exc: BaseException) -> str:

@@ -30,7 +30,7 @@ def write_tables_csv(path: Path, tables: list[SummaryTable], units: str = "displ
             target = path / f"{slug}.csv"
         else:
             target = path if i == 0 else path.with_name(f"{path.stem}-{slug}{path.suffix}")
-        write_csv_table(target, [tuple(c) for c in table.columns], [list(r) for r in table.rows], units)
+        write_csv_table(target, [tuple(c) for c in table.columns], [list(r) for r in table.rows], units)  # type: ignore[misc]
         written.append(target)
     return written
 
@@ -86,7 +86,7 @@ def input_files(spec: Any, base_dir: Path) -> dict[str, str]:
     from drivenvh.io.pressure_trace import trace_text
 
     try:
-        return {pressure.file: trace_text(pressure.file, base_dir)[0]}
+        return {pressure.file: trace_text(pressure.file, base_dir)[0]}  # type: ignore[union-attr]
     except ScenarioError:
         return {}          # the run itself reported why it could not read the trace
 

@@ -62,7 +62,7 @@ def write_csv(path: Path, columns: list[tuple[str, str]], rows: list[list[Any]],
     shown = [display_unit(u, [row[k] for row in rows], units) if u else None for k, (_, u) in enumerate(columns)]
     buffer = io.StringIO()
     writer = csv_module.writer(buffer, lineterminator="\n")
-    writer.writerow([f"{n} [{shown[k].label}]" if shown[k] else n for k, (n, _) in enumerate(columns)])
+    writer.writerow([f"{n} [{shown[k].label}]" if shown[k] else n for k, (n, _) in enumerate(columns)])  # type: ignore[union-attr]
 
     def cell(value: Any, unit: Any) -> str:
         if unit is not None and isinstance(value, int | float) and not isinstance(value, bool):

@@ -58,7 +58,7 @@ def sweep_table(result: RunResult) -> dict[str, tuple[np.ndarray, str]]:
     out: dict[str, tuple[np.ndarray, str]] = {}
     for key in ("parameters", "metrics"):
         ds = _get(result, key, "sweep")
-        for name, unit in zip(ds.data.dtype.names, _table_units(ds), strict=True):
+        for name, unit in zip(ds.data.dtype.names or (), _table_units(ds), strict=True):
             col = ds.data[name]
             if col.dtype.kind in "OSU":
                 col = np.array([_text(v) for v in col])
@@ -68,7 +68,7 @@ def sweep_table(result: RunResult) -> dict[str, tuple[np.ndarray, str]]:
 
 def sweep_parameters(result: RunResult) -> list[str]:
     """Swept field paths, in definition order."""
-    return [n for n in _get(result, "parameters", "sweep").data.dtype.names if n != "case"]
+    return [n for n in _get(result, "parameters", "sweep").data.dtype.names or () if n != "case"]
 
 
 def _default_metrics(table: dict[str, tuple[np.ndarray, str]], params: list[str]) -> list[str]:
@@ -107,7 +107,7 @@ def _log_scale(ax: Any, which: str, values: np.ndarray) -> None:
     unique = np.unique(np.asarray(values, dtype=float)[np.isfinite(values)])
     labels = [f"{v:.3g}" for v in unique]
     if 0 < unique.size <= MAX_VALUE_TICKS and all(len(t) <= 5 for t in labels):
-        axis.set_major_locator(FixedLocator(unique))
+        axis.set_major_locator(FixedLocator(unique))  # type: ignore[arg-type]
         axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}"))
     axis.set_minor_formatter(NullFormatter())         # decade labels only: never 2x10^1 3x10^1 run together
 

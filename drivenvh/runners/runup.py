@@ -124,7 +124,7 @@ def run_runup(spec: Any, *, base_dir: Path, quantity: str = "input_shaft_acceler
     j_chain = _chain_inertia(system, info)
     forcing = cached_crank_forcing(spec, base_dir=base_dir)
     laws, w_start, t_end = _laws(spec, j_chain, float(np.mean(forcing.table[1])))
-    forcing = dataclasses.replace(forcing, **laws)
+    forcing = dataclasses.replace(forcing, **laws)  # type: ignore[arg-type]
     warnings = list(info.warnings)
     if prof.type == "ramp":
         t_ramp_end = prof.hold + abs(prof.speed_end - prof.speed_start) / prof.rate

@@ -10,7 +10,7 @@ from drivenvh.runners.tipin import run_tipin
 from drivenvh.scenario import load_scenario
 from drivenvh.scenario.loader import load_source, scenario_from_data
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "scenarios" / "tipin-2nd-gear.yaml"
 CONTINUOUS = ["controller.realisation=continuous"]   # the design model has no firing hold
 

@@ -13,7 +13,7 @@ from numpy.testing import assert_allclose
 from drivenvh.scenario.loader import load_scenario
 from drivenvh.scenario.model import Scenario
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SCEN = ROOT / "scenarios"
 
 

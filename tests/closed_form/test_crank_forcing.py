@@ -15,7 +15,7 @@ from drivenvh.scenario import load_scenario
 from drivenvh.solvers import TorsionalSystem, simulate
 from drivenvh.solvers.transient import simulate_forced
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 RPM = 2 * np.pi / 60
 
 

@@ -15,7 +15,7 @@ from drivenvh import cli
 from drivenvh.display import display_columns
 from drivenvh.io.hdf5 import read_result
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 R1 = str(ROOT / "bench" / "r1.yaml")
 TIPIN = str(ROOT / "scenarios" / "tipin-2nd-gear.yaml")
 BASELINE = str(ROOT / "scenarios" / "rattle-baseline.yaml")

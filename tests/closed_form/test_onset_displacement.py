@@ -9,7 +9,7 @@ from drivenvh.assembly.rattle import build_system
 from drivenvh.scenario import load_scenario
 from drivenvh.solvers import contact_step, simulate, static_state
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_kelvin_voigt_threshold_brackets_the_simulated_loss_of_contact():
