@@ -11,18 +11,17 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-# The ahead-of-time compiled rattle kernel keeps numba out of CLI start-up (~0.5 s saved per run).
-# It needs a C compiler; without one (leading '-') drivenvh falls back to numba's cached JIT kernel.
-AOT_BUILD = -$(BIN)/python -m drivenvh.solvers.build_aot
+# pip builds the compiled kernels (setup.py: numba -> LLVM object -> C extension, about a minute),
+# so the CLI starts without numba. Without a C compiler the install still succeeds and drivenvh
+# compiles the kernels with numba at first use. A kernel edit re-runs the install (rebuild).
+KERNEL_SOURCES := setup.py $(wildcard drivenvh/solvers/*.py)
 
-$(STAMP_RUN): pyproject.toml drivenvh/solvers/_rk4.py | $(BIN)/python
+$(STAMP_RUN): pyproject.toml $(KERNEL_SOURCES) | $(BIN)/python
 	$(BIN)/pip install --quiet -e .
-	$(AOT_BUILD)
 	touch $@
 
-$(STAMP_DEV): pyproject.toml drivenvh/solvers/_rk4.py | $(BIN)/python
+$(STAMP_DEV): pyproject.toml $(KERNEL_SOURCES) | $(BIN)/python
 	$(BIN)/pip install --quiet -e ".[dev]"
-	$(AOT_BUILD)
 	touch $@ $(STAMP_RUN)
 
 install: $(STAMP_RUN)
@@ -54,7 +53,7 @@ bench: $(STAMP_DEV)
 	$(BIN)/python bench/bench_tipin.py
 
 clean:
-	rm -f drivenvh/solvers/_rattle_aot*.so
+	rm -f drivenvh/solvers/_aot*.so drivenvh/solvers/_rattle_aot*.so
 	rm -rf results .pytest_cache .ruff_cache build *.egg-info
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +
 

@@ -324,28 +324,3 @@ def test_gearset_mesh_force_laws():
     assert_allclose(gearset.rattle_index(3.0, 2.0), 1.5)
     assert_allclose(gearset.base_radius(3e-3, 20, 0.0), 0.03)
     assert_allclose(gearset.max_deceleration([1.0, -4.0, 2.0]), 4.0)
-
-
-def test_aot_extension_matches_jit_kernel(monkeypatch):
-    import drivenvh.solvers as S
-    from drivenvh.solvers import _rk4
-    from drivenvh.solvers.build_aot import source_hash
-
-    try:
-        from drivenvh.solvers import _rattle_aot
-    except ImportError:
-        pytest.skip("AOT extension not built (python -m drivenvh.solvers.build_aot)")
-    if int(_rattle_aot.source_hash()) != source_hash():
-        pytest.skip("AOT extension is stale: simulate() falls back to the JIT kernel")
-    s = r1()
-    y0 = static_state(s, OMEGA0)
-    out = {}
-    for name, fn in (("aot", _rattle_aot.kernel), ("jit", _rk4._kernel)):
-        monkeypatch.setattr(S, "_KERNELS", {name: fn})
-        assert S.kernel_backend() == name
-        out[name] = simulate(s, y0, t_end=0.2, t_record=0.05, dt=contact_step(s), output_step=1e-4,
-                             cycle_period=FIRING)
-    # same source, same compiler: identical up to instruction selection (FMA contraction)
-    assert_allclose(out["aot"].final_state, out["jit"].final_state, rtol=1e-12)
-    assert_allclose(out["aot"].mesh_force, out["jit"].mesh_force, rtol=0, atol=1e-9)
-    assert out["aot"].impacts[0] == out["jit"].impacts[0]

@@ -52,45 +52,28 @@ _STATUS_MESSAGES = {
 }
 
 
-_KERNELS: dict[str, Callable[..., None]] = {}
-
-
 def kernel_backend() -> str:
-    """Which compiled kernel :func:`simulate` uses: ``"aot"`` or ``"jit"``.
+    """Which compiled rattle kernel :func:`simulate` uses: ``"aot"`` or ``"jit"``.
 
-    ``"aot"`` is the ahead-of-time extension built by :mod:`drivenvh.solvers.build_aot` when it
-    exists and was built from the current kernel source (no numba import at run time);
-    otherwise ``"jit"``, numba's ``cache=True`` kernel.  The environment variable
-    ``DRIVENVH_KERNEL=jit`` forces the JIT kernel.
+    ``"aot"`` is the extension :mod:`drivenvh.solvers.build_aot` builds at install time, used
+    while it matches the current kernel sources (no numba import at run time); otherwise
+    ``"jit"``, numba's ``cache=True`` kernel.  ``DRIVENVH_KERNEL=jit`` forces the JIT kernel.
+    See :mod:`drivenvh.solvers.compiled`.
 
     Returns
     -------
     str
         ``"aot"`` or ``"jit"``. [-]
     """
-    _kernel_function()
-    return next(iter(_KERNELS))
+    from drivenvh.solvers.compiled import backend
+
+    return backend("rattle")
 
 
-def _kernel_function() -> Callable[..., None]:
-    if _KERNELS:
-        return next(iter(_KERNELS.values()))
-    import os
+def _kernel_function() -> Callable[..., object]:
+    from drivenvh.solvers.compiled import kernel
 
-    if os.environ.get("DRIVENVH_KERNEL", "").lower() != "jit":
-        try:
-            from drivenvh.solvers import _rattle_aot  # type: ignore[attr-defined]
-            from drivenvh.solvers.build_aot import source_hash
-
-            if int(_rattle_aot.source_hash()) == source_hash():
-                _KERNELS["aot"] = _rattle_aot.kernel
-                return _rattle_aot.kernel
-        except ImportError:
-            pass
-    from drivenvh.solvers._rk4 import _kernel
-
-    _KERNELS["jit"] = _kernel
-    return _kernel
+    return kernel("rattle")
 
 
 def contact_step(system: TorsionalSystem) -> float:

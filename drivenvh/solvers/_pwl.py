@@ -14,7 +14,7 @@ from __future__ import annotations
 from numba import njit
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _pwl_build(code, regime, inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, sb, sk, sc, mb, mp,
                u, e_tab, a_tab, work):
     """Augmented matrix of one contact regime and its exact transition increments E_j = expm(A u 2^j) - I."""
@@ -104,7 +104,7 @@ def _pwl_build(code, regime, inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, 
                     E[i, q] = T2[i, q]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _pwl_apply(code, level, y, pc, ps, e_tab, y1):
     """y1 = y + E_level [y, 1, c, s] (exact transition over u 2^level)."""
     n = y.shape[0]
@@ -119,7 +119,7 @@ def _pwl_apply(code, level, y, pc, ps, e_tab, y1):
         y1[i] = y[i] + acc
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _pwl_advance(code, y, zc, zs, h, u, e_tab, a_tab, rot_c, rot_s, y1, ybuf, pc, ps, z, t2):
     """Exact advance by an arbitrary h: binary levels of u, then a Taylor step for the rest (< u)."""
     n = y.shape[0]

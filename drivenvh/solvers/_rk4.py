@@ -43,7 +43,7 @@ STATUS_EVENT_LOOP = 2
 STATUS_STEP_BUDGET = 3
 
 
-@njit(cache=True, inline="always", _nrt=False)
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _rhs(y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, out):
     nb = inv_j.shape[0]
     ns = sb.shape[0]
@@ -105,12 +105,12 @@ def _rhs(y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb,
         out[i] *= inv_j[i]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _cubic_eval(c0, c1, c2, c3, s):
     return c0 + s * (c1 + s * (c2 + s * c3))
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _critical_points(c1, c2, c3):
     """Roots in (0, 1) of c1 + 2 c2 s + 3 c3 s^2, sorted; missing ones are -1."""
     r1 = -1.0
@@ -136,7 +136,7 @@ def _critical_points(c1, c2, c3):
     return r1, r2
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _first_exit(c0, c1, c2, c3, tol):
     """First s in [0, 1] where g(s) = c0 + c1 s + c2 s^2 + c3 s^3 drops below -tol; 2.0 if none."""
     if c0 < -tol:
@@ -167,7 +167,7 @@ def _first_exit(c0, c1, c2, c3, tol):
     return 2.0
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _mesh_force(x, v, r, mp, m):
     if r == 1:
         force = mp[m, 2] * (x - mp[m, 4]) + mp[m, 3] * v
@@ -182,14 +182,14 @@ def _mesh_force(x, v, r, mp, m):
     return 0.0
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _set_rotation(omega, h, rc, rs):
     for k in range(omega.shape[0]):
         rc[k] = math.cos(0.5 * omega[k] * h)
         rs[k] = math.sin(0.5 * omega[k] * h)
 
 
-@njit(cache=True, inline="always", _nrt=False)
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _rk4_stages(y, f, h, t_mid, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft,
                 mb, mp, ytmp, k2, k3, k4, y1, f1):
     """Classical RK4 from (y, f = y') over h; writes y1 and f1 = y'(y1)."""
@@ -210,7 +210,7 @@ def _rk4_stages(y, f, h, t_mid, t_end, regime, inv_j, drag_c, drag_v, exc_body, 
     _rhs(y1, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, f1)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
             sb, sang, sk, sc, fb, fk, ft, mb, mp,
             y0, bounds, rec_idx, n_cycles, dt, dt_free, out_step, max_steps,

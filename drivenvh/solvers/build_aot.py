@@ -1,75 +1,268 @@
-"""Optional ahead-of-time build of the rattle kernel: removes numba from the CLI start-up.
+"""Ahead-of-time build of the numba kernels into one C extension, ``drivenvh.solvers._aot``.
 
-The production kernel is :func:`drivenvh.solvers._rk4._kernel` (numba ``njit(cache=True)``).
-Even with a warm cache, the first call in a process costs ~0.3 s (numba initialises its
-compiler context, which imports ``scipy.linalg``) on top of ~0.2 s for ``import numba``.
-This script compiles the same function once with ``numba.pycc`` into a plain extension
-module ``drivenvh/solvers/_rattle_aot*.so`` that imports in milliseconds without numba.
+Why: even with a warm on-disk cache a numba kernel costs ~0.5-0.8 s per process (``import
+numba`` plus the compiler-context initialisation at the first call, which imports
+``scipy.linalg``).  The extension built here imports in about a millisecond and needs no numba
+at run time.  ``numba.pycc`` is deprecated, so this uses only public, supported APIs:
 
-:func:`drivenvh.solvers.simulate` uses the extension only if its embedded hash equals the hash of
-the current ``_rk4.py`` and ``_pwl.py`` (so an edited kernel never runs stale code) and falls back to the
-cached JIT kernel otherwise.  Build with::
+1. every exported kernel (:data:`EXPORTS`: module, function, argument types) gets a
+   ``numba.cfunc`` wrapper taking a data pointer plus the shape of every array
+   (``numba.carray`` rebuilds the arrays inside);
+2. the wrapper's optimised LLVM IR (``cfunc.inspect_llvm()``, the kernel and everything it
+   calls linked in) is compiled to a native object file by ``llvmlite`` (every symbol except the
+   entry point is made module-internal, so the kernels can share one shared library);
+3. a small generated C file exposes each entry point to Python: it reads the arguments through
+   the buffer protocol (dtype, dimension and C-contiguity checked) and calls it;
+4. setuptools compiles and links C file and objects (``setup.py``: ``build_ext``), so
+   ``pip install .``, ``pip install -e .`` and ``make install`` all build it.
 
-    .venv/bin/python -m drivenvh.solvers.build_aot
+The kernels are the very same Python functions the JIT path compiles, so AOT and JIT cannot
+drift apart; the extension carries a hash of the kernel sources and is used only while it
+matches them (:mod:`drivenvh.solvers.compiled`).
+
+The numba exception and reference-counting helpers the wrapper's IR declares are defined in the
+C file as traps: the kernels are compiled with ``error_model="numpy"`` and ``_nrt=False`` and raise
+nothing, and arrays built by ``carray`` own no memory, so those paths are unreachable; if one
+were reached, the process aborts with a message naming ``DRIVENVH_KERNEL=jit``.
+
+Build by hand (a C compiler is needed)::
+
+    .venv/bin/python -m drivenvh.solvers.build_aot      # writes drivenvh/solvers/_aot*.so
+
+``DRIVENVH_AOT_CPU`` selects the target CPU: ``host`` (default, the build machine's CPU and
+features, as numba's JIT does) or an LLVM CPU name such as ``x86-64-v3`` for a portable wheel.
 """
 
 from __future__ import annotations
 
-import hashlib
+import os
+import re
+import subprocess
 import sys
-import warnings
+import sysconfig
+import tempfile
 from pathlib import Path
 
+from drivenvh.solvers.compiled import EXPORTS, MODULE, parse_type, source_hash
+
 HERE = Path(__file__).resolve().parent
-MODULE = "_rattle_aot"
 
-_A1 = "float64[::1]"
-_A2 = "float64[:, ::1]"
-_I1 = "int64[::1]"
-_I2 = "int64[:, ::1]"
-SIGNATURE = "void(" + ", ".join([
-    _A1, _A1, _A1, "int64", "float64", _A1, _A1, _A1,  # inertia^-1, drag, excitation
-    _I2, _A2, _A2, _A1, _I2, _A1, _A1, _I2, _A2,  # springs, friction, meshes
-    _A1, _A1, "int64", "int64", "float64", "float64", "float64", "int64",  # y0, bounds, steps
-    _A2, _A2, _A2, _A1, _A2, _A2, _A1, _I1,  # outputs
-    "int64", "int64", "int64", "float64", "float64[:, :, :, ::1]", "float64[:, :, ::1]", _I1, _A2, _A2,  # pwl
-    _A1, _I1, "float64[:, :, ::1]",  # work arrays
-]) + ")"
-"""Exported signature of the kernel (matches the arrays :func:`drivenvh.solvers.simulate` passes)."""
+_C_TYPES = {"float64": "double", "int64": "long long"}
+_TRAP_PREFIXES = ("numba_", "NRT_")
+"""Declared helpers of numba's runtime libraries (not linked into the extension): defined as traps."""
 
 
-def source_hash() -> int:
-    """63-bit hash of the kernel sources ``_rk4.py``, ``_pwl.py`` and of the signature. [-]"""
-    digest = hashlib.sha256((HERE / "_rk4.py").read_bytes() + (HERE / "_pwl.py").read_bytes()
-                            + SIGNATURE.encode()).hexdigest()
-    return int(digest[:15], 16)
+def _wrapper_source(name: str, arg_types: list[str], returns: str | None) -> tuple[str, list[str]]:
+    """Python source of the cfunc wrapper and its flat C parameter list (pointer, shape..., scalar)."""
+    params, call, c_params = [], [], []
+    for i, spec in enumerate(arg_types):
+        dtype, ndim = parse_type(spec)
+        if ndim == 0:
+            params.append(f"a{i}")
+            call.append(f"a{i}")
+            c_params.append(dtype)
+        else:
+            dims = [f"s{i}_{d}" for d in range(ndim)]
+            params += [f"p{i}", *dims]
+            call.append(f"carray(p{i}, ({', '.join(dims)},))")
+            c_params += [f"*{dtype}"] + ["int64"] * ndim
+    ret = "return " if returns else ""
+    src = f"def _aot_{name}({', '.join(params)}):\n    {ret}_target({', '.join(call)})\n"
+    return src, c_params
+
+
+def _cfunc(name: str, func, arg_types: list[str], returns: str | None):
+    from numba import carray, cfunc, types
+
+    src, c_params = _wrapper_source(name, arg_types, returns)
+    nb_types = [types.CPointer(getattr(types, p[1:])) if p.startswith("*") else getattr(types, p)
+                for p in c_params]
+    sig = (getattr(types, returns) if returns else types.void)(*nb_types)
+    namespace = {"carray": carray, "_target": func}
+    exec(src, namespace)  # noqa: S102 - generated from EXPORTS, no user input
+    return cfunc(sig)(namespace[f"_aot_{name}"]), c_params
+
+
+def _object(ir: str, entry: str, symbol: str, target_machine) -> bytes:
+    import llvmlite.binding as llvm
+
+    mod = llvm.parse_assembly(ir)
+    for fn in mod.functions:
+        if fn.is_declaration:
+            continue
+        if fn.name == entry:
+            fn.name = symbol
+        else:
+            fn.linkage = "internal"
+    for gv in mod.global_variables:
+        if not gv.is_declaration:
+            gv.linkage = "internal"
+    mod.verify()
+    return target_machine.emit_object(mod)
+
+
+def _target_machine():
+    import llvmlite.binding as llvm
+
+    llvm.initialize_native_target()
+    llvm.initialize_native_asmprinter()
+    cpu = os.environ.get("DRIVENVH_AOT_CPU", "host")
+    if cpu == "host":
+        name, features = llvm.get_host_cpu_name(), llvm.get_host_cpu_features().flatten()
+    else:
+        name, features = cpu, ""
+    return llvm.Target.from_default_triple().create_target_machine(
+        cpu=name, features=features, opt=3, reloc="pic", codemodel="default")
+
+
+def _c_source(entries: list[tuple[str, list[str], list[str], str | None, str]], digest: int,
+              traps: list[str]) -> str:
+    """C file of the extension: one Python function per kernel plus ``source_hash()``."""
+    out = [
+        "/* generated by drivenvh/solvers/build_aot.py: do not edit */",
+        "#define PY_SSIZE_T_CLEAN", "#include <Python.h>", "#include <stdio.h>", "#include <stdlib.h>", "",
+        "static void drivenvh_trap(const char *what) {",
+        '    fprintf(stderr, "drivenvh: AOT kernel reached unreachable numba helper %s; '
+        'rerun with DRIVENVH_KERNEL=jit\\n", what);',
+        "    abort();", "}",
+    ]
+    for t in traps:
+        out.append(f'void *{t}(void) {{ drivenvh_trap("{t}"); return NULL; }}')
+    out += [
+        "",
+        "static int get_array(PyObject *obj, Py_buffer *view, int ndim, char kind, int pos, const char *fn) {",
+        "    if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) return -1;",
+        "    const char *f = view->format ? view->format : \"B\";",
+        "    while (*f == '<' || *f == '=' || *f == '@' || *f == '!') f++;",
+        "    int ok_kind = kind == 'd' ? (f[0] == 'd' && f[1] == 0)",
+        "                               : ((f[0] == 'q' || f[0] == 'l') && f[1] == 0 && view->itemsize == 8);",
+        "    if (!ok_kind || view->ndim != ndim || view->itemsize != 8) {",
+        "        PyErr_Format(PyExc_TypeError, \"%s: argument %d must be a C-contiguous %d-d %s array, \"",
+        "                     \"got format %s ndim %d\", fn, pos, ndim, kind == 'd' ? \"float64\" : \"int64\",",
+        "                     view->format ? view->format : \"?\", view->ndim);",
+        "        PyBuffer_Release(view);",
+        "        return -1;",
+        "    }",
+        "    return 0;",
+        "}", "",
+    ]
+    methods = []
+    for name, arg_types, c_params, returns, symbol in entries:
+        proto = ", ".join((_C_TYPES[p[1:]] + " *") if p.startswith("*") else _C_TYPES[p] for p in c_params)
+        ret_c = _C_TYPES[returns] if returns else "void"
+        out.append(f"extern {ret_c} {symbol}({proto});")
+        n = len(arg_types)
+        out += [
+            f"static PyObject *py_{name}(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {{",
+            f"    if (nargs != {n}) {{",
+            f'        PyErr_Format(PyExc_TypeError, "{name}() takes {n} arguments, got %zd", nargs);',
+            "        return NULL;", "    }",
+            f"    Py_buffer views[{max(n, 1)}];", "    int nview = 0;", "    PyObject *result = NULL;",
+        ]
+        call = []
+        for i, spec in enumerate(arg_types):
+            dtype, ndim = parse_type(spec)
+            if ndim == 0:
+                if dtype == "float64":
+                    out.append(f"    double a{i} = PyFloat_AsDouble(args[{i}]);")
+                else:
+                    out.append(f"    long long a{i} = PyLong_AsLongLong(args[{i}]);")
+                out.append(f"    if (a{i} == -1 && PyErr_Occurred()) {{")
+                out.append(f'        PyErr_Format(PyExc_TypeError, "{name}: argument {i} must be a {dtype} scalar");')
+                out.append("        goto done;")
+                out.append("    }")
+                call.append(f"a{i}")
+            else:
+                kind = "d" if dtype == "float64" else "q"
+                out.append(f"    if (get_array(args[{i}], &views[nview], {ndim}, '{kind}', {i}, \"{name}\")) goto done;")
+                out.append(f"    Py_buffer *v{i} = &views[nview++];")
+                call.append(f"({_C_TYPES[dtype]} *)v{i}->buf")
+                call += [f"(long long)v{i}->shape[{d}]" for d in range(ndim)]
+        out.append("    Py_BEGIN_ALLOW_THREADS")
+        if returns:
+            out.append(f"    {ret_c} r = {symbol}({', '.join(call)});")
+        else:
+            out.append(f"    {symbol}({', '.join(call)});")
+        out.append("    Py_END_ALLOW_THREADS")
+        if returns == "float64":
+            out.append("    result = PyFloat_FromDouble(r);")
+        elif returns == "int64":
+            out.append("    result = PyLong_FromLongLong(r);")
+        else:
+            out.append("    result = Py_NewRef(Py_None);")
+        out += ["done:", "    for (int i = 0; i < nview; i++) PyBuffer_Release(&views[i]);", "    return result;",
+                "}", ""]
+        methods.append(f'    {{"{name}", (PyCFunction)(void (*)(void))py_{name}, METH_FASTCALL, "AOT kernel {name}"}},')
+    out += [
+        "static PyObject *py_source_hash(PyObject *self, PyObject *unused) {",
+        f"    return PyLong_FromLongLong({digest}LL);", "}", "",
+        "static PyMethodDef methods[] = {",
+        *methods,
+        '    {"source_hash", py_source_hash, METH_NOARGS, "hash of the kernel sources this was built from"},',
+        "    {NULL, NULL, 0, NULL}", "};", "",
+        f'static struct PyModuleDef moddef = {{PyModuleDef_HEAD_INIT, "{MODULE}", '
+        '"drivenvh AOT kernels (generated)", -1, methods};',
+        f"PyMODINIT_FUNC PyInit_{MODULE}(void) {{ return PyModule_Create(&moddef); }}", "",
+    ]
+    return "\n".join(out)
+
+
+def generate(build_dir: Path) -> tuple[Path, list[Path]]:
+    """Compile every kernel of :data:`EXPORTS` to objects and write the C file; return their paths.
+
+    Parameters
+    ----------
+    build_dir : Path
+        Scratch folder for the generated C file and the object files.
+
+    Returns
+    -------
+    tuple
+        Path of the C file, list of object-file paths.
+    """
+    import importlib
+
+    build_dir.mkdir(parents=True, exist_ok=True)
+    tm = _target_machine()
+    entries, objects, traps = [], [], set()
+    for name, (module, func_name, arg_types, returns) in EXPORTS.items():
+        func = getattr(importlib.import_module(module), func_name)
+        cf, c_params = _cfunc(name, func, arg_types, returns)
+        symbol = f"drivenvh_aot_{name}"
+        obj = build_dir / f"{name}.o"
+        ir = cf.inspect_llvm()
+        traps.update(s for s in _symbols_declared(ir) if s.startswith(_TRAP_PREFIXES))
+        obj.write_bytes(_object(ir, cf.native_name, symbol, tm))
+        objects.append(obj)
+        entries.append((name, arg_types, c_params, returns, symbol))
+    c_file = build_dir / f"{MODULE}.c"
+    c_file.write_text(_c_source(entries, source_hash(), sorted(traps)))
+    return c_file, objects
 
 
 def build(output_dir: Path | None = None) -> Path:
-    """Compile the extension module next to this file (or into ``output_dir``); return its folder.
+    """Build the extension without setuptools (``cc -shared``); return the written file.
 
     Parameters
     ----------
     output_dir : Path, optional
         Destination folder (default: the ``drivenvh/solvers`` package folder).
     """
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        from numba.pycc import CC
+    out_dir = Path(output_dir or HERE)
+    with tempfile.TemporaryDirectory() as tmp:
+        c_file, objects = generate(Path(tmp))
+        target = out_dir / (MODULE + sysconfig.get_config_var("EXT_SUFFIX"))
+        cc = os.environ.get("CC", sysconfig.get_config_var("CC") or "cc").split()
+        cmd = [*cc, "-shared", "-fPIC", "-O2", f"-I{sysconfig.get_paths()['include']}", str(c_file),
+               *map(str, objects), "-lm", "-o", str(target)]
+        subprocess.run(cmd, check=True)
+    return target
 
-        from drivenvh.solvers import _rk4
 
-        cc = CC(MODULE)
-        cc.output_dir = str(output_dir or HERE)
-        cc.verbose = False
-        cc.export("kernel", SIGNATURE)(_rk4._kernel.py_func)
-        namespace: dict = {}
-        exec(f"def source_hash():\n    return {source_hash()}\n", namespace)  # noqa: S102 - constant baked in
-        cc.export("source_hash", "int64()")(namespace["source_hash"])
-        cc.compile()
-    return Path(cc.output_dir)
+def _symbols_declared(ir: str) -> list[str]:
+    """External functions an IR module declares (for diagnostics). [-]"""
+    return sorted(set(re.findall(r'^declare [^@]*@"?([\w.$]+)"?\(', ir, re.M)))
 
 
 if __name__ == "__main__":
-    out = build(Path(sys.argv[1]) if len(sys.argv) > 1 else None)
-    print(f"built {MODULE} in {out}")
+    print(f"built {build(Path(sys.argv[1]) if len(sys.argv) > 1 else None)}")

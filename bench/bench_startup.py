@@ -1,0 +1,115 @@
+#!/usr/bin/env python3
+"""Start-up benchmark: whole-process time of drivenvh commands and import time per top-level module.
+
+For one Python environment (default: the running one; ``--python`` picks another venv, e.g. one
+made by ``pip install .``), in separate processes, median of ``--repeats``:
+
+* the interpreter floor ``python -c pass``;
+* the whole process of ``drivenvh rattle bench/r1.yaml -q``, ``drivenvh tipin bench/t1.yaml -q`` and
+  ``drivenvh engine scenarios/engine-i4-gasoline.yaml -q`` (wall and CPU = user + sys), with the
+  kernel backend the environment uses (``aot`` = compiled at install time, ``jit`` = numba);
+* ``python -X importtime`` of the rattle command: cumulative import time of every top-level module
+  (the modules a command pulls in directly, e.g. ``numpy``, ``pydantic``, ``drivenvh.cli``),
+  largest first.
+
+Not a test: nothing is asserted.  On a shared machine compare CPU times and ratios within one run.
+
+Usage::
+
+    python bench/bench_startup.py [--python .venv/bin/python] [--repeats 5] [--top 15]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+COMMANDS = {
+    "rattle R1": ["rattle", "bench/r1.yaml", "-q"],
+    "tipin T1": ["tipin", "bench/t1.yaml", "-q"],
+    "engine example": ["engine", "scenarios/engine-i4-gasoline.yaml", "-q"],
+}
+"""Label -> drivenvh arguments (each writes its result file into a scratch folder)."""
+
+
+def run_child(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float, float, str]:
+    """Wall and CPU (user + sys, from ``getrusage(RUSAGE_CHILDREN)`` deltas) time of one process, stderr. [s]"""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                          env={**os.environ, **(env or {})}, check=False)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} exited {proc.returncode}: {proc.stderr.decode()[-400:]}")
+    return wall, cpu, proc.stderr.decode()
+
+
+def import_times(lines: list[str]) -> dict[str, float]:
+    """Cumulative import time of each top-level module from ``-X importtime`` output. [s]"""
+    out: dict[str, float] = {}
+    for line in lines:
+        if not line.startswith("import time:") or "cumulative" in line:
+            continue
+        _, cum, name = line.split("|", 2)
+        if name.startswith(" ") and not name.startswith("  "):  # one space: top level
+            out[name.strip()] = out.get(name.strip(), 0.0) + float(cum) * 1e-6
+    return out
+
+
+def drivenvh_exe(python: Path) -> list[str]:
+    return [str(python), "-m", "drivenvh"]
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--python", type=Path, default=Path(sys.executable), help="interpreter of the environment")
+    ap.add_argument("--repeats", type=int, default=5, help="processes per figure (median)")
+    ap.add_argument("--top", type=int, default=15, help="top-level modules listed")
+    a = ap.parse_args(argv)
+
+    py = a.python
+    backend = subprocess.run([str(py), "-c", "from drivenvh.solvers import kernel_backend as k; print(k())"],
+                             cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
+    print(f"== start-up, {py} (rattle kernel backend: {backend}), median of {a.repeats} processes")
+    results: dict[str, tuple[float, float]] = {}
+    floor = [run_child([str(py), "-c", "pass"]) for _ in range(a.repeats)]
+    results["python -c pass"] = (statistics.median(w for w, _, _ in floor), statistics.median(c for _, c, _ in floor))
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, args in COMMANDS.items():
+            cmd = [*drivenvh_exe(py), *args, "-o", str(Path(tmp) / "out.h5")]
+            run_child(cmd)  # warm-up: .pyc files, numba cache, page cache
+            runs = [run_child(cmd) for _ in range(a.repeats)]
+            results[label] = (statistics.median(w for w, _, _ in runs), statistics.median(c for _, c, _ in runs))
+        print(f"{'process':<20} {'wall [s]':>9} {'CPU [s]':>9}")
+        for label, (w, c) in results.items():
+            print(f"{label:<20} {w:9.3f} {c:9.3f}")
+
+        per_module: dict[str, list[float]] = defaultdict(list)
+        cmd = [str(py), "-X", "importtime", "-m", "drivenvh", *COMMANDS["rattle R1"], "-o", str(Path(tmp) / "o.h5")]
+        for _ in range(a.repeats):
+            _, _, err = run_child(cmd)
+            for name, value in import_times(err.splitlines()).items():
+                per_module[name].append(value)
+    med = {name: statistics.median(v) for name, v in per_module.items()}
+    total = sum(med.values())
+    print(f"== import time per top-level module, `drivenvh rattle bench/r1.yaml -q` (sum {1e3 * total:.0f} ms)")
+    for name, value in sorted(med.items(), key=lambda kv: -kv[1])[:a.top]:
+        print(f"{name:<40} {1e3 * value:8.1f} ms")
+    return {"backend": backend, "processes": results, "imports": med}
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,169 @@
+"""Compiled kernels at run time: the AOT extension when it is current, else numba's JIT.
+
+:data:`EXPORTS` lists every kernel the package build compiles ahead of time
+(:mod:`drivenvh.solvers.build_aot`, run by ``setup.py`` on every install path).  :func:`kernel`
+returns the extension's function when the extension exists and was built from the current kernel
+sources (:func:`source_hash`), so a kernel edited since the build never runs stale code; otherwise
+it returns the numba dispatcher, and when numba's on-disk cache is cold it prints one line
+``drivenvh: compiling kernels (once, ~N s) ...`` to stderr before the first call compiles.
+
+``DRIVENVH_KERNEL=jit`` forces the JIT kernels (tests compare both).  This module imports neither
+numba nor numpy.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+MODULE = "_aot"
+"""Name of the extension module inside :mod:`drivenvh.solvers`."""
+
+_F1, _F2, _F3, _F4 = "float64[::1]", "float64[:, ::1]", "float64[:, :, ::1]", "float64[:, :, :, ::1]"
+_I1, _I2 = "int64[::1]", "int64[:, ::1]"
+
+EXPORTS: dict[str, tuple[str, str, list[str], str | None]] = {
+    "rattle": ("drivenvh.solvers._rk4", "_kernel", [
+        _F1, _F1, _F1, "int64", "float64", _F1, _F1, _F1,  # inertia^-1, drag, excitation
+        _I2, _F2, _F2, _F1, _I2, _F1, _F1, _I2, _F2,  # springs, friction, meshes
+        _F1, _F1, "int64", "int64", "float64", "float64", "float64", "int64",  # y0, bounds, steps
+        _F2, _F2, _F2, _F1, _F2, _F2, _F1, _I1,  # outputs
+        "int64", "int64", "int64", "float64", _F4, _F3, _I1, _F2, _F2,  # pwl tables
+        _F1, _I1, _F3,  # work arrays
+    ], None),
+    "rattle_batch": ("drivenvh.solvers._batch", "batch_kernel", [
+        _I2, _I2, _I2, "int64",  # topology: springs, friction, meshes, excited body
+        _F2, _F2, _F2, _F1, _F2, _F2, _F2, _F3, _F3, _F2, _F2, _F2, _F3,  # per-case parameters
+        _F2, _F2, _I2, _F2,  # per-case y0, segment bounds, segment info, steps
+        _F3, _F3, _F3, _F2, _I2,  # per-case outputs
+        _F2, _I2,  # lane scratch
+    ], None),
+}
+"""Kernel name -> (module, function, argument types, return type or None).
+
+Argument types are numba type strings restricted to ``float64``/``int64`` scalars and C-contiguous
+arrays of them; a kernel returns nothing, a float64 or an int64 (arrays are passed in, never
+allocated)."""
+
+COMPILE_ESTIMATE_S = 30
+"""Rough cold-cache numba compile time of all kernels on a 2-core machine (for the note). [s]"""
+
+_HERE = Path(__file__).resolve().parent
+_LOADED: dict[str, Callable[..., object]] = {}
+_BACKEND: dict[str, str] = {}
+_NOTED: list[bool] = []
+
+
+def parse_type(spec: str) -> tuple[str, int]:
+    """Dtype and number of dimensions of an argument type string.
+
+    Parameters
+    ----------
+    spec : str
+        ``"float64"``, ``"int64"`` or a C-contiguous array type such as ``"float64[:, ::1]"``.
+
+    Returns
+    -------
+    tuple
+        (``"float64"`` or ``"int64"``, ndim). [-]
+    """
+    dtype, _, dims = spec.partition("[")
+    if dtype not in ("float64", "int64"):
+        raise ValueError(f"kernel argument type must be float64 or int64 based, got {spec!r}")
+    if not dims:
+        return dtype, 0
+    parts = [p.strip() for p in dims.rstrip("]").split(",")]
+    if parts[-1] != "::1" or any(p != ":" for p in parts[:-1]):
+        raise ValueError(f"kernel array arguments must be C-contiguous ('[:, ::1]'), got {spec!r}")
+    return dtype, len(parts)
+
+
+def _kernel_sources() -> list[Path]:
+    """Files whose content the AOT build depends on: every module in drivenvh that uses numba."""
+    pkg = _HERE.parent
+    files = {pkg / (mod.removeprefix("drivenvh.").replace(".", "/") + ".py") for mod, *_ in EXPORTS.values()}
+    for path in _HERE.rglob("*.py"):
+        if path.name != "compiled.py" and "numba" in path.read_text(encoding="utf-8"):
+            files.add(path)
+    return sorted(files)
+
+
+def source_hash() -> int:
+    """63-bit hash of the kernel sources and of :data:`EXPORTS`. [-]"""
+    h = hashlib.sha256(repr(sorted(EXPORTS.items())).encode())
+    pkg = _HERE.parent
+    for path in _kernel_sources():
+        h.update(str(path.relative_to(pkg)).encode())
+        h.update(path.read_bytes())
+    return int(h.hexdigest()[:15], 16)
+
+
+def _aot_module():
+    if os.environ.get("DRIVENVH_KERNEL", "").lower() == "jit":
+        return None
+    try:
+        mod = importlib.import_module(f"drivenvh.solvers.{MODULE}")
+    except ImportError:
+        return None
+    return mod if int(mod.source_hash()) == source_hash() else None
+
+
+def _note_if_cold(dispatcher) -> None:
+    if _NOTED:
+        return
+    try:
+        cold = not os.path.exists(dispatcher._cache._index_path)  # numba's on-disk cache index
+    except AttributeError:
+        cold = False
+    if cold:
+        _NOTED.append(True)
+        sys.stderr.write(f"drivenvh: compiling kernels (once, ~{COMPILE_ESTIMATE_S} s; compiled kernels "
+                         "not built or out of date: reinstall to build them)\n")
+        sys.stderr.flush()
+
+
+def kernel(name: str) -> Callable[..., object]:
+    """The compiled kernel ``name`` of :data:`EXPORTS` (AOT extension if current, else numba JIT).
+
+    Parameters
+    ----------
+    name : str
+        Key of :data:`EXPORTS`.
+
+    Returns
+    -------
+    callable
+        The kernel; called with the arguments listed in :data:`EXPORTS`.
+    """
+    fn = _LOADED.get(name)
+    if fn is not None:
+        return fn
+    if name not in EXPORTS:
+        raise KeyError(f"unknown kernel {name!r}; known: {', '.join(EXPORTS)}")
+    mod = _aot_module()
+    if mod is not None:
+        fn = getattr(mod, name)
+        _BACKEND[name] = "aot"
+    else:
+        module, func_name, _, _ = EXPORTS[name]
+        fn = getattr(importlib.import_module(module), func_name)
+        _note_if_cold(fn)
+        _BACKEND[name] = "jit"
+    _LOADED[name] = fn
+    return fn
+
+
+def backend(name: str) -> str:
+    """``"aot"`` or ``"jit"``: which implementation :func:`kernel` returns for ``name``. [-]"""
+    kernel(name)
+    return _BACKEND[name]
+
+
+def reset() -> None:
+    """Forget the loaded kernels (tests switch ``DRIVENVH_KERNEL`` between calls)."""
+    _LOADED.clear()
+    _BACKEND.clear()

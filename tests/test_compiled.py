@@ -1,0 +1,86 @@
+"""Kernel loading (drivenvh.solvers.compiled): AOT extension against the JIT kernels, fallback note."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from test_solvers import FIRING, OMEGA0, r1
+
+from drivenvh.solvers import compiled, contact_step, simulate, static_state
+
+
+def test_parse_type_accepts_c_contiguous_only():
+    assert compiled.parse_type("float64") == ("float64", 0)
+    assert compiled.parse_type("int64[:, ::1]") == ("int64", 2)
+    assert compiled.parse_type("float64[:, :, :, ::1]") == ("float64", 4)
+    with pytest.raises(ValueError, match="C-contiguous"):
+        compiled.parse_type("float64[:, :]")
+    with pytest.raises(ValueError, match="float64 or int64"):
+        compiled.parse_type("float32[::1]")
+
+
+def test_every_export_names_an_existing_numba_kernel():
+    import importlib
+
+    for name, (module, func, args, returns) in compiled.EXPORTS.items():
+        fn = getattr(importlib.import_module(module), func)
+        assert hasattr(fn, "py_func"), name  # a numba dispatcher: the JIT fallback exists
+        assert fn.py_func.__code__.co_argcount == len(args), name
+        assert returns in (None, "float64", "int64")
+
+
+def _aot_or_skip():
+    try:
+        from drivenvh.solvers import _aot
+    except ImportError:
+        pytest.skip("AOT extension not built (pip install -e . builds it; needs a C compiler)")
+    if int(_aot.source_hash()) != compiled.source_hash():
+        pytest.skip("AOT extension is stale (kernel sources edited since the build): JIT is used")
+    return _aot
+
+
+def test_aot_rattle_kernel_equals_jit_kernel(monkeypatch):
+    _aot_or_skip()
+    s = r1()
+    y0 = static_state(s, OMEGA0)
+    out = {}
+    for name in ("aot", "jit"):
+        monkeypatch.setenv("DRIVENVH_KERNEL", name)
+        compiled.reset()
+        assert compiled.backend("rattle") == name
+        out[name] = simulate(s, y0, t_end=0.2, t_record=0.05, dt=contact_step(s), output_step=1e-4,
+                             cycle_period=FIRING)
+    compiled.reset()
+    # the same LLVM IR compiled by the same LLVM (numba's JIT and llvmlite's object emitter)
+    assert_allclose(out["aot"].final_state, out["jit"].final_state, rtol=1e-13)
+    assert_allclose(out["aot"].mesh_force, out["jit"].mesh_force, rtol=0, atol=1e-9)
+    assert out["aot"].impacts[0] == out["jit"].impacts[0] > 0
+
+
+def test_aot_wrapper_checks_dtype_and_dimensions():
+    aot = _aot_or_skip()
+    args = [np.zeros(1)] * len(compiled.EXPORTS["rattle"][2])
+    with pytest.raises(TypeError, match="argument 3"):
+        aot.rattle(*args)  # argument 3 must be an int64 scalar, got an array
+    with pytest.raises(TypeError, match="takes"):
+        aot.rattle(np.zeros(1))
+
+
+def test_jit_fallback_announces_a_cold_compile_once(capsys, tmp_path, monkeypatch):
+    class Cache:
+        _index_path = str(tmp_path / "missing.nbi")
+
+    class Dispatcher:
+        _cache = Cache()
+
+    monkeypatch.setattr(compiled, "_NOTED", [])
+    compiled._note_if_cold(Dispatcher())
+    compiled._note_if_cold(Dispatcher())
+    err = capsys.readouterr().err
+    assert err.count("drivenvh: compiling kernels (once, ~") == 1
+    (tmp_path / "present.nbi").write_text("")
+    Cache._index_path = str(tmp_path / "present.nbi")
+    monkeypatch.setattr(compiled, "_NOTED", [])
+    compiled._note_if_cold(Dispatcher())
+    assert capsys.readouterr().err == ""
