@@ -14,11 +14,13 @@ import pytest
 from numpy.testing import assert_allclose
 from test_solvers import FIRING, OMEGA0, _compare, make_system, r1
 
+from drivenvh.errors import ScenarioError
 from drivenvh.solvers import contact_step, simulate, simulate_reference, static_state
 from drivenvh.solvers.batch import batch_supported, network_key, simulate_batch
 
 FIELDS = ("peak_force_drive", "peak_force_coast", "rms_force", "impacts_drive", "impacts_coast",
-          "contact_fraction", "impact_energy", "cycle_peak_force", "poincare", "final_state")
+          "contact_fraction", "impact_energy", "cycle_peak_force", "poincare", "final_state",
+          "time", "mesh_x", "mesh_v", "mesh_force", "omega")
 
 
 def _assert_identical(single, batched):
@@ -31,7 +33,7 @@ def _assert_identical(single, batched):
 
 def test_batch_reproduces_single_kernel_bit_for_bit_with_lane_refill():
     # 9 R1 variants (backlash 20..300 um incl. the chaotic 100+ um range, viscosity x0.2..x5, speeds
-    # 900..1100 rpm so every lane has its own cycle boundaries) on 4 lanes: lanes are refilled
+    # 900..1100 rpm so every lane has its own cycle boundaries) on the 8 lanes: one lane is refilled
     systems, y0s, cycles = [], [], []
     for i, (b, mu, rpm) in enumerate([(20e-6, 1.0, 1000), (50e-6, 0.2, 900), (100e-6, 1.0, 1100),
                                       (150e-6, 5.0, 1000), (300e-6, 0.2, 1000), (50e-6, 5.0, 1050),
@@ -44,10 +46,12 @@ def test_batch_reproduces_single_kernel_bit_for_bit_with_lane_refill():
         cycles.append(FIRING / scale)
     kw = {"t_end": 0.25, "t_record": 0.08}
     dts = [contact_step(s) * (1.0 + 0.05 * (i % 3)) for i, s in enumerate(systems)]
-    batched = simulate_batch(systems, y0s, dt=dts, cycle_period=cycles, lanes=4, **kw)
-    for s, y0, dt, cyc, b in zip(systems, y0s, dts, cycles, batched, strict=True):
-        single = simulate(s, y0, dt=dt, output_step=None, cycle_period=cyc, method="rk4_event", **kw)
+    outs = [None if i % 3 == 0 else 1e-4 * (1 + i % 2) for i in range(len(systems))]  # decimated series
+    batched = simulate_batch(systems, y0s, dt=dts, cycle_period=cycles, output_step=outs, **kw)
+    for s, y0, dt, cyc, out, b in zip(systems, y0s, dts, cycles, outs, batched, strict=True):
+        single = simulate(s, y0, dt=dt, output_step=out, cycle_period=cyc, method="rk4_event", **kw)
         _assert_identical(single, b)
+    assert batched[1].time.size == 851 and batched[2].time.size == 1701 and batched[0].time.size == 0
     assert sum(int(b.impacts.sum()) for b in batched) > 50  # the cases rattle
 
 
@@ -60,7 +64,7 @@ def test_batch_reproduces_single_kernel_with_springs_friction_and_non_pulling_me
                for ft, law in ((2.0, 0), (0.5, 1), (4.0, 1))]
     y0s = [static_state(s, OMEGA0) for s in systems]
     kw = {"t_end": 0.1, "t_record": 0.02, "cycle_period": FIRING, "dt": 2e-6}
-    batched = simulate_batch(systems, y0s, lanes=8, **kw)
+    batched = simulate_batch(systems, y0s, **kw)
     for s, y0, b in zip(systems, y0s, batched, strict=True):
         _assert_identical(simulate(s, y0, output_step=None, method="rk4_event", **kw), b)
 
@@ -88,3 +92,29 @@ def test_network_key_separates_shapes_and_mixed_batches_are_refused():
     with pytest.raises(ValueError, match="one entry per case"):
         simulate_batch([a, b], [static_state(a, OMEGA0)] * 2, t_end=[0.01], t_record=0.0, dt=1e-5,
                        cycle_period=None)
+
+
+def test_run_collected_batches_the_simulate_calls_of_tasks_and_returns_their_results():
+    from drivenvh.solvers.batch import run_collected
+
+    systems = [r1(backlash=b) for b in (40e-6, 60e-6, 90e-6)]
+    kw = {"t_end": 0.1, "t_record": 0.03, "output_step": None, "cycle_period": FIRING}
+
+    def task(s, twice):
+        y0 = static_state(s, OMEGA0)
+        first = simulate(s, y0, dt=contact_step(s), **kw)
+        if not twice:
+            return [first]
+        return [first, simulate(s, y0 * (1.0 + 1e-9), dt=contact_step(s), **kw)]  # a second call (twin)
+
+    def failing():
+        raise ScenarioError("bad case")
+
+    tasks = [lambda s=s, i=i: task(s, i % 2 == 0) for i, s in enumerate(systems)] + [failing]
+    out = run_collected(tasks)
+    assert isinstance(out[-1], ScenarioError)
+    for i, s in enumerate(systems):
+        expect = task(s, i % 2 == 0)  # outside run_collected: the single-case kernel
+        assert len(out[i]) == len(expect)
+        for got, want in zip(out[i], expect, strict=True):
+            _assert_identical(want, got)

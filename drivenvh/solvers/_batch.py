@@ -12,7 +12,7 @@ that finishes its case loads the next case of the block, so no lane idles while 
 Each lane performs exactly the floating-point operations of :func:`drivenvh.solvers._rk4._kernel`
 (``method`` 0, ``rk4_event``) in the same order, so a batched case reproduces the single-case kernel
 to the last bit -- also for chaotic cases, where any round-off difference would grow to O(backlash).
-Not supported here (callers use the single kernel): the ``pwl_exact`` method and decimated series.
+Not supported here (callers use the single kernel): the ``pwl_exact`` method.
 
 Per-case metrics are reduced in the kernel: mesh statistics, per-cycle peaks, Poincare section,
 final state and step counters, exactly as the single kernel's outputs.
@@ -39,30 +39,33 @@ from drivenvh.solvers._rk4 import (
 
 _ = _BISECT_ITER  # the located events use _first_exit's bisection depth, as the single kernel
 
+LANES = 8
+"""Cases integrated side by side.  A compile-time constant, so every lane loop has a known trip
+count (no remainder, no versioning): 8 float64 = two AVX2 or one AVX-512 register."""
+
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _rhs_vec(y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, out, tq,
-             n_lanes):
+def _rhs_vec(y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, out, tq):
     """All lanes' right-hand side; the per-lane operations and their order are those of ``_rhs``."""
     nb = inv_j.shape[0]
     ns = sb.shape[0]
     nm = mb.shape[0]
     nf = fb.shape[0]
     for i in range(nb):
-        for ln in range(n_lanes):
+        for ln in range(LANES):
             out[i, ln] = -drag_c[i, ln] - drag_v[i, ln] * y[i, ln]
-    for ln in range(n_lanes):
+    for ln in range(LANES):
         out[exc_body, ln] += texc[ln]
     for s in range(ns):
         a = sb[s, 0]
         b = sb[s, 1]
-        for ln in range(n_lanes):
+        for ln in range(LANES):
             tq[ln] = 0.0
         for j in range(sk.shape[1]):
-            for ln in range(n_lanes):
+            for ln in range(LANES):
                 d = abs(y[nb + s, ln]) - sang[s, j, ln]
                 tq[ln] = tq[ln] + sk[s, j, ln] * d if d > 0.0 else tq[ln]
-        for ln in range(n_lanes):
+        for ln in range(LANES):
             phi = y[nb + s, ln]
             dw = y[a, ln] - y[b, ln]
             t = -tq[ln] if phi < 0.0 else tq[ln]
@@ -74,7 +77,7 @@ def _rhs_vec(y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc,
     for m in range(nm):
         p = mb[m, 0]
         w = mb[m, 1]
-        for ln in range(n_lanes):
+        for ln in range(LANES):
             rp = mp[m, 0, ln]
             rw = mp[m, 1, ln]
             v = rp * y[p, ln] - rw * y[w, ln]
@@ -93,14 +96,14 @@ def _rhs_vec(y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc,
     for f in range(nf):
         a = fb[f, 0]
         b = fb[f, 1]
-        for ln in range(n_lanes):
+        for ln in range(LANES):
             tf = y[off2 + f, ln]
             dw = y[a, ln] - y[b, ln]
             out[a, ln] -= tf
             out[b, ln] += tf
             out[off2 + f, ln] = fk[f, ln] * dw if (abs(tf) < ft[f, ln] or tf * dw < 0.0) else 0.0
     for i in range(nb):
-        for ln in range(n_lanes):
+        for ln in range(LANES):
             out[i, ln] *= inv_j[i, ln]
 
 
@@ -168,6 +171,22 @@ def _rhs_lane(ln, y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
+def _mesh_force_lane(x, v, r, mp, m, ln):
+    """Mesh force of lane ``ln`` (as ``_mesh_force``)."""
+    if r == 1:
+        force = mp[m, 2, ln] * (x - mp[m, 4, ln]) + mp[m, 3, ln] * v
+        if mp[m, 6, ln] != 0.0 and force < 0.0:
+            force = 0.0
+        return force
+    if r == -1:
+        force = mp[m, 2, ln] * (x + mp[m, 4, ln]) + mp[m, 3, ln] * v
+        if mp[m, 6, ln] != 0.0 and force > 0.0:
+            force = 0.0
+        return force
+    return 0.0
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _load_case(c, ln, c_inv_j, c_drag_c, c_drag_v, c_exc, c_om, c_amp, c_ph, c_sang, c_sk, c_sc, c_fk, c_ft, c_mp,
                c_y0, c_bounds, c_dt, inv_j, drag_c, drag_v, exc_mean, exc_om, exc_amp, exc_ph, sang, sk, sc,
                fk, ft, mp, y, regime, rc_dt, rs_dt, rc_fr, rs_fr, zc, zs, t_lane, dt_l, dtf_l, mb, off):
@@ -232,16 +251,18 @@ def _load_case(c, ln, c_inv_j, c_drag_c, c_drag_v, c_exc, c_om, c_amp, c_ph, c_s
 def batch_kernel(sb, fb, mb, exc_body,
                  c_inv_j, c_drag_c, c_drag_v, c_exc, c_om, c_amp, c_ph, c_sang, c_sk, c_sc, c_fk, c_ft, c_mp,
                  c_y0, c_bounds, c_seg, c_dt,
-                 stats, cycle_peak, poincare, y_final, info,
-                 wf, wi):
+                 stats, cycle_peak, poincare, y_final, info, t_out, y_out, f_out,
+                 wf, wi, ws, wm):
     """Integrate every case of the block; lane count = ``wi.shape[1]``.
 
     Case inputs (leading axis = case ``c``): ``c_inv_j, c_drag_c, c_drag_v`` (nb), ``c_exc`` (mean
     torque), ``c_om, c_amp, c_ph`` (nh), ``c_sang, c_sk`` (ns, S), ``c_sc`` (ns), ``c_fk, c_ft`` (nf),
     ``c_mp`` (nm, 8: as ``_mesh_params``), ``c_y0`` (n), ``c_bounds`` (segment bounds, padded),
-    ``c_seg`` (n_bounds, rec_idx, n_cycles, max_steps), ``c_dt`` (dt, dt_free).  Outputs per case as
-    the single kernel's ``stats, cycle_peak, poincare, y_final, info``.  ``wf`` (float64, shape
-    (rows, L)) and ``wi`` (int64, shape (rows, L)) are scratch, see :func:`work_rows`.
+    ``c_seg`` (n_bounds, rec_idx, n_cycles, max_steps, n_out), ``c_dt`` (dt, dt_free, output step).
+    Outputs per case as the single kernel's ``stats, cycle_peak, poincare, y_final, info, t_out,
+    y_out, f_out`` (series padded to the longest case).  ``wf`` (float64, shape
+    (rows, L)), ``wi`` (int64, shape (rows, L)), ``ws`` (shape (2, ns, S, L): spring stage angles and
+    stiffnesses) and ``wm`` (shape (nm, 8, L): mesh parameters) are scratch, see :func:`work_rows`.
     """
     n_cases = c_y0.shape[0]
     nb = c_inv_j.shape[1]
@@ -249,11 +270,10 @@ def batch_kernel(sb, fb, mb, exc_body,
     nm = mb.shape[0]
     nf = fb.shape[0]
     nh = c_om.shape[1]
-    n_st = c_sk.shape[2]
     n = c_y0.shape[1]
     off = nb + ns
     off2 = off + nm
-    L = wi.shape[1]
+    L = LANES
     # ---- views of the scratch arrays (the caller sizes them with work_rows)
     o = 0
     y = wf[o:o + n]
@@ -327,12 +347,9 @@ def batch_kernel(sb, fb, mb, exc_body,
     dt_l = wf[o + 8]
     dtf_l = wf[o + 9]
     event_s = wf[o + 10]
-    o += 11
-    sang = wf[o:o + ns * n_st].reshape((ns, n_st, L))
-    o += ns * n_st
-    sk = wf[o:o + ns * n_st].reshape((ns, n_st, L))
-    o += ns * n_st
-    mp = wf[o:o + nm * 8].reshape((nm, 8, L))
+    sang = ws[0]
+    sk = ws[1]
+    mp = wm
     regime = wi[0:nm]
     oi = nm
     case = wi[oi]
@@ -347,6 +364,7 @@ def batch_kernel(sb, fb, mb, exc_body,
     n_zero = wi[oi + 9]
     since_anchor = wi[oi + 10]
     status = wi[oi + 11]
+    k_out = wi[oi + 12]
 
     next_case = 0
     active = 0
@@ -374,6 +392,7 @@ def batch_kernel(sb, fb, mb, exc_body,
             n_zero[ln] = 0
             since_anchor[ln] = 0
             status[ln] = STATUS_OK
+            k_out[ln] = 0
             t_seg[ln] = c_bounds[c, 0]
 
     while active > 0:
@@ -418,7 +437,7 @@ def batch_kernel(sb, fb, mb, exc_body,
                     info[c, 0] = status[ln]
                     info[c, 1] = n_steps[ln]
                     info[c, 2] = n_events[ln]
-                    info[c, 3] = 0
+                    info[c, 3] = k_out[ln]
                     if next_case < n_cases:
                         c = next_case
                         next_case += 1
@@ -438,6 +457,7 @@ def batch_kernel(sb, fb, mb, exc_body,
                         n_zero[ln] = 0
                         since_anchor[ln] = 0
                         status[ln] = STATUS_OK
+                        k_out[ln] = 0
                         t_seg[ln] = c_bounds[c, 0]
                         continue
                     case[ln] = -1
@@ -506,22 +526,22 @@ def batch_kernel(sb, fb, mb, exc_body,
             for ln in range(L):
                 ytmp[i, ln] = y[i, ln] + 0.5 * h[ln] * f[i, ln]
         _rhs_vec(ytmp, t_mid, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, k2,
-                 tq, L)
+                 tq)
         for i in range(n):
             for ln in range(L):
                 ytmp[i, ln] = y[i, ln] + 0.5 * h[ln] * k2[i, ln]
         _rhs_vec(ytmp, t_mid, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, k3,
-                 tq, L)
+                 tq)
         for i in range(n):
             for ln in range(L):
                 ytmp[i, ln] = y[i, ln] + h[ln] * k3[i, ln]
         _rhs_vec(ytmp, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, k4,
-                 tq, L)
+                 tq)
         for i in range(n):
             for ln in range(L):
                 y1[i, ln] = y[i, ln] + h[ln] / 6.0 * (f[i, ln] + 2.0 * (k2[i, ln] + k3[i, ln]) + k4[i, ln])
         _rhs_vec(y1, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, f1,
-                 tq, L)
+                 tq)
         # ================= scalar per-lane: events, Newton refinement, metrics, accept
         for ln in range(L):
             c = case[ln]
@@ -715,6 +735,35 @@ def batch_kernel(sb, fb, mb, exc_body,
                             stats[c, m, col] = pk
                         if pk > cyc_max[m, ln]:
                             cyc_max[m, ln] = pk
+                # decimated output by Hermite interpolation of the whole state
+                n_out = c_seg[c, 4]
+                if k_out[ln] < n_out:
+                    t0 = t_lane[ln]
+                    t_rec = c_bounds[c, c_seg[c, 1]]
+                    t_last = c_bounds[c, c_seg[c, 0] - 1]
+                    out_step = c_dt[c, 2]
+                    while k_out[ln] < n_out:
+                        ko = k_out[ln]
+                        t_o = min(t_rec + ko * out_step, t_last)
+                        if t_o > t0 + hh * (1.0 + 1e-9):
+                            break
+                        sv = (t_o - t0) / hh
+                        if sv < 0.0:
+                            sv = 0.0
+                        if sv > 1.0:
+                            sv = 1.0
+                        h00 = (1.0 + 2.0 * sv) * (1.0 - sv) * (1.0 - sv)
+                        h10 = sv * (1.0 - sv) * (1.0 - sv)
+                        h01 = sv * sv * (3.0 - 2.0 * sv)
+                        h11 = sv * sv * (sv - 1.0)
+                        t_out[c, ko] = t_o
+                        for i in range(n):
+                            y_out[c, ko, i] = (h00 * y[i, ln] + h10 * hh * f[i, ln] + h01 * y1[i, ln]
+                                               + h11 * hh * f1[i, ln])
+                        for m in range(nm):
+                            vv = mp[m, 0, ln] * y_out[c, ko, mb[m, 0]] - mp[m, 1, ln] * y_out[c, ko, mb[m, 1]]
+                            f_out[c, ko, m] = _mesh_force_lane(y_out[c, ko, off + m], vv, regime[m, ln], mp, m, ln)
+                        k_out[ln] = ko + 1
             # ---- accept the step
             if last[ln] == 1:
                 t_lane[ln] = t_seg[ln]
@@ -773,7 +822,6 @@ def batch_kernel(sb, fb, mb, exc_body,
 
 def work_rows(n_state: int, n_bodies: int, n_harmonics: int, n_springs: int, n_stages: int, n_friction: int,
               n_meshes: int) -> tuple[int, int]:
-    """Rows of the float and int scratch arrays of :func:`batch_kernel` (each row has one entry per lane). [-]"""
-    rows_f = (8 * n_state + 3 * n_bodies + 15 * n_harmonics + n_springs + 2 * n_friction + n_meshes + 11
-              + 2 * n_springs * n_stages + 8 * n_meshes)
-    return rows_f, n_meshes + 12
+    """Rows of the 2-d float and int scratch arrays of :func:`batch_kernel` (one column per lane). [-]"""
+    rows_f = 8 * n_state + 3 * n_bodies + 15 * n_harmonics + n_springs + 2 * n_friction + n_meshes + 11
+    return rows_f, n_meshes + 13

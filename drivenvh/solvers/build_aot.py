@@ -49,7 +49,12 @@ HERE = Path(__file__).resolve().parent
 
 _C_TYPES = {"float64": "double", "int64": "long long"}
 _TRAP_PREFIXES = ("numba_", "NRT_")
-"""Declared helpers of numba's runtime libraries (not linked into the extension): defined as traps."""
+_UNREACHABLE = {"numba_gil_ensure", "numba_gil_release", "numba_do_raise", "numba_unpickle",
+                "numba_runtime_build_excinfo_struct", "NRT_Free", "NRT_MemInfo_call_dtor"}
+"""numba runtime helpers the cfunc wrapper declares only for exception and deallocation paths that
+kernels compiled with ``error_model="numpy"``, ``_nrt=False`` and ``carray`` arguments never take;
+they are defined as traps.  Any other numba helper fails the build (the kernel must avoid it, e.g.
+``reshape`` needs ``numba_attempt_nocopy_reshape``), so the JIT fallback is used instead."""
 
 
 def _wrapper_source(name: str, arg_types: list[str], returns: str | None) -> tuple[str, list[str]]:
@@ -231,7 +236,11 @@ def generate(build_dir: Path) -> tuple[Path, list[Path]]:
         symbol = f"drivenvh_aot_{name}"
         obj = build_dir / f"{name}.o"
         ir = cf.inspect_llvm()
-        traps.update(s for s in _symbols_declared(ir) if s.startswith(_TRAP_PREFIXES))
+        helpers = {s for s in _symbols_declared(ir) if s.startswith(_TRAP_PREFIXES)}
+        if helpers - _UNREACHABLE:
+            raise RuntimeError(f"kernel {name} calls numba runtime helpers {sorted(helpers - _UNREACHABLE)}, "
+                               "which the extension cannot provide; avoid them in the kernel")
+        traps.update(helpers)
         obj.write_bytes(_object(ir, cf.native_name, symbol, tm))
         objects.append(obj)
         entries.append((name, arg_types, c_params, returns, symbol))

@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import importlib
 import os
+import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -39,8 +40,8 @@ EXPORTS: dict[str, tuple[str, str, list[str], str | None]] = {
         _I2, _I2, _I2, "int64",  # topology: springs, friction, meshes, excited body
         _F2, _F2, _F2, _F1, _F2, _F2, _F2, _F3, _F3, _F2, _F2, _F2, _F3,  # per-case parameters
         _F2, _F2, _I2, _F2,  # per-case y0, segment bounds, segment info, steps
-        _F3, _F3, _F3, _F2, _I2,  # per-case outputs
-        _F2, _I2,  # lane scratch
+        _F3, _F3, _F3, _F2, _I2, _F2, _F3, _F3,  # per-case outputs (metrics, series)
+        _F2, _I2, _F4, _F3,  # lane scratch
     ], None),
 }
 """Kernel name -> (module, function, argument types, return type or None).
@@ -53,6 +54,7 @@ COMPILE_ESTIMATE_S = 30
 """Rough cold-cache numba compile time of all kernels on a 2-core machine (for the note). [s]"""
 
 _HERE = Path(__file__).resolve().parent
+_IMPORTS_NUMBA = re.compile(r"^[ \t]*(?:from|import)[ \t]+numba\b", re.M)
 _LOADED: dict[str, Callable[..., object]] = {}
 _BACKEND: dict[str, str] = {}
 _NOTED: list[bool] = []
@@ -83,11 +85,11 @@ def parse_type(spec: str) -> tuple[str, int]:
 
 
 def _kernel_sources() -> list[Path]:
-    """Files whose content the AOT build depends on: every module in drivenvh that uses numba."""
+    """Files the AOT build depends on: the exported kernels' modules and every solvers module importing numba."""
     pkg = _HERE.parent
     files = {pkg / (mod.removeprefix("drivenvh.").replace(".", "/") + ".py") for mod, *_ in EXPORTS.values()}
     for path in _HERE.rglob("*.py"):
-        if path.name != "compiled.py" and "numba" in path.read_text(encoding="utf-8"):
+        if _IMPORTS_NUMBA.search(path.read_text(encoding="utf-8")):
             files.add(path)
     return sorted(files)
 
