@@ -67,20 +67,34 @@ def test_aot_wrapper_checks_dtype_and_dimensions():
         aot.rattle(np.zeros(1))
 
 
-def test_jit_fallback_announces_a_cold_compile_once(capsys, tmp_path, monkeypatch):
-    class Cache:
-        _index_path = str(tmp_path / "missing.nbi")
+def test_jit_fallback_announces_a_cold_compile_through_firstrun(monkeypatch):
+    from drivenvh import firstrun
+
+    calls = []
 
     class Dispatcher:
-        _cache = Cache()
+        def __call__(self, *args):
+            return sum(args)
 
-    monkeypatch.setattr(compiled, "_NOTED", [])
-    compiled._note_if_cold(Dispatcher())
-    compiled._note_if_cold(Dispatcher())
-    err = capsys.readouterr().err
-    assert err.count("drivenvh: compiling kernels (once, ~") == 1
-    (tmp_path / "present.nbi").write_text("")
-    Cache._index_path = str(tmp_path / "present.nbi")
-    monkeypatch.setattr(compiled, "_NOTED", [])
-    compiled._note_if_cold(Dispatcher())
-    assert capsys.readouterr().err == ""
+    monkeypatch.setattr(firstrun, "numba_cache_missing", lambda d: True)
+    monkeypatch.setattr(firstrun, "_announced", set())
+    monkeypatch.setattr(firstrun, "_handler", lambda label, est: _Recorder(calls, label, est))
+    monkeypatch.setattr(compiled, "_LOADED", {})
+    fn = compiled._announcing("rattle", Dispatcher())
+    assert fn(1, 2) == 3 and fn(3, 4) == 7  # the second call goes through the same wrapper once more
+    assert calls == [("rattle kernel", compiled.COMPILE_ESTIMATE_S["rattle"])]
+    assert isinstance(compiled._LOADED["rattle"], Dispatcher)  # later kernel() calls skip the wrapper
+    monkeypatch.setattr(firstrun, "numba_cache_missing", lambda d: False)
+    d = Dispatcher()
+    assert compiled._announcing("rattle", d) is d
+
+
+class _Recorder:
+    def __init__(self, calls, label, est):
+        calls.append((label, est))
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False

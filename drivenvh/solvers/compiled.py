@@ -4,8 +4,9 @@
 (:mod:`drivenvh.solvers.build_aot`, run by ``setup.py`` on every install path).  :func:`kernel`
 returns the extension's function when the extension exists and was built from the current kernel
 sources (:func:`source_hash`), so a kernel edited since the build never runs stale code; otherwise
-it returns the numba dispatcher, and when numba's on-disk cache is cold it prints one line
-``drivenvh: compiling kernels (once, ~N s) ...`` to stderr before the first call compiles.
+it returns the numba dispatcher, and when numba's on-disk cache is cold the first call runs
+under :func:`drivenvh.firstrun.compiling` (the CLI shows "compiling kernels (once, ~N s)"; this
+module prints nothing itself).
 
 ``DRIVENVH_KERNEL=jit`` forces the JIT kernels (tests compare both).  This module imports neither
 numba nor numpy.
@@ -50,14 +51,13 @@ Argument types are numba type strings restricted to ``float64``/``int64`` scalar
 arrays of them; a kernel returns nothing, a float64 or an int64 (arrays are passed in, never
 allocated)."""
 
-COMPILE_ESTIMATE_S = 30
-"""Rough cold-cache numba compile time of all kernels on a 2-core machine (for the note). [s]"""
+COMPILE_ESTIMATE_S = {"rattle": 30, "rattle_batch": 60}
+"""Rough cold-cache numba compile time of each kernel on a 2-core machine (for the notice). [s]"""
 
 _HERE = Path(__file__).resolve().parent
 _IMPORTS_NUMBA = re.compile(r"^[ \t]*(?:from|import)[ \t]+numba\b", re.M)
 _LOADED: dict[str, Callable[..., object]] = {}
 _BACKEND: dict[str, str] = {}
-_NOTED: list[bool] = []
 
 
 def parse_type(spec: str) -> tuple[str, int]:
@@ -114,18 +114,20 @@ def _aot_module():
     return mod if int(mod.source_hash()) == source_hash() else None
 
 
-def _note_if_cold(dispatcher) -> None:
-    if _NOTED:
-        return
-    try:
-        cold = not os.path.exists(dispatcher._cache._index_path)  # numba's on-disk cache index
-    except AttributeError:
-        cold = False
-    if cold:
-        _NOTED.append(True)
-        sys.stderr.write(f"drivenvh: compiling kernels (once, ~{COMPILE_ESTIMATE_S} s; compiled kernels "
-                         "not built or out of date: reinstall to build them)\n")
-        sys.stderr.flush()
+def _announcing(name: str, dispatcher: Callable[..., object]) -> Callable[..., object]:
+    """The dispatcher; on a numba cache miss, a first call wrapped in firstrun.compiling."""
+    from drivenvh import firstrun
+
+    if not firstrun.numba_cache_missing(dispatcher):
+        return dispatcher
+
+    def first_call(*args: object) -> object:
+        with firstrun.compiling(f"{name} kernel", COMPILE_ESTIMATE_S.get(name, 30)):
+            out = dispatcher(*args)
+        _LOADED[name] = dispatcher
+        return out
+
+    return first_call
 
 
 def kernel(name: str) -> Callable[..., object]:
@@ -152,8 +154,7 @@ def kernel(name: str) -> Callable[..., object]:
         _BACKEND[name] = "aot"
     else:
         module, func_name, _, _ = EXPORTS[name]
-        fn = getattr(importlib.import_module(module), func_name)
-        _note_if_cold(fn)
+        fn = _announcing(name, getattr(importlib.import_module(module), func_name))
         _BACKEND[name] = "jit"
     _LOADED[name] = fn
     return fn
