@@ -116,7 +116,7 @@ def bench_sweep(n_backlash: int, jobs: int, workdir: Path) -> dict:
     path = workdir / f"s1-{n_backlash}.yaml"
     path.write_text(sweep_text(n_backlash))
     out = workdir / f"s1-{n_backlash}.h5"
-    cmd = [sys.executable, "-m", "drivenvh.cli_sweep", str(path), "-j", str(jobs), "-o", str(out), "--json"]
+    cmd = [sys.executable, "-m", "drivenvh", "sweep", str(path), "-j", str(jobs), "-o", str(out), "--json"]
     wall, peak_tree, peak_one, stdout, cpu = run_measured(cmd)
     data = json.loads(stdout)
     timing = data["timing"]
