@@ -22,24 +22,19 @@ import os
 import weakref
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from importlib import import_module, resources
+from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from drivenvh.errors import ScenarioError
+from drivenvh.runners import COMMANDS, load_runner
 
 if TYPE_CHECKING:
     from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 
 __all__ = ["COMMANDS", "Result", "load", "open", "run", "sweep"]
 
-# command -> (module, function) of its runner; imported on first use (numpy, numba, scipy)
-COMMANDS: dict[str, tuple[str, str]] = {
-    "engine": ("drivenvh.runners.engine", "run_engine"),
-    "rattle": ("drivenvh.runners.rattle", "run_rattle"),
-    "threshold": ("drivenvh.runners.rattle", "run_threshold"),
-    "tipin": ("drivenvh.runners.tipin", "run_tipin"),
-}
+# the command table (drivenvh.runners.COMMANDS): runners are imported on first use (numpy, numba, scipy)
 
 _BASE_DIRS: dict[int, Path] = {}     # id(scenario) -> folder of its file, for relative data files
 
@@ -126,8 +121,7 @@ def _as_scenario(scenario: Any, command: str, base_dir: str | os.PathLike[str] |
 def _runner(command: str) -> Callable[..., RunResult]:
     if command not in COMMANDS:
         raise ScenarioError(f"command: expected one of {', '.join(COMMANDS)}, got {command!r}")
-    module, name = COMMANDS[command]
-    return getattr(import_module(module), name)  # type: ignore[no-any-return]
+    return load_runner(COMMANDS[command].target)
 
 
 def _rpm_to_speeds(rpm: float | Iterable[float]) -> list[float]:
@@ -363,8 +357,9 @@ def sweep(source: str | os.PathLike[str] | None = None, params: Mapping[str, Any
     """
     import tempfile
 
-    from drivenvh.runners.sweep import check_runner, run_sweep, validate_cases
-    from drivenvh.scenario.sweep import is_sweep_data, load_sweep, read_sweep_file, sweep_from_scenario
+    from drivenvh.sweeps.cases import validate_cases
+    from drivenvh.sweeps.plan import is_sweep_data, load_sweep, read_sweep_file, sweep_from_scenario
+    from drivenvh.sweeps.run import check_runner, run_sweep
 
     texts = [_param_text(p, v) for p, v in (params or {}).items()]
     sets = _set_texts(set)

@@ -120,9 +120,11 @@ def simulate_batch(systems: Sequence[TorsionalSystem], y0s: Sequence[np.ndarray]
                                   dt=part(dt), cycle_period=part(cycle_period), output_step=out_c[sl],
                                   dt_free=part(dt_free), max_steps=part(max_steps))
         return out
-    from drivenvh.solvers import _STATUS_MESSAGES, _mesh_params, _n_out, _segment_bounds, free_flight_step
     from drivenvh.solvers._batch import LANES, work_rows
     from drivenvh.solvers.compiled import kernel
+    from drivenvh.solvers.rattle import _STATUS_MESSAGES, _mesh_params, free_flight_step
+    from drivenvh.solvers.system import n_outputs as _n_out
+    from drivenvh.solvers.system import segment_bounds as _segment_bounds
 
     nc = len(systems)
     if nc == 0:
@@ -164,7 +166,8 @@ def simulate_batch(systems: Sequence[TorsionalSystem], y0s: Sequence[np.ndarray]
     for i, (b, r, c) in enumerate(segs):
         c_bounds[i, :b.size] = b
         c_seg[i] = (b.size, r, c, ms_c[i], n_out[i])
-    c_dt = np.column_stack([dt_c, [float(v) for v in dtf_c], [float(o) if k else 1.0 for o, k in zip(out_c, n_out)]])
+    out_steps = [float(o) if k else 1.0 for o, k in zip(out_c, n_out, strict=True)]
+    c_dt = np.column_stack([dt_c, [float(v) for v in dtf_c], out_steps])
     c_inv_j = np.stack([1.0 / s.inertia for s in systems])
     c_drag_c = np.stack([s.drag_constant for s in systems])
     c_drag_v = np.stack([s.drag_viscous for s in systems])
@@ -254,7 +257,7 @@ class _Collector:
 
     def run_pending(self) -> None:
         """Run every pending request: batched per network shape, single-case kernel otherwise."""
-        from drivenvh.solvers import simulate
+        from drivenvh.solvers.rattle import simulate
 
         requests, self.pending = self.pending, []
         groups: dict[tuple, list[dict]] = {}

@@ -179,7 +179,8 @@ def _c_source(entries: list[tuple[str, list[str], list[str], str | None, str]], 
                 call.append(f"a{i}")
             else:
                 kind = "d" if dtype == "float64" else "q"
-                out.append(f"    if (get_array(args[{i}], &views[nview], {ndim}, '{kind}', {i}, \"{name}\")) goto done;")
+                check = f"get_array(args[{i}], &views[nview], {ndim}, '{kind}', {i}, \"{name}\")"
+                out.append(f"    if ({check}) goto done;")
                 out.append(f"    Py_buffer *v{i} = &views[nview++];")
                 call.append(f"({_C_TYPES[dtype]} *)v{i}->buf")
                 call += [f"(long long)v{i}->shape[{d}]" for d in range(ndim)]

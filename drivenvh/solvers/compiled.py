@@ -18,7 +18,6 @@ import hashlib
 import importlib
 import os
 import re
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
