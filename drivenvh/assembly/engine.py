@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -144,6 +145,14 @@ def wiebe_parameters(pressure: WiebePressure) -> E.WiebeParameters:
         exhaust_pressure=pressure.exhaust_pressure, exhaust_opening=pressure.exhaust_opening)
 
 
+@functools.lru_cache(maxsize=8)
+def _wiebe_model(geometry: E.CrankGeometry, params: E.WiebeParameters, strokes: int) -> E.CylinderPressureModel:
+    """The built-in pressure model, cached by value: it is a function of the crank angle only, the
+    same at every engine speed, and its closed-cycle ODE solve dominated the speed maps (~0.3 s a
+    speed).  Geometry and parameters are frozen dataclasses (hashed by value); the model is read-only."""
+    return E.wiebe_pressure_model(geometry, params, strokes)
+
+
 def build_engine(spec: Scenario, *, base_dir: Path) -> EngineModel:
     """Resolve the scenario's engine: geometry, firing angles, pressure model and scale of every cylinder.
 
@@ -186,7 +195,7 @@ def build_engine(spec: Scenario, *, base_dir: Path) -> EngineModel:
         else:
             scales = [m.nominal_scale for m in models]
     else:
-        model = E.wiebe_pressure_model(geometry, wiebe_parameters(pressure), strokes)
+        model = _wiebe_model(geometry, wiebe_parameters(pressure), strokes)
         models = [model] * n
         field_name = "operating_point.load_fraction" if spec.operating_point.load_fraction else "operating_point.imep"
         scales = [_scale_or_error(model, imep, field_name)] * n

@@ -8,6 +8,7 @@ analytic rattle on-set check of the paper's section 3.3.
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -80,27 +81,26 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
         several speeds are run), datasets ``speed_<i>/...`` (decimated series, Poincare section),
         ``modes/``, ``transmissibility/``, ``campbell/`` (linearised at the first speed).
     """
-    from drivenvh.solvers import contact_step, static_state
+    from drivenvh.parallel import map_ordered
+    from drivenvh.solvers import contact_step
 
     _require_pairs(spec, "rattle")
     run_speeds = _speeds(spec, speeds)
+    # the speeds are independent: chain, linearisation, simulations on all cores, in order
+    prepared = map_ordered(partial(_prepare_speed, spec, base_dir, series), run_speeds)
     datasets: dict[str, Dataset] = {}
     metrics: dict[str, Metric] = {}
     tables: list[SummaryTable] = []
     warnings: list[str] = []
     success, message = True, ""
     multi = len(run_speeds) > 1
-    for i_s, speed in enumerate(run_speeds):
-        system, info = build_system(spec, base_dir=base_dir, speed=speed)
+    for i_s, (speed, prep) in enumerate(zip(run_speeds, prepared, strict=True)):
+        system, info, y0, (M, C, K), onset, kr, (period, resid), tw = prep
         warnings += [w for w in info.warnings if w not in warnings]
-        y0 = static_state(system, speed)
-        M, C, K = linearise(system, y0, info.excitation_period)
         if i_s == 0:
             ds, mt, mode_table = linear_analyses(system, info, y0, M, C, K)
             datasets.update(ds)
             metrics.update(mt)
-        onset = onset_analysis(system, info, M, C, K)
-        kr = _simulate(system, y0, spec, info, keep_series=series)
         prefix = f"speed_{i_s}." if multi else ""
         g = f"speed_{i_s}/"
         rpm = speed / U.RPM_TO_RAD_PER_S
@@ -112,18 +112,12 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
             success = False
             message = f"{rpm:.0f} rpm: {kr.message}"
             continue
-        scale = _state_scale(system, info)
-        period, resid = periodicity(kr.poincare, scale)
         cycles_per_exc = info.excitation_period / info.firing_period
         if period is not None:
             k_fire = period * cycles_per_exc
             label = f"periodic (period {k_fire:g} firing cycle{'' if k_fire == 1 else 's'})"
             divergence = float("nan")
         else:
-            y_twin = y0.copy()
-            off = system.mesh_offset
-            y_twin[off: off + system.n_meshes] += TWIN_PERTURBATION
-            tw = _simulate(system, y_twin, spec, info, keep_series=False)
             # trajectory sensitivity: largest change of a per-cycle peak force, relative to the peak
             ref_peak = max(float(np.max(kr.cycle_peak_force, initial=0.0)), 1e-12)
             divergence = float(np.max(np.abs(tw.cycle_peak_force - kr.cycle_peak_force),
@@ -164,6 +158,26 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
             tables.append(mode_table)
     return RunResult(command="rattle", datasets=datasets, metrics=metrics, tables=tables,
                      success=success, message=message, warnings=warnings)
+
+
+def _prepare_speed(spec: Any, base_dir: Path, series: bool, speed: float) -> tuple:
+    """Chain, linearisation, on-set analysis and simulations (plus the twin if not periodic) at one speed."""
+    from drivenvh.solvers import static_state
+
+    system, info = build_system(spec, base_dir=base_dir, speed=speed)
+    y0 = static_state(system, speed)
+    M, C, K = linearise(system, y0, info.excitation_period)
+    onset = onset_analysis(system, info, M, C, K)
+    kr = _simulate(system, y0, spec, info, keep_series=series)
+    period, resid, tw = None, float("nan"), None
+    if kr.success:
+        period, resid = periodicity(kr.poincare, _state_scale(system, info))
+        if period is None:
+            y_twin = y0.copy()
+            off = system.mesh_offset
+            y_twin[off: off + system.n_meshes] += TWIN_PERTURBATION
+            tw = _simulate(system, y_twin, spec, info, keep_series=False)
+    return system, info, y0, (M, C, K), onset, kr, (period, resid), tw
 
 
 def _store_series(datasets: dict[str, Dataset], g: str, kr: Any, info: ChainInfo) -> None:

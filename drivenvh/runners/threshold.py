@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +21,33 @@ from drivenvh.scenario.transmission import (
 )
 
 CHECK_FACTORS = (1.1, 0.9)                  # drag factors on the threshold for the simulation check [-]
+
+
+def _prepare_speed(spec: Any, base_dir: Path, check: bool, speed: float) -> tuple:
+    """Chain, on-set analysis and the two check simulations at one speed (the last failure message)."""
+    from drivenvh.solvers import static_state
+
+    system, info = build_system(spec, base_dir=base_dir, speed=speed)
+    y0 = static_state(system, speed)
+    M, C, K = linearise(system, y0, info.excitation_period)
+    onset = onset_analysis(system, info, M, C, K)
+    loose = [m for m, k in enumerate(info.mesh_kind) if k != "engaged"]
+    checks: dict[float, list[str]] = {}
+    failure = ""
+    if check:
+        for fac in CHECK_FACTORS:
+            targets: dict[int, float] = {}
+            # wheels first, the constant-mesh layshaft (which carries them) last
+            for m in sorted(loose, key=lambda m: info.mesh_kind[m] == "constant_mesh"):
+                w = int(system.mesh_bodies[m, 1])
+                targets[w] = _own_drag_needed(system, info, m, fac * onset["threshold"][m], targets)
+            kr = _simulate(_scaled_drag(system, info, targets), y0, spec, info, keep_series=False)
+            if not kr.success:
+                failure = f"{speed / U.RPM_TO_RAD_PER_S:.0f} rpm check: {kr.message}"
+                checks[fac] = ["failed"] * len(loose)
+            else:
+                checks[fac] = [_classify(int(kr.impacts_drive[m]), int(kr.impacts_coast[m])) for m in loose]
+    return system, info, onset, loose, checks, failure
 
 
 def run_threshold(spec: Any, *, base_dir: Path, speeds: list[float] | None = None,
@@ -45,10 +73,12 @@ def run_threshold(spec: Any, *, base_dir: Path, speeds: list[float] | None = Non
         only for ``type: oil`` drag), ``pairs.<name>.check_above`` / ``check_below``
         (classification of the check runs); datasets ``map/...`` (speeds x pairs).
     """
-    from drivenvh.solvers import static_state
+    from drivenvh.parallel import map_ordered
 
     _require_pairs(spec, "threshold")
     run_speeds = _speeds(spec, speeds)
+    # the speeds are independent: chain, on-set analysis and check simulations on all cores, in order
+    prepared = map_ordered(partial(_prepare_speed, spec, base_dir, check), run_speeds)
     tr = spec.transmission
     drags = {p.name: p.drag for p in tr.pairs}
     if tr.layshaft is not None:
@@ -60,28 +90,11 @@ def run_threshold(spec: Any, *, base_dir: Path, speeds: list[float] | None = Non
     names: list[str] = []
     multi = len(run_speeds) > 1
     success, message = True, ""
-    for i_s, speed in enumerate(run_speeds):
-        system, info = build_system(spec, base_dir=base_dir, speed=speed)
-        y0 = static_state(system, speed)
-        M, C, K = linearise(system, y0, info.excitation_period)
-        onset = onset_analysis(system, info, M, C, K)
-        loose = [m for m, k in enumerate(info.mesh_kind) if k != "engaged"]
+    for i_s, (speed, (system, info, onset, loose, checks, failure)) in enumerate(
+            zip(run_speeds, prepared, strict=True)):
         names = [info.mesh_names[m] for m in loose]
-        checks: dict[float, list[str]] = {}
-        if check:
-            for fac in CHECK_FACTORS:
-                targets: dict[int, float] = {}
-                # wheels first, the constant-mesh layshaft (which carries them) last
-                for m in sorted(loose, key=lambda m: info.mesh_kind[m] == "constant_mesh"):
-                    w = int(system.mesh_bodies[m, 1])
-                    targets[w] = _own_drag_needed(system, info, m, fac * onset["threshold"][m], targets)
-                kr = _simulate(_scaled_drag(system, info, targets), y0, spec, info, keep_series=False)
-                if not kr.success:
-                    success, message = False, f"{speed / U.RPM_TO_RAD_PER_S:.0f} rpm check: {kr.message}"
-                    checks[fac] = ["failed"] * len(loose)
-                else:
-                    checks[fac] = [_classify(int(kr.impacts_drive[m]), int(kr.impacts_coast[m]))
-                                   for m in loose]
+        if failure:
+            success, message = False, failure
         prefix = f"speed_{i_s}." if multi else ""
         rpm = speed / U.RPM_TO_RAD_PER_S
         metrics[prefix + "speed"] = Metric(speed, U.RAD_PER_S, f"engine speed ({rpm:.0f} rpm)")

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from drivenvh.solvers import _collect
 from drivenvh.solvers.system import KernelResult, TorsionalSystem
 
 __all__ = ["batch_supported", "network_key", "run_collected", "simulate_batch"]
@@ -229,9 +230,6 @@ def simulate_batch(systems: Sequence[TorsionalSystem], y0s: Sequence[np.ndarray]
 # --------------------------------------------------------------------------------------------
 # collecting the simulate() calls of many independent tasks into batched kernel calls
 # --------------------------------------------------------------------------------------------
-_LOCAL = threading.local()
-
-
 class _Collector:
     """Rendezvous of the task threads: their simulate() calls wait here until the batch has run."""
 
@@ -316,13 +314,13 @@ def run_collected(tasks: Sequence) -> list:
     results: list = [None] * n
 
     def body(i: int) -> None:
-        _LOCAL.collector = coll
+        _collect.LOCAL.collector = coll
         try:
             results[i] = tasks[i]()
         except BaseException as exc:  # noqa: BLE001 - handed to the caller
             results[i] = exc
         finally:
-            _LOCAL.collector = None
+            _collect.LOCAL.collector = None
             with coll.cond:
                 coll.finished += 1
                 coll.cond.notify_all()
@@ -340,8 +338,3 @@ def run_collected(tasks: Sequence) -> list:
     for t in threads:
         t.join()
     return results
-
-
-def active_collector() -> _Collector | None:
-    """The collector of the calling task thread (inside :func:`run_collected`), else None."""
-    return getattr(_LOCAL, "collector", None)

@@ -54,7 +54,7 @@ COMPILE_ESTIMATE_S = {"rattle": 30, "rattle_batch": 60}
 """Rough cold-cache numba compile time of each kernel on a 2-core machine (for the notice). [s]"""
 
 _HERE = Path(__file__).resolve().parent
-_IMPORTS_NUMBA = re.compile(r"^[ \t]*(?:from|import)[ \t]+numba\b", re.M)
+_SOLVER_IMPORT = re.compile(r"^[ \t]*from[ \t]+drivenvh\.solvers\.(\w+)[ \t]+import", re.M)
 _LOADED: dict[str, Callable[..., object]] = {}
 _BACKEND: dict[str, str] = {}
 
@@ -84,12 +84,16 @@ def parse_type(spec: str) -> tuple[str, int]:
 
 
 def _kernel_sources() -> list[Path]:
-    """Files the AOT build depends on: the exported kernels' modules and every solvers module importing numba."""
-    pkg = _HERE.parent
-    files = {pkg / (mod.removeprefix("drivenvh.").replace(".", "/") + ".py") for mod, *_ in EXPORTS.values()}
-    for path in _HERE.rglob("*.py"):
-        if _IMPORTS_NUMBA.search(path.read_text(encoding="utf-8")):
-            files.add(path)
+    """Files the AOT build depends on: the exported kernels' modules, the solvers modules they import
+    (transitively) and the builder itself."""
+    todo = [_HERE / (mod.rpartition(".")[2] + ".py") for mod, *_ in EXPORTS.values()]
+    files = {_HERE / "build_aot.py"}
+    while todo:
+        path = todo.pop()
+        if path in files or not path.exists():
+            continue
+        files.add(path)
+        todo += [_HERE / f"{name}.py" for name in _SOLVER_IMPORT.findall(path.read_text(encoding="utf-8"))]
     return sorted(files)
 
 

@@ -221,7 +221,7 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
     ``u``.  The states have no truncation error; the window metrics use the Hermite interpolant
     (error ``(omega dt)^4 / 384`` relative), with each new peak re-evaluated exactly.
     """
-    from drivenvh.solvers.batch import active_collector
+    from drivenvh.solvers._collect import active_collector
 
     collector = active_collector()
     if collector is not None:  # inside run_collected: this call joins the next batched kernel call
