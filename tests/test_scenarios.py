@@ -9,7 +9,7 @@ from drivenvh.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = sorted((ROOT / "scenarios").glob("*.yaml")) + sorted((ROOT / "scenarios" / "paper").glob("*.yaml")) \
-    + sorted((ROOT / "bench").glob("*.yaml"))
+    + sorted(p for p in (ROOT / "bench").glob("*.yaml") if p.name != "s1.yaml")  # s1.yaml: a sweep file
 OLD_FORMAT = sorted((ROOT / "tests" / "data" / "scenarios_v1").glob("*.yaml"))
 # packaged default scenario of each runner -> the example it is a copy of
 DEFAULTS = {"engine": "engine-i4-gasoline.yaml", "rattle": "rattle-baseline.yaml",
@@ -94,3 +94,18 @@ def test_example_runs_for_a_short_time(path):
     result = RUNNERS[command](spec, base_dir=path.parent)
     assert result.success, result.message
     assert result.metrics and all(m.unit is not None for m in result.metrics.values())
+
+
+def test_bench_s1_is_the_model_md_sweep():
+    # MODEL.md S1: 40 backlash values linspace(20e-6, 300e-6) x 25 viscosity factors geomspace(0.2, 5)
+    # on the R1 wheel drag 5e-4 N*m*s/rad
+    import numpy as np
+
+    from drivenvh.sweeps.plan import load_sweep
+
+    plan = load_sweep(ROOT / "bench" / "s1.yaml")
+    assert plan.n_cases == 1000
+    backlash = sorted({plan.case_values(i)[0] for i in range(plan.n_cases)})
+    viscous = sorted({plan.case_values(i)[1] for i in range(plan.n_cases)})
+    np.testing.assert_allclose(backlash, np.linspace(20e-6, 300e-6, 40), rtol=1e-12)
+    np.testing.assert_allclose(viscous, 5e-4 * np.geomspace(0.2, 5.0, 25), rtol=1e-12)
