@@ -55,18 +55,31 @@ def test_batch_reproduces_single_kernel_bit_for_bit_with_lane_refill():
     assert sum(int(b.impacts.sum()) for b in batched) > 50  # the cases rattle
 
 
-def test_batch_reproduces_single_kernel_with_springs_friction_and_non_pulling_meshes():
+def test_batch_reproduces_single_kernel_with_springs_and_non_pulling_meshes():
+    # flywheel - damper spring - input shaft - mesh - loose wheel; single-stage springs (the batched
+    # kernel's domain: staged springs and friction are located as events only by the single kernel)
     harm = [(2 * OMEGA0, 40.0, 0.0), (4 * OMEGA0, 10.0, 0.3)]
-    systems = [make_system(3, springs=[(0, 1, [(0.0, 300.0), (0.03, 1500.0)], 0.05)], friction=[(0, 1, 5e3, ft)],
-                           meshes=[(1, 2, 0.03, 0.045, 1e8, 300.0, 60e-6, law)], inertia=[0.1, 0.02, 2e-4],
-                           drag_constant=[0.0, 0.0, 0.02], drag_viscous=[0.0, 50.0 / OMEGA0, 5e-4], mean=50.0,
-                           harmonics=harm)
-               for ft, law in ((2.0, 0), (0.5, 1), (4.0, 1))]
+    systems = [make_system(3, springs=[(0, 1, [(0.0, k)], 0.05)], meshes=[(1, 2, 0.03, 0.045, 1e8, 300.0, 60e-6, law)],
+                           inertia=[0.1, 0.02, 2e-4], drag_constant=[0.0, 0.0, 0.02],
+                           drag_viscous=[0.0, 50.0 / OMEGA0, 5e-4], mean=50.0, harmonics=harm)
+               for k, law in ((300.0, 0), (500.0, 1), (800.0, 1))]
+    assert all(batch_supported(s) for s in systems)
     y0s = [static_state(s, OMEGA0) for s in systems]
     kw = {"t_end": 0.1, "t_record": 0.02, "cycle_period": FIRING, "dt": 2e-6}
     batched = simulate_batch(systems, y0s, **kw)
     for s, y0, b in zip(systems, y0s, batched, strict=True):
         _assert_identical(simulate(s, y0, output_step=None, method="rk4_event", **kw), b)
+    assert sum(int(b.impacts.sum()) for b in batched) > 5
+
+
+def test_batch_refuses_systems_whose_element_events_only_the_single_kernel_locates():
+    base = {"meshes": [(1, 2, 0.03, 0.045, 1e8, 300.0, 60e-6, 0)], "inertia": [0.1, 0.02, 2e-4]}
+    staged = make_system(3, springs=[(0, 1, [(0.0, 300.0), (0.03, 1500.0)], 0.05)], **base)
+    friction = make_system(3, springs=[(0, 1, [(0.0, 300.0)], 0.05)], friction=[(0, 1, 5e3, 2.0)], **base)
+    assert not batch_supported(staged) and not batch_supported(friction)
+    with pytest.raises(ValueError, match="does not model"):
+        simulate_batch([staged, staged], [static_state(staged, OMEGA0)] * 2, t_end=0.01, t_record=0.0, dt=1e-5,
+                       cycle_period=None)
 
 
 def test_batch_matches_solve_ivp_reference_on_r1():

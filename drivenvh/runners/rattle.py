@@ -17,7 +17,7 @@ import numpy as np
 from drivenvh import units as U
 from drivenvh.analysis.linear import linear_analyses, linearise
 from drivenvh.analysis.threshold import onset_analysis
-from drivenvh.assembly.rattle import ChainInfo, build_system
+from drivenvh.assembly.rattle import ChainInfo, build_system, initial_state
 from drivenvh.errors import ScenarioError
 from drivenvh.metrics.rattle import PAIR_COLUMNS, TWIN_DIVERGED, _pair_metrics, _state_scale, periodicity
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
@@ -54,6 +54,13 @@ def _speeds(spec: Any, speeds: list[float] | None) -> list[float]:
 
 
 def _require_pairs(spec: Any, command: str) -> None:
+    if spec.network is not None:
+        from drivenvh.scenario.network import MeshElement
+
+        if not any(isinstance(e, MeshElement) and e.backlash > 0 for e in spec.network.elements.values()):
+            raise ScenarioError(f"network.elements: `drivenvh {command}` needs at least one mesh with backlash "
+                                f"(scenario '{spec.name}' has none)")
+        return
     if not spec.transmission.pairs:
         raise ScenarioError(f"transmission.pairs: `drivenvh {command}` needs at least one gear pair "
                             f"(scenario '{spec.name}' has none; see scenarios/rattle-baseline.yaml)")
@@ -162,10 +169,8 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
 
 def _prepare_speed(spec: Any, base_dir: Path, series: bool, speed: float) -> tuple:
     """Chain, linearisation, on-set analysis and simulations (plus the twin if not periodic) at one speed."""
-    from drivenvh.solvers import static_state
-
     system, info = build_system(spec, base_dir=base_dir, speed=speed)
-    y0 = static_state(system, speed)
+    y0 = initial_state(system, info)
     M, C, K = linearise(system, y0, info.excitation_period)
     onset = onset_analysis(system, info, M, C, K)
     kr = _simulate(system, y0, spec, info, keep_series=series)

@@ -12,7 +12,8 @@ import numpy as np
 from drivenvh import units as U
 from drivenvh.analysis.linear import linearise
 from drivenvh.analysis.threshold import _oil_temperature_for, _own_drag_needed, _scaled_drag, onset_analysis
-from drivenvh.assembly.rattle import build_system
+from drivenvh.assembly.network import scenario_network, wheel_drags
+from drivenvh.assembly.rattle import build_system, initial_state
 from drivenvh.metrics.rattle import _classify
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 from drivenvh.runners.rattle import _require_pairs, _simulate, _speeds
@@ -25,10 +26,8 @@ CHECK_FACTORS = (1.1, 0.9)                  # drag factors on the threshold for 
 
 def _prepare_speed(spec: Any, base_dir: Path, check: bool, speed: float) -> tuple:
     """Chain, on-set analysis and the two check simulations at one speed (the last failure message)."""
-    from drivenvh.solvers import static_state
-
     system, info = build_system(spec, base_dir=base_dir, speed=speed)
-    y0 = static_state(system, speed)
+    y0 = initial_state(system, info)
     M, C, K = linearise(system, y0, info.excitation_period)
     onset = onset_analysis(system, info, M, C, K)
     loose = [m for m, k in enumerate(info.mesh_kind) if k != "engaged"]
@@ -79,10 +78,8 @@ def run_threshold(spec: Any, *, base_dir: Path, speeds: list[float] | None = Non
     run_speeds = _speeds(spec, speeds)
     # the speeds are independent: chain, on-set analysis and check simulations on all cores, in order
     prepared = map_ordered(partial(_prepare_speed, spec, base_dir, check), run_speeds)
-    tr = spec.transmission
-    drags = {p.name: p.drag for p in tr.pairs}
-    if tr.layshaft is not None:
-        drags[tr.layshaft.name] = tr.layshaft.drag
+    network, _labels = scenario_network(spec)
+    drags = wheel_drags(network)
     metrics: dict[str, Metric] = {}
     warnings: list[str] = []
     rows = []
@@ -102,12 +99,12 @@ def run_threshold(spec: Any, *, base_dir: Path, speeds: list[float] | None = Non
         for j, m in enumerate(loose):
             name = info.mesh_names[m]
             thr = float(onset["threshold"][m])
-            drag = drags[name]
+            drag = drags.get(name)
             temp = float("nan")
             if isinstance(drag, OilDrag):
                 w = int(system.mesh_bodies[m, 1])
                 own_needed = _own_drag_needed(system, info, m, thr, {})
-                temp = _oil_temperature_for(drag, tr.oil, info.nominal_speed[w], own_needed)
+                temp = _oil_temperature_for(drag, network.oil, info.nominal_speed[w], own_needed)
                 if math.isnan(temp):
                     warnings.append(f"{rpm:.0f} rpm, {name}: even -40 degC oil does not reach the "
                                     f"threshold drag {thr:.4g} N*m")

@@ -12,7 +12,9 @@ that finishes its case loads the next case of the block, so no lane idles while 
 Each lane performs exactly the floating-point operations of :func:`drivenvh.solvers._rk4._kernel`
 (``method`` 0, ``rk4_event``) in the same order, so a batched case reproduces the single-case kernel
 to the last bit -- also for chaotic cases, where any round-off difference would grow to O(backlash).
-Not supported here (callers use the single kernel): the ``pwl_exact`` method.
+Not supported here (callers use the single kernel): the ``pwl_exact`` method, and systems whose
+single-case kernel locates element events (friction elements, multi-stage springs: see
+:func:`drivenvh.solvers.batch.batch_supported`).
 
 Per-case metrics are reduced in the kernel: mesh statistics, per-cycle peaks, Poincare section,
 final state and step counters, exactly as the single kernel's outputs.
@@ -25,17 +27,14 @@ import math
 from numba import njit
 
 from drivenvh.solvers._batch_rhs import LANES, _mesh_force_lane, _rhs_lane, _rhs_vec
+from drivenvh.solvers._cubic import _BISECT_ITER, _critical_points, _cubic_eval, _first_exit
 from drivenvh.solvers._rk4 import (
-    _BISECT_ITER,
     _MAX_ZERO_EVENTS,
     _REANCHOR,
     STATUS_EVENT_LOOP,
     STATUS_NONFINITE,
     STATUS_OK,
     STATUS_STEP_BUDGET,
-    _critical_points,
-    _cubic_eval,
-    _first_exit,
 )
 
 _ = _BISECT_ITER  # the located events use _first_exit's bisection depth, as the single kernel

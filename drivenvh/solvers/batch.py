@@ -52,10 +52,16 @@ def network_key(system: TorsionalSystem) -> tuple:
 def batch_supported(system: TorsionalSystem) -> bool:
     """True if the batched kernel models every element of ``system``. [-]
 
-    Elements added to :class:`TorsionalSystem` after the batched kernel was written are accepted
-    only while empty, so a model using them falls back to the single-case kernel.
+    The single-case kernel locates spring-stage kinks and friction stick/slip switches as events;
+    the batched kernel does not, so systems with friction elements or multi-stage springs are not
+    supported.  Elements added to :class:`TorsionalSystem` after the batched kernel was written are
+    accepted only while empty.  Unsupported systems use the single-case kernel.
     """
     from dataclasses import fields
+
+    if system.n_friction or (system.spring_stage_stiffness.shape[1] > 1
+                             and np.any(system.spring_stage_stiffness[:, 1:] != 0.0)):
+        return False
 
     for fld in fields(system):
         if fld.name in _KNOWN_FIELDS:
