@@ -112,12 +112,22 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=7, help="drivenvh repeats per case (median)")
     ap.add_argument("--baseline-repeats", type=int, default=3, help="baseline runs (rounds) for R1 (R2: 1)")
     ap.add_argument("--skip-baseline", action="store_true", help="only time drivenvh")
+    ap.add_argument("--skip-startup", action="store_true", help="no start-up / cold-compile section")
     a = ap.parse_args(argv)
 
-    print("== start-up (separate processes)")
     from drivenvh.solvers import kernel_backend
 
     backend = kernel_backend()
+    if not a.skip_startup:
+        _startup(backend)
+    table = _in_process(a)
+    if not a.skip_baseline and not a.skip_startup:
+        _whole_process()
+    return table
+
+
+def _startup(backend: str) -> None:
+    print("== start-up (separate processes)")
     for label, env in (("auto (" + backend + ")", {}), ("jit", {"DRIVENVH_KERNEL": "jit"})):
         runs = [tuple(map(float, _python(STARTUP, env=env).split())) for _ in range(3)]
         print(f"[{label}] import drivenvh.solvers: {1e3 * statistics.median(r[0] for r in runs):.1f} ms; "
@@ -127,7 +137,11 @@ def main(argv=None):
         cold = tuple(map(float, _python(STARTUP, env={"NUMBA_CACHE_DIR": tmp, "DRIVENVH_KERNEL": "jit"}).split()))
     print(f"[jit] first call, numba cache cold (compile): {cold[1]:.1f} s")
     if backend != "aot":
-        print("(no AOT kernel: build it with `.venv/bin/python -m drivenvh.solvers.build_aot`)")
+        print("(no AOT kernel: reinstall (pip install -e .) or `.venv/bin/python -m drivenvh.solvers.build_aot`)")
+
+
+def _in_process(a) -> dict:
+    from drivenvh.solvers import kernel_backend
 
     print("== in-process, 3 s simulated (1 s settle + 2 s window)")
     from drivenvh.solvers import contact_step, free_flight_step
@@ -148,7 +162,7 @@ def main(argv=None):
                 wb, nfev, bm = B.run(case)
                 base.append(wb)
         med = statistics.median(walls)
-        table[case] = {"kernel": med}
+        table[case] = {"kernel": med, "accuracy": accuracy(case, m), "peak": m["peak"]}
         dt = contact_step(system)
         print(f"{case} drivenvh rk4_event [{kernel_backend()}] dt {dt:.3g} s in contact, "
               f"{free_flight_step(system, dt):.3g} s in free flight ({r.n_steps} steps, {r.n_events} events): "
@@ -156,6 +170,7 @@ def main(argv=None):
               f"n={len(walls)}); {accuracy(case, m)}")
         if base:
             table[case]["baseline"] = statistics.median(base)
+            table[case]["baseline_accuracy"] = accuracy(case, bm)
             rtol, atol = B.TOLERANCES[case]
             print(f"{case} baseline RK45 rtol {rtol:g} atol_x {atol:g}, 1 MHz t_eval: median "
                   f"{table[case]['baseline']:.3f} s (n={len(base)}, nfev {nfev}); {accuracy(case, bm)}")
@@ -165,24 +180,28 @@ def main(argv=None):
             target = 150 if case == "R1" else 100
             ratio = table[case]["baseline"] / table[case]["kernel"]
             print(f"{case}: {ratio:.0f}x  (target >= {target}x)")
-        print("== whole process (wall, median of 3)")
-        kernel_cmd = [sys.executable, "-c",
-                      "import sys; sys.path.insert(0, 'bench'); import bench_rattle as BR; BR.run_kernel('R1')"]
-        base_cmd = [sys.executable, "bench/baseline.py", "--case", "R1"]
-        cli = Path(sys.executable).with_name("drivenvh")
-        k_wall = statistics.median(_wall(kernel_cmd) for _ in range(3))
-        b_wall = statistics.median(_wall(base_cmd) for _ in range(3))
-        print(f"python -c <drivenvh.solvers R1 run>: {k_wall:.2f} s; python bench/baseline.py --case R1: "
-              f"{b_wall:.2f} s; ratio {b_wall / k_wall:.1f}x")
-        if cli.exists() and (ROOT / "bench" / "r1.yaml").exists():
-            try:
-                with tempfile.TemporaryDirectory() as tmp:
-                    c_wall = statistics.median(
-                        _wall([str(cli), "rattle", "bench/r1.yaml", "-o", str(Path(tmp) / "r1.h5")])
-                        for _ in range(3))
-                print(f"drivenvh rattle bench/r1.yaml: {c_wall:.2f} s; ratio {b_wall / c_wall:.1f}x")
-            except subprocess.CalledProcessError as exc:
-                print(f"drivenvh rattle bench/r1.yaml failed (exit {exc.returncode}); skipped")
+    return table
+
+
+def _whole_process() -> None:
+    print("== whole process (wall, median of 3)")
+    kernel_cmd = [sys.executable, "-c",
+                  "import sys; sys.path.insert(0, 'bench'); import bench_rattle as BR; BR.run_kernel('R1')"]
+    base_cmd = [sys.executable, "bench/baseline.py", "--case", "R1"]
+    cli = Path(sys.executable).with_name("drivenvh")
+    k_wall = statistics.median(_wall(kernel_cmd) for _ in range(3))
+    b_wall = statistics.median(_wall(base_cmd) for _ in range(3))
+    print(f"python -c <drivenvh.solvers R1 run>: {k_wall:.2f} s; python bench/baseline.py --case R1: "
+          f"{b_wall:.2f} s; ratio {b_wall / k_wall:.1f}x")
+    if cli.exists() and (ROOT / "bench" / "r1.yaml").exists():
+        try:
+            with tempfile.TemporaryDirectory() as tmp:
+                c_wall = statistics.median(
+                    _wall([str(cli), "rattle", "bench/r1.yaml", "-o", str(Path(tmp) / "r1.h5")])
+                    for _ in range(3))
+            print(f"drivenvh rattle bench/r1.yaml: {c_wall:.2f} s; ratio {b_wall / c_wall:.1f}x")
+        except subprocess.CalledProcessError as exc:
+            print(f"drivenvh rattle bench/r1.yaml failed (exit {exc.returncode}); skipped")
 
 
 if __name__ == "__main__":

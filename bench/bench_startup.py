@@ -4,7 +4,8 @@
 For one Python environment (default: the running one; ``--python`` picks another venv, e.g. one
 made by ``pip install .``), in separate processes, median of ``--repeats``:
 
-* the interpreter floor ``python -c pass``;
+* the interpreter floor ``python -c pass`` and the dependency floor (numpy, pydantic, yaml, h5py,
+  typer imported, nothing else);
 * the whole process of ``drivenvh rattle bench/r1.yaml -q``, ``drivenvh tipin bench/t1.yaml -q`` and
   ``drivenvh engine scenarios/engine-i4-gasoline.yaml -q`` (wall and CPU = user + sys), with the
   kernel backend the environment uses (``aot`` = compiled at install time, ``jit`` = numba);
@@ -40,6 +41,9 @@ COMMANDS = {
 }
 """Label -> drivenvh arguments (each writes its result file into a scratch folder)."""
 
+DEPENDENCIES = "import numpy, pydantic, yaml, h5py, typer, typer._adapters"
+"""The third-party imports every command needs (the floor below which drivenvh cannot start)."""
+
 
 def run_child(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float, float, str]:
     """Wall and CPU (user + sys, from ``getrusage(RUSAGE_CHILDREN)`` deltas) time of one process, stderr. [s]"""
@@ -47,8 +51,10 @@ def run_child(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float,
 
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
+    # a user's environment: .pyc files are written (the development shell may forbid it)
+    child_env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     proc = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                          env={**os.environ, **(env or {})}, check=False)
+                          env={**child_env, **(env or {})}, check=False)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -87,6 +93,8 @@ def main(argv: list[str] | None = None) -> dict:
     results: dict[str, tuple[float, float]] = {}
     floor = [run_child([str(py), "-c", "pass"]) for _ in range(a.repeats)]
     results["python -c pass"] = (statistics.median(w for w, _, _ in floor), statistics.median(c for _, c, _ in floor))
+    deps = [run_child([str(py), "-c", DEPENDENCIES]) for _ in range(a.repeats)]
+    results["import deps only"] = (statistics.median(w for w, _, _ in deps), statistics.median(c for _, c, _ in deps))
     with tempfile.TemporaryDirectory() as tmp:
         for label, args in COMMANDS.items():
             cmd = [*drivenvh_exe(py), *args, "-o", str(Path(tmp) / "out.h5")]

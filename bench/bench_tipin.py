@@ -93,7 +93,7 @@ def _simulations_only(spec):
     return run
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=15)
     args = ap.parse_args(argv)
@@ -157,8 +157,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{abs(shaped / 0.0518 - 1) * 100:.3f} %")
     print(f"13-point --robustness sweep ({spec.controller.shaper} x 13 model errors + unshaped): "
           f"{statistics.median(rob):.3f} s median, {min(rob):.3f} s min")
-    return 0
+    return {"median_s": med, "min_s": low, "p2p": (plain, shaped), "baseline_p2p": base_p2p}
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    main()
