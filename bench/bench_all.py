@@ -37,10 +37,9 @@ MAPS = {"threshold map (17 speeds)": ["threshold", "--rpm", "600:1400:17"],
         "rattle map (27 speeds)": ["rattle", "--rpm", "700:6000:27"]}
 
 
-def _process(cmd: list[str], env: dict[str, str] | None = None) -> float:
+def _process(cmd: list[str], cwd: Path = ROOT) -> float:
     t0 = time.perf_counter()
-    subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                   env={**os.environ, **(env or {})})
+    subprocess.run(cmd, cwd=cwd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return time.perf_counter() - t0
 
 
@@ -88,9 +87,9 @@ def main(argv: list[str] | None = None) -> dict:
             base = "-"
             ratio = "-"
             if a.before is not None:
-                env = {"PYTHONPATH": str(a.before)}
-                _process([before_py, "-m", "drivenvh", *args, "-q", "-o", str(Path(tmp) / "o.h5")], env)  # warm
-                old = _process([before_py, "-m", "drivenvh", *args, "-q", "-o", str(Path(tmp) / "o.h5")], env)
+                # run from the old checkout: `python -m` puts the working directory first on sys.path
+                _process([before_py, "-m", "drivenvh", *args, "-q", "-o", str(Path(tmp) / "o.h5")], a.before)  # warm
+                old = _process([before_py, "-m", "drivenvh", *args, "-q", "-o", str(Path(tmp) / "o.h5")], a.before)
                 base, ratio = f"{old:.1f} s (before #14)", f"{old / new:.1f}x"
             rows.append((label, f"{new:.1f} s", base, ratio, "same metrics (golden tier unchanged)"))
 
