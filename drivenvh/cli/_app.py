@@ -44,6 +44,11 @@ def main_callback(
         "of the machine's memory.", metavar="SIZE", show_default=False)] = None,
 ) -> None:
     """Driveline NVH simulator. Run `drivenvh COMMAND --help` for a command's options."""
+    from drivenvh import firstrun
+    from drivenvh.cli._common import json_errors
+
+    json_errors(None)                       # a command with --json turns it on for itself
+    firstrun.set_handler(firstrun.stderr_notice)
     if max_memory is not None:
         from drivenvh.cli._common import bad_input
         from drivenvh.errors import ScenarioError

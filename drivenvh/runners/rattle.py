@@ -8,7 +8,6 @@ analytic rattle on-set check of the paper's section 3.3.
 
 from __future__ import annotations
 
-from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +29,10 @@ TWIN_PERTURBATION = 1e-9          # 1 nm start perturbation of the twin run [m]
 # --------------------------------------------------------------------------------------------
 # simulation and its reduction
 # --------------------------------------------------------------------------------------------
-def _simulate(system: Any, y0: np.ndarray, spec: Any, info: ChainInfo, *, keep_series: bool) -> Any:
+def _simulate(system: Any, y0: np.ndarray, spec: Any, info: ChainInfo, *, keep_series: bool,
+              base_dir: Path | None = None) -> Any:
+    """The kernel run of one speed; with ``engine.coupling: crank_angle`` (and ``base_dir``) the engine
+    torque is evaluated at the simulated crank angle and speed instead of the mean-speed table."""
     from drivenvh.solvers import contact_step, simulate
 
     sim = spec.simulation
@@ -42,6 +44,21 @@ def _simulate(system: Any, y0: np.ndarray, spec: Any, info: ChainInfo, *, keep_s
             f"simulation: {sim.duration:g} s at the contact step {dt:.3g} s (0.35/omega_mesh of the stiffest mesh) "
             f"needs {sim.duration / dt:.2g} steps, more than {MAX_CONTACT_STEPS:.0e}: check the wheel inertias and "
             "mesh stiffnesses of transmission.pairs (a typo of 1e-3 in an inertia shortens the step 30x)")
+    if base_dir is not None and spec.engine.coupling == "crank_angle":
+        import dataclasses
+
+        from drivenvh.assembly.transient import cached_crank_forcing
+        from drivenvh.solvers.transient import simulate_forced
+
+        if spec.excitation.type != "engine":
+            raise ScenarioError("engine.coupling: crank_angle needs excitation: {type: engine} (the engine model "
+                                "drives the crank)")
+        free = dataclasses.replace(system, excitation_mean=0.0, excitation_omega=np.zeros(0),
+                                   excitation_amplitude=np.zeros(0), excitation_phase=np.zeros(0))
+        kr, _ = simulate_forced(free, y0, cached_crank_forcing(spec, base_dir=base_dir), t_end=sim.duration,
+                                t_record=sim.settle, dt=dt, output_step=out_step,
+                                cycle_period=info.excitation_period)
+        return kr
     return simulate(system, y0, t_end=sim.duration, t_record=sim.settle, dt=dt,
                     output_step=out_step, cycle_period=info.excitation_period)
 
@@ -88,29 +105,34 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
         several speeds are run), datasets ``speed_<i>/...`` (decimated series, Poincare section),
         ``modes/``, ``transmissibility/``, ``campbell/`` (linearised at the first speed).
     """
-    from drivenvh.parallel import map_ordered
     from drivenvh.solvers import contact_step
 
     _require_pairs(spec, "rattle")
     run_speeds = _speeds(spec, speeds)
-    # the speeds are independent: chain, linearisation, simulations on all cores, in order
-    prepared = map_ordered(partial(_prepare_speed, spec, base_dir, series), run_speeds)
     datasets: dict[str, Dataset] = {}
     metrics: dict[str, Metric] = {}
     tables: list[SummaryTable] = []
     warnings: list[str] = []
     success, message = True, ""
     multi = len(run_speeds) > 1
-    for i_s, (speed, prep) in enumerate(zip(run_speeds, prepared, strict=True)):
-        system, info, y0, (M, C, K), onset, kr, (period, resid), tw = prep
+    overview: list[list[Any]] = []          # several speeds: one table, a row per speed and pair
+    group_attrs: dict[str, dict[str, Any]] = {}
+    for i_s, speed in enumerate(run_speeds):
+        system, info = build_system(spec, base_dir=base_dir, speed=speed)
         warnings += [w for w in info.warnings if w not in warnings]
+        y0 = initial_state(system, info)
+        M, C, K = linearise(system, y0, info.excitation_period)
         if i_s == 0:
             ds, mt, mode_table = linear_analyses(system, info, y0, M, C, K)
             datasets.update(ds)
             metrics.update(mt)
+        onset = onset_analysis(system, info, M, C, K)
+        kr = _simulate(system, y0, spec, info, keep_series=series, base_dir=base_dir)
         prefix = f"speed_{i_s}." if multi else ""
         g = f"speed_{i_s}/"
         rpm = speed / U.RPM_TO_RAD_PER_S
+        group_attrs[f"speed_{i_s}"] = {"speed": speed, "speed.unit": U.RAD_PER_S, "rpm": rpm,
+                                       "metric_prefix": prefix}
         metrics[prefix + "speed"] = Metric(speed, U.RAD_PER_S, f"engine speed ({rpm:.0f} rpm)")
         metrics[prefix + "time_step"] = Metric(min(spec.simulation.step, contact_step(system)), U.SECOND,
                                                "integration step used while a mesh is in contact "
@@ -119,12 +141,18 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
             success = False
             message = f"{rpm:.0f} rpm: {kr.message}"
             continue
+        scale = _state_scale(system, info)
+        period, resid = periodicity(kr.poincare, scale)
         cycles_per_exc = info.excitation_period / info.firing_period
         if period is not None:
             k_fire = period * cycles_per_exc
             label = f"periodic (period {k_fire:g} firing cycle{'' if k_fire == 1 else 's'})"
             divergence = float("nan")
         else:
+            y_twin = y0.copy()
+            off = system.mesh_offset
+            y_twin[off: off + system.n_meshes] += TWIN_PERTURBATION
+            tw = _simulate(system, y_twin, spec, info, keep_series=False, base_dir=base_dir)
             # trajectory sensitivity: largest change of a per-cycle peak force, relative to the peak
             ref_peak = max(float(np.max(kr.cycle_peak_force, initial=0.0)), 1e-12)
             divergence = float(np.max(np.abs(tw.cycle_peak_force - kr.cycle_peak_force),
@@ -146,6 +174,14 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
             mt, row = _pair_metrics(prefix, kr, info, onset, m, name)
             metrics.update(mt)
             rows.append(row)
+            p = f"{prefix}pairs.{name}."
+            if not mt[p + "analytic_agrees"].value:
+                margin = float(mt[p + "onset_margin"].value)
+                warnings.append(f"{rpm:.0f} rpm, {name}: the analytic on-set margin {margin:+.2f} predicts "
+                                f"{mt[p + 'analytic_prediction'].value}, the simulation gives "
+                                f"{mt[p + 'classification'].value}. The linearised threshold does not hold for "
+                                "this chain (friction or a stage kink near the operating twist): trust the "
+                                "simulation")
             if not series:
                 continue
             pg = f"{g}pairs/{name}/"
@@ -156,33 +192,28 @@ def run_rattle(spec: Any, *, base_dir: Path, speeds: list[float] | None = None, 
             datasets[pg + "force"] = Dataset(kr.mesh_force[:, m].astype(np.float32), U.NEWTON,
                                              "mesh force (decimated)")
             datasets[pg + "cycle_peak_force"] = Dataset(kr.cycle_peak_force[:, m], U.NEWTON,
-                                                        "peak |F| per excitation cycle")
+                                                        "peak |F| per excitation cycle",
+                                                        attrs={"dims": ["cycle"]})
         if series:
             _store_series(datasets, g, kr, info)
-        title = f"Gear rattle at {rpm:.0f} rpm: {label}"
-        tables.append(SummaryTable(title, PAIR_COLUMNS, rows))
+        if multi:
+            overview += [[rpm, row[0], _short_label(label), *row[1:]] for row in rows]
+        else:
+            tables.append(SummaryTable(f"Gear rattle at {rpm:.0f} rpm: {label}", PAIR_COLUMNS, rows))
         if i_s == 0:
             tables.append(mode_table)
+    if multi:
+        tables.insert(0, SummaryTable("Gear rattle by engine speed", [("rpm", U.RPM), PAIR_COLUMNS[0],
+                                      ("periodicity", ""), *PAIR_COLUMNS[1:]], overview))
     return RunResult(command="rattle", datasets=datasets, metrics=metrics, tables=tables,
-                     success=success, message=message, warnings=warnings)
+                     success=success, message=message, warnings=warnings, group_attrs=group_attrs)
 
 
-def _prepare_speed(spec: Any, base_dir: Path, series: bool, speed: float) -> tuple:
-    """Chain, linearisation, on-set analysis and simulations (plus the twin if not periodic) at one speed."""
-    system, info = build_system(spec, base_dir=base_dir, speed=speed)
-    y0 = initial_state(system, info)
-    M, C, K = linearise(system, y0, info.excitation_period)
-    onset = onset_analysis(system, info, M, C, K)
-    kr = _simulate(system, y0, spec, info, keep_series=series)
-    period, resid, tw = None, float("nan"), None
-    if kr.success:
-        period, resid = periodicity(kr.poincare, _state_scale(system, info))
-        if period is None:
-            y_twin = y0.copy()
-            off = system.mesh_offset
-            y_twin[off: off + system.n_meshes] += TWIN_PERTURBATION
-            tw = _simulate(system, y_twin, spec, info, keep_series=False)
-    return system, info, y0, (M, C, K), onset, kr, (period, resid), tw
+def _short_label(label: str) -> str:
+    """``"periodic (period 2 firing cycles)"`` -> ``"period 2"``; chaotic, aperiodic unchanged."""
+    if label.startswith("periodic (period "):
+        return "period " + label[len("periodic (period "):].split(" ")[0]
+    return label
 
 
 def _store_series(datasets: dict[str, Dataset], g: str, kr: Any, info: ChainInfo) -> None:
@@ -191,4 +222,5 @@ def _store_series(datasets: dict[str, Dataset], g: str, kr: Any, info: ChainInfo
     datasets[g + "omega"] = Dataset(kr.omega.astype(np.float32), U.RAD_PER_S,
                                     "body speeds (columns: bodies)", attrs={"bodies": info.body_names})
     datasets[g + "poincare"] = Dataset(kr.poincare, "SI", "state at excitation-cycle boundaries "
-                                       "[omega | twists | mesh x | friction torques]")
+                                       "[omega | twists | mesh x | friction torques]",
+                                       attrs={"dims": ["cycle_boundary", "state"]})

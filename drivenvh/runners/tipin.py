@@ -26,7 +26,7 @@ from drivenvh.assembly.tipin import (
     pulse_table,
 )
 from drivenvh.errors import ScenarioError
-from drivenvh.metrics.tipin import METRIC_UNITS, _shuffle_band, residual_amplitude, tipin_metrics
+from drivenvh.metrics.tipin import METRIC_UNITS, _shuffle_band, modal_residual, residual_amplitude, tipin_metrics
 from drivenvh.physics import driveline as dl
 from drivenvh.physics import input_shapers as ish
 from drivenvh.physics import shaping as sh
@@ -164,10 +164,19 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
                  + run.hold_period)
         key = (id(none_run), start, end)   # the unshaped residual, once per window (run kept: id stays unique)
         if key not in plain_residual or plain_residual[key][0] is not none_run:
-            plain_residual[key] = (none_run, residual_amplitude(t, _shuffle_band(none_run, plant), start, end))
-        plain = plain_residual[key][1]
-        shaped = plain if run is none_run else residual_amplitude(t, _shuffle_band(run, plant), start, end)
+            band = _shuffle_band(none_run, plant)
+            plain_residual[key] = (none_run, residual_amplitude(t, band, start, end),
+                                   modal_residual(t, band, start, end, plant))
+        _, plain_p2p, plain = plain_residual[key]
+        if run is none_run:
+            shaped_p2p, shaped = plain_p2p, plain
+        else:
+            band = _shuffle_band(run, plant)
+            shaped_p2p, shaped = residual_amplitude(t, band, start, end), modal_residual(t, band, start, end, plant)
+        # the shuffle mode's amplitude once the input has settled (fitted on the true pole), and the
+        # older peak-to-peak ratio over the same window (it also counts the lag tail and other modes)
         res["residual_ratio"] = shaped / plain if plain > 0 else float("nan")
+        res["residual_p2p_ratio"] = shaped_p2p / plain_p2p if plain_p2p > 0 else float("nan")
         return res
 
     def run_one(name: str, err: float, pl: Plant = plant, realisation: str | None = None,
@@ -221,8 +230,9 @@ def run_tipin(spec, *, base_dir: Path, shaper: str | None = None, model_error: f
     tables.append(SummaryTable(
         f"Tip-in shaping ({ev.name} {ev.change:+.4g} N*m at {ev.time:.4g} s; f_p = {f_p:.4g} Hz, "
         f"zeta_p = {plant.zeta:.3g})",
-        [("shaper", ""), ("p2p acceleration", U.M_PER_S2), ("first overshoot", U.DIMENSIONLESS),
-         ("max jerk", U.M_PER_S3), ("delay to 90 %", U.SECOND), ("residual ratio", U.DIMENSIONLESS)],
+        # headers are the metric names (shapers.<shaper>.<header>)
+        [("shaper", ""), ("p2p_acceleration", U.M_PER_S2), ("first_overshoot", U.DIMENSIONLESS),
+         ("max_jerk", U.M_PER_S3), ("delay_90", U.SECOND), ("residual_ratio", U.DIMENSIONLESS)],
         rows if (compare or shaper == "none") else [r for r in rows if r[0] in ("none", shaper)]))
 
     datasets["time"] = Dataset(_decimate(t, every), U.SECOND, "Simulation time")

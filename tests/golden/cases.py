@@ -16,7 +16,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = Path(__file__).resolve().parent
 RATTLE_SHORT = ["simulation.duration=0.3 s", "simulation.settle=0.1 s"]
-SHORT = {"engine": [], "rattle": RATTLE_SHORT, "threshold": RATTLE_SHORT, "tipin": [], "modes": []}
+SHORT = {"engine": [], "rattle": RATTLE_SHORT, "threshold": RATTLE_SHORT, "tipin": [], "modes": [],
+         "runup": ["simulation.duration=0.4 s"]}
 # network examples (docs/network.md): the command each one is for
 NETWORK_COMMAND = {"network-branched": "modes", "network-dct": "rattle", "network-dmf-pendulum": "modes",
                    "network-hybrid-p2": "tipin"}

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -195,6 +196,7 @@ class _TooStiff(Exception):
     """Raised inside the ODE right-hand side to stop a runaway integration."""
 
 
+@functools.lru_cache(maxsize=64)   # pure, frozen inputs and result; two ODE solves (~0.5 s) per call
 def wiebe_pressure_model(geometry, params, strokes=4):
     """Built-in cylinder pressure: polytropic compression/expansion with Wiebe heat release.
 
