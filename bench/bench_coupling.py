@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Cost of the crank-angle engine coupling against the mean-speed harmonic table (issue #15: <= 30 %).
+"""Cost of the crank-angle engine coupling against the mean-speed harmonic table (target: <= 30 %).
 
 The baseline example (scenarios/rattle-baseline.yaml, 800 rpm, 2 s) is simulated by the same compiled
 kernel twice per round: with the mean-speed Fourier table of the engine torque (``simulate``) and with
@@ -32,8 +32,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--rounds", type=int, default=5)
     args = ap.parse_args()
-    from drivenvh.assembly.transient import crank_forcing
     from drivenvh.assembly.rattle import build_system
+    from drivenvh.assembly.transient import crank_forcing
     from drivenvh.runners.runup import run_runup
     from drivenvh.scenario import load_scenario
     from drivenvh.solvers import contact_step, simulate, static_state

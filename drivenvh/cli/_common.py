@@ -119,7 +119,7 @@ def print_tables(tables: list[SummaryTable], units: str = "display", wide: bool 
 
 
 @contextlib.contextmanager
-def _interrupt_guard() -> Iterator[Callable[[], bool]]:
+def _interrupt_guard() -> Iterator[Callable[[], type[BaseException] | None]]:
     """Remember a Ctrl-C even when Python swallows its KeyboardInterrupt.
 
     A SIGINT that arrives inside a finaliser or a weakref callback (numpy, h5py) is printed as

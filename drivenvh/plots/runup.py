@@ -49,7 +49,7 @@ def plot_runup(result: RunResult, meta: dict[str, Any], out_dir: Path, fmt: str 
     if "cycle_mean_speed" in result.datasets:
         ax.plot(t, result.datasets["cycle_mean_speed"].data / U.RPM_TO_RAD_PER_S, lw=1.2, label="cycle mean")
     if "resonance.speed" in result.metrics:
-        ax.axhline(result.metrics["resonance.speed"].value / U.RPM_TO_RAD_PER_S, color="tab:red", ls="--",
+        ax.axhline(result.metrics["resonance.speed"].value / U.RPM_TO_RAD_PER_S, color="tab:red", ls="--",  # type: ignore[operator]
                    lw=0.8, label="firing order x mode 1")
     ax.set_xlabel(axis_label("time", U.SECOND))
     ax.set_ylabel(axis_label("speed", U.RPM))
@@ -89,7 +89,7 @@ def plot_runup(result: RunResult, meta: dict[str, Any], out_dir: Path, fmt: str 
         fig, ax = plt.subplots(figsize=(WIDTH, 3.6))
         mesh = ax.pcolormesh(x, freq, _db(amp.data).T, shading="nearest", cmap="viridis")
         fig.colorbar(mesh, ax=ax, label=f"dB re max ({amp.units})")
-        for k in (0.5, 1.0, 2.0, 4.0, 6.0):   # Campbell lines: order k at k n / 60
+        for k in (0.5, 1.0, 2.0, 4.0, 6.0):  # type: ignore[assignment]  # Campbell lines: order k at k n / 60
             ax.plot(x, k * sp / 60.0, color="w", lw=0.7)
             ax.annotate(f"{k:g}", (x[-1], k * sp[-1] / 60.0), color="w", fontsize=7, va="center")
         for f in natural:

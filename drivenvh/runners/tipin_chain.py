@@ -9,11 +9,13 @@ import math
 import numpy as np
 
 from drivenvh.assembly.tipin import Plant, Run, Setup, _cached, _system
+from drivenvh.cache import BoundedCache
 from drivenvh.errors import ScenarioError
 from drivenvh.physics import driveline as dl
 from drivenvh.physics import shaping as sh
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
 from drivenvh.runners import tipin_shaping as ts
+from drivenvh.scenario.model import Scenario
 from drivenvh.solvers import _cascade_generated as cascade
 from drivenvh.solvers import lti, signals
 from drivenvh.solvers import substep as ss
@@ -28,7 +30,8 @@ IDENTITY_FILTER = (np.zeros((2, 2)), np.zeros((2, 1)), np.zeros((2, 1)), np.zero
 
 
 def _shape(name: str, t: np.ndarray, tb: np.ndarray, vb: np.ndarray, ctrl, w_model: float,
-           z_model: float, demand_cache: dict | None = None) -> tuple[np.ndarray, np.ndarray, tuple | None]:
+           z_model: float, demand_cache: dict | None = None, plants: BoundedCache | None = None
+           ) -> tuple[np.ndarray, np.ndarray, tuple | None]:
     """Shaper input at the start and end of every step, and the shaping filter still to apply to it.
 
     The filter (None: the input is the shaped request already) is the discretised realisation
@@ -36,7 +39,7 @@ def _shape(name: str, t: np.ndarray, tb: np.ndarray, vb: np.ndarray, ctrl, w_mod
     :func:`_filtered` applies it. Larger filters are applied here.
     """
     t0, t1 = t[:-1], t[1:]
-    key = ("demand", id(tb), id(vb))
+    key: tuple = ("demand", id(tb), id(vb))
     if demand_cache is not None and key in demand_cache:
         d0, d1 = demand_cache[key][2:]
     else:
@@ -61,7 +64,7 @@ def _shape(name: str, t: np.ndarray, tb: np.ndarray, vb: np.ndarray, ctrl, w_mod
     key = ("filter", name, w_model, z_model, ctrl.lowpass_order, ctrl.lowpass_cutoff, ctrl.target_damping,
            ctrl.feedback_damping, ctrl.shaper_detuning, repr(ctrl.lti) if name == "lti" else "", float(dt),
            float(vb[0]))
-    filt = _cached(key, lambda: _shaping_filter(name, ctrl, w_model, z_model, dt, vb[0]))
+    filt = _cached(plants, key, lambda: _shaping_filter(name, ctrl, w_model, z_model, dt, vb[0]))
     if len(filt) == 6:
         return d0, d1, filt
     phi, g0, g1, C, D, x_ss = filt[0]    # more than 2 states: applied here
@@ -102,10 +105,14 @@ def _filtered(u0: np.ndarray, u1: np.ndarray, filt: tuple | None, dt: float) -> 
     return lti.lti_response2(phi2, g02, g12, C2, D, x2, u0, u1, dt)
 
 
-def simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float, realisation: str,
-             tb: np.ndarray, vb: np.ndarray, cache: dict) -> Run:
-    """One tip-in simulation of ``shaper`` with the controller's model off by ``model_error``."""
-    run = _simulate(spec, setup, plant, shaper, model_error, realisation, tb, vb, cache)
+def simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_error: float, realisation: str,
+             tb: np.ndarray, vb: np.ndarray, cache: dict, plants: BoundedCache | None = None) -> Run:
+    """One tip-in simulation of ``shaper`` with the controller's model off by ``model_error``.
+
+    ``cache`` holds what this invocation shares between its runs (time grid, demand samples, pulse
+    table); ``plants`` the caller's memo of plant-level arrays (filters, discretisations).
+    """
+    run = _simulate(spec, setup, plant, shaper, model_error, realisation, tb, vb, cache, plants)
     if shaper in ts.IMPULSE_SHAPERS:
         # the residual window opens after the shaper's last impulse (ZVDD: 1.5 damped periods)
         ctrl = spec.controller
@@ -129,8 +136,8 @@ def _active_damping(spec, plant: Plant, w_model: float):
     return augmented, measure, ts.feedback_gain(spec.controller, plant, sum(J) - J[0], w_model)
 
 
-def _simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float, realisation: str,
-              tb: np.ndarray, vb: np.ndarray, cache: dict) -> Run:
+def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_error: float, realisation: str,
+              tb: np.ndarray, vb: np.ndarray, cache: dict, plants: BoundedCache | None) -> Run:
     ctrl = spec.controller
     dt, n = setup.dt, setup.n
     if ("time", n, dt) not in cache:
@@ -138,7 +145,7 @@ def _simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float,
     t = cache[("time", n, dt)]
     w_model = plant.model_omega * (1.0 + model_error)
     z_model = plant.model_zeta
-    r0, r1, filt = _shape(shaper, t, tb, vb, ctrl, w_model, z_model, cache)
+    r0, r1, filt = _shape(shaper, t, tb, vb, ctrl, w_model, z_model, cache, plants)
     if realisation == "pulses":
         r0, r1 = _filtered(r0, r1, filt, dt)
         return _simulate_pulses(spec, setup, plant, shaper, r0, r1, w_model, z_model, cache)
@@ -151,7 +158,7 @@ def _simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float,
             raise ScenarioError("controller.active_damping and shaper 'feedback' both feed the speed back; "
                                 "choose one")
         plant, measure_ad, gain_ad = _active_damping(spec, plant, w_model)
-    arrays, padded = _system(plant, tau, hold, dt)
+    arrays, padded = _system(plant, tau, hold, dt, plants)
     Phi, G0, G1, C, D = arrays
     nx = Phi.shape[1]
     x0 = plant.x0
@@ -184,7 +191,7 @@ def _simulate(spec, setup: Setup, plant: Plant, shaper: str, model_error: float,
         x6 = np.zeros(P6.shape[0])
         x6[:nx] = x0
         kernel = cascade.cascade_outputs4 if P6.shape[0] == 4 else cascade.cascade_outputs6
-        fast, slow, requested = kernel(P6, G06, G16, C6, D[0], x6, r0, r1, dt, setup.every,
+        fast, slow, requested = kernel(P6, G06, G16, C6, D[0], x6, r0, r1, dt, setup.every,  # type: ignore[call-arg]
                                        *(filt or IDENTITY_FILTER), lo, hi, delay, plant.base_torque)
         fast, slow = fast.T, slow.T
         if correction is not None:

@@ -1,4 +1,4 @@
-"""Tip-in chain pieces of issue #16: impulse shapers, user LTI filters, the electric machine, active damping.
+"""Tip-in chain pieces: impulse shapers, user LTI filters, the electric machine, active damping.
 
 Arrays only (from a validated controller section and a tip-in Plant); the chain in
 :mod:`drivenvh.runners.tipin_chain` applies them. Equations: docs/tipin.md §10.

@@ -1,4 +1,4 @@
-"""Element events of the rattle kernel (issue #11): spring-stage kinks and friction stick/slip.
+"""Element events of the rattle kernel: spring-stage kinks and friction stick/slip.
 
 Like the contact events of :mod:`drivenvh.solvers._rk4`, each is found on the step's Hermite
 cubics (values and slopes at both ends): a staged spring's twist crossing a stage angle, a

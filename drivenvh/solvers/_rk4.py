@@ -20,7 +20,7 @@ Per step (regimes of all meshes held fixed, so the right-hand side is smooth ins
    ``F' = k v + c v'``): peak ``|F|`` at the cubic's interior extrema, ``integral F^2`` in closed
    form, decimated output by Hermite interpolation of the whole state.
 
-4. element events (issue #11): the Hermite cubics of the spring twists, friction torques and
+4. element events: the Hermite cubics of the spring twists, friction torques and
    relative speeds locate spring-stage kinks and friction stick/slip switches the same way
    (:func:`_element_events`); the step ends there, a stick -> slip switch sets ``T_f`` to the
    slip torque exactly.
@@ -464,7 +464,7 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
                                     event_s, event_m, event_kind = sx, m, 1
                                     event_new = 2 * side if (r == 1 or r == -1) else side
                     if locate:
-                        # --- element events (network issue #11): spring-stage kinks, friction stick/slip
+                        # --- element events: spring-stage kinks, friction stick/slip
                         es, ek, ei, el = _element_events(y, y1, f, f1, h, nb, ns, off2, sb, sang, sk, fb, ft)
                         if ek > 0 and es < event_s:
                             event_s, event_m, event_kind, event_lev = es, ei, ek, el

@@ -162,7 +162,7 @@ def simulate_forced(system: TorsionalSystem, y0: np.ndarray, forcing: CrankForci
                    system.spring_stage_angle, system.spring_stage_stiffness, system.spring_damping,
                    system.friction_bodies, system.friction_stiffness, system.friction_torque, system.mesh_bodies,
                    _mesh_params(system), y, bounds, int(rec_idx), int(n_cycles), float(dt), float(dt_free),
-                   float(output_step) if n_out else 1.0, int(max_steps), stats, cycle_peak, poincare, t_out, y_out,
+                   float(output_step) if n_out else 1.0, int(max_steps), stats, cycle_peak, poincare, t_out, y_out,  # type: ignore[arg-type]
                    f_out, y_final, info, *pwl, wk, wi, np.zeros((3, 1, 1)), forcing.parameters(),
                    forcing.kernel_table)
     status = int(info[0])

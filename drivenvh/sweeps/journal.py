@@ -113,7 +113,7 @@ class JournalLock:
         try:
             import fcntl
         except ImportError:                       # not POSIX: the pid file alone
-            fcntl = None
+            fcntl = None  # type: ignore[assignment]
         if fcntl is not None:
             try:
                 fcntl.lockf(self.handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -122,9 +122,9 @@ class JournalLock:
                 self.handle.close()
                 raise ScenarioError(f"{path.with_suffix('')}: another drivenvh sweep{owner} is writing this "
                                     "journal") from None
-        owner = self._read()
-        if owner.get("pid") not in (None, os.getpid()):
-            self.previous = (f"took over the journal lock of process {owner.get('pid')} on {owner.get('host')}, "
+        holder = self._read()
+        if holder.get("pid") not in (None, os.getpid()):
+            self.previous = (f"took over the journal lock of process {holder.get('pid')} on {holder.get('host')}, "
                              "which is no longer running")
         self.handle.seek(0)
         self.handle.truncate()
@@ -176,7 +176,7 @@ class Journal:
                 self.handle.truncate(valid)
                 self.handle.seek(valid)
             else:
-                self.handle = path.open("wb")
+                self.handle = path.open("wb")  # type: ignore[assignment]
                 header = {"drivenvh_sweep_journal": JOURNAL_FORMAT, "sha256": sha256, "n_cases": n_cases}
                 self.handle.write((json.dumps(header) + "\n").encode())
                 self._sync()

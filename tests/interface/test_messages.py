@@ -8,7 +8,7 @@ from typer.testing import CliRunner
 
 from drivenvh import cli
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 BASELINE = str(ROOT / "scenarios" / "rattle-baseline.yaml")
 TIPIN = str(ROOT / "scenarios" / "tipin-2nd-gear.yaml")
 R1 = str(ROOT / "bench" / "r1.yaml")

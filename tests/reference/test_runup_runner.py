@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose
 from drivenvh.runners.runup import run_runup
 from drivenvh.scenario import load_scenario
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SCEN = ROOT / "scenarios"
 RPM = 2 * np.pi / 60
 

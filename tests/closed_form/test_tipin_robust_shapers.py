@@ -1,4 +1,4 @@
-"""Issue #16 in the tip-in chain: robust shapers, user filters, the electric machine, active damping.
+"""The tip-in chain with robust shapers, user filters, the electric machine, active damping.
 
 Expected values: Singer & Seering / Singhose closed forms (undamped plant, no lag), the
 pre-compensator's own output, a discrete recursion and a lag response written here, and the

@@ -9,7 +9,7 @@ import drivenvh.cli as cli
 from drivenvh.io.hdf5 import read_result
 from drivenvh.scenario import load_scenario
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 runner = CliRunner()
 
 

@@ -1,4 +1,4 @@
-"""Spring-stage kinks and friction stick/slip located as events in the rattle kernel (issue #11).
+"""Spring-stage kinks and friction stick/slip located as events in the rattle kernel.
 
 Expected values: energy conservation of a staged spring (written out here), and the closed-form
 slip of a Jenkins clutch between two free inertias.
