@@ -35,9 +35,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 COMMANDS = {
-    "rattle R1": ["rattle", "bench/r1.yaml", "-q"],
-    "tipin T1": ["tipin", "bench/t1.yaml", "-q"],
-    "engine example": ["engine", "scenarios/engine-i4-gasoline.yaml", "-q"],
+    "rattle R1": ["rattle", str(ROOT / "bench/r1.yaml"), "-q"],
+    "tipin T1": ["tipin", str(ROOT / "bench/t1.yaml"), "-q"],
+    "engine example": ["engine", str(ROOT / "scenarios/engine-i4-gasoline.yaml"), "-q"],
 }
 """Label -> drivenvh arguments (each writes its result file into a scratch folder)."""
 
@@ -53,7 +53,9 @@ def run_child(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float,
     t0 = time.perf_counter()
     # a user's environment: .pyc files are written (the development shell may forbid it)
     child_env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-    proc = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    # outside the source tree: `python -m` puts the working directory first on sys.path, which would
+    # import this checkout instead of the environment's installed drivenvh
+    proc = subprocess.run(cmd, cwd=tempfile.gettempdir(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                           env={**child_env, **(env or {})}, check=False)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -88,7 +90,7 @@ def main(argv: list[str] | None = None) -> dict:
 
     py = a.python
     backend = subprocess.run([str(py), "-c", "from drivenvh.solvers import kernel_backend as k; print(k())"],
-                             cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
+                             cwd=tempfile.gettempdir(), capture_output=True, text=True, check=True).stdout.strip()
     print(f"== start-up, {py} (rattle kernel backend: {backend}), median of {a.repeats} processes")
     results: dict[str, tuple[float, float]] = {}
     floor = [run_child([str(py), "-c", "pass"]) for _ in range(a.repeats)]
@@ -97,7 +99,7 @@ def main(argv: list[str] | None = None) -> dict:
     results["import deps only"] = (statistics.median(w for w, _, _ in deps), statistics.median(c for _, c, _ in deps))
     with tempfile.TemporaryDirectory() as tmp:
         for label, args in COMMANDS.items():
-            cmd = [*drivenvh_exe(py), *args, "-o", str(Path(tmp) / "out.h5")]
+            cmd = [*drivenvh_exe(py), *args, "-o", str(Path(tmp) / f"{args[0]}.h5")]
             run_child(cmd)  # warm-up: .pyc files, numba cache, page cache
             runs = [run_child(cmd) for _ in range(a.repeats)]
             results[label] = (statistics.median(w for w, _, _ in runs), statistics.median(c for _, c, _ in runs))
@@ -106,7 +108,8 @@ def main(argv: list[str] | None = None) -> dict:
             print(f"{label:<20} {w:9.3f} {c:9.3f}")
 
         per_module: dict[str, list[float]] = defaultdict(list)
-        cmd = [str(py), "-X", "importtime", "-m", "drivenvh", *COMMANDS["rattle R1"], "-o", str(Path(tmp) / "o.h5")]
+        cmd = [str(py), "-X", "importtime", "-m", "drivenvh", *COMMANDS["rattle R1"],
+               "-o", str(Path(tmp) / "imports.h5")]
         for _ in range(a.repeats):
             _, _, err = run_child(cmd)
             for name, value in import_times(err.splitlines()).items():
