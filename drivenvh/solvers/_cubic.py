@@ -9,12 +9,12 @@ from numba import njit
 _BISECT_ITER = 60  # bisection iterations on the Hermite cubic (2^-60 of the step)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _cubic_eval(c0, c1, c2, c3, s):
     return c0 + s * (c1 + s * (c2 + s * c3))
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _critical_points(c1, c2, c3):
     """Roots in (0, 1) of c1 + 2 c2 s + 3 c3 s^2, sorted; missing ones are -1."""
     r1 = -1.0
@@ -40,7 +40,7 @@ def _critical_points(c1, c2, c3):
     return r1, r2
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _first_exit(c0, c1, c2, c3, tol):
     """First s in [0, 1] where g(s) = c0 + c1 s + c2 s^2 + c3 s^3 drops below -tol; 2.0 if none."""
     if c0 < -tol:

@@ -18,7 +18,7 @@ EVENT_SLIP = 3   # a sticking friction element reaches its slip torque
 EVENT_STICK = 4  # a slipping friction element's relative speed reverses
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _cubic_exit(v0, v1, d0, d1, level, above, tol):
     """First s in (0, 1] where the Hermite cubic (values v0, v1, slopes*h d0, d1) leaves its side of
     ``level`` (``above``: it starts above and goes below; else the reverse); 2.0 if it does not."""
@@ -31,7 +31,7 @@ def _cubic_exit(v0, v1, d0, d1, level, above, tol):
     return sx if sx > 0.0 else 2.0
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _side(v0, d0, level, tol):
     """Which side of ``level`` a value is on; at the level (within tol), the side it is moving to."""
     if v0 > level + tol:
@@ -41,7 +41,7 @@ def _side(v0, d0, level, tol):
     return d0 >= 0.0
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _element_events(y, y1, f, f1, h, nb, ns, off2, sb, sang, sk, fb, ft):
     """Earliest spring-kink or friction stick/slip event inside the step.
 
@@ -105,7 +105,7 @@ def _element_events(y, y1, f, f1, h, nb, ns, off2, sb, sang, sk, fb, ft):
     return best_s, best_k, best_i, best_l
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _element_residual(kind, i, level, y1, f1, nb, off2, sb, fb):
     """Event function and its time derivative at the step end (for the Newton correction)."""
     if kind == EVENT_KINK:

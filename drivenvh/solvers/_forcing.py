@@ -47,7 +47,7 @@ GOV_MAX = 20
 N_PARAMS = 21
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def reference_speed(t, p):  # pragma: no cover - numba
     """Governor reference speed [rad/s] and acceleration [rad/s^2] at time ``t`` [s]."""
     w0 = p[GOV_SPEED0]
@@ -62,7 +62,7 @@ def reference_speed(t, p):  # pragma: no cover - numba
     return w, a
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def engine_torque(theta, omega, t, p, tab):  # pragma: no cover - numba
     """Engine torque on the crank [N*m] and the reciprocating inertia J_rec [kg*m^2] at (theta, omega, t)."""
     na = tab.shape[0] - 1

@@ -54,7 +54,7 @@ STATUS_EVENT_LOOP = 2
 STATUS_STEP_BUDGET = 3
 
 
-@njit(cache=True, inline="always", _nrt=False)
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _rhs(y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, out):
     nb = inv_j.shape[0]
     ns = sb.shape[0]
@@ -116,7 +116,7 @@ def _rhs(y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb,
         out[i] *= inv_j[i]
 
 
-@njit(cache=True, inline="always", _nrt=False)
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _rhs_t(y, tm, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p, ex_tab,
            out):
     """:func:`_rhs` at time ``tm`` plus the crank-angle engine forcing when ``ex_p[MODE] != 0``.
@@ -136,7 +136,7 @@ def _rhs_t(y, tm, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, s
         out[n - 1] = y[exc_body]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _mesh_force(x, v, r, mp, m):
     if r == 1:
         force = mp[m, 2] * (x - mp[m, 4]) + mp[m, 3] * v
@@ -151,14 +151,14 @@ def _mesh_force(x, v, r, mp, m):
     return 0.0
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _set_rotation(omega, h, rc, rs):
     for k in range(omega.shape[0]):
         rc[k] = math.cos(0.5 * omega[k] * h)
         rs[k] = math.sin(0.5 * omega[k] * h)
 
 
-@njit(cache=True, inline="always", _nrt=False)
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _rk4_stages(y, f, h, t_mid, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft,
                 mb, mp, ytmp, k2, k3, k4, y1, f1, tm, ex_p, ex_tab):
     """Classical RK4 from (y, f = y') over h starting at time tm; writes y1 and f1 = y'(y1)."""
@@ -183,7 +183,7 @@ def _rk4_stages(y, f, h, t_mid, t_end, regime, inv_j, drag_c, drag_v, exc_body, 
            ex_tab, f1)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
             sb, sang, sk, sc, fb, fk, ft, mb, mp,
             y0, bounds, rec_idx, n_cycles, dt, dt_free, out_step, max_steps,
@@ -202,7 +202,7 @@ _NO_FORCING = np.zeros(_FORCING_PARAMS)   # MODE 0: forcing off (module constant
 _NO_TABLE = np.zeros((4, 2))
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
                    sb, sang, sk, sc, fb, fk, ft, mb, mp,
                    y0, bounds, rec_idx, n_cycles, dt, dt_free, out_step, max_steps,

@@ -7,7 +7,6 @@ current, numba's on-disk cache otherwise); importing this module loads neither i
 
 from __future__ import annotations
 
-import importlib
 import math
 from collections.abc import Callable
 from functools import partial
@@ -41,45 +40,28 @@ _STATUS_MESSAGES = {
 }
 
 
-_KERNELS: dict[str, Callable[..., None]] = {}
-
-
 def kernel_backend() -> str:
-    """Which compiled kernel :func:`simulate` uses: ``"aot"`` or ``"jit"``.
+    """Which compiled rattle kernel :func:`simulate` uses: ``"aot"`` or ``"jit"``.
 
-    ``"aot"`` is the ahead-of-time extension built by :mod:`drivenvh.solvers.build_aot` when it
-    exists and was built from the current kernel source (no numba import at run time);
-    otherwise ``"jit"``, numba's ``cache=True`` kernel.  The environment variable
-    ``DRIVENVH_KERNEL=jit`` forces the JIT kernel.
+    ``"aot"`` is the extension :mod:`drivenvh.solvers.build_aot` builds at install time, used
+    while it matches the current kernel sources (no numba import at run time); otherwise
+    ``"jit"``, numba's ``cache=True`` kernel.  ``DRIVENVH_KERNEL=jit`` forces the JIT kernel.
+    See :mod:`drivenvh.solvers.compiled`.
 
     Returns
     -------
     str
         ``"aot"`` or ``"jit"``. [-]
     """
-    _kernel_function()
-    return next(iter(_KERNELS))
+    from drivenvh.solvers.compiled import backend
+
+    return backend("rattle")
 
 
-def _kernel_function() -> Callable[..., None]:
-    if _KERNELS:
-        return next(iter(_KERNELS.values()))
-    import os
+def _kernel_function() -> Callable[..., object]:
+    from drivenvh.solvers.compiled import kernel
 
-    if os.environ.get("DRIVENVH_KERNEL", "").lower() != "jit":
-        try:
-            _rattle_aot = importlib.import_module("drivenvh.solvers._rattle_aot")
-            from drivenvh.solvers.build_aot import source_hash
-
-            if int(_rattle_aot.source_hash()) == source_hash():
-                _KERNELS["aot"] = _rattle_aot.kernel
-                return _rattle_aot.kernel
-        except ImportError:
-            pass
-    from drivenvh.solvers._rk4 import _kernel
-
-    _KERNELS["jit"] = _kernel
-    return _kernel
+    return kernel("rattle")
 
 
 def contact_step(system: TorsionalSystem) -> float:
@@ -239,6 +221,13 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
     ``u``.  The states have no truncation error; the window metrics use the Hermite interpolant
     (error ``(omega dt)^4 / 384`` relative), with each new peak re-evaluated exactly.
     """
+    from drivenvh.solvers._collect import active_collector
+
+    collector = active_collector()
+    if collector is not None:  # inside run_collected: this call joins the next batched kernel call
+        return collector.submit(system, y0, {"t_end": t_end, "t_record": t_record, "dt": dt,
+                                             "output_step": output_step, "cycle_period": cycle_period,
+                                             "dt_free": dt_free, "max_steps": max_steps, "method": method})
     _kernel = _kernel_function()
     y0 = np.ascontiguousarray(y0, dtype=np.float64)
     if y0.shape != (system.n_state,):
