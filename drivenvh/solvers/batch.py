@@ -255,9 +255,11 @@ class _Collector:
             while not request["done"]:
                 self.cond.wait()
             self.waiting -= 1
-        if request["error"] is not None:
-            raise request["error"]
-        return request["result"]
+        error = request["error"]
+        if isinstance(error, BaseException):
+            raise error
+        result: KernelResult = request["result"]  # type: ignore[assignment]
+        return result
 
     def run_pending(self) -> None:
         """Run every pending request: batched per network shape, single-case kernel otherwise."""
