@@ -3,7 +3,7 @@
 # Four 0.2 kg pendulums on a 90 mm pivot circle, n = sqrt(R/l) = 2: at 800 rpm the secondary
 # stands still at 26.7 Hz (undamped), whatever the rest of the driveline does.
 #   drivenvh modes scenarios/network-dmf-pendulum.yaml --from crank --to input_shaft --rpm 700:3000:24
-# `rattle` refuses this file for now: the time-domain kernel does not integrate absorbers yet.
+#   drivenvh rattle scenarios/network-dmf-pendulum.yaml   (the pendulums on their exact circular paths)
 schema_version: 1
 name: network-dmf-pendulum
 extends: rattle-dmf.yaml          # engine, operating point, excitation, simulation

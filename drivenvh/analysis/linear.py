@@ -6,6 +6,7 @@ import numpy as np
 
 from drivenvh import units as U
 from drivenvh.assembly.rattle import ChainInfo
+from drivenvh.physics import absorber as cpva
 from drivenvh.physics import torsional
 from drivenvh.physics.isolation import jenkins_describing_function, stage_local_stiffness
 from drivenvh.results import Dataset, Metric, SummaryTable
@@ -38,7 +39,7 @@ def linearise(system: TorsionalSystem, state: np.ndarray, period: float | None =
     Returns
     -------
     M, C, K : ndarray
-        [kg*m^2], [N*m*s/rad], [N*m/rad]
+        [kg*m^2], [N*m*s/rad], [N*m/rad]; coordinates: the bodies, then one angle per pendulum absorber.
 
     Notes
     -----
@@ -55,10 +56,11 @@ def linearise(system: TorsionalSystem, state: np.ndarray, period: float | None =
 
     def build(k_f: np.ndarray, c_f: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         bodies = np.vstack([system.spring_bodies, system.friction_bodies]) if nf else system.spring_bodies
-        return torsional.assemble(system.inertia, bodies, np.concatenate([k_loc, k_f]),
-                                  np.concatenate([system.spring_damping, c_f]), system.mesh_bodies,
-                                  system.mesh_radii, system.mesh_stiffness, system.mesh_damping,
-                                  ground_damping=system.drag_viscous)
+        M, C, K = torsional.assemble(system.inertia, bodies, np.concatenate([k_loc, k_f]),
+                                     np.concatenate([system.spring_damping, c_f]), system.mesh_bodies,
+                                     system.mesh_radii, system.mesh_stiffness, system.mesh_damping,
+                                     ground_damping=system.drag_viscous)
+        return _with_absorbers(system, state, M, C, K)
 
     if nf == 0 or period is None or system.excitation_omega.size == 0:
         return build(np.zeros(0), np.zeros(0))
@@ -87,6 +89,25 @@ def linearise(system: TorsionalSystem, state: np.ndarray, period: float | None =
     return build(k_f, c_f)
 
 
+def _with_absorbers(system: TorsionalSystem, state: np.ndarray, M: np.ndarray, C: np.ndarray, K: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """M, C, K with one coordinate ``phi`` per pendulum absorber appended (after the bodies), each
+    linearised about ``phi = 0`` at its host's speed in ``state``
+    (:func:`drivenvh.physics.absorber.linear_matrices`)."""
+    na = system.n_absorbers
+    if na == 0:
+        return M, C, K
+    nb = system.n_bodies
+    out = [np.zeros((nb + na, nb + na)) for _ in range(3)]
+    for big, small in zip(out, (M, C, K), strict=True):
+        big[:nb, :nb] = small
+    for a, (host, (m, r, ell, c)) in enumerate(zip(system.absorber_body, system.absorber_params, strict=True)):
+        idx = [int(host), nb + a]
+        for big, small in zip(out, cpva.linear_matrices(m, r, ell, c, float(state[int(host)])), strict=True):
+            big[np.ix_(idx, idx)] += small
+    return out[0], out[1], out[2]
+
+
 def linear_analyses(system: TorsionalSystem, info: ChainInfo, state: np.ndarray, M: np.ndarray, C: np.ndarray,
                     K: np.ndarray) -> tuple[dict[str, Dataset], dict[str, Metric], SummaryTable]:
     """Modes, transmissibility (1 Hz..1 kHz) and Campbell table of the linearised chain.
@@ -107,13 +128,15 @@ def linear_analyses(system: TorsionalSystem, info: ChainInfo, state: np.ndarray,
         "modes/frequency": Dataset(f_el, U.HERTZ, "Undamped natural frequencies of the linearised "
                                    "chain (gears in contact), rigid-body mode left out"),
         "modes/damping_ratio": Dataset(z_el, U.DIMENSIONLESS, "Modal damping ratio"),
-        "modes/shapes": Dataset(shapes_el, U.DIMENSIONLESS, "Mode shapes (rows: bodies, columns: "
-                                "modes), largest entry 1", attrs={"bodies": info.body_names}),
+        "modes/shapes": Dataset(shapes_el, U.DIMENSIONLESS, "Mode shapes (rows: bodies, then absorber "
+                                "angles; columns: modes), largest entry 1",
+                                attrs={"bodies": list(info.body_names) + list(info.absorber_names)}),
     }
     metrics: dict[str, Metric] = {}
     rows = []
+    coords = list(info.body_names) + list(info.absorber_names)
     for i, (f, z) in enumerate(zip(f_el, z_el, strict=True)):
-        dom = info.body_names[int(np.argmax(np.abs(shapes_el[:, i]) * np.sqrt(np.diag(M))))]
+        dom = coords[int(np.argmax(np.abs(shapes_el[:, i]) * np.sqrt(np.diag(M))))]
         rows.append([i + 1, float(f), float(z), dom])
         metrics[f"modes.{i + 1}.frequency"] = Metric(float(f), U.HERTZ, f"natural frequency of mode "
                                                      f"{i + 1} (largest modal kinetic energy: {dom})")

@@ -192,7 +192,8 @@ class Assembled:
 
     ``ground`` lists ``(body, stiffness, damping)`` of springs to ground (body ``ground_stiffness``
     and elements joined to ``ground``); they enter linear analyses only.  ``absorbers`` are
-    linearised by :mod:`drivenvh.analysis.modes`; the time-domain kernel does not carry them.
+    linearised by :mod:`drivenvh.analysis.modes`; the time-domain kernel integrates them on their
+    exact circular paths (``system.absorber_body``, ``absorber_params``).
     """
 
     system: Any                      # drivenvh.solvers.TorsionalSystem
@@ -282,7 +283,7 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
         Element name -> scenario location used in messages (default ``network.elements.<name>``).
     for_simulation : bool
         True: refuse what the time-domain kernel cannot integrate (springs to ground on a spinning
-        network, pendulum absorbers); False: keep them for the linear analyses. [-]
+        network); False: keep them for the linear analyses. [-]
 
     Returns
     -------
@@ -395,9 +396,6 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
             raise ScenarioError(f"{where(what) if grounded_elements else 'network.bodies'}: {what} holds a "
                                 "spinning body to ground; the time-domain commands need a free network "
                                 "(ground springs are for `drivenvh modes` only)")
-        if absorbers:
-            raise ScenarioError(f"{where(absorbers[0].name)}: pendulum absorbers are analysed linearised by "
-                                "`drivenvh modes`; the rattle kernel does not integrate them yet")
         if engine is None:
             raise ScenarioError("network.elements: the time-domain commands need an `engine` element "
                                 "(type: engine, body: <crank>) where the excitation acts")
@@ -522,6 +520,8 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
         drag_constant=np.array(drag_c), drag_viscous=np.array(drag_v),
         excitation_body=engine if engine is not None else ref, excitation_mean=excitation_mean,
         excitation_omega=orders * speed, excitation_amplitude=amps, excitation_phase=phases,
+        absorber_body=np.array([a.body for a in absorbers], dtype=np.int64),
+        absorber_params=np.array([[a.mass, a.pivot_radius, a.length, a.damping] for a in absorbers]).reshape(-1, 4),
     )
     return Assembled(system=system, speed=float(speed), body_names=names, nominal_speed=nominal,
                      spring_names=[s[0] for s in springs], friction_names=[f[0] for f in friction],

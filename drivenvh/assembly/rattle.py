@@ -47,6 +47,7 @@ class ChainInfo:
     drag_nominal: np.ndarray        # drag torque of each body at its nominal speed (no load) [N*m]
     load_body: int | None
     warnings: list[str] = field(default_factory=list)
+    absorber_names: list[str] = field(default_factory=list)   # pendulum absorbers, in state order
 
 
 def _fundamental_order(orders: np.ndarray) -> float:
@@ -125,7 +126,7 @@ def build_system(spec: Scenario, *, base_dir: Path, speed: float) -> tuple[Torsi
         mesh_names=asm.mesh_names, mesh_kind=asm.mesh_kind, input_spring=input_spring,
         excitation_orders=orders, excitation_period=2.0 * math.pi / (fund * speed),
         firing_period=engine_cycle / cyl, engine_cycle_period=engine_cycle, drag_nominal=asm.drag_nominal,
-        load_body=asm.load_body, warnings=asm.warnings)
+        load_body=asm.load_body, warnings=asm.warnings, absorber_names=[a.name for a in asm.absorbers])
     return asm.system, info
 
 

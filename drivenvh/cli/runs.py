@@ -57,6 +57,7 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
     """Everything a runner command shares: load, check outputs, run, write atomically, print, exit code."""
     quiet = quiet or as_json
     spec = None
+    source = None
     with _interrupt_guard() as interrupted:
         try:
             source, spec = _load(scenario, sets, command, quiet)
@@ -85,7 +86,9 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
                 out_path.unlink(missing_ok=True)
                 raise interrupted()  # type: ignore[misc]
         except ScenarioError as exc:
-            raise _bad_input(exc.lines) from None
+            from drivenvh.scenario.loader import locate_messages
+
+            raise _bad_input(locate_messages(exc.lines, source) if source is not None else exc.lines) from None
         except (SolverError, ArithmeticError, ValueError, RuntimeError, MemoryError) as exc:
             # ArithmeticError/ValueError/RuntimeError/MemoryError: degenerate input the schema let
             # through (e.g. 5e-324 kg) that broke a factorisation or a division: a failed simulation

@@ -19,13 +19,15 @@ TWIN_DIVERGED = 0.1               # twin run diverged if a per-cycle peak force 
 
 
 def _state_scale(system: TorsionalSystem, info: ChainInfo) -> np.ndarray:
-    """Per-state scale for comparing Poincare states (speeds, twists, mesh x, friction)."""
+    """Per-state scale for comparing Poincare states (speeds, twists, mesh x, friction, absorbers)."""
     nb, ns, nm, nf = system.n_bodies, system.n_springs, system.n_meshes, system.n_friction
     scale = np.empty(system.n_state)
     scale[:nb] = np.maximum(info.nominal_speed, 1.0)
     scale[nb: nb + ns] = 1e-2                       # 0.01 rad of twist
     scale[nb + ns: nb + ns + nm] = np.maximum(system.mesh_backlash, 1e-6)
-    scale[nb + ns + nm:] = np.maximum(system.friction_torque, 1e-3) if nf else 1.0
+    scale[nb + ns + nm: nb + ns + nm + nf] = np.maximum(system.friction_torque, 1e-3)
+    scale[nb + ns + nm + nf::2] = 1e-2                # absorber angle phi: 0.01 rad
+    scale[nb + ns + nm + nf + 1::2] = 1.0             # absorber rate phi': 1 rad/s
     return scale
 
 

@@ -442,6 +442,26 @@ def validate_source(source: ScenarioSource) -> Any:
     return spec
 
 
+def locate_messages(lines: typing.Iterable[str], source: ScenarioSource) -> list[str]:
+    """Prefix ``file:line`` to each message that starts with a field path of ``source``.
+
+    Run-time refusals (a runner finding that a command cannot take part of a valid scenario) say
+    ``network.elements.rig: ...``; this gives them the line of that element in the file (or the
+    ``--set`` that wrote it), like the loader's own messages.  Other messages pass unchanged.
+    """
+    out = []
+    for text in lines:
+        head, sep, rest = text.partition(": ")
+        loc: Loc | None = None
+        if sep and " " not in head and head.split(".")[0].split("[")[0] in source.data:
+            try:
+                loc = parse_field_path(head)
+            except ScenarioError:
+                loc = None
+        out.append(f"{_where(source, loc)}: {text}" if loc else text)
+    return out
+
+
 def load_source(path: str | os.PathLike[str], overrides: typing.Iterable[str] = ()) -> ScenarioSource:
     """Read a file (with ``extends``) and apply ``--set`` overrides; no validation yet."""
     source = load_yaml_document(path)

@@ -25,11 +25,16 @@ SET_SOURCE = "--set"
 Loc = tuple[str | int, ...]
 
 
-_PATH_TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]")
+# a name: letters, digits, '_' and '-' (network body and element names such as `1st` may start
+# with a digit: a bare token is always a name, list indices are written in brackets)
+_PATH_TOKEN = re.compile(r"([A-Za-z0-9_][A-Za-z0-9_-]*)|\[(\d+)\]")
 
 
 def parse_field_path(text: str) -> Loc:
-    """``"transmission.pairs[1].backlash"`` -> ``("transmission", "pairs", 1, "backlash")``."""
+    """``"transmission.pairs[1].backlash"`` -> ``("transmission", "pairs", 1, "backlash")``.
+
+    Names may start with a digit (``network.elements.1st.backlash``); indices are in brackets.
+    """
     parts: list[str | int] = []
     pos = 0
     text = text.strip()

@@ -25,6 +25,9 @@ Per step (regimes of all meshes held fixed, so the right-hand side is smooth ins
    (:func:`_element_events`); the step ends there, a stick -> slip switch sets ``T_f`` to the
    slip torque exactly.
 
+5. centrifugal pendulum absorbers (optional table ``ab``): two states ``phi, phi'`` each after the
+   friction torques, the exact circular-path equations reduced onto their host (:func:`_absorbers`).
+
 Accuracy is truncation-limited (4th order): contact and element events are located to round-off,
 so no step straddles a contact change, a kink or a stick/slip switch.  ``dt`` applies whenever
 any mesh is in contact, ``dt_free`` when all meshes fly freely (there the stiffest remaining mode
@@ -118,12 +121,13 @@ def _rhs(y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb,
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _rhs_t(y, tm, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p, ex_tab,
-           out):
-    """:func:`_rhs` at time ``tm`` plus the crank-angle engine forcing when ``ex_p[MODE] != 0``.
+           ab, out):
+    """:func:`_rhs` at time ``tm`` plus the crank-angle engine forcing when ``ex_p[MODE] != 0`` and the
+    pendulum absorbers of ``ab``.
 
     Forcing on: ``y[-1]`` is the crank angle; the engine torque at (theta, omega, tm) is added to the
     excitation and the crank body's inertia becomes ``J_e + J_rec(theta)``
-    (:mod:`drivenvh.solvers._forcing`)."""
+    (:mod:`drivenvh.solvers._forcing`).  Absorbers: :func:`_absorbers`."""
     forced = ex_p[_FORCING_MODE] != 0.0
     n = y.shape[0]
     tq = 0.0
@@ -134,6 +138,58 @@ def _rhs_t(y, tm, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, s
     if forced:
         out[exc_body] *= 1.0 / (1.0 + jr * inv_j[exc_body])   # (T / J_e) * J_e / (J_e + J_rec)
         out[n - 1] = y[exc_body]
+    if ab.shape[0] > 0:
+        _absorbers(y, inv_j, exc_body, jr, inv_j.shape[0] + sb.shape[0] + mb.shape[0] + fb.shape[0], ab, out)
+
+
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _absorbers(y, inv_j, exc_body, jr, q0, ab, out):
+    """Exact circular-path pendulum absorbers (:func:`drivenvh.physics.absorber.reduced_equations`).
+
+    ``ab[a] = [host, m, R, l, c]``; states ``y[q0 + 2a] = phi``, ``y[q0 + 2a + 1] = phi'``.  On entry
+    ``out[host]`` is the host's acceleration without its absorbers (net torque over ``J`` or, on
+    the forced crank, over ``J + J_rec``); every absorber on that host enters one reduced host
+    equation ``(J + sum m R^2 sin^2 phi) theta'' = T + sum g_a``, then each ``phi''`` follows."""
+    na = ab.shape[0]
+    for a in range(na):
+        i = int(ab[a, 0])
+        first = True
+        for a2 in range(a):
+            if int(ab[a2, 0]) == i:
+                first = False
+                break
+        if not first:
+            continue
+        jh = 1.0 / inv_j[i]
+        if i == exc_body:
+            jh += jr
+        w = y[i]
+        num = out[i] * jh
+        den = jh
+        for a2 in range(a, na):
+            if int(ab[a2, 0]) != i:
+                continue
+            m = ab[a2, 1]
+            R = ab[a2, 2]
+            ell = ab[a2, 3]
+            ph = y[q0 + 2 * a2]
+            pd = y[q0 + 2 * a2 + 1]
+            sp = math.sin(ph)
+            q2 = -ab[a2, 4] * pd - m * R * ell * sp * w * w
+            num += m * R * ell * sp * pd * (2.0 * w + pd) - (1.0 + R * math.cos(ph) / ell) * q2
+            den += m * R * R * sp * sp
+        out[i] = num / den
+    for a in range(na):
+        i = int(ab[a, 0])
+        m = ab[a, 1]
+        R = ab[a, 2]
+        ell = ab[a, 3]
+        w = y[i]
+        ph = y[q0 + 2 * a]
+        pd = y[q0 + 2 * a + 1]
+        q2 = -ab[a, 4] * pd - m * R * ell * math.sin(ph) * w * w
+        out[q0 + 2 * a] = pd
+        out[q0 + 2 * a + 1] = (q2 - m * (ell * ell + R * ell * math.cos(ph)) * out[i]) / (m * ell * ell)
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
@@ -160,27 +216,27 @@ def _set_rotation(omega, h, rc, rs):
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _rk4_stages(y, f, h, t_mid, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft,
-                mb, mp, ytmp, k2, k3, k4, y1, f1, tm, ex_p, ex_tab):
+                mb, mp, ytmp, k2, k3, k4, y1, f1, tm, ex_p, ex_tab, ab):
     """Classical RK4 from (y, f = y') over h starting at time tm; writes y1 and f1 = y'(y1)."""
     n = y.shape[0]
     hh = 0.5 * h
     for i in range(n):
         ytmp[i] = y[i] + hh * f[i]
     _rhs_t(ytmp, tm + hh, t_mid, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
-           ex_tab, k2)
+           ex_tab, ab, k2)
     for i in range(n):
         ytmp[i] = y[i] + hh * k2[i]
     _rhs_t(ytmp, tm + hh, t_mid, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
-           ex_tab, k3)
+           ex_tab, ab, k3)
     for i in range(n):
         ytmp[i] = y[i] + h * k3[i]
     _rhs_t(ytmp, tm + h, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
-           ex_tab, k4)
+           ex_tab, ab, k4)
     h6 = h / 6.0
     for i in range(n):
         y1[i] = y[i] + h6 * (f[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
     _rhs_t(y1, tm + h, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
-           ex_tab, f1)
+           ex_tab, ab, f1)
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
@@ -188,14 +244,14 @@ def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
             sb, sang, sk, sc, fb, fk, ft, mb, mp,
             y0, bounds, rec_idx, n_cycles, dt, dt_free, out_step, max_steps,
             stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info,
-            method, lev_dt, lev_free, u, e_tab, a_tab, built, rot_c, rot_s, wk, wi, pw_work):
-    """The kernel with the harmonic excitation table only (no crank-angle forcing)."""
+            method, lev_dt, lev_free, u, e_tab, a_tab, built, rot_c, rot_s, wk, wi, pw_work, ab):
+    """The kernel with the harmonic excitation table only (no crank-angle forcing); ``ab``: absorbers."""
     _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
                    sb, sang, sk, sc, fb, fk, ft, mb, mp,
                    y0, bounds, rec_idx, n_cycles, dt, dt_free, out_step, max_steps,
                    stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info,
                    method, lev_dt, lev_free, u, e_tab, a_tab, built, rot_c, rot_s, wk, wi, pw_work,
-                   _NO_FORCING, _NO_TABLE)
+                   _NO_FORCING, _NO_TABLE, ab)
 
 
 _NO_FORCING = np.zeros(_FORCING_PARAMS)   # MODE 0: forcing off (module constant, frozen into the kernel)
@@ -207,8 +263,10 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
                    sb, sang, sk, sc, fb, fk, ft, mb, mp,
                    y0, bounds, rec_idx, n_cycles, dt, dt_free, out_step, max_steps,
                    stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info,
-                   method, lev_dt, lev_free, u, e_tab, a_tab, built, rot_c, rot_s, wk, wi, pw_work, ex_p, ex_tab):
-    """The kernel; ``ex_p, ex_tab``: crank-angle forcing (:mod:`drivenvh.solvers._forcing`), theta = y[-1]."""
+                   method, lev_dt, lev_free, u, e_tab, a_tab, built, rot_c, rot_s, wk, wi, pw_work, ex_p, ex_tab,
+                   ab):
+    """The kernel; ``ex_p, ex_tab``: crank-angle forcing (:mod:`drivenvh.solvers._forcing`), theta = y[-1];
+    ``ab``: pendulum absorbers ``[host, m, R, l, c]`` (states before theta, :func:`_absorbers`)."""
     nb = inv_j.shape[0]
     ns = sb.shape[0]
     nm = mb.shape[0]
@@ -312,7 +370,7 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
         zc[k] = math.cos(exc_om[k] * t + exc_ph[k])
         zs[k] = math.sin(exc_om[k] * t + exc_ph[k])
         texc += exc_amp[k] * zc[k]
-    _rhs_t(y, t, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p, ex_tab, f)
+    _rhs_t(y, t, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p, ex_tab, ab, f)
 
     n_steps = 0
     n_events = 0
@@ -391,10 +449,10 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
                         _pwl_advance(code, y, zc, zs, h, u, e_tab, a_tab, rot_c, rot_s, y1, pw_yb, pw_pc, pw_ps,
                                      pw_z, pw_t)
                     _rhs_t(y1, t + h, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk,
-                           ft, mb, mp, ex_p, ex_tab, f1)
+                           ft, mb, mp, ex_p, ex_tab, ab, f1)
                 else:
                     _rk4_stages(y, f, h, t_mid, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc,
-                                fb, fk, ft, mb, mp, ytmp, k2, k3, k4, y1, f1, t, ex_p, ex_tab)
+                                fb, fk, ft, mb, mp, ytmp, k2, k3, k4, y1, f1, t, ex_p, ex_tab, ab)
                 if attempt == 0:
                     # --- contact-event detection on the Hermite cubics of each x (and F, non-pulling)
                     for m in range(nm):
@@ -532,7 +590,7 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
                 for k in range(nh):
                     texc += exc_amp[k] * zc[k]
                 _rhs_t(y, t, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
-                       ex_tab, f)
+                       ex_tab, ab, f)
                 continue
             n_zero = 0
             # --- window metrics over [t, t + h]
@@ -671,7 +729,7 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
                 for k in range(nh):
                     texc += exc_amp[k] * zc[k]
                 _rhs_t(y, t, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
-                       ex_tab, f)
+                       ex_tab, ab, f)
             if (n_steps & 63) == 0:
                 chk = 0.0
                 for i in range(n):

@@ -35,6 +35,7 @@ EXPORTS: dict[str, tuple[str, str, list[str], str | None]] = {
         _F2, _F2, _F2, _F1, _F2, _F2, _F1, _I1,  # outputs
         "int64", "int64", "int64", "float64", _F4, _F3, _I1, _F2, _F2,  # pwl tables
         _F1, _I1, _F3,  # work arrays
+        _F2,  # pendulum absorbers [host, m, R, l, c]
     ], None),
     "rattle_batch": ("drivenvh.solvers._batch", "batch_kernel", [
         _I2, _I2, _I2, "int64",  # topology: springs, friction, meshes, excited body

@@ -155,6 +155,9 @@ def simulate_reference(system: TorsionalSystem, y0: np.ndarray, *, t_end: float,
     from scipy.integrate import simpson, solve_ivp
     from scipy.optimize import minimize_scalar
 
+    if system.n_absorbers:
+        raise ValueError("the reference solver does not model pendulum absorbers (the tests integrate "
+                         "them with their own solve_ivp oracle)")
     y = np.array(y0, dtype=np.float64)
     nb, nm, n = system.n_bodies, system.n_meshes, system.n_state
     off = system.mesh_offset

@@ -5,7 +5,10 @@ The runner builds one :class:`TorsionalSystem` from a validated scenario; the ke
 
 State layout (all kernels, the reference and :func:`static_state`)::
 
-    y = [omega (nb) | spring twists (ns) | mesh displacements x (nm) | friction torques T_f (nf)]
+    y = [omega (nb) | spring twists (ns) | mesh displacements x (nm) | friction torques T_f (nf)
+         | pendulum absorbers (phi, phi') (2 na)]
+
+(the crank-angle forcing of :mod:`drivenvh.solvers.transient` appends the crank angle last).
 
 Relative mesh displacements are states, never absolute angles: after 3 s an input shaft has
 turned ~300 rad, so a tolerance relative to the angle swamps the ~1 um contact deflection.
@@ -14,7 +17,7 @@ turned ~300 rad, so a tolerance relative to the angle swamps the ~1 um contact d
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -66,6 +69,13 @@ class TorsionalSystem:
         Mean excitation torque. [N*m]
     excitation_omega, excitation_amplitude, excitation_phase : ndarray, shape (nh,)
         Harmonics ``T_exc(t) = mean + sum a_k cos(omega_k t + phase_k)``. [rad/s], [N*m], [rad]
+    absorber_body : ndarray of int64, shape (na,)
+        Host body of each centrifugal pendulum absorber (default: none). [-]
+    absorber_params : ndarray, shape (na, 4)
+        ``m`` (all pendulums of the absorber together) [kg], pivot radius ``R`` [m], length
+        ``l`` [m], damping ``c`` on the relative angle [N*m*s/rad]; exact circular-path dynamics
+        (:func:`drivenvh.physics.absorber.equations_of_motion`), states ``phi, phi'`` relative
+        to the host.
 
     Notes
     -----
@@ -106,6 +116,8 @@ class TorsionalSystem:
     excitation_omega: np.ndarray
     excitation_amplitude: np.ndarray
     excitation_phase: np.ndarray
+    absorber_body: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    absorber_params: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
 
     def __post_init__(self) -> None:
         f64 = {
@@ -129,6 +141,9 @@ class TorsionalSystem:
                 raise ValueError(f"`{name}` must have shape (n, 2), got {arr.shape}")
             object.__setattr__(self, name, arr)
         object.__setattr__(self, "mesh_law", np.ascontiguousarray(self.mesh_law, dtype=np.int64))
+        object.__setattr__(self, "absorber_body", np.ascontiguousarray(self.absorber_body, dtype=np.int64).reshape(-1))
+        ab = np.ascontiguousarray(self.absorber_params, dtype=np.float64)
+        object.__setattr__(self, "absorber_params", ab.reshape(0, 4) if ab.size == 0 else ab)
         object.__setattr__(self, "excitation_body", int(self.excitation_body))
         object.__setattr__(self, "excitation_mean", float(self.excitation_mean))
         nb, ns, nm, nf = self.n_bodies, self.n_springs, self.n_meshes, self.n_friction
@@ -168,6 +183,13 @@ class TorsionalSystem:
             raise ValueError("`mesh_law` entries must be 0 (kelvin_voigt) or 1 (non_pulling)")
         if np.any(self.friction_torque < 0.0) or np.any(self.friction_stiffness < 0.0):
             raise ValueError("`friction_torque` and `friction_stiffness` must be >= 0")
+        na = self.absorber_body.shape[0]
+        if self.absorber_params.shape != (na, 4):
+            raise ValueError(f"`absorber_params` must have shape ({na}, 4), got {self.absorber_params.shape}")
+        if na and (self.absorber_body.min() < 0 or self.absorber_body.max() >= nb):
+            raise ValueError(f"`absorber_body` must index bodies 0..{nb - 1}")
+        if na and (np.any(self.absorber_params[:, :3] <= 0.0) or np.any(self.absorber_params[:, 3] < 0.0)):
+            raise ValueError("`absorber_params`: mass, pivot radius and length must be > 0, damping >= 0")
 
     @property
     def n_bodies(self) -> int:
@@ -190,9 +212,26 @@ class TorsionalSystem:
         return int(self.friction_bodies.shape[0])
 
     @property
+    def n_absorbers(self) -> int:
+        """Number of pendulum absorbers ``na``. [-]"""
+        return int(self.absorber_body.shape[0])
+
+    @property
     def n_state(self) -> int:
-        """State length ``nb + ns + nm + nf``. [-]"""
+        """State length ``nb + ns + nm + nf + 2 na``. [-]"""
+        return self.n_bodies + self.n_springs + self.n_meshes + self.n_friction + 2 * self.n_absorbers
+
+    @property
+    def absorber_offset(self) -> int:
+        """Index of the first absorber angle ``phi`` in the state (``phi'`` follows each). [-]"""
         return self.n_bodies + self.n_springs + self.n_meshes + self.n_friction
+
+    def absorber_table(self) -> np.ndarray:
+        """Kernel table ``[host, m, R, l, c]`` of the absorbers, shape (na, 5). [-, kg, m, m, N*m*s/rad]"""
+        tab = np.zeros((self.n_absorbers, 5))
+        tab[:, 0] = self.absorber_body
+        tab[:, 1:] = self.absorber_params
+        return tab
 
     @property
     def mesh_offset(self) -> int:
@@ -212,7 +251,7 @@ class TorsionalSystem:
         """True without friction elements, multi-stage springs and non-pulling meshes. [-]"""
         staged = self.spring_stage_stiffness[:, 1:] if self.spring_stage_stiffness.shape[1] > 1 else None
         return (self.n_friction == 0 and (staged is None or not np.any(staged != 0.0))
-                and not np.any(self.mesh_law == LAW_NON_PULLING))
+                and not np.any(self.mesh_law == LAW_NON_PULLING) and self.n_absorbers == 0)
 
     def mesh_force(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Mesh forces from displacements and relative velocities, shape (..., nm). [N]
@@ -441,7 +480,7 @@ def static_state(system: TorsionalSystem, speed_body0: float) -> np.ndarray:
         if parent[i] >= 0:
             sub[parent[i]] += sub[i]
     y = np.zeros(system.n_state)
-    y[:nb] = omega
+    y[:nb] = omega          # absorbers (if any) start at rest relative to their hosts: phi = phi' = 0
     for s, (a, b) in enumerate(system.spring_bodies):
         torque = sub[b] if parent[b] == a else -sub[a]
         y[nb + s] = _invert_staged(torque, system.spring_stage_angle[s], system.spring_stage_stiffness[s])

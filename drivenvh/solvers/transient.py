@@ -164,7 +164,7 @@ def simulate_forced(system: TorsionalSystem, y0: np.ndarray, forcing: CrankForci
                    _mesh_params(system), y, bounds, int(rec_idx), int(n_cycles), float(dt), float(dt_free),
                    float(output_step) if n_out else 1.0, int(max_steps), stats, cycle_peak, poincare, t_out, y_out,  # type: ignore[arg-type]
                    f_out, y_final, info, *pwl, wk, wi, np.zeros((3, 1, 1)), forcing.parameters(),
-                   forcing.kernel_table)
+                   forcing.kernel_table, system.absorber_table())
     status = int(info[0])
     window = t_end - t_record
     off = system.mesh_offset

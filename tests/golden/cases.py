@@ -38,6 +38,7 @@ def _scenario_cases() -> dict[str, tuple[str, Path, dict[str, Any]]]:
     cases["modes-network-dmf-pendulum"] = ("modes", ROOT / "scenarios" / "network-dmf-pendulum.yaml",
                                            {"from_body": "crank", "to_body": "input_shaft",
                                             "speeds": [73.3038, 104.7198, 209.4395]})
+    cases["rattle-network-dmf-pendulum"] = ("rattle", ROOT / "scenarios" / "network-dmf-pendulum.yaml", {})
     cases["bench-t1"] = ("tipin", ROOT / "bench" / "t1.yaml", {"compare": True})
     cases["threshold-rattle-baseline"] = ("threshold", ROOT / "scenarios" / "rattle-baseline.yaml",
                                           {"check": False})

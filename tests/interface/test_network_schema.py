@@ -1,5 +1,8 @@
 """The `network:` section: bad input gives one line per problem, naming file:line and the element."""
 
+import re
+from pathlib import Path
+
 import pytest
 from typer.testing import CliRunner
 
@@ -70,3 +73,74 @@ def test_cli_validate_exits_2_without_traceback(write):
 def test_good_network_loads(write):
     spec = load_scenario(write("good.yaml", HEAD + CASES["unknown body"][0].replace("gearr", "gear")))
     assert list(spec.network.elements) == ["engine", "damper", "pair"]
+
+
+RUN_HEAD = """schema_version: 1
+excitation: {type: orders, mean_torque: "20 N*m", orders: [{order: 2, amplitude: "40 N*m"}]}
+simulation: {duration: "0.05 s", settle: "0.01 s"}
+network:
+  bodies:
+    crank: {inertia: "0.15 kg*m^2"}
+    hub: {inertia: "0.02 kg*m^2"}
+    gear: {inertia: "2e-4 kg*m^2"}
+  elements:
+    engine: {type: engine, body: crank}
+    damper: {type: spring, between: [crank, hub], stiffness: "10 N*m/deg"}
+    load: {type: load, body: hub, law: matched_viscous}
+"""
+
+RUN_CASES = {
+    "spring to ground": (
+        "    pair: {type: mesh, pinion: hub, wheel: gear, pinion_base_radius: 0.03, wheel_base_radius: 0.04}\n"
+        "    rig: {type: spring, between: [gear, ground], stiffness: 100}\n",
+        r"bad\.yaml:14: network\.elements\.rig: rig holds a spinning body to ground"),
+    "mesh driven from its wheel": (
+        "    pair: {type: mesh, pinion: gear, wheel: hub, pinion_base_radius: 0.03, wheel_base_radius: 0.04,\n"
+        "           backlash: 1e-4}\n",
+        r"bad\.yaml:13: network\.elements\.pair: the engine drives this mesh from its wheel side"),
+}
+
+
+@pytest.mark.parametrize("case", list(RUN_CASES))
+def test_time_domain_refusal_names_file_line_of_the_element(write, case):
+    tail, pattern = RUN_CASES[case]
+    path = write("bad.yaml", RUN_HEAD + tail)
+    result = runner.invoke(cli.app, ["rattle", str(path), "-o", str(path.with_suffix(".h5"))])
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output
+    lines = [ln for ln in result.output.splitlines() if ln.strip()]
+    assert len(lines) == 1, lines
+    assert re.search(pattern, lines[0]), lines[0]
+    assert not path.with_suffix(".h5").exists()
+
+
+def test_names_starting_with_a_digit_are_reachable_by_set_and_sweep(write):
+    from drivenvh.scenario.paths import parse_field_path
+    from drivenvh.sweeps.plan import load_sweep
+
+    assert parse_field_path("network.elements.1st.backlash") == ("network", "elements", "1st", "backlash")
+    assert parse_field_path("transmission.pairs[1].backlash") == ("transmission", "pairs", 1, "backlash")
+    tail = "    1st: {type: mesh, pinion: hub, wheel: gear, pinion_base_radius: 0.03, wheel_base_radius: 0.04}\n"
+    path = write("digits.yaml", RUN_HEAD + tail)
+    spec = load_scenario(path, ["network.elements.1st.backlash=120 um"])
+    assert spec.network.elements["1st"].backlash == pytest.approx(120e-6, rel=1e-12)
+    write("sweep.yaml", "schema_version: 1\ncommand: modes\nbase: digits.yaml\nparameters:\n"
+          "  network.elements.1st.mesh_stiffness: [\"1e8 N/m\", \"3e8 N/m\"]\n")
+    plan = load_sweep(path.parent / "sweep.yaml")
+    (param,) = plan.parameters
+    assert param.loc == ("network", "elements", "1st", "mesh_stiffness")
+    assert param.values == (1e8, 3e8)
+
+
+def test_tipin_through_a_backlash_mesh_is_refused_at_the_mesh_line(tmp_path):
+    scen = Path(__file__).resolve().parents[2] / "scenarios" / "network-hybrid-p2.yaml"
+    out = tmp_path / "t.h5"
+    result = runner.invoke(cli.app, ["tipin", str(scen), "--set", "network.elements.final_drive.backlash=50 um",
+                                     "-o", str(out)])
+    assert result.exit_code == 2, result.output
+    lines = [ln for ln in result.output.splitlines() if ln.strip()]
+    assert len(lines) == 1, lines
+    # the value came from --set: the message names it, then the element and what to do
+    assert re.search(r"--set network\.elements\.final_drive\.backlash: network\.elements\.final_drive: the tip-in "
+                     r"plant is linear", lines[0]), lines[0]
+    assert not out.exists()
