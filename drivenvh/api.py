@@ -7,7 +7,7 @@
 Metric(value=..., unit='N', ...)
 
 Everything returned is SI, as in the HDF5 files; :meth:`Result.table` and :func:`sweep` with
-``units="display"`` give the engineer's units of :mod:`drivenvh.display`. The same settings as on
+``units="display"`` give the engineer's units of :mod:`drivenvh.display.values`. The same settings as on
 the command line: ``set`` is ``--set``, ``rpm`` is ``--rpm`` (in rpm), every other option is the
 runner's keyword (``shaper``, ``model_error``, ``compare``, ``robustness``, ``check``).
 Errors raise :class:`drivenvh.errors.ScenarioError` (bad input, one line per problem in ``.lines``)
@@ -236,7 +236,7 @@ class Result:
 
     def table(self, index: int = 0, units: str = "display") -> Any:
         """Summary table ``index`` as a pandas DataFrame, headers ``name [unit]`` (needs pandas)."""
-        from drivenvh.display import csv_columns
+        from drivenvh.display.values import csv_columns
 
         pd = _pandas()
         table = self.tables[index]
@@ -269,7 +269,7 @@ class Result:
 
 
 def _display_rows(columns: list[tuple[str, str]], rows: list[list[Any]], units: str) -> list[list[Any]]:
-    from drivenvh.display import convert, display_unit
+    from drivenvh.display.values import convert, display_unit
 
     n = len(columns)
     units_ = [display_unit(u, [r[k] for r in rows if k < len(r)], units) for k, (_, u) in enumerate(columns)]
@@ -386,7 +386,7 @@ def sweep(source: str | os.PathLike[str] | None = None, params: Mapping[str, Any
         outcome = run_sweep(plan, out, jobs=jobs, validate=False)
     columns, rows = outcome.columns, outcome.rows
     if units == "display":
-        from drivenvh.display import csv_columns
+        from drivenvh.display.values import csv_columns
 
         header, _ = csv_columns(columns, rows, "display")
         rows = _display_rows(columns, rows, "display")

@@ -1,15 +1,15 @@
 """Test helper: render a table at a terminal width and check that it fits and that no value is cut.
 
-The expected cells come from :func:`drivenvh.display.display_columns` (what a cell must read),
+The expected cells come from :func:`drivenvh.display.values.display_columns` (what a cell must read),
 the check from the rendered text: no line longer than the width, no ellipsis, and every cell's
 words present, in order, on one line or on consecutive lines of its row (a wrapped text cell).
 """
 
 from __future__ import annotations
 
-from drivenvh.display import Column, display_columns
+from drivenvh.display.tables import cell_len, render
+from drivenvh.display.values import Column, display_columns
 from drivenvh.results import SummaryTable
-from drivenvh.tables import cell_len, render
 
 
 def check_fits(text: str, width: int = 80) -> None:

@@ -44,21 +44,21 @@ def main_callback(
         "of the machine's memory.", metavar="SIZE", show_default=False)] = None,
 ) -> None:
     """Driveline NVH simulator. Run `drivenvh COMMAND --help` for a command's options."""
-    from drivenvh import firstrun
-    from drivenvh.cli._common import json_errors
+    from drivenvh.cli._common import json_errors, stderr_notice
+    from drivenvh.solvers import firstrun
 
     json_errors(None)                       # a command with --json turns it on for itself
-    firstrun.set_handler(firstrun.stderr_notice)
+    firstrun.set_handler(stderr_notice)
     if max_memory is not None:
         from drivenvh.cli._common import bad_input
         from drivenvh.errors import ScenarioError
-        from drivenvh.limits import set_memory_limit
+        from drivenvh.runners.limits import set_memory_limit
 
         try:
             set_memory_limit(max_memory)
         except ScenarioError as exc:
             raise bad_input(exc.lines) from None
     if allow_path:
-        from drivenvh.safety import allow_paths
+        from drivenvh.scenario.safety import allow_paths
 
         allow_paths(allow_path)

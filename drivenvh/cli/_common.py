@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import signal
 import sys
+import time
 from collections.abc import Callable, Iterator
 from importlib import resources
 from pathlib import Path
@@ -38,7 +39,7 @@ QuietOpt = Annotated[bool, typer.Option("-q", "--quiet", help="Print nothing but
 
 
 def _check_units(value: str) -> str:
-    from drivenvh.display import SYSTEMS
+    from drivenvh.display.values import SYSTEMS
 
     if value not in SYSTEMS:
         raise typer.BadParameter(f"expected one of {', '.join(SYSTEMS)}, got '{value}'")
@@ -111,9 +112,9 @@ def print_tables(tables: list[SummaryTable], units: str = "display", wide: bool 
     """Print summary tables on stdout in display units (or SI), fitted to the terminal width.
 
     No value is ever cut: headers wrap, long ones go to a legend, wide tables are split
-    (:mod:`drivenvh.tables`). ``wide`` prints the natural layout.
+    (:mod:`drivenvh.display.tables`). ``wide`` prints the natural layout.
     """
-    from drivenvh.tables import print_tables as _print
+    from drivenvh.display.tables import print_tables as _print
 
     _print(tables, wide=wide, system=units)
 
@@ -214,3 +215,19 @@ def bad_input(lines: list[str]) -> typer.Exit:
 
 _bad_input = bad_input
 _err = echo_err
+
+
+@contextlib.contextmanager
+def stderr_notice(label: str, estimate_s: float) -> Iterator[None]:
+    """The CLI's handler: a spinner on a terminal, else one line; the time taken at the end."""
+    text = f"compiling {label} (once, ~{estimate_s:.0f} s; later runs load them from the cache)"
+    start = time.perf_counter()
+    if sys.stderr.isatty():
+        from rich.console import Console
+
+        with Console(stderr=True).status(text):
+            yield
+    else:
+        print(text, file=sys.stderr, flush=True)
+        yield
+    print(f"compiled {label} in {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)

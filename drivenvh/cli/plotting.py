@@ -53,7 +53,7 @@ def plot(
     except PlotDataError as exc:
         raise _fail(str(exc)) from None
     except (OSError, KeyError, ValueError, TypeError, IndexError) as exc:
-        from drivenvh.safety import clip
+        from drivenvh.scenario.safety import clip
 
         raise _fail(f"{result_file}: cannot plot this file ({type(exc).__name__}: {clip(exc)})") from None
     if not quiet:

@@ -47,7 +47,7 @@ from drivenvh.cli._common import (
 )
 from drivenvh.io.outputs import check_outputs
 from drivenvh.io.result_file import _json_default, summary_json, write_result_file, write_tables_csv
-from drivenvh.limits import check_run
+from drivenvh.runners.limits import check_run
 
 
 def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, output: Path | None,
@@ -152,7 +152,7 @@ def data_inputs(spec: Any, base_dir: Path) -> list[Path]:
 def failure_message(exc: BaseException) -> str:
     """One line for a failed simulation: the SolverError's message, or the kind and text of an
     unexpected numerical error (clipped)."""
-    from drivenvh.safety import clip
+    from drivenvh.scenario.safety import clip
 
     if isinstance(exc, SolverError):
         return str(exc)

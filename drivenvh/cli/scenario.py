@@ -64,9 +64,9 @@ def _validate_one(path: Path, command: str | None = None) -> str:
     Plain numbers far outside their field's range are reported as warnings (on stderr).
     """
     from drivenvh.runners import missing_requirements
-    from drivenvh.safety import read_bounded
     from drivenvh.scenario.loader import load_source, parse_yaml_text, validate_source
     from drivenvh.scenario.plausible import implausible_numbers
+    from drivenvh.scenario.safety import read_bounded
 
     if path.is_file():
         try:
@@ -126,7 +126,7 @@ def show(
     if as_json:
         typer.echo(json.dumps(spec.model_dump(mode="json"), indent=2))
         return
-    from drivenvh.display import display_value
+    from drivenvh.display.values import display_value
     from drivenvh.results import SummaryTable
 
     rows = []
@@ -254,7 +254,7 @@ def rerun(
     runner = RUNNERS[command]
     out_path = output or result_file.with_name(f"{result_file.stem}-rerun.h5")
     from drivenvh.io.outputs import check_outputs
-    from drivenvh.limits import check_run
+    from drivenvh.runners.limits import check_run
 
     try:
         check_outputs({"-o": out_path, "--csv": csv}, [result_file], command=command, results=["-o"], force=force)

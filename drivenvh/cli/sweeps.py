@@ -26,7 +26,7 @@ from drivenvh.cli._common import UnitsOpt, WideOpt, json_errors
 from drivenvh.cli._common import bad_input as _bad_input
 from drivenvh.cli._common import echo_err as _err
 from drivenvh.errors import ScenarioError, SolverError, Terminated, interrupt_exit_code, raise_terminated
-from drivenvh.limits import LARGE_SWEEP, format_bytes
+from drivenvh.runners.limits import LARGE_SWEEP, format_bytes
 
 if TYPE_CHECKING:
     from drivenvh.sweeps.plan import SweepPlan
@@ -168,7 +168,7 @@ def sigterm_as_interrupt() -> Iterator[None]:
 
 def sweep_memory(plan: SweepPlan, workers: int) -> tuple[float, str]:
     """Estimated peak memory of a sweep (base scenario's case estimate); ScenarioError above the limit."""
-    from drivenvh.limits import check_memory, estimate_run, estimate_sweep
+    from drivenvh.runners.limits import check_memory, estimate_run, estimate_sweep
     from drivenvh.scenario.loader import scenario_from_data
 
     spec = scenario_from_data(plan.base_data, label=plan.base_label)

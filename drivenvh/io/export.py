@@ -161,7 +161,7 @@ def write_csv_table(path: Path, columns: list[tuple[str, str]], rows: list[list[
     import io
     import os
 
-    from drivenvh.display import csv_columns
+    from drivenvh.display.values import csv_columns
 
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
@@ -181,7 +181,7 @@ def _write_series(buffer: Any, writer: Any, columns: list[tuple[str, str]], rows
     """Numeric series with numpy: 12 significant digits (7 for float32 data), NaN as an empty cell."""
     import numpy as np
 
-    from drivenvh.display import display_unit
+    from drivenvh.display.values import display_unit
 
     header = []
     converted = []
@@ -211,7 +211,7 @@ def io_savetxt(table: Any, formats: list[str]) -> str:
 def _write_parquet(path: Path, columns: list[tuple[str, str]], rows: list[list[Any]], units: str) -> None:
     import pandas as pd
 
-    from drivenvh.display import convert, csv_columns, display_unit
+    from drivenvh.display.values import convert, csv_columns, display_unit
 
     if isinstance(rows, SeriesRows):
         import numpy as np

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from drivenvh.errors import ScenarioError
-from drivenvh.safety import read_bounded
+from drivenvh.scenario.safety import read_bounded
 
 UNIFORM_TOLERANCE = 0.01   # largest relative deviation of a time step from the median step [-]
 MIN_ROWS = 20              # fewer data rows cannot hold a shuffle period [-]

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from drivenvh.errors import ScenarioError
-from drivenvh.safety import clip, read_bounded, resolve_reference
+from drivenvh.scenario.safety import clip, read_bounded, resolve_reference
 
 PERIODIC_TOLERANCE = 0.01
 """Largest |p_last - p_first| of a closed trace, relative to its peak pressure. [-]"""
@@ -193,7 +193,7 @@ def trace_text(reference: str, base_dir) -> tuple[str, Path]:
     """The content of the trace ``reference`` (as written in ``engine.pressure.file``) and its path.
 
     An embedded trace (:func:`embedded_traces`) wins; otherwise the file is resolved against the
-    scenario folder ``base_dir`` and must stay inside the allowed folders (:mod:`drivenvh.safety`).
+    scenario folder ``base_dir`` and must stay inside the allowed folders (:mod:`drivenvh.scenario.safety`).
     """
     embedded = _EMBEDDED.get()
     if embedded is not None and reference in embedded:

@@ -17,7 +17,7 @@ def write_tables_csv(path: Path, tables: list[SummaryTable], units: str = "displ
     ``path`` ending in a suffix (``out.csv``) receives the first table and ``out-<table>.csv`` each
     further one; an existing folder or a path without suffix receives ``<table>.csv`` files.
     Headers are ``name [unit]`` with ASCII, pint-parsable units; values are in display units
-    (``units="si"``: SI) with 12 significant digits (:func:`drivenvh.display.csv_columns`).
+    (``units="si"``: SI) with 12 significant digits (:func:`drivenvh.display.values.csv_columns`).
     """
     from drivenvh.io.export import table_slug, write_csv_table
 
@@ -106,7 +106,7 @@ def read_result_checked(path: Path) -> tuple[RunResult, dict[str, Any]]:
     """
     from drivenvh.errors import ScenarioError
     from drivenvh.io.hdf5 import read_result
-    from drivenvh.safety import clip
+    from drivenvh.scenario.safety import clip
 
     path = Path(path)
     if not path.exists():
@@ -144,7 +144,7 @@ def read_result_checked(path: Path) -> tuple[RunResult, dict[str, Any]]:
 def runner_options_of(path: Path, meta: dict[str, Any], allowed: list[str]) -> dict[str, Any]:
     """The ``runner_options`` attribute as a dict whose keys the runner accepts (one-line errors)."""
     from drivenvh.errors import ScenarioError
-    from drivenvh.safety import clip
+    from drivenvh.scenario.safety import clip
 
     text = meta.get("runner_options", "{}")
     try:

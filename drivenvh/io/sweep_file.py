@@ -51,13 +51,13 @@ def csv_cell(value: Any) -> str:
 def write_csv(path: Path, columns: list[tuple[str, str]], rows: list[list[Any]], units: str = "display") -> None:
     """Write the table atomically; header cells ``name [unit]``, values in display units (or SI).
 
-    Each numeric column is converted to its display unit (:mod:`drivenvh.display`) and written
+    Each numeric column is converted to its display unit (:mod:`drivenvh.display.values`) and written
     with 12 significant digits: a backlash swept as ``"60 um"`` is ``60`` in a ``[um]`` column.
     """
     import csv as csv_module
     import io
 
-    from drivenvh.display import convert, display_unit, format_csv
+    from drivenvh.display.values import convert, display_unit, format_csv
 
     shown = [display_unit(u, [row[k] for row in rows], units) if u else None for k, (_, u) in enumerate(columns)]
     buffer = io.StringIO()

@@ -70,8 +70,8 @@ def tidy_ticks(fig: Any) -> None:
 
 
 def display_axis(values: Any, unit: str) -> tuple[np.ndarray, str]:
-    """SI values -> (values in the display unit of :mod:`drivenvh.display`, its label for the axis)."""
-    from drivenvh.display import display_unit
+    """SI values -> (values in the display unit of :mod:`drivenvh.display.values`, its label for the axis)."""
+    from drivenvh.display.values import display_unit
 
     x = np.asarray(values, dtype=float)
     finite = x[np.isfinite(x)]
@@ -114,7 +114,7 @@ def _save_small_png(fig: Any, path: Path) -> None:
 def axis_label(name: str, unit: str) -> str:
     """``"name [unit]"`` with the printed unit label (``N·m``, ``°C``, ``µm``); no brackets for
     dimensionless or empty units."""
-    from drivenvh.display import PRETTY_SI
+    from drivenvh.display.values import PRETTY_SI
 
     pretty = {**PRETTY_SI, "um": "µm", "us": "µs", "N*m/deg": "N·m/deg", "N/um": "N/µm"}
     return f"{name} [{pretty.get(unit, unit)}]" if unit and unit not in ("-", "") else name

@@ -18,7 +18,6 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from drivenvh.errors import ScenarioError
-from drivenvh.safety import clip, read_bounded, resolve_reference
 from drivenvh.scenario.paths import (
     SET_SOURCE,
     Loc,
@@ -30,6 +29,7 @@ from drivenvh.scenario.paths import (
     format_loc,
     parse_field_path,
 )
+from drivenvh.scenario.safety import clip, read_bounded, resolve_reference
 
 
 @dataclass

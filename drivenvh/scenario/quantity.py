@@ -22,7 +22,7 @@ from pydantic_core import PydanticCustomError
 
 from drivenvh import __version__
 from drivenvh import units as U
-from drivenvh.safety import clip
+from drivenvh.scenario.safety import clip
 
 _NUMBER_THEN_UNIT = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 # pint names of the units that carry an angle (radian is dimensionless in pint)

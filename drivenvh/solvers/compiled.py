@@ -5,7 +5,7 @@
 returns the extension's function when the extension exists and was built from the current kernel
 sources (:func:`source_hash`), so a kernel edited since the build never runs stale code; otherwise
 it returns the numba dispatcher, and when numba's on-disk cache is cold the first call runs
-under :func:`drivenvh.firstrun.compiling` (the CLI shows "compiling kernels (once, ~N s)"; this
+under :func:`drivenvh.solvers.firstrun.compiling` (the CLI shows "compiling kernels (once, ~N s)"; this
 module prints nothing itself).
 
 ``DRIVENVH_KERNEL=jit`` forces the JIT kernels (tests compare both).  This module imports neither
@@ -119,7 +119,7 @@ def _aot_module():
 
 def _announcing(name: str, dispatcher: Callable[..., object]) -> Callable[..., object]:
     """The dispatcher; on a numba cache miss, a first call wrapped in firstrun.compiling."""
-    from drivenvh import firstrun
+    from drivenvh.solvers import firstrun
 
     if not firstrun.numba_cache_missing(dispatcher):
         return dispatcher

@@ -40,7 +40,6 @@ from pydantic_core import PydanticCustomError
 
 from drivenvh.errors import ScenarioError
 from drivenvh.runners import SWEEP_COMMANDS
-from drivenvh.safety import resolve_reference
 from drivenvh.scenario.loader import (
     ScenarioSource,
     _label,
@@ -54,6 +53,7 @@ from drivenvh.scenario.loader import (
 )
 from drivenvh.scenario.paths import Loc, field_unit_at, format_loc, parse_field_path
 from drivenvh.scenario.quantity import to_si
+from drivenvh.scenario.safety import resolve_reference
 
 SWEEP_SCHEMA_VERSION = 1
 COMBINE_MODES = ("grid", "zip")

@@ -1,7 +1,7 @@
 """Every command's printed output fits 80 columns and no value is cut (issue #13, "80 columns").
 
 Real runs on short settings. The expected cells come from the tables stored in each result file,
-formatted by :func:`drivenvh.display.display_columns` (what each cell must read); the check is
+formatted by :func:`drivenvh.display.values.display_columns` (what each cell must read); the check is
 on the text the command printed (tests/tablecheck.py).
 """
 
@@ -12,7 +12,7 @@ from tablecheck import check_cells_intact, check_fits
 from typer.testing import CliRunner
 
 from drivenvh import cli
-from drivenvh.display import display_columns
+from drivenvh.display.values import display_columns
 from drivenvh.io.hdf5 import read_result
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -1,4 +1,4 @@
-"""Display units, number formatting and 80-column tables (drivenvh.display, drivenvh.tables).
+"""Display units, number formatting and 80-column tables (drivenvh.display.values, drivenvh.display.tables).
 
 Expected values are conversions written out by hand (1 rpm = 2*pi/60 rad/s, 0 degC = 273.15 K,
 1 deg = pi/180 rad), never the module's own output.
@@ -10,9 +10,9 @@ import pytest
 from tablecheck import check_fits, render_and_check
 
 from drivenvh import units as U
-from drivenvh.display import csv_columns, display_columns, display_unit, display_value, format_csv, format_number
+from drivenvh.display.tables import render, terminal_width, wrap
+from drivenvh.display.values import csv_columns, display_columns, display_unit, display_value, format_csv, format_number
 from drivenvh.results import SummaryTable
-from drivenvh.tables import render, terminal_width, wrap
 
 
 @pytest.mark.parametrize(("si_value", "unit", "text", "label"), [

@@ -1,11 +1,11 @@
-"""The first-run notice while numba compiles (drivenvh.firstrun)."""
+"""The first-run notice while numba compiles (drivenvh.solvers.firstrun)."""
 
 import contextlib
 import importlib.util
 import subprocess
 import sys
 
-from drivenvh import firstrun
+from drivenvh.solvers import firstrun
 
 KERNEL = "from numba import njit\n\n@njit(cache=True)\ndef add_one(x):\n    return x + 1\n"
 
@@ -25,7 +25,7 @@ def test_cache_missing_until_compiled_then_cached_in_a_new_process(tmp_path):
     assert module.add_one(1) == 2
     assert not firstrun.numba_cache_missing(module.add_one)          # compiled in this process
     code = (f"import sys; sys.path.insert(0, {str(tmp_path)!r}); import kernel_mod; "
-            "from drivenvh.firstrun import numba_cache_missing; print(numba_cache_missing(kernel_mod.add_one))")
+            "from drivenvh.solvers.firstrun import numba_cache_missing; print(numba_cache_missing(kernel_mod.add_one))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"                                     # the on-disk cache now exists
 
@@ -52,7 +52,9 @@ def test_notice_once_per_label_and_only_when_needed():
 
 
 def test_stderr_notice_is_one_line_when_not_a_terminal(capsys):
-    with firstrun.stderr_notice("rattle kernels", 25.0):
+    from drivenvh.cli._common import stderr_notice
+
+    with stderr_notice("rattle kernels", 25.0):
         pass
     err = capsys.readouterr().err
     assert err.splitlines()[0].startswith("compiling rattle kernels (once, ~25 s")

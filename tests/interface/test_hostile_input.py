@@ -11,7 +11,7 @@ from conftest import ROOT
 from typer.testing import CliRunner
 
 import drivenvh.cli as cli
-from drivenvh.safety import ALLOW_ENV, MAX_ECHO_CHARS, ROOT_MARKER
+from drivenvh.scenario.safety import ALLOW_ENV, MAX_ECHO_CHARS, ROOT_MARKER
 
 runner = CliRunner()
 HEAD = "schema_version: 1\nname: t\n"

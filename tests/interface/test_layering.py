@@ -32,8 +32,13 @@ FORBIDDEN = {
     "sweeps": ("typer", "rich", "drivenvh.plots", "drivenvh.cli"),
     "io": ("typer", "rich", "drivenvh.runners", "drivenvh.plots", "drivenvh.cli"),
     "plots": ("typer", "rich", "drivenvh.runners", "drivenvh.sweeps", "drivenvh.cli"),
+    "display": ("numpy", "scipy", "numba", "pydantic", "yaml", "h5py", "typer", "rich", "pint"),
 }
-ALLOWED_IN_PHYSICS = ("drivenvh.physics", "drivenvh.units", "drivenvh.errors")
+# rooms that import nothing of drivenvh but these
+ALLOWED_INSIDE = {
+    "physics": ("drivenvh.physics", "drivenvh.units", "drivenvh.errors"),
+    "display": ("drivenvh.display", "drivenvh.units", "drivenvh.errors"),
+}
 
 
 def module_name(path: Path) -> str:
@@ -63,9 +68,10 @@ def test_room_imports_only_rooms_below(path):
     room = name.split(".")[1] if name.count(".") else ""
     found = imports_of(path)
     bad = sorted(i for i in found for f in FORBIDDEN.get(room, ()) if _matches(i, f))
-    if room == "physics":
+    if room in ALLOWED_INSIDE:
         bad += sorted(i for i in found
-                      if i.startswith("drivenvh") and not any(_matches(i, a) for a in ALLOWED_IN_PHYSICS))
+                      if _matches(i, "drivenvh") and i != "drivenvh"     # `from drivenvh import x` counts x
+                      and not any(_matches(i, a) for a in ALLOWED_INSIDE[room]))
     if room not in ("cli", "__main__"):     # the CLI is the last layer: nothing imports it
         bad += sorted(i for i in found if _matches(i, "drivenvh.cli"))
     assert not bad, f"{name} ({room}/) imports {sorted(set(bad))}"
@@ -123,6 +129,12 @@ def test_modules_at_most_800_lines():
     long = {module_name(p): n for p in MODULES
             if (n := len(p.read_text().splitlines())) > 800 and "GENERATED" not in p.read_text()[:400]}
     assert long == {}
+
+
+def test_no_top_level_modules_but_the_base():
+    """Every module sits in a room; only the base layer and the API stay at the top."""
+    top = sorted(p.stem for p in PACKAGE.glob("*.py"))
+    assert top == ["__init__", "__main__", "api", "cache", "errors", "results", "units"]
 
 
 def test_cli_import_is_light():

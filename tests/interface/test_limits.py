@@ -6,7 +6,7 @@ from typer.testing import CliRunner
 
 import drivenvh.cli as cli
 from drivenvh.errors import ScenarioError
-from drivenvh.limits import MEMORY_ENV, parse_size
+from drivenvh.runners.limits import MEMORY_ENV, parse_size
 
 runner = CliRunner()
 RATTLE = ROOT / "scenarios" / "rattle-baseline.yaml"

@@ -68,7 +68,7 @@ def test_aot_wrapper_checks_dtype_and_dimensions():
 
 
 def test_jit_fallback_announces_a_cold_compile_through_firstrun(monkeypatch):
-    from drivenvh import firstrun
+    from drivenvh.solvers import firstrun
 
     calls = []
 

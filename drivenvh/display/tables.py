@@ -25,7 +25,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
-from drivenvh.display import Column
+from drivenvh.display.values import Column
 
 GAP = 2                 # spaces between columns
 DEFAULT_WIDTH = 80      # piped output without COLUMNS
@@ -310,7 +310,7 @@ def render(title: str, columns: Sequence[Column], width: int | None = DEFAULT_WI
 def format_tables(tables: Sequence[Any], width: int | None = DEFAULT_WIDTH, system: str = "display",
                   unicode: bool = True) -> str:
     """Summary tables (``title``, ``columns`` of (name, SI unit), ``rows``) as text, in display units."""
-    from drivenvh.display import display_columns
+    from drivenvh.display.values import display_columns
 
     blocks = []
     for table in tables:

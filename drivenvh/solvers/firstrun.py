@@ -2,9 +2,9 @@
 
 A solver wraps the first call of a JIT kernel in :func:`compiling` when the kernel is not in
 numba's on-disk cache (:func:`numba_cache_missing`). The solver does not print (STYLE §6): it
-calls the handler the front end installed with :func:`set_handler`. The CLI installs one that
-shows a spinner on stderr on a terminal, or one line otherwise; the Python API installs none, so
-a notebook stays quiet unless the user calls ``set_handler``.
+calls the handler the front end installed with :func:`set_handler`. The CLI installs
+:func:`drivenvh.cli._common.stderr_notice` (a spinner on stderr on a terminal, one line otherwise);
+the Python API installs none, so a notebook stays quiet unless the user calls ``set_handler``.
 
 Nothing here imports numba, numpy or rich.
 """
@@ -12,7 +12,6 @@ Nothing here imports numba, numpy or rich.
 from __future__ import annotations
 
 import contextlib
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -62,21 +61,3 @@ def numba_cache_missing(dispatcher: Any) -> bool:
     except (AttributeError, TypeError):
         return False
     return not index.exists()
-
-
-@contextlib.contextmanager
-def stderr_notice(label: str, estimate_s: float) -> Iterator[None]:
-    """The CLI's handler: a spinner on a terminal, else one line; the time taken at the end."""
-    import sys
-
-    text = f"compiling {label} (once, ~{estimate_s:.0f} s; later runs load them from the cache)"
-    start = time.perf_counter()
-    if sys.stderr.isatty():
-        from rich.console import Console
-
-        with Console(stderr=True).status(text):
-            yield
-    else:
-        print(text, file=sys.stderr, flush=True)
-        yield
-    print(f"compiled {label} in {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)

@@ -1,0 +1,6 @@
+"""How results are shown to a person: display units and number formatting (:mod:`.values`) and
+terminal tables that fit the width (:mod:`.tables`).
+
+Imports nothing of drivenvh but :mod:`drivenvh.units`, and no numpy: ``drivenvh show`` and
+``validate`` use it too.
+"""
