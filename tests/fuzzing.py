@@ -1,6 +1,6 @@
 """Scenario fuzzing: a hypothesis strategy that mutates the bundled scenarios, and a checker.
 
-Used by ``tests/test_fuzz.py`` (a few dozen cases, validation only) and by ``make fuzz``
+Used by ``tests/interface/test_fuzz.py`` (a few dozen cases, validation only) and by ``make fuzz``
 (``python tests/fuzzing.py --cases 2000``: validation of every case, and the runner with a short
 duration for the cases that validate), which prints the counts: cases, exit 0, clean errors,
 failed simulations, tracebacks and hangs.
