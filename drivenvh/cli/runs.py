@@ -57,10 +57,11 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
     """Everything a runner command shares: load, check outputs, run, write atomically, print, exit code."""
     quiet = quiet or as_json
     spec = None
-    source = None
+    loaded: Any = None            # the scenario source once read: run-time refusals get its file:line
     with _interrupt_guard() as interrupted:
         try:
             source, spec = _load(scenario, sets, command, quiet)
+            loaded = source
             refused = missing_requirements(command, source.data, f"{source.label}:1")
             if refused:
                 raise ScenarioError(refused)
@@ -88,7 +89,7 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
         except ScenarioError as exc:
             from drivenvh.scenario.loader import locate_messages
 
-            raise _bad_input(locate_messages(exc.lines, source) if source is not None else exc.lines) from None
+            raise _bad_input(locate_messages(exc.lines, loaded) if loaded is not None else exc.lines) from None
         except (SolverError, ArithmeticError, ValueError, RuntimeError, MemoryError) as exc:
             # ArithmeticError/ValueError/RuntimeError/MemoryError: degenerate input the schema let
             # through (e.g. 5e-324 kg) that broke a factorisation or a division: a failed simulation
