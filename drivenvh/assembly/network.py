@@ -212,6 +212,22 @@ class Assembled:
     has_engine: bool
     motor: tuple[str, int, Any] | None = None   # (element name, body, MotorSource) of the motor element
     warnings: list[str] = field(default_factory=list)
+    scale_of: dict[str, float] = field(default_factory=dict)    # drawn body -> s (rigid meshes refer bodies)
+    merged: dict[str, str] = field(default_factory=dict)         # body eliminated by a rigid mesh -> its carrier
+    element_scale: dict[str, float] = field(default_factory=dict)  # s of each element (torque = s x physical)
+
+    def coordinate(self, body: str) -> str:
+        """Name of the coordinate carrying the drawn body ``body`` (itself unless a rigid mesh merged it). [-]"""
+        return self.merged.get(body, body)
+
+    def body_scale(self, body: str) -> float:
+        """``s`` of a drawn body: its physical angle is ``s`` times its coordinate's angle. [-]"""
+        return self.scale_of.get(body, 1.0)
+
+    @property
+    def scale(self) -> np.ndarray:
+        """``s`` of each coordinate (:attr:`body_names` order); all 1 without rigid meshes. [-]"""
+        return np.array([self.scale_of.get(b, 1.0) for b in self.body_names])
 
     def spring_index(self, name: str) -> int | None:
         """Index of the spring element ``name`` in the system arrays (None if absent). [-]"""
@@ -307,11 +323,19 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
     def where(name: str) -> str:
         return labels.get(name, f"network.elements.{name}")
 
+    from drivenvh.assembly.network_rigid import reduce_rigid
+
+    # rigid meshes: eliminate their far bodies, refer everything beyond through the ratio
+    drawn = network
+    reduction = reduce_rigid(network, where, lambda law, ratio: drag_parts(law, drawn.oil, speed * ratio)[:2])
+    network = reduction.network
+
     orders = np.zeros(0) if excitation_orders is None else np.asarray(excitation_orders, float)
     amps = np.zeros(0) if excitation_amplitudes is None else np.asarray(excitation_amplitudes, float)
     phases = np.zeros(0) if excitation_phases is None else np.asarray(excitation_phases, float)
     names = list(network.bodies)
     inertia = [b.inertia for b in network.bodies.values()]
+    body_scale = dict(reduction.scale)
     index = {n: i for i, n in enumerate(names)}
     ground: list[tuple[int, float, float]] = []
     ground_names: list[str] = []
@@ -360,6 +384,7 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
                     index[inner] = len(names)
                     names.append(inner)
                     inertia.append(el.inertia / n_seg)
+                    body_scale[inner] = reduction.element_scale.get(name, 1.0)
                 for k in range(n_seg):
                     spring(f"{name}_{k + 1}", nodes[k], nodes[k + 1], np.array([0.0]), np.array([n_seg * el.stiffness]),
                            n_seg * el.damping)
@@ -527,4 +552,6 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
                      spring_names=[s[0] for s in springs], friction_names=[f[0] for f in friction],
                      mesh_names=[m[0] for m in meshes], mesh_kind=kinds, drag_nominal=drag_nominal,
                      load_body=load_body, ground=ground, ground_names=ground_names, absorbers=absorbers,
-                     has_engine=engine is not None, motor=motor, warnings=warnings)
+                     has_engine=engine is not None, motor=motor, warnings=warnings,
+                     scale_of=body_scale, merged=dict(reduction.merged),
+                     element_scale=dict(reduction.element_scale))

@@ -48,6 +48,7 @@ class ChainInfo:
     load_body: int | None
     warnings: list[str] = field(default_factory=list)
     absorber_names: list[str] = field(default_factory=list)   # pendulum absorbers, in state order
+    body_scale: np.ndarray | None = None   # physical / coordinate speed of each body (rigid meshes) [-]
 
 
 def _fundamental_order(orders: np.ndarray) -> float:
@@ -126,7 +127,8 @@ def build_system(spec: Scenario, *, base_dir: Path, speed: float) -> tuple[Torsi
         mesh_names=asm.mesh_names, mesh_kind=asm.mesh_kind, input_spring=input_spring,
         excitation_orders=orders, excitation_period=2.0 * math.pi / (fund * speed),
         firing_period=engine_cycle / cyl, engine_cycle_period=engine_cycle, drag_nominal=asm.drag_nominal,
-        load_body=asm.load_body, warnings=asm.warnings, absorber_names=[a.name for a in asm.absorbers])
+        load_body=asm.load_body, warnings=asm.warnings, absorber_names=[a.name for a in asm.absorbers],
+        body_scale=asm.scale if asm.merged else None)
     return asm.system, info
 
 
@@ -137,5 +139,4 @@ def initial_state(system: Any, info: ChainInfo) -> np.ndarray:
     try:
         return static_state(system, float(info.nominal_speed[0]))
     except ValueError as exc:
-        raise ScenarioError(f"network: {exc}; the time-domain commands need a network without loops "
-                            "(`drivenvh modes` takes any)") from None
+        raise ScenarioError(f"network: {exc}") from None

@@ -7,6 +7,8 @@ pedal events, the firing-pulse table of the engine, and the records one simulati
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -144,9 +146,14 @@ def _network_plant(spec, speed: float, key: tuple) -> Plant:
     if asm.absorbers:
         raise ScenarioError(f"network.elements.{asm.absorbers[0].name}: tip-in does not take pendulum absorbers")
     lin = linearise_network(asm)
-    ss = network_state_space(asm, lin, vehicle=p.vehicle, wheel_radius=p.wheel_radius,
+    # a vehicle beyond a rigid ratio rides on a referred coordinate: r s turns its speed into the physical one
+    ss = network_state_space(asm, lin, vehicle=asm.coordinate(p.vehicle),
+                             wheel_radius=p.wheel_radius * asm.body_scale(p.vehicle),
                              road_load_constant=p.road_load_constant, road_load_linear=p.road_load_linear,
                              shaft=p.shaft)
+    if p.shaft is not None and asm.element_scale.get(p.shaft, 1.0) != 1.0:
+        s_e = asm.element_scale[p.shaft]          # a referred element carries s times its physical torque
+        ss = dataclasses.replace(ss, shaft=(ss.shaft[0] / s_e, ss.shaft[1] / s_e))
     drv = spec.driver
     if drv.profile == "table":
         base = drv.table[0].torque

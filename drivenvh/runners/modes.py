@@ -62,15 +62,17 @@ def linear_network(spec: Any, *, base_dir: Path, speed: float) -> tuple[Any, Any
     try:
         state = static_state(asm.system, float(asm.nominal_speed[0]))
     except ValueError:
-        # a network with loops has no unique static torque split: linearise at zero twist
+        # no static state (e.g. a body held only by ground springs): linearise at zero twist
         state = None
     return asm, linearise_network(asm, state, period), orders
 
 
-def _dof_index(lin: Any, name: str, option: str) -> int:
-    if name not in lin.dofs:
-        raise ScenarioError(f"{option} {name}: unknown body; bodies are: {', '.join(lin.dofs)}")
-    return lin.dofs.index(name)
+def _dof_index(lin: Any, name: str, option: str, asm: Any = None) -> int:
+    coord = asm.coordinate(name) if asm is not None else name
+    if coord not in lin.dofs:
+        known = [*lin.dofs, *(asm.merged if asm is not None else ())]
+        raise ScenarioError(f"{option} {name}: unknown body; bodies are: {', '.join(known)}")
+    return lin.dofs.index(coord)
 
 
 def run_modes(spec: Scenario, *, base_dir: Path, from_body: str | None = None, to_body: str | None = None,
@@ -102,12 +104,16 @@ def run_modes(spec: Scenario, *, base_dir: Path, from_body: str | None = None, t
     speed = float(spec.operating_point.speed)
     asm, lin, orders = linear_network(spec, base_dir=base_dir, speed=speed)
     md = A.modes(lin)
+    # coordinates referred through rigid meshes: shapes in physical angles (absorber angles as they are)
+    phys = np.ones(len(lin.dofs))
+    phys[: asm.system.n_bodies] = asm.scale
     datasets: dict[str, Dataset] = {
         "modes/frequency": Dataset(md.frequency, U.HERTZ, "natural frequencies (cycles/s) of the linearised "
                                    "network, ascending, rigid-body modes left out"),
         "modes/damping_ratio": Dataset(md.damping_ratio, U.DIMENSIONLESS, "modal damping ratio"),
-        "modes/shapes": Dataset(md.shapes, "1/sqrt(kg*m^2)", "mass-normalised mode shapes phi^T M phi = 1 "
-                                "(rows: coordinates, columns: modes)", attrs={"dofs": lin.dofs}),
+        "modes/shapes": Dataset(md.shapes * phys[:, None], "1/sqrt(kg*m^2)", "mass-normalised mode shapes "
+                                "phi^T M phi = 1 (rows: coordinates, columns: modes; a body beyond a rigid mesh "
+                                "carries the bodies it merged)", attrs={"dofs": lin.dofs}),
         "modes/kinetic_share": Dataset(md.kinetic_share, U.DIMENSIONLESS, "share of each coordinate in the "
                                        "modal kinetic energy (rows: coordinates)", attrs={"dofs": lin.dofs}),
         "modes/strain_share": Dataset(md.strain_share, U.DIMENSIONLESS, "share of each element in the modal "
@@ -130,9 +136,13 @@ def run_modes(spec: Scenario, *, base_dir: Path, from_body: str | None = None, t
                             ("most strain energy", ""), ("share", U.DIMENSIONLESS)], rows)]
     if to_body is not None:
         src = from_body if from_body is not None else asm.body_names[asm.system.excitation_body]
-        i_from, i_to = _dof_index(lin, src, "--from"), _dof_index(lin, to_body, "--to")
+        i_from, i_to = _dof_index(lin, src, "--from", asm), _dof_index(lin, to_body, "--to", asm)
         freq = np.geomspace(*TRANSMISSIBILITY_HZ)
         ratio, acc = A.transmissibility(lin, i_from, i_to, freq)
+        # physical angles through rigid ratios: theta = s theta~, and a torque T on `from` is T s on its coordinate
+        s_from, s_to = asm.body_scale(src), asm.body_scale(to_body)
+        ratio = ratio * (s_to / s_from)
+        acc = acc * (s_to * s_from)
         datasets["transmissibility/frequency"] = Dataset(freq, U.HERTZ, "frequency grid (cycles/s)")
         datasets["transmissibility/magnitude"] = Dataset(
             np.abs(ratio), U.DIMENSIONLESS, f"|theta_{to_body} / theta_{src}| with a harmonic torque on {src}",

@@ -81,9 +81,15 @@ def network_tables(spec: Any, *, base_dir: Path) -> tuple[Any, list[SummaryTable
     asm = assemble(network, speed=speed, excitation_mean=mean, excitation_orders=orders, excitation_amplitudes=amps,
                    excitation_phases=phases, labels=labels, for_simulation=False)
     origin = "network section" if spec.network is not None else "expanded from isolation + transmission"
-    bodies = [[name, float(asm.system.inertia[i]), float(asm.nominal_speed[i]),
-               float(asm.nominal_speed[i]) / U.RPM_TO_RAD_PER_S, float(asm.drag_nominal[i])]
+    # physical speeds (bodies beyond a rigid mesh are referred through it; merged bodies listed too)
+    phys = asm.nominal_speed * asm.scale
+    bodies = [[name, float(asm.system.inertia[i] / asm.scale[i] ** 2), float(phys[i]),
+               float(phys[i]) / U.RPM_TO_RAD_PER_S, float(asm.drag_nominal[i] / asm.scale[i])]
               for i, name in enumerate(asm.body_names)]
+    for name, carrier in asm.merged.items():
+        w = float(asm.nominal_speed[asm.body_names.index(carrier)]) * asm.body_scale(name)
+        bodies.append([f"{name} (on {carrier}, rigid)", float(network.bodies[name].inertia), w,
+                       w / U.RPM_TO_RAD_PER_S, 0.0])
     kinds = dict(zip(asm.mesh_names, asm.mesh_kind, strict=True))
     elements = []
     for name, el in network.elements.items():

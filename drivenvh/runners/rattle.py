@@ -221,7 +221,8 @@ def _short_label(label: str) -> str:
 def _store_series(datasets: dict[str, Dataset], g: str, kr: Any, info: ChainInfo) -> None:
     """Body speeds, output times and the Poincare section of one speed's run."""
     datasets[g + "time"] = Dataset(kr.time, U.SECOND, "output times of the series")
-    datasets[g + "omega"] = Dataset(kr.omega.astype(np.float32), U.RAD_PER_S,
+    omega = kr.omega if info.body_scale is None else kr.omega * info.body_scale   # physical speeds
+    datasets[g + "omega"] = Dataset(omega.astype(np.float32), U.RAD_PER_S,
                                     "body speeds (columns: bodies)", attrs={"bodies": info.body_names})
     datasets[g + "poincare"] = Dataset(kr.poincare, "SI", "state at excitation-cycle boundaries "
                                        "[omega | twists | mesh x | friction torques]",

@@ -108,6 +108,9 @@ class MeshElement(MeshGeometry):
         "auto", description="Role in rattle and threshold. auto: loose (a rattle pair) if it has backlash "
         "and everything beyond the wheel is held only by drag, constant_mesh if that includes further "
         "loose meshes, engaged otherwise; or say it.")
+    rigid: bool = Field(False, description="true: a kinematic ratio omega_w = (r_p/r_w) omega_p (no contact "
+                        "stiffness, damping or backlash; the wheel body is eliminated by the constraint) [-]",
+                        json_schema_extra={"units": U.DIMENSIONLESS})
 
 
 class TyreElement(StrictModel):

@@ -414,7 +414,8 @@ def static_state(system: TorsionalSystem, speed_body0: float) -> np.ndarray:
     Parameters
     ----------
     system : TorsionalSystem
-        The model; its spring/friction/mesh graph must be a tree (connected, no loops).
+        The model; its spring/friction/mesh graph must be connected (a tree, or with loops:
+        :func:`_static_state_loops`).
     speed_body0 : float
         Speed of body 0. [rad/s]
 
@@ -454,12 +455,13 @@ def static_state(system: TorsionalSystem, speed_body0: float) -> np.ndarray:
                 stack.append(j)
     if np.any(np.isnan(omega)):
         raise ValueError(f"bodies {np.flatnonzero(np.isnan(omega)).tolist()} are not connected to body 0")
-    pairs = {tuple(sorted(map(int, ab))) for ab in system.spring_bodies}
-    pairs |= {tuple(sorted(map(int, ab))) for ab in system.mesh_bodies}
-    pairs |= {tuple(sorted(map(int, ab))) for ab in system.friction_bodies}
-    if len(pairs) != nb - 1:
-        raise ValueError("static_state needs a tree of connections (no loops, no duplicated paths)")
+    # connections: springs, meshes and friction elements not in parallel with a spring (those share its twist)
+    spring_pairs = {tuple(sorted(map(int, ab))) for ab in system.spring_bodies}
+    n_links = system.n_springs + system.n_meshes + sum(
+        1 for ab in system.friction_bodies if tuple(sorted(map(int, ab))) not in spring_pairs)
     drag = system.drag_constant + system.drag_viscous * omega
+    if n_links != nb - 1:
+        return _static_state_loops(system, omega, drag)
     # tree rooted at the excitation body: subtree drag of each body
     root = system.excitation_body
     parent = np.full(nb, -1)
@@ -499,6 +501,62 @@ def static_state(system: TorsionalSystem, speed_body0: float) -> np.ndarray:
             continue
         torque = sub[b] if parent[b] == a else -sub[a]
         y[off_f + f] = float(np.clip(torque, -system.friction_torque[f], system.friction_torque[f]))
+    return y
+
+
+def _static_state_loops(system: TorsionalSystem, omega: np.ndarray, drag: np.ndarray) -> np.ndarray:
+    """:func:`static_state` of a network with loops: the torque split follows the stiffnesses.
+
+    The excitation body supplies the power of all drags (``T = sum D_i omega_i / omega_e``); every
+    other body takes its own drag out.  The
+    angles solve ``K theta = f`` (springs at their first stage, meshes in contact, friction
+    elements that are alone between their bodies at their stick stiffness; least squares on the
+    free network's singular ``K``), so parallel paths share the load by stiffness.  Twists are
+    ``theta_a - theta_b``; a mesh of penetration ``d = r_p theta_p - r_w theta_w`` rests on the
+    flank its load presses, ``x = d + sign(d) b/2``; a lone friction element carries its torque
+    clipped to the slip limit, one in parallel with a spring starts unloaded (as in a tree).
+    """
+    nb = system.n_bodies
+    f = -drag.copy()
+    # power balance: the excitation body's torque drives every drag at its kinematic speed
+    f[system.excitation_body] += float(drag @ omega) / float(omega[system.excitation_body])
+    K = np.zeros((nb, nb))
+
+    def couple(g: np.ndarray, k: float) -> None:
+        K[:, :] += k * np.outer(g, g)
+
+    for s, (a, b) in enumerate(system.spring_bodies):
+        g = np.zeros(nb)
+        g[a] += 1.0
+        g[b] -= 1.0
+        couple(g, float(system.spring_stage_stiffness[s, 0]))
+    spring_pairs = {tuple(sorted(map(int, ab))) for ab in system.spring_bodies}
+    lone = [fi for fi, (a, b) in enumerate(system.friction_bodies) if tuple(sorted((int(a), int(b)))) not in spring_pairs]
+    for fi in lone:
+        a, b = system.friction_bodies[fi]
+        g = np.zeros(nb)
+        g[a] += 1.0
+        g[b] -= 1.0
+        couple(g, float(system.friction_stiffness[fi]))
+    for m, (p, w) in enumerate(system.mesh_bodies):
+        g = np.zeros(nb)
+        g[p] += system.mesh_radii[m, 0]
+        g[w] -= system.mesh_radii[m, 1]
+        couple(g, float(system.mesh_stiffness[m]))
+    theta, *_ = np.linalg.lstsq(K, f, rcond=None)
+    y = np.zeros(system.n_state)
+    y[:nb] = omega
+    sb = system.spring_bodies
+    y[nb:nb + system.n_springs] = theta[sb[:, 0]] - theta[sb[:, 1]]
+    off = system.mesh_offset
+    for m, (p, w) in enumerate(system.mesh_bodies):
+        d = system.mesh_radii[m, 0] * theta[p] - system.mesh_radii[m, 1] * theta[w]
+        y[off + m] = d + (1.0 if d >= 0.0 else -1.0) * 0.5 * system.mesh_backlash[m]
+    off_f = off + system.n_meshes
+    for fi in lone:
+        a, b = system.friction_bodies[fi]
+        t_f = system.friction_stiffness[fi] * (theta[a] - theta[b])
+        y[off_f + fi] = float(np.clip(t_f, -system.friction_torque[fi], system.friction_torque[fi]))
     return y
 
 
