@@ -55,6 +55,7 @@ def build_system(case: str):
 
 
 def run_kernel(case: str, system=None, dt=None):
+    from drivenvh.metrics import rattle as RM
     from drivenvh.solvers import contact_step, simulate, static_state
 
     s = system if system is not None else build_system(case)
@@ -63,9 +64,10 @@ def run_kernel(case: str, system=None, dt=None):
     r = simulate(s, y0, t_end=B.T_END, t_record=B.T_SETTLE, dt=dt or contact_step(s), output_step=None,
                  cycle_period=1.0 / B.F_FIRE)
     wall = time.perf_counter() - t0
-    total = int(r.impacts.sum())
-    m = {"peak": float(r.peak_force.max()), "rms": float(r.rms_force[0]),
-             "ipc": total * r.cycle_period / r.window, "back": int(r.impacts_coast.sum()) / total if total else 0.0}
+    total = int(RM.impacts(r).sum())
+    m = {"peak": float(RM.peak_force(r).max()), "rms": float(r.rms_force[0]),
+         "ipc": total * r.cycle_period / RM.record_window(r),
+         "back": int(r.impacts_coast.sum()) / total if total else 0.0}
     return wall, r, m
 
 

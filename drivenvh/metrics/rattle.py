@@ -9,13 +9,45 @@ import numpy as np
 
 from drivenvh import units as U
 from drivenvh.assembly.rattle import ChainInfo
+from drivenvh.physics import gearset
 from drivenvh.results import Metric
-from drivenvh.solvers.system import TorsionalSystem
+from drivenvh.solvers.system import KernelResult, TorsionalSystem
 
 MAX_PERIOD = 8                    # longest period (in excitation cycles) the Poincare check looks for
 POINCARE_TOL = 1e-6               # periodic if states repeat to this share of backlash / speed [-]
 POINCARE_CHECK = 8                # number of cycle pairs compared [-]
 TWIN_DIVERGED = 0.1               # twin run diverged if a per-cycle peak force changes by > 10 % [-]
+
+
+def record_window(kr: KernelResult) -> float:
+    """Record-window length ``t_end - t_record`` of a kernel result. [s]"""
+    return kr.t_end - kr.t_record
+
+
+def peak_force(kr: KernelResult) -> np.ndarray:
+    """Maximum ``|F|`` over both flanks, per mesh. [N]"""
+    return np.maximum(kr.peak_force_drive, kr.peak_force_coast)
+
+
+def impacts(kr: KernelResult) -> np.ndarray:
+    """Impacts on both flanks, per mesh. [-]"""
+    return kr.impacts_drive + kr.impacts_coast
+
+
+def impacts_per_cycle(kr: KernelResult) -> np.ndarray:
+    """Impacts per cycle ``N / (T_window / cycle_period)``, per mesh. [1/cycle]"""
+    return impacts(kr) * (kr.cycle_period / record_window(kr))
+
+
+def coast_impact_share(kr: KernelResult) -> np.ndarray:
+    """Back-flank share of the impacts, per mesh (0 without impacts). [-]"""
+    n = impacts(kr)
+    return np.where(n > 0, kr.impacts_coast / np.maximum(n, 1), 0.0)
+
+
+def rattle_index(kr: KernelResult) -> np.ndarray:
+    """Impact energy per second of the record window, per mesh (:func:`drivenvh.physics.gearset.rattle_index`). [W]"""
+    return gearset.rattle_index(kr.impact_energy, record_window(kr))
 
 
 def _state_scale(system: TorsionalSystem, info: ChainInfo) -> np.ndarray:
@@ -66,10 +98,11 @@ def _classify(impacts_drive: int, impacts_coast: int) -> str:
     return "double_sided" if impacts_coast > 0 else "single_sided"
 
 
-def _pair_metrics(prefix: str, kr: Any, info: ChainInfo, onset: dict[str, np.ndarray], m: int,
+def _pair_metrics(prefix: str, kr: KernelResult, info: ChainInfo, onset: dict[str, np.ndarray], m: int,
                   name: str) -> tuple[dict[str, Metric], list[Any]]:
-    n_fire = kr.window / info.firing_period
-    n_engine = kr.window / info.engine_cycle_period
+    window = record_window(kr)
+    n_fire = window / info.firing_period
+    n_engine = window / info.engine_cycle_period
     imp_d, imp_c = int(kr.impacts_drive[m]), int(kr.impacts_coast[m])
     n_imp = imp_d + imp_c
     cls = _classify(imp_d, imp_c)
@@ -95,7 +128,7 @@ def _pair_metrics(prefix: str, kr: Any, info: ChainInfo, onset: dict[str, np.nda
                                          "coast-flank share of the impacts (MODEL.md frac_double_sided)"),
         p + "contact_share": Metric(float(kr.contact_fraction[m]), U.DIMENSIONLESS,
                                     "share of the window in contact (either flank)"),
-        p + "rattle_index": Metric(float(kr.impact_energy[m] / kr.window), U.WATT,
+        p + "rattle_index": Metric(float(kr.impact_energy[m] / window), U.WATT,
                                    "impact energy 0.5 m_eq v^2 per second"),
         p + "classification": Metric(cls, "", "no_rattle | single_sided | double_sided"),
         p + "peak_force_median": Metric(float(np.median(peaks)), U.NEWTON,
@@ -117,7 +150,7 @@ def _pair_metrics(prefix: str, kr: Any, info: ChainInfo, onset: dict[str, np.nda
         p + "analytic_agrees": Metric(bool(agrees), "", "analytic prediction matches the simulation"),
     }
     row = [name, cls, peak, float(kr.rms_force[m]), n_imp / n_fire, imp_c / n_imp if n_imp else 0.0,
-           float(kr.contact_fraction[m]), float(kr.impact_energy[m] / kr.window),
+           float(kr.contact_fraction[m]), float(kr.impact_energy[m] / window),
            float(onset["margin"][m])]
     return mt, row
 

@@ -18,7 +18,14 @@ from drivenvh.analysis.linear import linear_analyses, linearise
 from drivenvh.analysis.threshold import onset_analysis
 from drivenvh.assembly.rattle import ChainInfo, build_system, initial_state
 from drivenvh.errors import ScenarioError
-from drivenvh.metrics.rattle import PAIR_COLUMNS, TWIN_DIVERGED, _pair_metrics, _state_scale, periodicity
+from drivenvh.metrics.rattle import (
+    PAIR_COLUMNS,
+    TWIN_DIVERGED,
+    _pair_metrics,
+    _state_scale,
+    periodicity,
+    record_window,
+)
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 from drivenvh.scenario.model import Scenario
 from drivenvh.solvers.system import KernelResult, TorsionalSystem
@@ -169,7 +176,7 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
                                                        "difference at the period found (or best k)")
         metrics[prefix + "twin_divergence"] = Metric(divergence, U.DIMENSIONLESS, "largest change of a "
                                                      "per-cycle peak force in the 1 nm twin run / peak")
-        metrics[prefix + "firing_cycles"] = Metric(kr.window / info.firing_period, U.DIMENSIONLESS,
+        metrics[prefix + "firing_cycles"] = Metric(record_window(kr) / info.firing_period, U.DIMENSIONLESS,
                                                    "firing cycles in the record window")
         rows = []
         for m, name in enumerate(info.mesh_names):

@@ -243,7 +243,10 @@ class TorsionalSystem:
 
 @dataclass(frozen=True, eq=False)
 class KernelResult:
-    """Metrics, Poincare section and decimated series of one simulation.
+    """Online reductions, Poincare section and decimated series of one simulation.
+
+    A plain record of what the kernel computed; quantities derived from it (total impacts, impacts
+    per cycle, rattle index, ...) are functions in :mod:`drivenvh.metrics.rattle`.
 
     Flank naming: ``drive`` is contact at ``x > b/2``, ``coast`` (the back flank) at ``x < -b/2``.
     All window metrics are over the record window ``t_record .. t_end``.
@@ -305,37 +308,6 @@ class KernelResult:
     final_state: np.ndarray
     n_steps: int = 0
     n_events: int = 0
-
-    @property
-    def window(self) -> float:
-        """Record-window length ``t_end - t_record``. [s]"""
-        return self.t_end - self.t_record
-
-    @property
-    def peak_force(self) -> np.ndarray:
-        """Maximum ``|F|`` over both flanks, per mesh. [N]"""
-        return np.maximum(self.peak_force_drive, self.peak_force_coast)
-
-    @property
-    def impacts(self) -> np.ndarray:
-        """Impacts on both flanks, per mesh. [-]"""
-        return self.impacts_drive + self.impacts_coast
-
-    @property
-    def impacts_per_cycle(self) -> np.ndarray:
-        """Impacts per cycle ``N / (T_window / cycle_period)``, per mesh. [1/cycle]"""
-        return self.impacts * (self.cycle_period / self.window)
-
-    @property
-    def coast_impact_share(self) -> np.ndarray:
-        """Back-flank share of the impacts, per mesh (0 without impacts). [-]"""
-        n = self.impacts
-        return np.where(n > 0, self.impacts_coast / np.maximum(n, 1), 0.0)
-
-    @property
-    def rattle_index(self) -> np.ndarray:
-        """Impact energy per second of the window, per mesh. [W]"""
-        return self.impact_energy / self.window
 
 
 def _adjacency(system: TorsionalSystem) -> list[list[tuple[int, str, int]]]:

@@ -15,6 +15,7 @@ from numpy.testing import assert_allclose
 from test_solvers import FIRING, OMEGA0, _compare, make_system, r1
 
 from drivenvh.errors import ScenarioError
+from drivenvh.metrics import rattle as RM
 from drivenvh.solvers import contact_step, simulate, simulate_reference, static_state
 from drivenvh.solvers.batch import batch_supported, network_key, simulate_batch
 
@@ -52,7 +53,7 @@ def test_batch_reproduces_single_kernel_bit_for_bit_with_lane_refill():
         single = simulate(s, y0, dt=dt, output_step=out, cycle_period=cyc, method="rk4_event", **kw)
         _assert_identical(single, b)
     assert batched[1].time.size == 851 and batched[2].time.size == 1701 and batched[0].time.size == 0
-    assert sum(int(b.impacts.sum()) for b in batched) > 50  # the cases rattle
+    assert sum(int(RM.impacts(b).sum()) for b in batched) > 50  # the cases rattle
 
 
 def test_batch_reproduces_single_kernel_with_springs_and_non_pulling_meshes():
@@ -69,7 +70,7 @@ def test_batch_reproduces_single_kernel_with_springs_and_non_pulling_meshes():
     batched = simulate_batch(systems, y0s, **kw)
     for s, y0, b in zip(systems, y0s, batched, strict=True):
         _assert_identical(simulate(s, y0, output_step=None, method="rk4_event", **kw), b)
-    assert sum(int(b.impacts.sum()) for b in batched) > 5
+    assert sum(int(RM.impacts(b).sum()) for b in batched) > 5
 
 
 def test_batch_refuses_systems_whose_element_events_only_the_single_kernel_locates():

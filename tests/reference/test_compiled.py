@@ -7,6 +7,7 @@ import pytest
 from numpy.testing import assert_allclose
 from test_solvers import FIRING, OMEGA0, r1
 
+from drivenvh.metrics import rattle as RM
 from drivenvh.solvers import compiled, contact_step, simulate, static_state
 
 
@@ -55,7 +56,7 @@ def test_aot_rattle_kernel_equals_jit_kernel(monkeypatch):
     # the same LLVM IR compiled by the same LLVM (numba's JIT and llvmlite's object emitter)
     assert_allclose(out["aot"].final_state, out["jit"].final_state, rtol=1e-13)
     assert_allclose(out["aot"].mesh_force, out["jit"].mesh_force, rtol=0, atol=1e-9)
-    assert out["aot"].impacts[0] == out["jit"].impacts[0] > 0
+    assert RM.impacts(out["aot"])[0] == RM.impacts(out["jit"])[0] > 0
 
 
 def test_aot_wrapper_checks_dtype_and_dimensions():

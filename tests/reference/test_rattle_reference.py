@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from drivenvh.metrics import rattle as RM
 from drivenvh.solvers import TorsionalSystem, contact_step, simulate, static_state
 
 OMEGA0 = 2.0 * math.pi * 1000.0 / 60.0  # MODEL.md §1: 1000 rpm [rad/s]
@@ -83,32 +84,32 @@ def test_r1_damping_and_mesh_constants_as_in_model_md():
 def test_r1_forces(r1):
     assert r1.success
     # RESULTS.md §0 reference, acceptance 0.1 % (the kernel is ~1e-4 % off at its default step)
-    assert_allclose(r1.peak_force, [62.1822], rtol=1e-3)
+    assert_allclose(RM.peak_force(r1), [62.1822], rtol=1e-3)
     assert_allclose(r1.rms_force, [4.6291], rtol=1e-3)
 
 
 def test_r1_impact_counts_exact(r1):
     # 13.065 impacts/cycle over 66.67 cycles = 871 impacts, 7.7 % of them (67) on the back flank
-    assert int(r1.impacts[0]) == 871
-    assert_allclose(r1.impacts_per_cycle, [13.065], rtol=1e-12)
+    assert int(RM.impacts(r1)[0]) == 871
+    assert_allclose(RM.impacts_per_cycle(r1), [13.065], rtol=1e-12)
     assert int(r1.impacts_coast[0]) == 67
-    assert_allclose(r1.coast_impact_share, [0.077], atol=5e-4)  # quoted to 0.1 %
+    assert_allclose(RM.coast_impact_share(r1), [0.077], atol=5e-4)  # quoted to 0.1 %
 
 
 def test_r1_is_periodic_with_period_one_cycle(r1):
     # RESULTS.md §0: R1 repeats every firing cycle to better than 1e-14 m
     x = r1.poincare[:, 2]
     assert_allclose(x[1:] - x[:-1], 0.0, atol=1e-13)
-    assert_allclose(r1.cycle_peak_force.max(), r1.peak_force[0], rtol=1e-12)
+    assert_allclose(r1.cycle_peak_force.max(), RM.peak_force(r1)[0], rtol=1e-12)
 
 
 def test_r2_forces_and_counts(r2):
     assert r2.success
     # RESULTS.md §0: peak 100.802 N on pair 3; pairs 61.70 / 70.00 / 100.80 N (0.1 %)
-    assert_allclose(r2.peak_force.max(), 100.802, rtol=1e-3)
-    assert_allclose(r2.peak_force, [61.70, 70.00, 100.80], rtol=1e-3)
+    assert_allclose(RM.peak_force(r2).max(), 100.802, rtol=1e-3)
+    assert_allclose(RM.peak_force(r2), [61.70, 70.00, 100.80], rtol=1e-3)
     n_cycles = 2.0 / FIRING
-    total = int(r2.impacts.sum())
+    total = int(RM.impacts(r2).sum())
     assert total == round(56.895 * n_cycles)  # 3793 impacts over 66.67 cycles
     assert_allclose(total / n_cycles, 56.895, rtol=1e-12)
     assert_allclose(r2.impacts_coast.sum() / total, 0.053, atol=5e-4)
@@ -130,6 +131,6 @@ def test_r1_exact_stepping_matches_reference_to_its_quoted_digits():
     s = rattle_system(PAIRS[:1])
     r = simulate(s, static_state(s, OMEGA0), t_end=3.0, t_record=1.0, dt=contact_step(s), output_step=None,
                  cycle_period=FIRING, method="pwl_exact")
-    assert r.method == "pwl_exact" and int(r.impacts[0]) == 871 and int(r.impacts_coast[0]) == 67
-    assert_allclose(r.peak_force, [62.1822], rtol=2e-6)
+    assert r.method == "pwl_exact" and int(RM.impacts(r)[0]) == 871 and int(r.impacts_coast[0]) == 67
+    assert_allclose(RM.peak_force(r), [62.1822], rtol=2e-6)
     assert_allclose(r.rms_force, [4.6291], rtol=2e-5)

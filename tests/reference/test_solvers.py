@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from drivenvh.metrics import rattle as RM
 from drivenvh.physics import gearset
 from drivenvh.solvers import (
     METHODS,
@@ -208,9 +209,9 @@ def test_halving_dt_changes_r1_peak_force_below_one_percent(dt):
     y0 = static_state(s, OMEGA0)
     a = simulate(s, y0, t_end=3.0, t_record=1.0, dt=dt, output_step=None, cycle_period=FIRING)
     b = simulate(s, y0, t_end=3.0, t_record=1.0, dt=0.5 * dt, output_step=None, cycle_period=FIRING)
-    assert_allclose(a.peak_force, b.peak_force, rtol=1e-2)  # acceptance criterion
+    assert_allclose(RM.peak_force(a), RM.peak_force(b), rtol=1e-2)  # acceptance criterion
     assert_allclose(a.rms_force, b.rms_force, rtol=2e-2)
-    assert a.impacts[0] == b.impacts[0]
+    assert RM.impacts(a)[0] == RM.impacts(b)[0]
 
 
 def _compare(kr, ref, rtol_force):
@@ -260,7 +261,7 @@ def test_friction_and_staged_spring_match_reference():
     kw = {"t_end": 0.12, "t_record": 0.02, "output_step": None, "cycle_period": FIRING}
     ref = simulate_reference(s, y0, rtol=1e-10, **kw)
     kr = simulate(s, y0, dt=2e-6, **kw)
-    assert kr.impacts[0] > 5  # it rattles
+    assert RM.impacts(kr)[0] > 5  # it rattles
     # kinks of the staged spring / stick-slip switches are not located: first-order local error there
     _compare(kr, ref, rtol_force=5e-3)
     assert_allclose(kr.final_state[:3], ref.final_state[:3], rtol=1e-5)
@@ -289,8 +290,8 @@ def test_onset_threshold_separates_contact_from_rattle():
         r = simulate(s, static_state(s, OMEGA0), t_end=0.6, t_record=0.3, dt=contact_step(s),
                      output_step=None, cycle_period=FIRING)
         results[factor] = r
-    assert results[1.1].impacts[0] == 0 and results[1.1].contact_fraction[0] == pytest.approx(1.0)
-    assert results[0.9].impacts[0] > 0
+    assert RM.impacts(results[1.1])[0] == 0 and results[1.1].contact_fraction[0] == pytest.approx(1.0)
+    assert RM.impacts(results[0.9])[0] > 0
 
 
 def test_diverging_run_reports_failure():
