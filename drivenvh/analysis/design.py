@@ -17,6 +17,7 @@ starting shaper when that one is feasible.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -170,17 +171,18 @@ def _plant_modes(problem: Problem, extra_den=None, extra_num=None):
     return poles, res
 
 
-_MODES: dict = {}
+@functools.lru_cache(maxsize=16)   # a pure function of four floats (the key is the value); read-only result
+def _modes_by_value(model_omega: float, model_zeta: float, gain: float, lag: float):
+    poles, res = _plant_modes(Problem(model_omega=model_omega, model_zeta=model_zeta, gain=gain, torque_step=0.0,
+                                      lag=lag, errors=np.zeros(0)))
+    poles.flags.writeable = False
+    res.flags.writeable = False
+    return poles, res
 
 
 def _cached_modes(problem: Problem):
-    """_plant_modes of the plant alone, kept for the last few plants (the same for every impulse design)."""
-    key = (problem.model_omega, problem.model_zeta, problem.gain, problem.lag)
-    if key not in _MODES:
-        if len(_MODES) > 16:
-            _MODES.clear()
-        _MODES[key] = _plant_modes(problem)
-    return _MODES[key]
+    """_plant_modes of the plant alone (the same for every impulse design of one plant), memoised by value."""
+    return _modes_by_value(problem.model_omega, problem.model_zeta, problem.gain, problem.lag)
 
 
 def _responses(poles, res, t):

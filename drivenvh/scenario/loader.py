@@ -29,6 +29,7 @@ from drivenvh.scenario.paths import (
     format_loc,
     parse_field_path,
 )
+from drivenvh.scenario.quantity import UnitConversions, converting_with
 from drivenvh.scenario.safety import clip, read_bounded, resolve_reference
 
 
@@ -424,13 +425,19 @@ def _check_version(source: ScenarioSource) -> None:
                             f"{clip(repr(version))}; see docs/scenario-format.md#versions for how to migrate a file")
 
 
-def validate_source(source: ScenarioSource) -> Any:
-    """Validate merged data into a Scenario, or raise ScenarioError with one line per problem."""
+def validate_source(source: ScenarioSource, conversions: UnitConversions | None = None) -> Any:
+    """Validate merged data into a Scenario, or raise ScenarioError with one line per problem.
+
+    ``conversions`` is the memo of unit-string conversions to use; by default one read from (and,
+    with new entries, written back to) the per-user file (:meth:`UnitConversions.on_disk`).
+    """
     from drivenvh.scenario.model import Scenario
 
     _check_version(source)
+    memo = conversions if conversions is not None else UnitConversions.on_disk()
     try:
-        spec = Scenario.model_validate(source.data)
+        with converting_with(memo):
+            spec = Scenario.model_validate(source.data)
     except ValidationError as exc:
         raise ScenarioError([_message(e, source, Scenario) for e in exc.errors()]) from None
     if spec.network is not None:
@@ -439,6 +446,8 @@ def validate_source(source: ScenarioSource) -> Any:
         problems = network_problems(spec.network)
         if problems:
             raise ScenarioError([f"{_where(source, loc)}: {format_loc(loc)}: {msg}" for loc, msg in problems])
+    if conversions is None:
+        memo.save()
     return spec
 
 

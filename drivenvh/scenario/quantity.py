@@ -8,11 +8,13 @@ string to carry an angle unit: ``"10 Hz"`` for a rad/s field would otherwise sil
 
 from __future__ import annotations
 
-import atexit
+import contextlib
 import json
 import math
 import os
 import re
+from collections.abc import Iterator
+from contextvars import ContextVar
 from functools import lru_cache
 from pathlib import Path
 from typing import Annotated, Any
@@ -32,7 +34,7 @@ _ANGLE_UNITS = {"radian", "degree", "revolution", "turn", "revolutions_per_minut
 _PINT_SPELLING = {U.DIMENSIONLESS: "dimensionless", U.PER_CYCLE: "dimensionless"}
 
 
-@lru_cache(maxsize=1)
+@lru_cache(maxsize=1)   # a constant built on first use (no arguments, one value), not a memo of results
 def registry() -> Any:
     """The shared pint registry (built on first use: pint costs ~0.3 s to import and set up)."""
     import pint
@@ -42,56 +44,99 @@ def registry() -> Any:
     return ureg
 
 
-class _ConversionCache:
-    """Successful conversions ``(unit text, target) -> factor and offset``, kept on disk between runs.
+MAX_CONVERSIONS = 1024
+"""Most unit strings a :class:`UnitConversions` memo keeps (a scenario has a few dozen). [-]"""
 
-    Importing pint costs ~0.3 s, more than a whole rattle simulation; a CLI run whose unit strings
-    were all seen before never imports it. Conversions are affine (``si = factor*x + offset``;
-    offset only for degC/degF), so one entry serves every magnitude. Failures are never cached.
+class UnitConversions:
+    """Memo of successful conversions ``(unit text, target) -> (factor, offset)``; the caller owns it.
+
+    Importing pint costs ~0.3 s and a conversion ~0.3 ms, more than a whole rattle simulation or
+    the validation of a sweep case; with a memo read from disk (:meth:`on_disk`), a CLI run whose
+    unit strings were all seen before never imports pint. Conversions are affine
+    (``si = factor*x + offset``; offset only for degC/degF), so one entry serves every magnitude.
+    Failures are never kept. At most ``max_entries`` entries: when full, new ones are not kept.
+
+    The scenario loader and the sweep planner create one per call and validate under
+    ``with converting_with(memo):`` (defaults and nested models included); outside such a block
+    every unit string goes through pint.
+
+    Examples
+    --------
+    >>> memo = UnitConversions()
+    >>> memo.put("mm", "m", 1e-3, 0.0)
+    >>> memo.get("mm", "m"), memo.get("kg", "m"), len(memo)
+    ([0.001, 0.0], None, 1)
     """
 
-    def __init__(self) -> None:
-        self._entries: dict[str, list[float]] | None = None
+    def __init__(self, path: Path | None = None, max_entries: int = MAX_CONVERSIONS) -> None:
+        self.path = path
+        self.max_entries = max_entries
+        self._entries: dict[str, list[float]] | None = None if path is not None else {}
         self._dirty = False
 
-    @staticmethod
-    def path() -> Path:
-        root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-        return Path(root) / "drivenvh" / f"unit-conversions-{__version__}.json"
+    @classmethod
+    def on_disk(cls) -> UnitConversions:
+        """A memo backed by the per-user file of :func:`default_path` (read at first use, see :meth:`save`)."""
+        return cls(default_path())
 
     def _load(self) -> dict[str, list[float]]:
         if self._entries is None:
             try:
-                self._entries = json.loads(self.path().read_text())
+                loaded = json.loads(self.path.read_text()) if self.path is not None else {}
+                self._entries = dict(list(loaded.items())[: self.max_entries]) if isinstance(loaded, dict) else {}
             except (OSError, ValueError):
                 self._entries = {}
         return self._entries
 
     def get(self, unit_text: str, target: str) -> list[float] | None:
+        """``[factor, offset]`` of a conversion seen before, else None."""
         return self._load().get(f"{unit_text}\x00{target}")
 
     def put(self, unit_text: str, target: str, factor: float, offset: float) -> None:
-        self._load()[f"{unit_text}\x00{target}"] = [factor, offset]
-        if not self._dirty:
+        """Keep a conversion (unless the memo is full)."""
+        entries = self._load()
+        if len(entries) < self.max_entries:
+            entries[f"{unit_text}\x00{target}"] = [factor, offset]
             self._dirty = True
-            atexit.register(self.save)
 
     def save(self) -> None:
-        path = self.path()
+        """Write the entries back to :attr:`path` if there are new ones (atomic; errors only cost speed)."""
+        if self.path is None or not self._dirty:
+            return
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = self.path.with_name(f"{self.path.name}.{os.getpid()}.tmp")
             tmp.write_text(json.dumps(self._load()))
-            os.replace(tmp, path)       # atomic: parallel sweep workers may save at once
+            os.replace(tmp, self.path)  # atomic: parallel sweep workers may save at once
+            self._dirty = False
         except OSError:
             pass                        # a read-only home only costs speed
 
+    def __len__(self) -> int:
+        return len(self._load())
 
-_CACHE = _ConversionCache()
+
+def default_path() -> Path:
+    """The per-user memo file: ``$XDG_CACHE_HOME/drivenvh/unit-conversions-<version>.json``."""
+    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(root) / "drivenvh" / f"unit-conversions-{__version__}.json"
 
 
+# the memo of the innermost `converting_with` block; a scoped reference to the caller's object, not a cache
+_IN_USE: ContextVar[UnitConversions | None] = ContextVar("drivenvh_unit_conversions", default=None)
 
-def to_si(value: Any, unit: str) -> float:
+
+@contextlib.contextmanager
+def converting_with(conversions: UnitConversions) -> Iterator[UnitConversions]:
+    """Make every :func:`to_si` in the block (schema validation included) use ``conversions``."""
+    token = _IN_USE.set(conversions)
+    try:
+        yield conversions
+    finally:
+        _IN_USE.reset(token)
+
+
+def to_si(value: Any, unit: str, conversions: UnitConversions | None = None) -> float:
     """Convert a scenario value to the SI ``unit``.
 
     Parameters
@@ -100,6 +145,9 @@ def to_si(value: Any, unit: str) -> float:
         A number (already in ``unit``) or ``"<number> <unit>"``.
     unit : str
         Target label from :mod:`drivenvh.units`.
+    conversions : UnitConversions, optional
+        Memo of conversions seen before; default: the one of the enclosing :func:`converting_with`
+        block, if any (else pint converts every unit string).
 
     Returns
     -------
@@ -124,7 +172,9 @@ def to_si(value: Any, unit: str) -> float:
         raise PydanticCustomError("finite_number", "must be a finite number, got '{value}'", {"value": shown})
     if not unit_text:
         return magnitude
-    cached = _CACHE.get(unit_text, unit)
+    if conversions is None:
+        conversions = _IN_USE.get()
+    cached = conversions.get(unit_text, unit) if conversions is not None else None
     if cached is not None:
         return _finite(cached[0] * magnitude + cached[1], shown, unit)
     _check_unit_text(unit_text, unit, shown)
@@ -135,7 +185,8 @@ def to_si(value: Any, unit: str) -> float:
     if not (math.isfinite(factor) and math.isfinite(at_zero)) or factor == 0.0:
         raise PydanticCustomError("quantity_unit", "unusable unit: cannot convert '{value}' to {unit}",
                                   {"value": shown, "unit": unit})
-    _CACHE.put(unit_text, unit, factor, at_zero)
+    if conversions is not None:
+        conversions.put(unit_text, unit, factor, at_zero)
     return _finite(converted, shown, unit)
 
 

@@ -52,7 +52,7 @@ from drivenvh.scenario.loader import (
     validate_source,
 )
 from drivenvh.scenario.paths import Loc, field_unit_at, format_loc, parse_field_path
-from drivenvh.scenario.quantity import to_si
+from drivenvh.scenario.quantity import UnitConversions, to_si
 from drivenvh.scenario.safety import resolve_reference
 
 SWEEP_SCHEMA_VERSION = 1
@@ -149,7 +149,7 @@ def canonical_json(data: Any) -> str:
 # --------------------------------------------------------------------------------------------
 # parameter values
 # --------------------------------------------------------------------------------------------
-def _convert(value: Any, unit: str, where: str, path: str) -> Any:
+def _convert(value: Any, unit: str, where: str, path: str, conversions: UnitConversions | None = None) -> Any:
     """A value as given -> SI number when the field has a unit; other values pass unchanged."""
     if not unit or value is None or isinstance(value, bool):
         return value
@@ -157,15 +157,16 @@ def _convert(value: Any, unit: str, where: str, path: str) -> Any:
         return value
     if isinstance(value, str):
         try:
-            return to_si(value, unit)
+            return to_si(value, unit, conversions)
         except PydanticCustomError as exc:
             raise ScenarioError(f"{where}: {path}: {exc.message()}") from None
     raise ScenarioError(f"{where}: {path}: expected a number in {unit} or a string like '1.5 {unit}', "
                         f"got {value!r}")
 
 
-def _number(value: Any, unit: str, where: str, path: str, what: str) -> float | int:
-    converted = _convert(value, unit, where, path)
+def _number(value: Any, unit: str, where: str, path: str, what: str,
+            conversions: UnitConversions | None = None) -> float | int:
+    converted = _convert(value, unit, where, path, conversions)
     if isinstance(converted, bool) or not isinstance(converted, int | float):
         raise ScenarioError(f"{where}: {path}: {what} must be a number{f' or a quantity in {unit}' if unit else ''}, "
                             f"got {value!r}")
@@ -204,12 +205,16 @@ def arange_inclusive(start: float, stop: float, step: float) -> list[Any]:
     return [float(start + k * step) for k in range(n)]
 
 
-def expand_values(raw: Any, unit: str, where: str, path: str) -> tuple[Any, ...]:
-    """Expand one parameter's definition (list or generator mapping) into its values (SI)."""
+def expand_values(raw: Any, unit: str, where: str, path: str,
+                  conversions: UnitConversions | None = None) -> tuple[Any, ...]:
+    """Expand one parameter's definition (list or generator mapping) into its values (SI).
+
+    ``conversions`` is the memo of unit-string conversions to use (none: pint converts each one).
+    """
     if isinstance(raw, list):
         if not raw:
             raise ScenarioError(f"{where}: {path}: empty list of values")
-        return tuple(_convert(v, unit, where, f"{path}[{i}]") for i, v in enumerate(raw))
+        return tuple(_convert(v, unit, where, f"{path}[{i}]", conversions) for i, v in enumerate(raw))
     if not isinstance(raw, dict):
         raise ScenarioError(f"{where}: {path}: expected a list of values or one of "
                             f"{{linspace|logspace|range: [start, stop, count|step]}}, got {raw!r}")
@@ -223,10 +228,10 @@ def expand_values(raw: Any, unit: str, where: str, path: str) -> tuple[Any, ...]
     third = "step" if kind == "range" else "count"
     if not isinstance(args, list) or len(args) != 3:
         raise ScenarioError(f"{where}: {path}: {kind} needs [start, stop, {third}], got {args!r}")
-    start = _number(args[0], unit, where, path, f"{kind} start")
-    stop = _number(args[1], unit, where, path, f"{kind} stop")
+    start = _number(args[0], unit, where, path, f"{kind} start", conversions)
+    stop = _number(args[1], unit, where, path, f"{kind} stop", conversions)
     if kind == "range":
-        step = _number(args[2], unit, where, path, "range step")
+        step = _number(args[2], unit, where, path, "range step", conversions)
         if step == 0 or (stop - start) * step < 0:
             raise ScenarioError(f"{where}: {path}: range step {args[2]!r} does not lead from {args[0]!r} "
                                 f"to {args[1]!r}")
@@ -281,6 +286,7 @@ def build_parameters(raw: dict[str, Any], lines: dict[Loc, tuple[str, int]], lab
     """Resolve each ``path: definition`` against the schema and the base scenario."""
     params: list[Parameter] = []
     seen: dict[Loc, str] = {}
+    conversions = UnitConversions.on_disk()
     for key, definition in raw.items():
         file_label, line = lines.get(("parameters", key), (label, 0))
         where = f"{file_label}:{line}" if line else file_label
@@ -295,7 +301,8 @@ def build_parameters(raw: dict[str, Any], lines: dict[Loc, tuple[str, int]], lab
         seen[loc] = where
         unit = field_unit_at(loc, where, data=base_data)
         set_value(base_data, loc, None, label=f"{where}: parameters:")   # the path exists in the base
-        params.append(Parameter(path, loc, expand_values(definition, unit, where, path), unit, where))
+        params.append(Parameter(path, loc, expand_values(definition, unit, where, path, conversions), unit, where))
+    conversions.save()
     return tuple(params)
 
 

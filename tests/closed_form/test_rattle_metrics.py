@@ -1,5 +1,7 @@
 """Metrics derived from a kernel result (drivenvh.metrics.rattle), on hand-made reductions."""
 
+from dataclasses import replace
+
 import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
 
@@ -9,15 +11,14 @@ from drivenvh.solvers.system import KernelResult
 
 def _kernel_result(**kw):
     nm = 2
-    fields = dict(success=True, message="", method="rk4_event", t_record=1.0, t_end=3.0, cycle_period=0.5,
-                  peak_force_drive=np.array([10.0, 2.0]), peak_force_coast=np.array([4.0, 5.0]),
-                  rms_force=np.zeros(nm), impacts_drive=np.array([3, 0]), impacts_coast=np.array([1, 0]),
-                  contact_fraction=np.zeros(nm), impact_energy=np.array([0.6, 0.0]),
-                  cycle_peak_force=np.zeros((4, nm)), poincare=np.zeros((5, 1)), time=np.zeros(0),
-                  mesh_x=np.zeros((0, nm)), mesh_v=np.zeros((0, nm)), mesh_force=np.zeros((0, nm)),
-                  omega=np.zeros((0, 1)), final_state=np.zeros(1))
-    fields.update(kw)
-    return KernelResult(**fields)
+    kr = KernelResult(success=True, message="", method="rk4_event", t_record=1.0, t_end=3.0, cycle_period=0.5,
+                      peak_force_drive=np.array([10.0, 2.0]), peak_force_coast=np.array([4.0, 5.0]),
+                      rms_force=np.zeros(nm), impacts_drive=np.array([3, 0]), impacts_coast=np.array([1, 0]),
+                      contact_fraction=np.zeros(nm), impact_energy=np.array([0.6, 0.0]),
+                      cycle_peak_force=np.zeros((4, nm)), poincare=np.zeros((5, 1)), time=np.zeros(0),
+                      mesh_x=np.zeros((0, nm)), mesh_v=np.zeros((0, nm)), mesh_force=np.zeros((0, nm)),
+                      omega=np.zeros((0, 1)), final_state=np.zeros(1))
+    return replace(kr, **kw)
 
 
 def test_derived_metrics_by_hand():

@@ -198,23 +198,38 @@ def test_discriminator_variant_error(write):
     assert line.startswith(f"{rel(path)}:3: isolation: ") and "triple_mass" in line
 
 
-def test_unit_cache_reproduces_pint_and_never_caches_errors(tmp_path, monkeypatch):
-    import drivenvh.scenario.quantity as quantity
+def test_unit_cache_reproduces_pint_and_never_caches_errors(tmp_path):
+    from drivenvh.scenario.quantity import UnitConversions
 
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    fresh = quantity._ConversionCache()
-    monkeypatch.setattr(quantity, "_CACHE", fresh)
-    first = [to_si("95 degC", "K"), to_si("1500 rpm", "rad/s"), to_si("0.12 mm", "m")]
+    fresh = UnitConversions(tmp_path / "units.json")
+    first = [to_si("95 degC", "K", fresh), to_si("1500 rpm", "rad/s", fresh), to_si("0.12 mm", "m", fresh)]
     fresh.save()
-    reloaded = quantity._ConversionCache()
-    monkeypatch.setattr(quantity, "_CACHE", reloaded)
+    reloaded = UnitConversions(tmp_path / "units.json")
     assert reloaded.get("degC", "K") is not None
-    second = [to_si("-20 degC", "K"), to_si("3000 rpm", "rad/s"), to_si("0.5 mm", "m")]
+    second = [to_si("-20 degC", "K", reloaded), to_si("3000 rpm", "rad/s", reloaded),
+              to_si("0.5 mm", "m", reloaded)]
     assert_allclose(first, [368.15, 50 * math.pi, 0.12e-3], rtol=1e-12, err_msg="pint path")
     assert_allclose(second, [253.15, 100 * math.pi, 0.5e-3], rtol=1e-12, err_msg="cached affine path")
     with pytest.raises(Exception, match="wrong dimension"):
-        to_si("3 kg", "m")
+        to_si("3 kg", "m", reloaded)
     assert reloaded.get("kg", "m") is None
+
+
+def test_unit_memo_is_bounded_and_used_by_the_schema_inside_its_block():
+    from drivenvh.scenario.quantity import UnitConversions, converting_with
+
+    memo = UnitConversions(max_entries=2)
+    for text in ("1 mm", "1 um", "1 cm"):
+        to_si(text, "m", memo)
+    assert len(memo) == 2 and memo.get("cm", "m") is None          # full: the third is not kept
+    memo = UnitConversions()
+    with converting_with(memo):
+        spec = Scenario.model_validate({"schema_version": 1, "engine": {"bore": "90 mm"}})
+    assert_allclose(spec.engine.bore, 0.09, rtol=1e-12)
+    assert memo.get("mm", "m") == [pytest.approx(1e-3, rel=1e-12), pytest.approx(0.0, abs=1e-15)]
+    assert memo.get("rpm", "rad/s") is not None                   # a default of a section not given
+    Scenario.model_validate({"schema_version": 1, "engine": {"bore": "91 cm"}})   # outside: not kept
+    assert memo.get("cm", "m") is None
 
 
 def test_set_errors_name_the_set_option_not_the_file(write):
