@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -45,6 +45,9 @@ from drivenvh.scenario.network import (
 )
 from drivenvh.scenario.transmission import ConstantViscousDrag, OilDrag
 
+if TYPE_CHECKING:
+    from drivenvh.scenario.model import Scenario
+
 MESH_DAMPING_RATIO_DEFAULT = 0.05  # mesh damping ratio when neither damping nor ratio is given [-]
 
 PRESET_INPUT_SPRING = ("damper", "clutch_disc")
@@ -60,7 +63,7 @@ def _mesh_fields(geometry: Any) -> dict[str, Any]:
     return {k: getattr(geometry, k) for k in keys}
 
 
-def expand_presets(spec: Any) -> tuple[Network, dict[str, str]]:
+def expand_presets(spec: Scenario) -> tuple[Network, dict[str, str]]:
     """The ``isolation`` + ``transmission`` (+ ``excitation.applied_at``) sections as a network.
 
     Parameters
@@ -154,7 +157,7 @@ def expand_presets(spec: Any) -> tuple[Network, dict[str, str]]:
     return Network(bodies=bodies, elements=el, oil=tr.oil), labels
 
 
-def scenario_network(spec: Any) -> tuple[Network, dict[str, str]]:
+def scenario_network(spec: Scenario) -> tuple[Network, dict[str, str]]:
     """The scenario's own ``network`` section, else its presets expanded (:func:`expand_presets`)."""
     if spec.network is not None:
         return spec.network, {name: f"network.elements.{name}" for name in spec.network.elements}

@@ -12,7 +12,6 @@ import math
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -129,7 +128,7 @@ def build_system(spec: Scenario, *, base_dir: Path, speed: float) -> tuple[Torsi
     return asm.system, info
 
 
-def initial_state(system: Any, info: ChainInfo) -> np.ndarray:
+def initial_state(system: TorsionalSystem, info: ChainInfo) -> np.ndarray:
     """Static initial state (:func:`drivenvh.solvers.static_state`) from body 0's nominal speed. [SI]"""
     from drivenvh.solvers import static_state
 

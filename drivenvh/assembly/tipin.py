@@ -17,7 +17,7 @@ from drivenvh.cache import BoundedCache
 from drivenvh.errors import ScenarioError
 from drivenvh.physics import driveline as dl
 from drivenvh.scenario.model import Scenario
-from drivenvh.scenario.tipin import PhysicalPlant
+from drivenvh.scenario.tipin import NetworkPlant, PhysicalPlant
 from drivenvh.solvers import lti
 
 UNROLLED_STATES = (4, 6)  # cascade.cascade_outputs4 / 6 (2 or 3 inertias + lag); smaller plants are zero-padded
@@ -95,9 +95,17 @@ def physical_mode(p: PhysicalPlant, ratio: float, payload: float) -> tuple[float
     return float(omega[0]), float(zeta[0])
 
 
-def gear_ratio(spec) -> float:
-    """Overall ratio of the engaged gear; ScenarioError for neutral or a missing gear."""
+def physical_driveline(spec: Scenario) -> PhysicalPlant:
+    """``spec.driveline`` of a physical plant (gears, masses); ScenarioError for another type."""
     p = spec.driveline
+    if not isinstance(p, PhysicalPlant):
+        raise ScenarioError(f"driveline.type must be physical here, got {p.type}")
+    return p
+
+
+def gear_ratio(spec: Scenario) -> float:
+    """Overall ratio of the engaged gear; ScenarioError for neutral or a missing gear."""
+    p = physical_driveline(spec)
     gear = spec.operating_point.gear
     if not 1 <= gear <= len(p.gear_ratios):
         raise ScenarioError(f"operating_point.gear must select one of driveline.gear_ratios "
@@ -113,7 +121,7 @@ def build_plant(spec: Scenario, speed: float, cache: BoundedCache | None = None)
     return _cached(cache, key, lambda: _build_plant(spec, speed, key))
 
 
-def _network_plant(spec, speed: float, key: tuple) -> Plant:
+def _network_plant(spec: Scenario, speed: float, key: tuple) -> Plant:
     """The tip-in :class:`Plant` of a network driveline at ``speed`` (docs/network.md).
 
     Parameters
@@ -135,6 +143,8 @@ def _network_plant(spec, speed: float, key: tuple) -> Plant:
     from drivenvh.assembly.network_plant import network_state_space, quasi_steady_state
 
     p = spec.driveline
+    if not isinstance(p, NetworkPlant):
+        raise ScenarioError(f"driveline.type must be network here, got {p.type}")
     if spec.network is None:
         raise ScenarioError("driveline.type: network needs a `network` section (docs/network.md)")
     if spec.controller.assumed_payload is not None:
@@ -161,7 +171,7 @@ def _network_plant(spec, speed: float, key: tuple) -> Plant:
                  speed, ss.measure_row, ss.engine_inertia, ss.dc_accel, 0.0, key)
 
 
-def _build_plant(spec, speed: float, key: tuple) -> Plant:
+def _build_plant(spec: Scenario, speed: float, key: tuple) -> Plant:
     p = spec.driveline
     drv = spec.driver
     if p.type == "network":
@@ -348,7 +358,7 @@ def _system(plant: Plant, tau: float, hold: bool, dt: float, cache: BoundedCache
     return _cached(cache, ("system", plant.key, float(tau), hold, float(dt)), build) if plant.key else build()
 
 
-def pulse_table(spec, base_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float]:
+def pulse_table(spec: Scenario, base_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float]:
     """One cylinder's gas-torque pulse over a cycle, split into its IMEP-free part and its part per Pa.
 
     Returns angles from firing TDC [rad], torque at IMEP 0 (extrapolated, the pulse is affine in the

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -12,6 +12,9 @@ from drivenvh.errors import ScenarioError
 from drivenvh.physics import engine as E
 from drivenvh.physics import transient as TR
 from drivenvh.solvers.transient import CrankForcing
+
+if TYPE_CHECKING:
+    from drivenvh.scenario.model import Scenario
 
 TABLE_POINTS = 8192
 """Points per engine cycle of the crank-angle tables (0.088 deg for a 4-stroke): the linear
@@ -60,7 +63,7 @@ def engine_tables(model: Any, points: int = TABLE_POINTS, firing_imep: Any = Non
     return np.array(tabs), period
 
 
-def crank_forcing(spec: Any, *, base_dir: Path, points: int = TABLE_POINTS, **laws: float) -> CrankForcing:
+def crank_forcing(spec: Scenario, *, base_dir: Path, points: int = TABLE_POINTS, **laws: float) -> CrankForcing:
     """:class:`CrankForcing` of the scenario's engine at its IMEP (and ``operating_point.firing_imep``);
     ``laws`` set the transient fields (or later, with ``dataclasses.replace``)."""
     from drivenvh.assembly.engine import build_engine
@@ -73,7 +76,7 @@ def crank_forcing(spec: Any, *, base_dir: Path, points: int = TABLE_POINTS, **la
 _FORCING_CACHE: dict = {}
 
 
-def cached_crank_forcing(spec: Any, *, base_dir: Path) -> CrankForcing:
+def cached_crank_forcing(spec: Scenario, *, base_dir: Path) -> CrankForcing:
     """:func:`crank_forcing` without transient laws, memoised on the engine and operating-point values
     (the Wiebe model costs ~0.5 s; a rattle run and its twin need the same tables)."""
     op = spec.operating_point

@@ -27,7 +27,7 @@ TUNED_TABLE = "Tuned scenario"
 FIELDS = {"detuning": "shaper_detuning", "ei_tolerance": "ei_tolerance", "target_damping": "target_damping"}
 
 
-def problem_from_scenario(spec, errors, max_delay=None, max_jerk=None) -> D.Problem:
+def problem_from_scenario(spec: Scenario, errors, max_delay=None, max_jerk=None) -> D.Problem:
     """The design problem of a tip-in scenario (controller model, lag, demanded step, band)."""
     from drivenvh.assembly.tipin import build_plant
 
@@ -44,7 +44,7 @@ def problem_from_scenario(spec, errors, max_delay=None, max_jerk=None) -> D.Prob
                      ctrl.lowpass_order)
 
 
-def _start(kind: str, spec, problem: D.Problem) -> tuple[float, ...]:
+def _start(kind: str, spec: Scenario, problem: D.Problem) -> tuple[float, ...]:
     ctrl = spec.controller
     detuning = getattr(ctrl, "shaper_detuning", 0.0)
     if kind == "ei":

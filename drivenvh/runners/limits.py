@@ -13,9 +13,12 @@ from __future__ import annotations
 import math
 import os
 import re
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from drivenvh.errors import ScenarioError
+
+if TYPE_CHECKING:
+    from drivenvh.scenario.model import Scenario
 
 MEMORY_ENV = "DRIVENVH_MAX_MEMORY"
 """Environment variable holding the memory limit in bytes (set by ``--max-memory``)."""
@@ -87,7 +90,7 @@ def set_memory_limit(text: str) -> None:
     os.environ[MEMORY_ENV] = str(parse_size(text))
 
 
-def estimate_run(command: str, spec: Any, options: dict[str, Any]) -> tuple[float, str, str]:
+def estimate_run(command: str, spec: Scenario, options: dict[str, Any]) -> tuple[float, str, str]:
     """Estimated peak memory of one run [byte], what it is made of, and what to change.
 
     Parameters
@@ -137,7 +140,7 @@ def check_memory(what: str, needed: float, detail: str, hint: str) -> None:
                             f"of {format_bytes(limit)} ({source}); {hint}, or raise the limit with --max-memory SIZE")
 
 
-def check_run(command: str, spec: Any, options: dict[str, Any]) -> None:
+def check_run(command: str, spec: Scenario, options: dict[str, Any]) -> None:
     """:func:`estimate_run` against the limit, for the CLI before the runner starts."""
     needed, detail, hint = estimate_run(command, spec, options)
     check_memory(command, needed, detail, hint)

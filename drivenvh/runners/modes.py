@@ -24,7 +24,7 @@ AMPLITUDE_FLOOR = 1e-9                     # harmonics below this share of the l
 PERIOD_DENOMINATOR = 24                    # engine orders are rationals with denominator <= 24
 
 
-def _excitation(spec: Any, network: Any, base_dir: Path, speed: float
+def _excitation(spec: Scenario, network: Any, base_dir: Path, speed: float
                 ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, float | None]:
     """Mean, orders, amplitudes, phases and common period of the engine torque (none without engine)."""
     from drivenvh.scenario.network import EngineSource
@@ -41,7 +41,7 @@ def _excitation(spec: Any, network: Any, base_dir: Path, speed: float
     return mean, orders, amps, phases, period
 
 
-def linear_network(spec: Any, *, base_dir: Path, speed: float) -> tuple[Any, Any, np.ndarray]:
+def linear_network(spec: Scenario, *, base_dir: Path, speed: float) -> tuple[Any, Any, np.ndarray]:
     """Assemble and linearise the scenario's network at one reference speed.
 
     Returns

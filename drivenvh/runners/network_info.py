@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from drivenvh import units as U
 from drivenvh.results import SummaryTable
+
+if TYPE_CHECKING:
+    from drivenvh.scenario.model import Scenario
 
 
 def _params(el: Any) -> str:
@@ -62,7 +65,7 @@ def _joins(el: Any) -> str:
     return el.body
 
 
-def network_tables(spec: Any, *, base_dir: Path) -> tuple[Any, list[SummaryTable]]:
+def network_tables(spec: Scenario, *, base_dir: Path) -> tuple[Any, list[SummaryTable]]:
     """Bodies and elements of the scenario's network, with nominal speeds at the operating point.
 
     Returns

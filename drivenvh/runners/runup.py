@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,6 +22,11 @@ from drivenvh.analysis import order_tracking as ot
 from drivenvh.analysis import transient_metrics as tm
 from drivenvh.errors import ScenarioError
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
+
+if TYPE_CHECKING:
+    from drivenvh.assembly.rattle import ChainInfo
+    from drivenvh.scenario.model import Scenario
+    from drivenvh.solvers.system import TorsionalSystem
 
 BIN_RPM = 100.0            # width of the speed bins of the per-bin metrics [rpm]
 MIN_TRACK_RPM = 60.0       # order tracking only where the crank turns faster than this [rpm]
@@ -33,13 +38,13 @@ QUANTITIES = ("input_shaft_acceleration", "crank_speed", "isolation_twist", "mes
 """Signals ``--quantity`` can track (``mesh_force.<pair>`` with a pair name of the scenario)."""
 
 
-def _chain_inertia(system: Any, info: Any) -> float:
+def _chain_inertia(system: TorsionalSystem, info: ChainInfo) -> float:
     """All inertia referred to the crank by the kinematic speed ratios. [kg*m^2]"""
     ratio = info.nominal_speed / info.nominal_speed[0]
     return float(np.sum(system.inertia * ratio**2))
 
 
-def _laws(spec: Any, j_chain: float, p1_mean: float) -> tuple[dict[str, float], float, float]:
+def _laws(spec: Scenario, j_chain: float, p1_mean: float) -> tuple[dict[str, float], float, float]:
     """CrankForcing fields, initial crank speed [rad/s] and simulated duration [s] (simulation.duration)."""
     prof = spec.operating_point.profile
     idle = spec.operating_point.speed
@@ -61,7 +66,7 @@ def _laws(spec: Any, j_chain: float, p1_mean: float) -> tuple[dict[str, float], 
     return laws, idle, spec.simulation.duration
 
 
-def _signal(name: str, t: np.ndarray, states: np.ndarray, system: Any, info: Any, forces: np.ndarray
+def _signal(name: str, t: np.ndarray, states: np.ndarray, system: TorsionalSystem, info: ChainInfo, forces: np.ndarray
             ) -> tuple[np.ndarray, str, str]:
     """A named quantity of the run: values, unit, description."""
     if name == "crank_speed":
@@ -81,7 +86,7 @@ def _signal(name: str, t: np.ndarray, states: np.ndarray, system: Any, info: Any
     raise ScenarioError(f"--quantity must be one of {', '.join(QUANTITIES)}, got '{name}'")
 
 
-def run_runup(spec: Any, *, base_dir: Path, quantity: str = "input_shaft_acceleration",
+def run_runup(spec: Scenario, *, base_dir: Path, quantity: str = "input_shaft_acceleration",
               revolutions: float = TRACK_REVOLUTIONS) -> RunResult:
     """Simulate the scenario's speed profile with crank-angle engine coupling and track orders.
 

@@ -21,6 +21,7 @@ from drivenvh.assembly.tipin import (
     _plain,
     build_plant,
     demand_breakpoints,
+    physical_driveline,
     physical_mode,
     pulse_table,
 )
@@ -272,15 +273,15 @@ def _add_series(datasets: dict, group: str, run: Run, every: int) -> None:
                                                    "Engine speed")
 
 
-def _mode_table(spec, plants: BoundedCache) -> SummaryTable:
+def _mode_table(spec: Scenario, plants: BoundedCache) -> SummaryTable:
     key = ("modes", _plain(spec.driveline), spec.controller.assumed_payload, spec.operating_point.gear)
     title, cols, rows = plants.get(key, lambda: _mode_rows(spec))
     return SummaryTable(title, list(cols), [list(r) for r in rows])   # copies: the cached rows stay as built
 
 
-def _mode_rows(spec) -> tuple:
+def _mode_rows(spec: Scenario) -> tuple:
     """Title, columns and rows of the shuffle-mode-per-gear table."""
-    p = spec.driveline
+    p = physical_driveline(spec)
     rows = []
     assumed = spec.controller.assumed_payload
     for g, ratio_g in enumerate(p.gear_ratios, start=1):
@@ -331,8 +332,8 @@ def _robustness(errors, compare, shaper, run_one, evaluate, none_run, ev, ev_end
             float(np.nanmax(ratios[:, j])), U.DIMENSIONLESS, "Largest residual ratio over the model errors")
 
 
-def _speed_sweep(speeds, compare, shaper, error, spec, setup, cache, plants, evaluate, ev, ev_end, datasets, tables,
-                 warnings, f_p) -> None:
+def _speed_sweep(speeds, compare, shaper, error, spec: Scenario, setup, cache, plants, evaluate, ev, ev_end, datasets,
+                 tables, warnings, f_p) -> None:
     names = [s for s in configured_shapers(spec.controller) if s != "none"] if (compare or shaper == "none") \
         else [shaper]
     # the sweep shows the firing-rate limit: the torque is held between firings, or made of pulses (an
@@ -375,7 +376,7 @@ def configured_shapers(ctrl) -> list[str]:
             and not (s == "lti" and ctrl.lti is None)]
 
 
-def _active_damping_report(spec, plant, w_model, metrics, tables, warnings) -> None:
+def _active_damping_report(spec: Scenario, plant, w_model, metrics, tables, warnings) -> None:
     """Gain, margins and closed-loop shuffle pole of controller.active_damping (docs/tipin.md §10.5)."""
     augmented, _, gain = _active_damping(spec, plant, w_model)
     del augmented

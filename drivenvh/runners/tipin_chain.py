@@ -123,14 +123,15 @@ def simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_erro
     return run
 
 
-def _active_damping(spec, plant: Plant, w_model: float):
+def _active_damping(spec: Scenario, plant: Plant, w_model: float):
     """The plant with the band-pass states, the fed-back row and the gain of controller.active_damping."""
-    from drivenvh.assembly.tipin import _chain, gear_ratio
+    from drivenvh.assembly.tipin import _chain, gear_ratio, physical_driveline
 
     if plant.speed_index < 0:
         raise ScenarioError("controller.active_damping needs a physical driveline (it feeds back the engine-side "
                             "speed, which the reduced plant does not have)")
-    J = _chain(spec.driveline, gear_ratio(spec), spec.driveline.payload)[0]
+    p = physical_driveline(spec)
+    J = _chain(p, gear_ratio(spec), p.payload)[0]
     filt = ts.bandpass(spec.controller, w_model)
     augmented, measure = ts.with_bandpass(plant, filt)
     return augmented, measure, ts.feedback_gain(spec.controller, plant, sum(J) - J[0], w_model)
@@ -244,7 +245,7 @@ def _break_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str, 
     return ss.correction_outputs(phi, C, steps, deltas, n)
 
 
-def _simulate_pulses(spec, setup: Setup, plant: Plant, shaper: str, r0: np.ndarray, r1: np.ndarray,
+def _simulate_pulses(spec: Scenario, setup: Setup, plant: Plant, shaper: str, r0: np.ndarray, r1: np.ndarray,
                      w_model: float, z_model: float, cache: dict) -> Run:
     """Realise the lagged request by combustion pulses with one IMEP per firing (paper section 4.6)."""
     ctrl = spec.controller

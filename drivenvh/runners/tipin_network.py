@@ -7,14 +7,17 @@ The plant of ``driveline: {type: network}`` is :func:`drivenvh.assembly.network_
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from drivenvh.errors import ScenarioError
+
+if TYPE_CHECKING:
+    from drivenvh.scenario.model import Scenario
 
 TWO_PI = 2.0 * math.pi
 
 
-def motor_controller(spec: Any) -> tuple[Any, list[str]]:
+def motor_controller(spec: Scenario) -> tuple[Any, list[str]]:
     """The scenario with the controller's torque realisation replaced by the network's motor, if any.
 
     Returns
