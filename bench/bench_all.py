@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Issue #14's table from one run: case, drivenvh, baseline, ratio, accuracy.
+"""The benchmark table from one run: case, drivenvh, baseline, ratio, accuracy.
 
 In one sequence on this machine:
 
@@ -8,8 +8,8 @@ In one sequence on this machine:
 * sweep S1 (``drivenvh sweep bench/s1.yaml``, a fresh process on all cores) against 1000 scipy R1
   runs on the same cores (the R1 baseline time just measured x 1000 / cores);
 * the maps ``threshold --rpm 600:1400:17`` and ``rattle --rpm 700:6000:27`` (default scenarios),
-  against the same commands of the code before issue #14 (``--before DIR``: a checkout of that
-  commit run with this interpreter; skipped without it);
+  against the same commands of an older checkout (``--before DIR``, run with this interpreter;
+  skipped without it);
 * start-up per install path: ``bench_startup`` for each ``--env LABEL=PYTHON``.
 
 Not a test: nothing is asserted.  Usage::
@@ -45,7 +45,7 @@ def _process(cmd: list[str], cwd: Path = ROOT) -> float:
 
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--before", type=Path, default=None, help="checkout of the code before issue #14")
+    ap.add_argument("--before", type=Path, default=None, help="checkout of an older version to compare the maps with")
     ap.add_argument("--env", action="append", default=[], help="LABEL=PYTHON of an install path")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--json", type=Path, default=None)
@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> dict:
                 # run from the old checkout: `python -m` puts the working directory first on sys.path
                 _process([before_py, "-m", "drivenvh", *args, "-q", "-o", str(Path(tmp) / "o.h5")], a.before)  # warm
                 old = _process([before_py, "-m", "drivenvh", *args, "-q", "-o", str(Path(tmp) / "o.h5")], a.before)
-                base, ratio = f"{old:.1f} s (before #14)", f"{old / new:.1f}x"
+                base, ratio = f"{old:.1f} s (--before)", f"{old / new:.1f}x"
             rows.append((label, f"{new:.1f} s", base, ratio, "same metrics (golden tier unchanged)"))
 
     startup = {}
@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> dict:
         for cmd, (wall, cpu) in res["processes"].items():
             rows.append((f"start-up [{label}] {cmd}", f"{wall:.3f} s (CPU {cpu:.3f} s)", "-", "-",
                          f"kernel {res['backend']}"))
-    print(f"\n== issue #14 table (one run; load average {load0:.1f} -> {os.getloadavg()[0]:.1f} on {cores} cores)")
+    print(f"\n== benchmark table (one run; load average {load0:.1f} -> {os.getloadavg()[0]:.1f} on {cores} cores)")
     print("| case | drivenvh | baseline | ratio | accuracy |")
     print("|---|---|---|---|---|")
     for row in rows:

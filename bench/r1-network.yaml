@@ -1,4 +1,4 @@
-# MODEL.md R1 written as a user network (issue #11): the same system as bench/r1.yaml, drawn by hand.
+# MODEL.md R1 written as a user network: the same system as bench/r1.yaml, drawn by hand.
 # `drivenvh rattle bench/r1-network.yaml` runs the same kernel on the same arrays (test: identical).
 schema_version: 1
 name: R1-network

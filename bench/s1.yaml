@@ -1,4 +1,4 @@
-# Sweep S1 of ../shared/bench/MODEL.md section 2: the reference rattle model R1 (bench/r1.yaml) with
+# Sweep S1 of docs/reference/MODEL.md section 2: the reference rattle model R1 (bench/r1.yaml) with
 # 40 backlash values linspace(20 um, 300 um) x 25 viscosity factors geomspace(0.2, 5) on the loose
 # wheel's viscous drag (5e-4 N*m*s/rad x factor = 1e-4 ... 2.5e-3 N*m*s/rad): 1000 cases of 3 s each.
 # It crosses the no-rattle / single-sided / double-sided / chaotic regions (no rattle for factor >~ 2).

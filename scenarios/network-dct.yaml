@@ -1,4 +1,4 @@
-# Dual-clutch gearbox at a 1200 rpm drive-away in 3rd, drawn as a network (issue #11):
+# Dual-clutch gearbox at a 1200 rpm drive-away in 3rd, drawn as a network:
 # DMF -> two clutches (odd engaged, even open) -> two input shafts. 3rd drives the output shaft;
 # 4th is pre-selected, so the output drives the even shaft backwards through it while its clutch
 # is open; 1st (odd shaft) and 2nd (even shaft) are loose gears held by oil drag.

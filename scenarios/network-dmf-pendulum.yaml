@@ -1,5 +1,5 @@
 # The rattle-dmf example drawn as a network, plus a centrifugal pendulum absorber tuned to
-# engine order 2 (the firing order of the inline-4) on the DMF secondary (issue #11).
+# engine order 2 (the firing order of the inline-4) on the DMF secondary.
 # Four 0.2 kg pendulums on a 90 mm pivot circle, n = sqrt(R/l) = 2: at 800 rpm the secondary
 # stands still at 26.7 Hz (undamped), whatever the rest of the driveline does.
 #   drivenvh modes scenarios/network-dmf-pendulum.yaml --from crank --to input_shaft --rpm 700:3000:24

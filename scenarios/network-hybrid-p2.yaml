@@ -1,4 +1,4 @@
-# P2 hybrid tip-in drawn as a network (issue #11): engine -> DMF -> K0 clutch (engaged) -> input shaft
+# P2 hybrid tip-in drawn as a network: engine -> DMF -> K0 clutch (engaged) -> input shaft
 # with the electric machine's rotor -> 2nd gear -> final drive -> two unequal half-shafts -> wheels
 # -> tyres -> vehicle. The +80 N*m tip-in request goes through the motor (50 Hz torque loop, 2 ms
 # dead time, 250 N*m / 60 kW), not through the engine's firing events.

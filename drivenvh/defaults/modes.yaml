@@ -1,11 +1,11 @@
-# Branched driveline of issue #11, free-free, meshes in contact, no damping (SI values).
+# Branched driveline, free-free, meshes in contact, no damping (SI values).
 # engine side -> DMF -> input shaft -> gearbox mesh -> output -> final drive -> differential
 # -> two unequal half-shafts -> wheels -> tyres -> vehicle (1500 kg at 0.3 m = 135 kg*m^2).
 #   drivenvh modes scenarios/network-branched.yaml
 #   drivenvh show --network scenarios/network-branched.yaml
 schema_version: 1
 name: network-branched
-description: Free-free branched torsional network (issue 11), meshes in contact, undamped.
+description: Free-free branched torsional network, meshes in contact, undamped.
 network:
   bodies:
     crank: {inertia: "0.14 kg*m^2"}

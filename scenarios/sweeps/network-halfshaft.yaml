@@ -1,4 +1,4 @@
-# Modes of the branched network over the left half-shaft's stiffness (issue #11): any body or
+# Modes of the branched network over the left half-shaft's stiffness: any body or
 # element field is a sweep parameter by name. The two wheel-hop modes separate as the shafts differ.
 #   drivenvh sweep scenarios/sweeps/network-halfshaft.yaml
 schema_version: 1

@@ -1,4 +1,4 @@
-"""Every command's printed output fits 80 columns and no value is cut (issue #13, "80 columns").
+"""Every command's printed output fits 80 columns and no value is cut (docs/units.md, "Tables and the terminal width").
 
 Real runs on short settings. The expected cells come from the tables stored in each result file,
 formatted by :func:`drivenvh.display.values.display_columns` (what each cell must read); the check is

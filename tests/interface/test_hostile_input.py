@@ -134,15 +134,15 @@ def test_degenerate_but_finite_inertia_is_a_clean_failed_simulation(tmp_path):
 
 # ---------------------------------------------------------------- files
 def test_extends_outside_the_scenario_folder_is_refused_unless_allowed(tmp_path):
-    (tmp_path / "shared").mkdir()
-    (tmp_path / "shared" / "base.yaml").write_text(HEAD)
+    (tmp_path / "common").mkdir()
+    (tmp_path / "common" / "base.yaml").write_text(HEAD)
     (tmp_path / "study").mkdir()
-    child = raw(tmp_path, "study/child.yaml", "extends: ../shared/base.yaml\nname: c\n")
+    child = raw(tmp_path, "study/child.yaml", "extends: ../common/base.yaml\nname: c\n")
     assert one_error(child) == (
-        f"{os.path.relpath(child)}:1: extends: ../shared/base.yaml: a path outside {os.path.relpath(child.parent)} "
+        f"{os.path.relpath(child)}:1: extends: ../common/base.yaml: a path outside {os.path.relpath(child.parent)} "
         "is refused; allow its folder with --allow-path DIR (or $DRIVENVH_ALLOW_PATH) or mark a project root "
         f"with a {ROOT_MARKER} file")
-    assert validate(child, "--allow-path", str(tmp_path / "shared"))[0] == 0
+    assert validate(child, "--allow-path", str(tmp_path / "common"))[0] == 0
     os.environ.pop(ALLOW_ENV, None)
     (tmp_path / ROOT_MARKER).write_text("")          # a project root allows its whole tree
     assert validate(child)[0] == 0

@@ -1,4 +1,4 @@
-"""Messages that guide (issue #13 item 8): each bad use gets one line saying what to do."""
+"""Messages that guide: each bad use gets one line saying what to do."""
 
 import json
 from pathlib import Path
