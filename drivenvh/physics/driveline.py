@@ -34,6 +34,11 @@ def overall_ratio(gear_ratio, final_drive):
     -------
     float
         i = gear_ratio * final_drive. [-]
+
+    Examples
+    --------
+    >>> overall_ratio(3.5, 4.0)   # 3rd gear times the final drive
+    14.0
     """
     return gear_ratio * final_drive
 
@@ -58,6 +63,11 @@ def vehicle_inertia(mass, wheel_radius, ratio):
     Notes
     -----
     Kinetic energy m v^2/2 with v = r omega_e / i equals J_v omega_e^2 / 2.
+
+    Examples
+    --------
+    >>> round(vehicle_inertia(1500.0, 0.3, 10.0), 12)   # m r^2 / i^2 = 1500 * 0.09 / 100
+    1.35
     """
     return mass * wheel_radius**2 / ratio**2
 
@@ -105,6 +115,12 @@ def two_inertia_mode(engine_inertia, vehicle_inertia, stiffness, damping):
     -----
     With J_red = J_e J_v / (J_e + J_v) the twist obeys J_red phi'' + c phi' + k phi = ...:
     omega_p = sqrt(k / J_red), zeta_p = c / (2 sqrt(k J_red)).
+
+    Examples
+    --------
+    >>> omega, zeta = two_inertia_mode(0.2, 0.2, 1000.0, 0.0)   # sqrt(k (J1 + J2) / (J1 J2))
+    >>> round(float(omega), 9), float(zeta)
+    (100.0, 0.0)
     """
     j_red = engine_inertia * vehicle_inertia / (engine_inertia + vehicle_inertia)
     return np.sqrt(stiffness / j_red), damping / (2.0 * np.sqrt(stiffness * j_red))

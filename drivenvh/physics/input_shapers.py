@@ -62,6 +62,13 @@ def zv_shaper(omega, zeta):
         [1, K] / (1 + K), K = exp(-zeta pi / sqrt(1 - zeta^2)). [-]
     times : ndarray, shape (2,)
         [0, T_d / 2], T_d the damped period. [s]
+
+    Examples
+    --------
+    >>> import math
+    >>> amplitudes, times = zv_shaper(2 * math.pi, 0.0)   # undamped 1 Hz: two halves, half a period apart
+    >>> amplitudes.tolist(), times.tolist()
+    ([0.5, 0.5], [0.0, 0.5])
     """
     T, K = _period_factor(omega, zeta)
     return np.array([1.0, K]) / (1.0 + K), np.array([0.0, 0.5 * T])

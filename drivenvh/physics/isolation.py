@@ -164,6 +164,12 @@ def two_inertia_frequency(inertia_1, inertia_2, stiffness):
     -------
     float
         ``sqrt(k (J1 + J2) / (J1 J2)) / (2 pi)``. [Hz]
+
+    Examples
+    --------
+    >>> import math
+    >>> math.isclose(two_inertia_frequency(0.1, 0.1, 2000.0), math.sqrt(2000.0 * 0.2 / 0.01) / (2 * math.pi))
+    True
     """
     return float(np.sqrt(stiffness * (inertia_1 + inertia_2) / (inertia_1 * inertia_2)) / (2 * np.pi))
 

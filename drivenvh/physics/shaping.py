@@ -118,6 +118,12 @@ def damped_period(model_omega, model_damping):
     -------
     float
         Period. [s]
+
+    Examples
+    --------
+    >>> import math
+    >>> round(float(damped_period(2 * math.pi, 0.0)), 12)   # undamped 1 Hz
+    1.0
     """
     return TWO_PI / (model_omega * np.sqrt(1.0 - model_damping**2))
 
@@ -218,6 +224,12 @@ def firing_frequency(engine_speed, cylinders, strokes=4):
     -------
     float or ndarray
         f_fire = (omega / 2 pi) n_cyl / (strokes / 2). [Hz]
+
+    Examples
+    --------
+    >>> import math
+    >>> round(float(firing_frequency(2 * math.pi * 50.0, 4)), 9)   # 3000 rpm, 2 firings per rev
+    100.0
     """
     return engine_speed / TWO_PI * cylinders / (0.5 * strokes)
 
@@ -236,6 +248,12 @@ def firing_angle(cylinders, strokes=4):
     -------
     float
         2 pi (strokes / 2) / n_cyl. [rad]
+
+    Examples
+    --------
+    >>> import math
+    >>> firing_angle(4) == math.pi   # 4-cyl, 4-stroke: 720 deg / 4
+    True
     """
     return TWO_PI * 0.5 * strokes / cylinders
 

@@ -91,6 +91,11 @@ def stroke_length(crank_radius, conrod_length, pin_offset=0.0):
     -------
     float
         sqrt((l + r)^2 - e^2) - sqrt((l - r)^2 - e^2); equals 2 r for e = 0. [m]
+
+    Examples
+    --------
+    >>> round(float(stroke_length(0.043, 0.143)), 12)   # no pin offset: twice the crank radius
+    0.086
     """
     r, rod, e = crank_radius, conrod_length, pin_offset
     return float(np.sqrt((rod + r) ** 2 - e * e) - np.sqrt((rod - r) ** 2 - e * e))
