@@ -63,10 +63,10 @@ def network_state_space(asm, lin, *, vehicle: str, wheel_radius: float, road_loa
     (``G`` rows are the element gains, ``C_g`` the damping to ground: drags, loads, road).
     """
     sys_ = asm.system
-    if sys_.n_meshes and np.any(sys_.mesh_backlash > 0):
-        bad = [n for n, b in zip(asm.mesh_names, sys_.mesh_backlash, strict=True) if b > 0]
-        raise ScenarioError(f"network.elements.{bad[0]}: the tip-in plant is linear: give its meshes backlash 0 "
-                            "(driveline lash: driveline type physical)")
+    lashed = [n for n, b in zip(asm.mesh_names, sys_.mesh_backlash, strict=True) if b > 0]
+    if len(lashed) > 1:
+        raise ScenarioError(f"network.elements.{lashed[1]}: the tip-in plant takes backlash on one mesh only "
+                            f"('{lashed[0]}' has some already): give the others backlash 0")
     if asm.ground:
         raise ScenarioError(f"network: {asm.ground_names[0]} holds the driveline to ground; a tip-in plant "
                             "must be free")
@@ -174,3 +174,69 @@ def quasi_steady_state(ss: NetworkStateSpace, lin, engine_torque: float, engine_
     x0[:ne] = lin.gains @ theta
     x0[ne:] = ss.nominal
     return x0
+
+
+
+def lash_regimes(ss: NetworkStateSpace, lin, element: int, half_gap: float, accel_row: int, accel_gain: float
+                 ) -> tuple[list[np.ndarray], list[np.ndarray], list[tuple], list[tuple], np.ndarray]:
+    """The three lash regimes of a plant whose element ``element`` is a mesh with backlash.
+
+    Parameters
+    ----------
+    ss : NetworkStateSpace
+        The plant with the mesh in contact (:func:`network_state_space`).
+    lin : drivenvh.analysis.modes.LinearNetwork
+        Its linear model.
+    element : int
+        Index of the lash mesh among ``lin.element_names``. [-]
+    half_gap : float
+        Half the mesh's backlash along its line of action. [m]
+    accel_row : int
+        State index of the vehicle coordinate's speed. [-]
+    accel_gain : float
+        Acceleration per angular acceleration of that coordinate (the wheel radius, referred). [m]
+
+    Returns
+    -------
+    A, B : list of ndarray
+        Per regime 0 drive contact (``x >= b/2``), 1 free play, 2 coast contact (``x <= -b/2``), with
+        the state permuted so the mesh displacement ``x`` (gap included) is ``x[0]``. [1/s], [-]
+    accel, shaft : list of (C, D)
+        The outputs per regime (same permutation). [m/s^2], [N*m]
+    perm : ndarray of int
+        New state order (old indices). [-]
+
+    Notes
+    -----
+    In contact the mesh force is ``k (x -+ b/2) + c v``: the contact plant plus the constant
+    ``+-k b/2`` through the element's gains on the constant input; in free play the element's
+    stiffness and damping leave ``A``.  The shaft output, if it is this mesh, gets the same offsets.
+    """
+    ne = lin.gains.shape[0]
+    nx = ss.A.shape[0]
+    g = lin.gains[element]
+    k, c = float(lin.stiffness[element]), float(lin.damping[element])
+    Minv = np.linalg.inv(lin.M)
+    perm = np.array([element, *[i for i in range(nx) if i != element]])
+    shaft_is_lash = bool(ss.shaft[0][element] != 0.0)
+    out_a, out_b, out_acc, out_shaft = [], [], [], []
+    for regime in (0, 1, 2):
+        A = ss.A.copy()
+        B = ss.B.copy()
+        sc, sd = ss.shaft[0].copy(), ss.shaft[1].copy()
+        if regime == 1:
+            A[ne:, element] = 0.0
+            A[ne:, ne:] += Minv @ np.outer(g, g) * c
+            if shaft_is_lash:
+                sc[:] = 0.0
+        else:
+            side = 1.0 if regime == 0 else -1.0
+            # F = k (x - side b/2) + c v: the offset is a constant torque -g^T F -> +g k side b/2
+            B[ne:, 1] += Minv @ g * (k * side * half_gap)
+            if shaft_is_lash:
+                sd[1] -= float(ss.shaft[0][element]) * side * half_gap   # the shaft row may be referred
+        out_a.append(A[np.ix_(perm, perm)])
+        out_b.append(B[perm])
+        out_acc.append((accel_gain * A[accel_row][perm], accel_gain * B[accel_row]))
+        out_shaft.append((sc[perm], sd))
+    return out_a, out_b, out_acc, out_shaft, perm

@@ -142,7 +142,7 @@ def _network_plant(spec: Scenario, speed: float, key: tuple) -> Plant:
     """
     from drivenvh.assembly.network import assemble
     from drivenvh.assembly.network_linear import linearise_network
-    from drivenvh.assembly.network_plant import network_state_space, quasi_steady_state
+    from drivenvh.assembly.network_plant import lash_regimes, network_state_space, quasi_steady_state
 
     p = spec.driveline
     if not isinstance(p, NetworkPlant):
@@ -174,6 +174,18 @@ def _network_plant(spec: Scenario, speed: float, key: tuple) -> Plant:
     if omega.size == 0:
         raise ScenarioError("network: the tip-in plant has no oscillatory mode (everything overdamped)")
     w, z = float(omega[0]), float(zeta[0])
+    lashed = [i for i, b in enumerate(asm.system.mesh_backlash) if b > 0]
+    if lashed:
+        # one mesh with backlash: three regimes (drive, free play, coast), its displacement x[0]
+        e = lin.element_names.index(asm.mesh_names[lashed[0]])
+        hb = 0.5 * float(asm.system.mesh_backlash[lashed[0]])
+        ne = lin.gains.shape[0]
+        iv = lin.dofs.index(asm.coordinate(p.vehicle))
+        A3, B3, acc3, shaft3, perm = lash_regimes(ss, lin, e, hb, ne + iv, p.wheel_radius * asm.body_scale(p.vehicle))
+        x0 = x0.copy()
+        x0[e] += hb if x0[e] >= 0.0 else -hb       # resting on the flank its load presses
+        return Plant("physical", tuple(A3), tuple(B3), x0[perm], base, w, z, w, z, tuple(acc3), tuple(shaft3),
+                     ss.speed_index, speed, ss.measure_row[perm], ss.engine_inertia, ss.dc_accel, hb, key)
     return Plant("physical", (ss.A,), (ss.B,), x0, base, w, z, w, z, (ss.accel,), (ss.shaft,), ss.speed_index,
                  speed, ss.measure_row, ss.engine_inertia, ss.dc_accel, 0.0, key)
 

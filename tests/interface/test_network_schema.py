@@ -132,15 +132,15 @@ def test_names_starting_with_a_digit_are_reachable_by_set_and_sweep(write):
     assert param.values == (1e8, 3e8)
 
 
-def test_tipin_through_a_backlash_mesh_is_refused_at_the_mesh_line(tmp_path):
+def test_tipin_with_backlash_on_two_meshes_is_refused_at_the_second(tmp_path):
     scen = Path(__file__).resolve().parents[2] / "scenarios" / "network-hybrid-p2.yaml"
     out = tmp_path / "t.h5"
-    result = runner.invoke(cli.app, ["tipin", str(scen), "--set", "network.elements.final_drive.backlash=50 um",
-                                     "-o", str(out)])
+    result = runner.invoke(cli.app, ["tipin", str(scen), "--set", "network.elements.gear_2nd.backlash=50 um",
+                                     "--set", "network.elements.final_drive.backlash=50 um", "-o", str(out)])
     assert result.exit_code == 2, result.output
     lines = [ln for ln in result.output.splitlines() if ln.strip()]
     assert len(lines) == 1, lines
     # the value came from --set: the message names it, then the element and what to do
     assert re.search(r"--set network\.elements\.final_drive\.backlash: network\.elements\.final_drive: the tip-in "
-                     r"plant is linear", lines[0]), lines[0]
+                     r"plant takes backlash on one mesh only \('gear_2nd'", lines[0]), lines[0]
     assert not out.exists()
