@@ -31,6 +31,8 @@ def _params(el: Any) -> str:
         return f"{el.state}, slip {el.slip_torque:.4g} N*m, stick {el.stick_stiffness:.4g} N*m/rad"
     if t == "mesh":
         rp, rw = el.base_radii()
+        if el.rigid:
+            return f"rigid: omega_w = {rp / rw:.5g} omega_p (r_p={rp:.5g} m, r_w={rw:.5g} m)"
         damp = (f"c={el.mesh_damping:.4g} N*s/m" if el.mesh_damping is not None else
                 f"zeta={el.mesh_damping_ratio if el.mesh_damping_ratio is not None else 0.05:g}")
         return (f"r_p={rp:.5g} m, r_w={rw:.5g} m, k={el.mesh_stiffness:.4g} N/m, {damp}, "
