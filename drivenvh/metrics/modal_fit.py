@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 
-def modal_residual_amplitude(time, signal, start, end, omega, damping_ratio, drift=True, max_samples=4000):
+def modal_residual_amplitude(time, signal, start, end, omega, damping_ratio, drift=True, max_samples=4000,
+                             memo=None):
     """Amplitude at ``start`` of the mode ``e^{lambda t}``, lambda = -zeta w + i w sqrt(1 - zeta^2), in a signal.
 
     Parameters
@@ -26,6 +27,9 @@ def modal_residual_amplitude(time, signal, start, end, omega, damping_ratio, dri
     max_samples : int
         The window is thinned to at most this many samples (evenly strided); the fit of a mode far
         below the sampling rate does not need more. [-]
+    memo : dict, optional
+        The caller's memo of the fit's projection (the pseudo-inverse of the basis), reused for other
+        signals on the same ``time`` array (same object), window and mode. [-]
 
     Returns
     -------
@@ -42,19 +46,33 @@ def modal_residual_amplitude(time, signal, start, end, omega, damping_ratio, dri
     it from the other, faster or non-oscillatory modes (the lag, a shaping filter's own poles), which
     a peak-to-peak measure lumps in.
     """
-    t = np.asarray(time, dtype=float)
-    x = np.asarray(signal, dtype=float)
-    i0, i1 = t.searchsorted(start, "left"), t.searchsorted(end, "right")
-    if i1 - i0 < 8:
+    key = (id(time), start, end, omega, damping_ratio, drift, max_samples)
+    found = memo.get(key) if memo is not None else None
+    if found is None or found[0] is not time:
+        found = (time, *_projection(time, start, end, omega, damping_ratio, drift, max_samples))
+        if memo is not None:
+            memo[key] = found   # time kept alive with it: its id stays unique
+    _, i0, i1, stride, proj = found
+    if proj is None:
         return float("nan")
+    coef = proj @ np.asarray(signal, dtype=float)[i0:i1:stride]
+    return float(np.hypot(coef[0], coef[1]))
+
+
+def _projection(time, start, end, omega, damping_ratio, drift, max_samples):
+    """Window ``[i0:i1:stride]`` of the fit and the rows of the basis' pseudo-inverse that give the mode's
+    two coefficients (None with fewer than 8 samples)."""
+    t = np.asarray(time, dtype=float)
+    i0, i1 = int(t.searchsorted(start, "left")), int(t.searchsorted(end, "right"))
+    if i1 - i0 < 8:
+        return i0, i1, 1, None
     stride = max(1, -(-(i1 - i0) // max_samples))
     s = t[i0:i1:stride] - start
-    xs = x[i0:i1:stride]
     wd = omega * np.sqrt(1.0 - damping_ratio**2)
     env = np.exp(-damping_ratio * omega * s)
     cols = [np.ones_like(s)] + ([s] if drift else []) + [env * np.cos(wd * s), env * np.sin(wd * s)]
     G = np.column_stack(cols)
     scale = np.abs(G).max(axis=0)
-    coef, *_ = np.linalg.lstsq(G / scale, xs, rcond=None)
-    coef = coef / scale
-    return float(np.hypot(coef[-2], coef[-1]))
+    # least squares x ~ G coef: coef = pinv(G / scale) x / scale (columns scaled to 1 for conditioning)
+    proj = np.linalg.pinv(G / scale)[-2:] / scale[-2:, None]
+    return i0, i1, stride, np.ascontiguousarray(proj)

@@ -9,7 +9,7 @@ import numpy as np
 from drivenvh import units as U
 from drivenvh.assembly.tipin import Plant, Run
 from drivenvh.metrics.modal_fit import modal_residual_amplitude
-from drivenvh.solvers.tipin import _first_reaching
+from drivenvh.solvers.tipin import first_reaching
 
 RIPPLE_CUTOFF_FACTOR = 3.0  # pulses: the residual shuffle is measured below 3 f_p (firing ripple removed)
 
@@ -49,7 +49,7 @@ def tipin_metrics(time, acceleration, jerk, event_time, window_end, direction, d
     tail = aa[k:]
     a_end = aa[-1]
     rise = a_end - a0
-    first = _first_reaching(aa, a0, demanded_accel_change, 0.9) if demanded_accel_change else -1
+    first = first_reaching(aa, a0, demanded_accel_change, 0.9) if demanded_accel_change else -1
     return {
         "p2p_acceleration": float(tail.max() - tail.min()),
         "first_overshoot": float((aa[k] - a0) / rise - 1.0) if rise != 0 else float("nan"),
@@ -82,12 +82,12 @@ def residual_amplitude(time, acceleration, start, end):
     return float(a.max() - a.min())
 
 
-def modal_residual(time, acceleration, start, end, plant):
+def modal_residual(time, acceleration, start, end, plant, memo=None):
     """Amplitude of the plant's shuffle mode in the acceleration over [start, end], fitted on the true
     pole (:func:`drivenvh.metrics.modal_fit.modal_residual_amplitude`; a physical plant drifts with
     the road load, so a straight line is fitted next to it). [m/s^2]"""
     return modal_residual_amplitude(time, acceleration, start, end, plant.omega, plant.zeta,
-                                    drift=plant.kind == "physical")
+                                    drift=plant.kind == "physical", memo=memo)
 
 
 METRIC_UNITS = {"p2p_acceleration": (U.M_PER_S2, "Peak-to-peak acceleration after the first peak (shuffle)"),

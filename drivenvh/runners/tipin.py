@@ -149,6 +149,7 @@ def run_tipin(spec: Scenario, *, base_dir: Path, shaper: str | None = None, mode
     demanded = ev.change * plant.dc_accel
 
     plain_residual: dict = {}
+    fits: dict = {}   # projections of the modal fit, shared by the runs of this call (same grid and window)
 
     def evaluate(run: Run, none_run: Run, e: Event, end: float) -> dict[str, float]:
         dem = e.change * plant.dc_accel
@@ -160,13 +161,14 @@ def run_tipin(spec: Scenario, *, base_dir: Path, shaper: str | None = None, mode
         if key not in plain_residual or plain_residual[key][0] is not none_run:
             band = _shuffle_band(none_run, plant)
             plain_residual[key] = (none_run, residual_amplitude(t, band, start, end),
-                                   modal_residual(t, band, start, end, plant))
+                                   modal_residual(t, band, start, end, plant, fits))
         _, plain_p2p, plain = plain_residual[key]
         if run is none_run:
             shaped_p2p, shaped = plain_p2p, plain
         else:
             band = _shuffle_band(run, plant)
-            shaped_p2p, shaped = residual_amplitude(t, band, start, end), modal_residual(t, band, start, end, plant)
+            shaped_p2p = residual_amplitude(t, band, start, end)
+            shaped = modal_residual(t, band, start, end, plant, fits)
         # the shuffle mode's amplitude once the input has settled (fitted on the true pole), and the
         # older peak-to-peak ratio over the same window (it also counts the lag tail and other modes)
         res["residual_ratio"] = shaped / plain if plain > 0 else float("nan")

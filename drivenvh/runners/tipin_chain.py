@@ -16,7 +16,6 @@ from drivenvh.physics import shaping as sh
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
 from drivenvh.runners import tipin_shaping as ts
 from drivenvh.scenario.model import Scenario
-from drivenvh.solvers import _cascade_generated as cascade
 from drivenvh.solvers import lti, signals
 from drivenvh.solvers import substep as ss
 
@@ -180,22 +179,25 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
         # exact events: the request is piecewise linear with known breaks; shape the demand delayed by
         # the exact transport delay (shaping, clipping and delay commute here) and correct the steps
         # that hold a break (solvers/substep.py). Only while the request stays inside the limits.
-        e0, e1, _ = _shape(shaper, t, tb + act.delay, vb, ctrl, w_model, z_model)
+        if act.delay == 0.0:   # the request is that of the first _shape (no delay to move it by)
+            e0, e1 = r0, r1
+        else:
+            e0, e1, _ = _shape(shaper, t, tb + act.delay, vb, ctrl, w_model, z_model)
         if min(e0.min(), e1.min()) >= lo and max(e0.max(), e1.max()) <= hi:
             r0, r1, delay = e0, e1, 0
             correction = _break_correction(plant, tau, dt, n, shaper, tb, vb, ctrl, w_model, z_model,
-                                           act.delay, Phi[0], C[0])
+                                           act.delay, plants)
     if gain == 0.0 and not hold and Phi.shape[0] == 1 and padded is not None:
         # open loop, no firing hold, no lash, small plant: filter, clip, delay and plant in one pass
         P6, G06, G16, C6 = padded
         x6 = np.zeros(P6.shape[0])
         x6[:nx] = x0
-        kernel = cascade.cascade_outputs4 if P6.shape[0] == 4 else cascade.cascade_outputs6
-        fast, slow, requested = kernel(P6, G06, G16, C6, D[0], x6, r0, r1, dt, setup.every,  # type: ignore[call-arg]
-                                       *(filt or IDENTITY_FILTER), lo, hi, delay, plant.base_torque)
+        # the break corrections enter the plant state inside the kernel
+        fP, fG0, fG1, fC, fD, fx0 = filt or IDENTITY_FILTER
+        fast, slow, requested = lti.cascade_outputs(P6, G06, G16, C6, D[0], x6, r0, r1, dt, setup.every, fP, fG0,
+                                                    fG1, fC, fD, fx0, lo, hi, delay, plant.base_torque,
+                                                    corrections=correction)
         fast, slow = fast.T, slow.T
-        if correction is not None:
-            fast, slow = fast + correction[:, :2], slow + correction[::setup.every, 2:]
         return _run(plant, setup, fast, slow, requested, w_model, z_model, hold)
     r0, r1 = _filtered(r0, r1, filt, dt)
     if gain == 0.0 and not hold and Phi.shape[0] == 1:
@@ -209,7 +211,7 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
             u0, u1 = requested, end
         Y = lti.lti_outputs(Phi[0], G0[0], G1[0], C[0], D[0], x0, u0, u1, dt)
         if correction is not None:
-            Y = Y + correction
+            Y = Y + ss.correction_outputs(Phi[0], C[0], *correction, n)
         full = np.empty(requested.size + 1)
         full[:-1], full[-1] = requested, requested[-1]
         return _run(plant, setup, Y[:, :2], Y[::setup.every, 2:], full[::setup.every], w_model, z_model, hold)
@@ -227,8 +229,10 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
 
 
 def _break_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str, tb: np.ndarray, vb: np.ndarray,
-                      ctrl, w_model: float, z_model: float, delay: float, phi: np.ndarray, C: np.ndarray) -> np.ndarray:
-    """Output corrections (n, ny) for the request's jumps and kinks inside steps (docs/tipin.md §3)."""
+                      ctrl, w_model: float, z_model: float, delay: float,
+                      plants: BoundedCache | None) -> tuple[np.ndarray, np.ndarray]:
+    """State corrections ``(steps, deltas)`` for the request's jumps and kinks inside steps (docs/tipin.md §3),
+    memoised in ``plants`` on the plant and the break times and sizes."""
     amps, delays, length, kind = np.ones(1), np.zeros(1), 0.0, shaper
     w = w_model * (1.0 + ctrl.shaper_detuning)
     if shaper in ts.IMPULSE_SHAPERS:
@@ -237,11 +241,18 @@ def _break_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str, 
     elif shaper == "ramp":
         length = sh.ramp_shaper_duration(w, z_model)
     bt, bj, bs = ss.shaped_breaks(tb, vb, kind, delays, amps, length, delay)
-    A, B = plant.A[0], plant.B[0]
-    if tau > 0.0:
-        A, B = dl.add_first_order_lag(A, B, tau)
-    steps, deltas = ss.step_corrections(A, B[:, 0], dt, n - 1, bt, bj, bs)
-    return ss.correction_outputs(phi, C, steps, deltas, n)
+
+    def build() -> tuple[np.ndarray, np.ndarray]:
+        A, B = plant.A[0], plant.B[0]
+        if tau > 0.0:
+            A, B = dl.add_first_order_lag(A, B, tau)
+        return ss.step_corrections(A, B[:, 0], dt, n - 1, bt, bj, bs)
+
+    if not plant.key:
+        return build()
+    key = ("breaks", plant.key, float(tau), float(dt), int(n), tuple(bt.tolist()), tuple(bj.tolist()),
+           tuple(bs.tolist()))
+    return _cached(plants, key, build)
 
 
 def _simulate_pulses(spec, setup: Setup, plant: Plant, shaper: str, r0: np.ndarray, r1: np.ndarray,
@@ -315,9 +326,8 @@ def _simulate_pulses(spec, setup: Setup, plant: Plant, shaper: str, r0: np.ndarr
         P6, G06, G16, C6 = padded
         x6 = np.zeros(P6.shape[0])
         x6[:x0.size] = x0
-        kernel = cascade.cascade_outputs4 if P6.shape[0] == 4 else cascade.cascade_outputs6
-        fast, slow, _ = kernel(P6, G06, G16, C6, D[0], x6, torque[:-1], torque[1:], dt, setup.every,
-                               *IDENTITY_FILTER, -np.inf, np.inf, 0, 0.0)   # the pulse train is the torque
+        fast, slow, _ = lti.cascade_outputs(P6, G06, G16, C6, D[0], x6, torque[:-1], torque[1:], dt, setup.every,
+                                            *IDENTITY_FILTER, -np.inf, np.inf, 0, 0.0)   # the pulse train is the torque
         fast, slow = fast.T, slow.T
     else:
         big = 1e30   # no clipping: the pulse train is the torque

@@ -27,6 +27,14 @@ MODULE = "_aot"
 _F1, _F2, _F3, _F4 = "float64[::1]", "float64[:, ::1]", "float64[:, :, ::1]", "float64[:, :, :, ::1]"
 _I1, _I2 = "int64[::1]", "int64[:, ::1]"
 
+_CASCADE = [
+    _F2, _F2, _F2, _F2, _F2, _F1, _F1, _F1, "float64", "int64",  # plant, demand, step, decimation
+    _F2, _F2, _F2, _F1, "float64", _F1, "float64", "float64", "int64", "float64",  # filter, clip, delay
+    _I1, _F2,  # sub-step break corrections of the plant state
+    _F2, _F2, _F1, _F2, _F2,  # outputs fast, slow, requested; work trace, delay line
+]
+"""Argument types of the cascade kernels (4 and 6 states)."""
+
 EXPORTS: dict[str, tuple[str, str, list[str], str | None]] = {
     "rattle": ("drivenvh.solvers._rk4", "_kernel", [
         _F1, _F1, _F1, "int64", "float64", _F1, _F1, _F1,  # inertia^-1, drag, excitation
@@ -43,6 +51,25 @@ EXPORTS: dict[str, tuple[str, str, list[str], str | None]] = {
         _F3, _F3, _F3, _F2, _I2, _F2, _F3, _F3,  # per-case outputs (metrics, series)
         _F2, _I2, _F4, _F3,  # lane scratch
     ], None),
+    # linear tip-in plants (drivenvh.solvers._lti, _cascade_generated; Python entry points in lti.py)
+    "lti_expm": ("drivenvh.solvers._lti", "expm_into", [_F2, _F3, _F2], None),
+    "lti_chain": ("drivenvh.solvers._lti", "chain_into", [
+        _F1, _F1, "float64", "float64", _F1, "int64", "float64", "float64", "int64",  # request, feedback, limits
+        "float64", "float64", "float64", "float64", _F1, "float64", "int64", "float64",  # lag, firing, lash
+        _F3, _F3, _F3, _F3, _F3, _F1, "float64",  # plant per regime, x0, torque0
+        _F2, _F1, _F1, _F2, _I1, _F2, _F2,  # outputs Y, requested, applied; work
+    ], None),
+    "lti_response": ("drivenvh.solvers._lti", "response_into", [
+        _F2, _F2, _F2, _F1, "float64", _F1, _F1, _F1, "float64", _F1, _F1, _F2], None),
+    "lti_outputs": ("drivenvh.solvers._lti", "outputs_into", [
+        _F2, _F2, _F2, _F2, _F2, _F1, _F1, _F1, "float64", _F2, _F2, _F2], None),
+    "lti_response2": ("drivenvh.solvers._lti", "response2_into", [
+        _F2, _F2, _F2, _F1, "float64", _F1, _F1, _F1, "float64", _F1, _F1], None),
+    "lti_corrections": ("drivenvh.solvers._lti", "corrections_into", [_F2, _F2, _I1, _F2, _F2, _F2], None),
+    "pwl_limits": ("drivenvh.solvers._lti", "pwl_limits_into", [_F1, _F1, _F1, "int64", _F1], None),
+    "first_reaching": ("drivenvh.solvers._lti", "first_reaching", [_F1, "float64", "float64", "float64"], "int64"),
+    "cascade4": ("drivenvh.solvers._cascade_generated", "cascade_outputs4", _CASCADE, None),
+    "cascade6": ("drivenvh.solvers._cascade_generated", "cascade_outputs6", _CASCADE, None),
 }
 """Kernel name -> (module, function, argument types, return type or None).
 
@@ -50,7 +77,7 @@ Argument types are numba type strings restricted to ``float64``/``int64`` scalar
 arrays of them; a kernel returns nothing, a float64 or an int64 (arrays are passed in, never
 allocated)."""
 
-COMPILE_ESTIMATE_S = {"rattle": 30, "rattle_batch": 60}
+COMPILE_ESTIMATE_S = {"rattle": 30, "rattle_batch": 60, "lti_chain": 5, "cascade4": 5, "cascade6": 8}
 """Rough cold-cache numba compile time of each kernel on a 2-core machine (for the notice). [s]"""
 
 _HERE = Path(__file__).resolve().parent

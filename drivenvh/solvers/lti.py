@@ -1,8 +1,10 @@
-"""Compiled kernels of the linear tip-in plants: exact stepping of x' = A x + B u with a first-order hold.
+"""Linear tip-in plants: exact stepping of x' = A x + B u with a first-order hold.
 
-discretise_foh gives the exact first-order-hold discretisation; the loops step it
-over a time grid (numba). The unrolled shaping-filter + plant cascades are generated:
-:mod:`drivenvh.solvers._cascade_generated`.
+discretise_foh gives the exact first-order-hold discretisation; the loops that step it over a
+time grid are compiled kernels (:mod:`drivenvh.solvers._lti`, and the unrolled shaping-filter +
+plant cascades of :mod:`drivenvh.solvers._cascade_generated`), built ahead of time into the
+extension ``drivenvh.solvers._aot`` (:func:`drivenvh.solvers.compiled.kernel`). The functions here
+allocate the outputs and call them; importing this module loads no numba.
 
 References
 ----------
@@ -13,7 +15,8 @@ References
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from drivenvh.solvers.compiled import kernel
 
 
 def discretise_foh(A, B, step):
@@ -47,27 +50,12 @@ def discretise_foh(A, B, step):
     return E[:n, :n].copy(), E[:n, n:n + m].copy(), E[:n, n + m:].copy()
 
 
-EXPM_TAYLOR_TERMS = 24  # after scaling to norm <= 1/2 the Taylor remainder is < 2^-25 / 25! ~ 2e-33
+def _f(a):
+    """``a`` as a C-contiguous float64 array (no copy when it is one already)."""
+    return np.ascontiguousarray(a, dtype=np.float64)
 
 
-@njit(cache=True)
-def _matmul(a, b):  # pragma: no cover - numba
-    # explicit loops: for these tiny matrices a BLAS call costs more than the arithmetic, and a
-    # threaded BLAS on a busy machine costs milliseconds per call
-    n, m = a.shape
-    p = b.shape[1]
-    out = np.zeros((n, p))
-    for i in range(n):
-        for k in range(m):
-            aik = a[i, k]
-            if aik != 0.0:
-                for j in range(p):
-                    out[i, j] += aik * b[k, j]
-    return out
-
-
-@njit(cache=True)
-def expm_small(M):  # pragma: no cover - numba
+def expm_small(M):
     """Matrix exponential of a small matrix by scaling and squaring of a Taylor series.
 
     Parameters
@@ -83,36 +71,20 @@ def expm_small(M):  # pragma: no cover - numba
     Notes
     -----
     M is scaled by 2^-s until its infinity norm is at most 1/2, the series is summed to
-    EXPM_TAYLOR_TERMS terms and squared s times (Moler and Van Loan, SIAM Review 45 (2003) 3-49,
+    EXPM_TAYLOR_TERMS (:mod:`drivenvh.solvers._lti`) terms and squared s times (Moler and Van Loan, SIAM Review 45 (2003) 3-49,
     doi:10.1137/S00361445024180, method 3). Tested against scipy.linalg.expm.
     """
+    M = _f(M)
     n = M.shape[0]
-    norm = 0.0
-    for i in range(n):
-        row = 0.0
-        for j in range(n):
-            row += abs(M[i, j])
-        norm = max(norm, row)
-    s = 0
-    while norm > 0.5:
-        norm *= 0.5
-        s += 1
-    X = M / 2.0**s
-    E = np.eye(n)
-    term = np.eye(n)
-    for k in range(1, EXPM_TAYLOR_TERMS + 1):
-        term = _matmul(term, X) / k
-        E += term
-    for _ in range(s):
-        E = _matmul(E, E)
-    return E
+    out = np.empty((n, n))
+    kernel("lti_expm")(M, np.empty((3, n, n)), out)
+    return out
 
 
-@njit(cache=True)
 def simulate_chain(request_start, request_end, step, feedback_gain, measure_row, delay_steps,
                    torque_min, torque_max, hold, lag_phi, lag_g0, lag_g1, firing_angle,
                    speed_row, speed_offset, twist_index, half_gap, Phi, Gamma0, Gamma1, C, D, x0,
-                   torque0):  # pragma: no cover - numba
+                   torque0):
     """Step the engine torque path and the plant through n-1 intervals (compiled kernel).
 
     Parameters
@@ -170,91 +142,22 @@ def simulate_chain(request_start, request_end, step, feedback_gain, measure_row,
     The lash regime is taken from the state at the start of each step and kept over the step,
     so contact changes are resolved to one step (dt << shuffle period).
     """
+    request_start, x0, C = _f(request_start), _f(x0), _f(C)
     n = request_start.size + 1
     nx = x0.size
-    ny = C.shape[1]
-    nreg = Phi.shape[0]
-    X = np.empty((n, nx))
-    regs = np.zeros(n, dtype=np.int64)
+    Y = np.empty((n, C.shape[1]))
     requested = np.empty(n)
     applied = np.empty(n)
-    nbuf = delay_steps + 1
-    buf_start = np.full(nbuf, torque0)
-    buf_end = np.full(nbuf, torque0)
-    te = torque0
-    held = torque0
-    angle = 0.0
-    next_fire = 0.0
-    x = x0.copy()
-    xn = np.empty(nx)
-    reg = 0
-    P, g0, g1 = Phi[0], Gamma0[0], Gamma1[0]
-    up = torque0
-    slot = 0
-    for k in range(n - 1):
-        X[k] = x
-        if nreg > 1:
-            phi = x[twist_index]
-            new = 0 if phi >= half_gap else (2 if phi <= -half_gap else 1)
-            if new != reg:
-                reg = new
-                P, g0, g1 = Phi[reg], Gamma0[reg], Gamma1[reg]
-            regs[k] = reg
-        fb = 0.0
-        if feedback_gain != 0.0:
-            for i in range(nx):
-                fb += measure_row[i] * x[i]
-            fb *= feedback_gain
-        r0 = min(max(request_start[k] - fb, torque_min), torque_max)
-        r1 = min(max(request_end[k] - fb, torque_min), torque_max)
-        requested[k] = r0
-        buf_start[slot] = r0
-        buf_end[slot] = r1
-        slot = slot + 1 if slot + 1 < nbuf else 0   # next slot: the entry written delay_steps steps ago
-        u0 = buf_start[slot]
-        u1 = buf_end[slot]
-        if hold:
-            if angle >= next_fire:
-                held = te
-                next_fire += firing_angle
-            w = speed_offset
-            for i in range(nx):
-                w += speed_row[i] * x[i]
-            angle += w * step
-            te = lag_phi * te + lag_g0 * u0 + lag_g1 * (u1 - u0) / step
-            up = held
-            slope = 0.0
-        else:
-            up = u0
-            slope = (u1 - u0) / step
-        applied[k] = up
-        for i in range(nx):
-            v = g0[i, 0] * up + g0[i, 1] + g1[i, 0] * slope
-            for j in range(nx):
-                v += P[i, j] * x[j]
-            xn[i] = v
-        for i in range(nx):
-            x[i] = xn[i]
-    X[n - 1] = x
-    if nreg > 1:
-        phi = x[twist_index]
-        regs[n - 1] = 0 if phi >= half_gap else (2 if phi <= -half_gap else 1)
-    requested[n - 1] = requested[n - 2]
-    applied[n - 1] = up
-    # outputs: independent per sample, kept out of the recursion so that this loop vectorises
-    Y = np.empty((n, ny))
-    for k in range(n):
-        r = regs[k]
-        for i in range(ny):
-            v = D[r, i, 0] * applied[k] + D[r, i, 1]
-            for j in range(nx):
-                v += C[r, i, j] * X[k, j]
-            Y[k, i] = v
+    kernel("lti_chain")(
+        request_start, _f(request_end), float(step), float(feedback_gain), _f(measure_row), int(delay_steps),
+        float(torque_min), float(torque_max), int(bool(hold)), float(lag_phi), float(lag_g0), float(lag_g1),
+        float(firing_angle), _f(speed_row), float(speed_offset), int(twist_index), float(half_gap), _f(Phi),
+        _f(Gamma0), _f(Gamma1), C, _f(D), x0, float(torque0), Y, requested, applied, np.empty((n, nx)),
+        np.empty(n, dtype=np.int64), np.empty((2, int(delay_steps) + 1)), np.empty((2, nx)))
     return Y, requested, applied
 
 
-@njit(cache=True)
-def lti_response(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step):  # pragma: no cover - numba
+def lti_response(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step):
     """Output of a discretised single-input LTI filter at the start and end of each step.
 
     Parameters
@@ -277,34 +180,15 @@ def lti_response(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step):  # pragma
     y_start, y_end : ndarray, shape (n-1,)
         Output at the start and end of each step. [unit of u]
     """
-    m = u_start.size
-    nx = x0.size
-    y_start = np.empty(m)
-    y_end = np.empty(m)
-    x = x0.copy()
-    xn = np.empty(nx)
-    for k in range(m):
-        s = D * u_start[k]
-        for i in range(nx):
-            s += C[i] * x[i]
-        y_start[k] = s
-        slope = (u_end[k] - u_start[k]) / step
-        for i in range(nx):
-            v = Gamma0[i, 0] * u_start[k] + Gamma1[i, 0] * slope
-            for j in range(nx):
-                v += Phi[i, j] * x[j]
-            xn[i] = v
-        for i in range(nx):
-            x[i] = xn[i]
-        s = D * u_end[k]
-        for i in range(nx):
-            s += C[i] * x[i]
-        y_end[k] = s
+    u_start, x0 = _f(u_start), _f(x0)
+    y_start = np.empty(u_start.size)
+    y_end = np.empty(u_start.size)
+    kernel("lti_response")(_f(Phi), _f(Gamma0), _f(Gamma1), _f(C), float(D), x0, u_start, _f(u_end), float(step),
+                           y_start, y_end, np.empty((2, x0.size)))
     return y_start, y_end
 
 
-@njit(cache=True)
-def lti_outputs(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step):  # pragma: no cover - numba
+def lti_outputs(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step):
     """Outputs of a discretised two-input plant (torque, constant 1) for a known torque input.
 
     The lean path of :func:`simulate_chain` for an open-loop request without firing hold or lash
@@ -328,42 +212,15 @@ def lti_outputs(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step):  # pragma:
     ndarray, shape (n, ny)
         Outputs at the grid points (the last one with the last input value). [mixed]
     """
+    u_start, x0, C = _f(u_start), _f(x0), _f(C)
     m = u_start.size
-    nx = x0.size
-    ny = C.shape[0]
-    b0 = Gamma0[:, 0].copy()
-    bc = Gamma0[:, 1].copy()
-    b1 = Gamma1[:, 0].copy() / step
-    X = np.empty((m + 1, nx))
-    x = x0.copy()
-    xn = np.empty(nx)
-    for k in range(m):
-        u = u_start[k]
-        ds = u_end[k] - u
-        for i in range(nx):
-            X[k, i] = x[i]
-        for i in range(nx):
-            v = b0[i] * u + bc[i] + b1[i] * ds
-            for j in range(nx):
-                v += Phi[i, j] * x[j]
-            xn[i] = v
-        for i in range(nx):
-            x[i] = xn[i]
-    for i in range(nx):
-        X[m, i] = x[i]
-    Y = np.empty((m + 1, ny))
-    for k in range(m + 1):
-        u = u_start[k] if k < m else u_start[m - 1]
-        for i in range(ny):
-            v = D[i, 0] * u + D[i, 1]
-            for j in range(nx):
-                v += C[i, j] * X[k, j]
-            Y[k, i] = v
+    Y = np.empty((m + 1, C.shape[0]))
+    kernel("lti_outputs")(_f(Phi), _f(Gamma0), _f(Gamma1), C, _f(D), x0, u_start, _f(u_end), float(step), Y,
+                          np.empty((m + 1, x0.size)), np.empty((5, x0.size)))
     return Y
 
 
-@njit(cache=True)
-def lti_response2(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step):  # pragma: no cover - numba
+def lti_response2(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step):
     """lti_response unrolled for a filter of at most 2 states (zero-padded).
 
     Parameters
@@ -386,21 +243,79 @@ def lti_response2(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step):  # pragm
     y_start, y_end : ndarray, shape (n-1,)
         Output at the start and end of each step. [unit of u]
     """
-    m = u_start.size
-    p00, p01, p10, p11 = Phi[0, 0], Phi[0, 1], Phi[1, 0], Phi[1, 1]
-    b0, b1 = Gamma0[0, 0], Gamma0[1, 0]
-    s0, s1 = Gamma1[0, 0] / step, Gamma1[1, 0] / step
-    c0, c1 = C[0], C[1]
-    z0, z1 = x0[0], x0[1]
-    y_start = np.empty(m)
-    y_end = np.empty(m)
-    for k in range(m):
-        u = u_start[k]
-        ue = u_end[k]
-        y_start[k] = D * u + c0 * z0 + c1 * z1
-        ds = ue - u
-        n0 = p00 * z0 + p01 * z1 + b0 * u + s0 * ds
-        n1 = p10 * z0 + p11 * z1 + b1 * u + s1 * ds
-        z0, z1 = n0, n1
-        y_end[k] = D * ue + c0 * z0 + c1 * z1
+    u_start = _f(u_start)
+    y_start = np.empty(u_start.size)
+    y_end = np.empty(u_start.size)
+    kernel("lti_response2")(_f(Phi), _f(Gamma0), _f(Gamma1), _f(C), float(D), _f(x0), u_start, _f(u_end),
+                            float(step), y_start, y_end)
     return y_start, y_end
+
+
+def cascade_outputs(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, every, filter_Phi, filter_Gamma0,
+                    filter_Gamma1, filter_C, filter_D, filter_x0, lower, upper, delay_steps, u_before,
+                    corrections=None):
+    """Shaping filter -> clip -> transport delay -> plant of 4 or 6 (zero-padded) states, in one pass.
+
+    Parameters
+    ----------
+    Phi, Gamma0, Gamma1 : ndarray, shapes (p, p), (p, 2), (p, 2)
+        Plant from discretise_foh, input [torque or request, 1], zero-padded to p = 4 or 6 states. [-]
+    C, D : ndarray, shapes (5, p), (5, 2)
+        Plant outputs y = C x + D [u, 1], zero-padded. [-]
+    x0 : ndarray, shape (p,)
+        Initial plant state, zero-padded. [mixed]
+    u_start, u_end : ndarray, shape (n-1,)
+        Filter input (the demand) at the start (right limit) and end (left limit) of each step. [N*m]
+    step : float
+        h. [s]
+    every : int
+        Outputs 2..4 and the request are kept every ``every`` steps. [-]
+    filter_Phi, filter_Gamma0, filter_Gamma1, filter_C, filter_D, filter_x0 : ndarray or float
+        Shaping filter zero-padded to 2 states (all zeros with filter_D = 1 is the identity). [-]
+    lower, upper : float
+        Clipping limits of the filtered request. [N*m]
+    delay_steps : int
+        Transport delay between the clipped request and the plant input, in steps. [-]
+    u_before : float
+        Plant input during the first ``delay_steps`` steps. [N*m]
+    corrections : tuple of ndarray, optional
+        ``(steps, deltas)`` of :func:`drivenvh.solvers.substep.step_corrections`: ``deltas[q]`` (shape
+        (q, nx), nx <= p) is added to the plant state after step ``steps[q]`` (exact input breaks inside
+        steps; the plant is linear, so this equals adding their free response to the outputs). [-]
+
+    Returns
+    -------
+    fast : ndarray, shape (2, n)
+        Outputs 0 and 1 at every grid point (one row each). [mixed]
+    slow : ndarray, shape (3, (n-1)//every + 1)
+        Outputs 2, 3, 4 at every ``every``-th grid point. [mixed]
+    requested : ndarray, shape ((n-1)//every + 1,)
+        Clipped request at the start of the step at every ``every``-th grid point. [N*m]
+
+    Notes
+    -----
+    The kernels are ``cascade_outputs4`` / ``cascade_outputs6`` of
+    :mod:`drivenvh.solvers._cascade_generated` (generated, unrolled).
+    """
+    Phi = _f(Phi)
+    p = Phi.shape[0]
+    if p not in (4, 6):
+        raise ValueError(f"cascade kernels exist for 4 or 6 states, got {p}")
+    u_start = _f(u_start)
+    m = u_start.size
+    every = int(every)
+    delay_steps = int(delay_steps)
+    steps = np.zeros(0, dtype=np.int64) if corrections is None else np.ascontiguousarray(corrections[0], np.int64)
+    deltas = np.zeros((steps.size, p))
+    if steps.size:
+        raw = np.asarray(corrections[1], dtype=np.float64)
+        deltas[:, :raw.shape[1]] = raw
+    fast = np.empty((2, m + 1))   # one contiguous row per output: fast reductions downstream
+    slow = np.empty((3, m // every + 1))
+    requested = np.empty(m // every + 1)
+    kernel(f"cascade{p}")(Phi, _f(Gamma0), _f(Gamma1), _f(C), _f(D), _f(x0), u_start, _f(u_end), float(step),
+                          every, _f(filter_Phi), _f(filter_Gamma0), _f(filter_Gamma1), _f(filter_C),
+                          float(filter_D), _f(filter_x0), float(lower), float(upper), delay_steps,
+                          float(u_before), steps, deltas, fast, slow, requested, np.empty((p + 1, m + 1)),
+                          np.empty((2, delay_steps + 1)))
+    return fast, slow, requested

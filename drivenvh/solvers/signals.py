@@ -1,9 +1,13 @@
-"""Compiled evaluation of piecewise-linear signals given by breakpoints (jumps as repeated times)."""
+"""Evaluation of piecewise-linear signals given by breakpoints (jumps as repeated times).
+
+The sample loop is the compiled kernel ``pwl_limits`` (:mod:`drivenvh.solvers._lti`, through
+:func:`drivenvh.solvers.compiled.kernel`); importing this module loads no numba."""
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from drivenvh.solvers.compiled import kernel
 
 
 # --------------------------------------------------------------------------------------------
@@ -31,58 +35,11 @@ def pwl_evaluate(times, values, t, side):
     if side not in ("right", "left"):
         raise ValueError(f"`side` must be 'right' or 'left', got {side!r}")
     t = np.asarray(t, dtype=float)
-    out = _pwl_limits(np.asarray(times, dtype=float), np.asarray(values, dtype=float), t.ravel(),
-                      side == "right")
+    flat = np.ascontiguousarray(t.ravel())
+    out = np.empty(flat.size)
+    kernel("pwl_limits")(np.ascontiguousarray(times, dtype=np.float64), np.ascontiguousarray(values, dtype=np.float64),
+                         flat, int(side == "right"), out)
     return out.reshape(t.shape)
-
-
-@njit(cache=True)
-def _pwl_limits(tp, vp, t, right):  # pragma: no cover - numba
-    out = np.empty(t.size)
-    p = tp.size
-    ordered = True
-    for i in range(1, t.size):
-        ordered &= t[i] >= t[i - 1]
-    if ordered:
-        # one segment at a time: sample i is on segment j if tp[j] <= t[i] < tp[j+1] (right limit)
-        # or tp[j] < t[i] <= tp[j+1] (left limit); segment -1 is before tp[0], p-1 after tp[-1]
-        i = 0
-        for j in range(-1, p):
-            if j + 1 >= p:
-                end = t.size
-            elif right:   # first sample at or after the next breakpoint
-                end = np.searchsorted(t, tp[j + 1], side="left")
-            else:         # first sample after it
-                end = np.searchsorted(t, tp[j + 1], side="right")
-            if end <= i:
-                continue
-            if j < 0:
-                out[i:end] = vp[0]
-            elif j >= p - 1:
-                out[i:end] = vp[p - 1]
-            elif vp[j + 1] == vp[j]:
-                out[i:end] = vp[j]   # flat segment (most of a pedal profile)
-            else:
-                dt = tp[j + 1] - tp[j]   # > 0: a jump holds no sample
-                for q in range(i, end):
-                    out[q] = vp[j] + (t[q] - tp[j]) / dt * (vp[j + 1] - vp[j])
-            i = end
-        return out
-    j = -1   # last breakpoint with tp[j] <= ti (right limit) or tp[j] < ti (left limit)
-    for i in range(t.size):
-        ti = t[i]
-        if i > 0 and ti < t[i - 1]:
-            j = -1   # not sorted: restart the walk
-        while j + 1 < p and ((tp[j + 1] <= ti) if right else (tp[j + 1] < ti)):
-            j += 1
-        if j < 0:
-            out[i] = vp[0]
-        elif j >= p - 1:
-            out[i] = vp[p - 1]
-        else:
-            dt = tp[j + 1] - tp[j]
-            out[i] = vp[j] + (ti - tp[j]) / dt * (vp[j + 1] - vp[j]) if dt > 0.0 else vp[j + 1]
-    return out
 
 
 def pwl_integral(times, values, t):

@@ -23,7 +23,8 @@ the delayed output of the finite shapers none / twostep / ramp), :func:`step_cor
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from drivenvh.solvers.compiled import kernel
 
 ON_GRID = 1e-9
 """A break within ``ON_GRID * h`` of a grid point is on it (sampled there, no correction)."""
@@ -157,8 +158,7 @@ def step_corrections(A, b, step, n_steps, break_time, jump, slope_change, start_
     return np.array(ks, dtype=np.int64), np.array(ds)
 
 
-@njit(cache=True)
-def correction_outputs(Phi, C, steps, deltas, n):  # pragma: no cover - numba
+def correction_outputs(Phi, C, steps, deltas, n):
     """``C x_c`` at the n grid points, ``x_c(k+1) = Phi x_c(k) + sum of deltas of step k`` (x_c(0) = 0).
 
     Parameters
@@ -179,29 +179,11 @@ def correction_outputs(Phi, C, steps, deltas, n):  # pragma: no cover - numba
     ndarray, shape (n, ny)
         Output corrections (zero before the first break). [output units]
     """
-    nx = Phi.shape[0]
-    ny = C.shape[0]
-    Y = np.zeros((n, ny))
-    if steps.size == 0:
-        return Y
-    x = np.zeros(nx)
-    xn = np.empty(nx)
-    q = 0
-    for k in range(steps[0], n - 1):
-        for i in range(nx):
-            v = 0.0
-            for j in range(nx):
-                v += Phi[i, j] * x[j]
-            xn[i] = v
-        while q < steps.size and steps[q] == k:
-            for i in range(nx):
-                xn[i] += deltas[q, i]
-            q += 1
-        for i in range(nx):
-            x[i] = xn[i]
-        for i in range(ny):
-            v = 0.0
-            for j in range(nx):
-                v += C[i, j] * x[j]
-            Y[k + 1, i] = v
+    C = np.ascontiguousarray(C, dtype=np.float64)
+    Y = np.empty((int(n), C.shape[0]))
+    nx = np.shape(Phi)[0]
+    kernel("lti_corrections")(np.ascontiguousarray(Phi, dtype=np.float64), C,
+                              np.ascontiguousarray(steps, dtype=np.int64),
+                              np.ascontiguousarray(np.reshape(deltas, (-1, nx)), dtype=np.float64), Y,
+                              np.empty((2, nx)))
     return Y

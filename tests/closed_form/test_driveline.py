@@ -6,7 +6,6 @@ import scipy.linalg
 from numpy.testing import assert_allclose
 
 from drivenvh.physics import driveline as dl
-from drivenvh.solvers import _cascade_generated as cascade
 from drivenvh.solvers import lti
 
 
@@ -119,9 +118,8 @@ def test_fused_cascade_equals_filter_clip_delay_then_plant(size):
     g0p, g1p, Cp, Dp = np.zeros((size, 2)), np.zeros((size, 2)), np.zeros((5, size)), np.zeros((5, 2))
     g0p[:2], g1p[:2], Cp[:2, :2] = g0, g1, C
     Cp[4, 0] = 1.0                                    # a decimated copy of output 0
-    kernel = cascade.cascade_outputs4 if size == 4 else cascade.cascade_outputs6
-    fast, slow, requested = kernel(pad, g0p, g1p, Cp, Dp, np.zeros(size), u0, u1, h, 5, fphi, fg0, fg1, fC, 0.0,
-                                   fx0, lower, upper, delay, 0.0)
+    fast, slow, requested = lti.cascade_outputs(pad, g0p, g1p, Cp, Dp, np.zeros(size), u0, u1, h, 5, fphi, fg0, fg1, fC, 0.0,
+                                                fx0, lower, upper, delay, 0.0)
     scale = np.abs(Y).max(axis=0)
     # the fused kernel uses multiply-adds: agreement to round-off, not bit for bit
     assert_allclose(fast.T, Y, rtol=0, atol=1e-10 * scale.max())

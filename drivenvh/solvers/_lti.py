@@ -1,0 +1,368 @@
+"""Compiled kernels of the linear tip-in plants (numba): out-parameters only, no allocation.
+
+Every kernel writes into arrays the caller passes (C-contiguous float64/int64) and returns nothing
+or a scalar, so that it compiles ahead of time into the extension ``drivenvh.solvers._aot``
+(:data:`drivenvh.solvers.compiled.EXPORTS`) and the tip-in command starts without numba. The Python
+entry points that allocate the outputs are :mod:`drivenvh.solvers.lti`,
+:func:`drivenvh.solvers.signals.pwl_evaluate`, :func:`drivenvh.solvers.substep.correction_outputs`
+and :func:`drivenvh.solvers.tipin.first_reaching`; this module is imported only by the JIT
+fallback and the AOT build.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+EXPM_TAYLOR_TERMS = 24  # after scaling to norm <= 1/2 the Taylor remainder is < 2^-25 / 25! ~ 2e-33
+
+
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _matmul_into(a, b, out):  # pragma: no cover - numba
+    # explicit loops: for these tiny matrices a BLAS call costs more than the arithmetic, and a
+    # threaded BLAS on a busy machine costs milliseconds per call
+    n, m = a.shape
+    p = b.shape[1]
+    for i in range(n):
+        for j in range(p):
+            out[i, j] = 0.0
+    for i in range(n):
+        for k in range(m):
+            aik = a[i, k]
+            if aik != 0.0:
+                for j in range(p):
+                    out[i, j] += aik * b[k, j]
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def expm_into(M, work, out):  # pragma: no cover - numba
+    """e^M of a small square matrix into ``out``; ``work`` has shape (3, n, n).
+
+    Scaling by 2^-s until the infinity norm is at most 1/2, EXPM_TAYLOR_TERMS Taylor terms, s
+    squarings (Moler and Van Loan, SIAM Review 45 (2003) 3-49, doi:10.1137/S00361445024180,
+    method 3).
+    """
+    n = M.shape[0]
+    norm = 0.0
+    for i in range(n):
+        row = 0.0
+        for j in range(n):
+            row += abs(M[i, j])
+        norm = max(norm, row)
+    s = 0
+    while norm > 0.5:
+        norm *= 0.5
+        s += 1
+    X = work[0]
+    term = work[1]
+    tmp = work[2]
+    scale = 2.0**s
+    for i in range(n):
+        for j in range(n):
+            X[i, j] = M[i, j] / scale
+            v = 1.0 if i == j else 0.0
+            out[i, j] = v
+            term[i, j] = v
+    for k in range(1, EXPM_TAYLOR_TERMS + 1):
+        _matmul_into(term, X, tmp)
+        for i in range(n):
+            for j in range(n):
+                term[i, j] = tmp[i, j] / k
+                out[i, j] += term[i, j]
+    for _ in range(s):
+        _matmul_into(out, out, tmp)
+        for i in range(n):
+            for j in range(n):
+                out[i, j] = tmp[i, j]
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def chain_into(request_start, request_end, step, feedback_gain, measure_row, delay_steps,
+               torque_min, torque_max, hold, lag_phi, lag_g0, lag_g1, firing_angle,
+               speed_row, speed_offset, twist_index, half_gap, Phi, Gamma0, Gamma1, C, D, x0,
+               torque0, Y, requested, applied, X, regs, bufs, xw):  # pragma: no cover - numba
+    """:func:`drivenvh.solvers.lti.simulate_chain` with outputs ``Y (n, ny)``, ``requested (n,)``,
+    ``applied (n,)`` and work arrays ``X (n, nx)``, ``regs (n,) int64``, ``bufs (2, delay+1)``,
+    ``xw (2, nx)``; ``hold`` is 0 or 1."""
+    n = request_start.size + 1
+    nx = x0.size
+    ny = C.shape[1]
+    nreg = Phi.shape[0]
+    for k in range(n):
+        regs[k] = 0
+    nbuf = delay_steps + 1
+    buf_start = bufs[0]
+    buf_end = bufs[1]
+    for i in range(nbuf):
+        buf_start[i] = torque0
+        buf_end[i] = torque0
+    te = torque0
+    held = torque0
+    angle = 0.0
+    next_fire = 0.0
+    x = xw[0]
+    xn = xw[1]
+    for i in range(nx):
+        x[i] = x0[i]
+    reg = 0
+    P, g0, g1 = Phi[0], Gamma0[0], Gamma1[0]
+    up = torque0
+    slot = 0
+    for k in range(n - 1):
+        for i in range(nx):
+            X[k, i] = x[i]
+        if nreg > 1:
+            phi = x[twist_index]
+            new = 0 if phi >= half_gap else (2 if phi <= -half_gap else 1)
+            if new != reg:
+                reg = new
+                P, g0, g1 = Phi[reg], Gamma0[reg], Gamma1[reg]
+            regs[k] = reg
+        fb = 0.0
+        if feedback_gain != 0.0:
+            for i in range(nx):
+                fb += measure_row[i] * x[i]
+            fb *= feedback_gain
+        r0 = min(max(request_start[k] - fb, torque_min), torque_max)
+        r1 = min(max(request_end[k] - fb, torque_min), torque_max)
+        requested[k] = r0
+        buf_start[slot] = r0
+        buf_end[slot] = r1
+        slot = slot + 1 if slot + 1 < nbuf else 0   # next slot: the entry written delay_steps steps ago
+        u0 = buf_start[slot]
+        u1 = buf_end[slot]
+        if hold != 0:
+            if angle >= next_fire:
+                held = te
+                next_fire += firing_angle
+            w = speed_offset
+            for i in range(nx):
+                w += speed_row[i] * x[i]
+            angle += w * step
+            te = lag_phi * te + lag_g0 * u0 + lag_g1 * (u1 - u0) / step
+            up = held
+            slope = 0.0
+        else:
+            up = u0
+            slope = (u1 - u0) / step
+        applied[k] = up
+        for i in range(nx):
+            v = g0[i, 0] * up + g0[i, 1] + g1[i, 0] * slope
+            for j in range(nx):
+                v += P[i, j] * x[j]
+            xn[i] = v
+        for i in range(nx):
+            x[i] = xn[i]
+    for i in range(nx):
+        X[n - 1, i] = x[i]
+    if nreg > 1:
+        phi = x[twist_index]
+        regs[n - 1] = 0 if phi >= half_gap else (2 if phi <= -half_gap else 1)
+    requested[n - 1] = requested[n - 2]
+    applied[n - 1] = up
+    # outputs: independent per sample, kept out of the recursion so that this loop vectorises
+    for k in range(n):
+        r = regs[k]
+        for i in range(ny):
+            v = D[r, i, 0] * applied[k] + D[r, i, 1]
+            for j in range(nx):
+                v += C[r, i, j] * X[k, j]
+            Y[k, i] = v
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def response_into(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, y_start, y_end,
+                  xw):  # pragma: no cover - numba
+    """:func:`drivenvh.solvers.lti.lti_response` into ``y_start, y_end (n-1,)``; ``xw (2, nx)`` work."""
+    m = u_start.size
+    nx = x0.size
+    x = xw[0]
+    xn = xw[1]
+    for i in range(nx):
+        x[i] = x0[i]
+    for k in range(m):
+        s = D * u_start[k]
+        for i in range(nx):
+            s += C[i] * x[i]
+        y_start[k] = s
+        slope = (u_end[k] - u_start[k]) / step
+        for i in range(nx):
+            v = Gamma0[i, 0] * u_start[k] + Gamma1[i, 0] * slope
+            for j in range(nx):
+                v += Phi[i, j] * x[j]
+            xn[i] = v
+        for i in range(nx):
+            x[i] = xn[i]
+        s = D * u_end[k]
+        for i in range(nx):
+            s += C[i] * x[i]
+        y_end[k] = s
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def outputs_into(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, Y, X, xw):  # pragma: no cover - numba
+    """:func:`drivenvh.solvers.lti.lti_outputs` into ``Y (n, ny)``; work ``X (n, nx)``, ``xw (5, nx)``."""
+    m = u_start.size
+    nx = x0.size
+    ny = C.shape[0]
+    b0 = xw[0]
+    bc = xw[1]
+    b1 = xw[2]
+    x = xw[3]
+    xn = xw[4]
+    for i in range(nx):
+        b0[i] = Gamma0[i, 0]
+        bc[i] = Gamma0[i, 1]
+        b1[i] = Gamma1[i, 0] / step
+        x[i] = x0[i]
+    for k in range(m):
+        u = u_start[k]
+        ds = u_end[k] - u
+        for i in range(nx):
+            X[k, i] = x[i]
+        for i in range(nx):
+            v = b0[i] * u + bc[i] + b1[i] * ds
+            for j in range(nx):
+                v += Phi[i, j] * x[j]
+            xn[i] = v
+        for i in range(nx):
+            x[i] = xn[i]
+    for i in range(nx):
+        X[m, i] = x[i]
+    for k in range(m + 1):
+        u = u_start[k] if k < m else u_start[m - 1]
+        for i in range(ny):
+            v = D[i, 0] * u + D[i, 1]
+            for j in range(nx):
+                v += C[i, j] * X[k, j]
+            Y[k, i] = v
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def response2_into(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, y_start,
+                   y_end):  # pragma: no cover - numba
+    """:func:`drivenvh.solvers.lti.lti_response2` into ``y_start, y_end (n-1,)``."""
+    m = u_start.size
+    p00, p01, p10, p11 = Phi[0, 0], Phi[0, 1], Phi[1, 0], Phi[1, 1]
+    b0, b1 = Gamma0[0, 0], Gamma0[1, 0]
+    s0, s1 = Gamma1[0, 0] / step, Gamma1[1, 0] / step
+    c0, c1 = C[0], C[1]
+    z0, z1 = x0[0], x0[1]
+    for k in range(m):
+        u = u_start[k]
+        ue = u_end[k]
+        y_start[k] = D * u + c0 * z0 + c1 * z1
+        ds = ue - u
+        n0 = p00 * z0 + p01 * z1 + b0 * u + s0 * ds
+        n1 = p10 * z0 + p11 * z1 + b1 * u + s1 * ds
+        z0, z1 = n0, n1
+        y_end[k] = D * ue + c0 * z0 + c1 * z1
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def corrections_into(Phi, C, steps, deltas, Y, xw):  # pragma: no cover - numba
+    """:func:`drivenvh.solvers.substep.correction_outputs` into ``Y (n, ny)``; ``xw (2, nx)`` work."""
+    n = Y.shape[0]
+    nx = Phi.shape[0]
+    ny = C.shape[0]
+    for k in range(n):
+        for i in range(ny):
+            Y[k, i] = 0.0
+    if steps.size == 0:
+        return
+    x = xw[0]
+    xn = xw[1]
+    for i in range(nx):
+        x[i] = 0.0
+    q = 0
+    for k in range(steps[0], n - 1):
+        for i in range(nx):
+            v = 0.0
+            for j in range(nx):
+                v += Phi[i, j] * x[j]
+            xn[i] = v
+        while q < steps.size and steps[q] == k:
+            for i in range(nx):
+                xn[i] += deltas[q, i]
+            q += 1
+        for i in range(nx):
+            x[i] = xn[i]
+        for i in range(ny):
+            v = 0.0
+            for j in range(nx):
+                v += C[i, j] * x[j]
+            Y[k + 1, i] = v
+
+
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _first_index(t, value, after):  # pragma: no cover - numba
+    """Index of the first t[i] >= value (after = 0) or > value (after = 1) in a sorted t (bisection)."""
+    lo = 0
+    hi = t.size
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if t[mid] < value or (after != 0 and t[mid] == value):
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def pwl_limits_into(tp, vp, t, right, out):  # pragma: no cover - numba
+    """Right (``right`` = 1) or left limits of a piecewise-linear signal at ``t`` into ``out``
+    (:func:`drivenvh.solvers.signals.pwl_evaluate`)."""
+    p = tp.size
+    ordered = True
+    for i in range(1, t.size):
+        ordered &= t[i] >= t[i - 1]
+    if ordered:
+        # one segment at a time: sample i is on segment j if tp[j] <= t[i] < tp[j+1] (right limit)
+        # or tp[j] < t[i] <= tp[j+1] (left limit); segment -1 is before tp[0], p-1 after tp[-1]
+        i = 0
+        for j in range(-1, p):
+            if j + 1 >= p:
+                end = t.size
+            elif right != 0:   # first sample at or after the next breakpoint
+                end = _first_index(t, tp[j + 1], 0)
+            else:              # first sample after it
+                end = _first_index(t, tp[j + 1], 1)
+            if end <= i:
+                continue
+            if j < 0:
+                for q in range(i, end):
+                    out[q] = vp[0]
+            elif j >= p - 1:
+                for q in range(i, end):
+                    out[q] = vp[p - 1]
+            elif vp[j + 1] == vp[j]:
+                for q in range(i, end):
+                    out[q] = vp[j]   # flat segment (most of a pedal profile)
+            else:
+                dt = tp[j + 1] - tp[j]   # > 0: a jump holds no sample
+                for q in range(i, end):
+                    out[q] = vp[j] + (t[q] - tp[j]) / dt * (vp[j + 1] - vp[j])
+            i = end
+        return
+    j = -1   # last breakpoint with tp[j] <= ti (right limit) or tp[j] < ti (left limit)
+    for i in range(t.size):
+        ti = t[i]
+        if i > 0 and ti < t[i - 1]:
+            j = -1   # not sorted: restart the walk
+        while j + 1 < p and ((tp[j + 1] <= ti) if right != 0 else (tp[j + 1] < ti)):
+            j += 1
+        if j < 0:
+            out[i] = vp[0]
+        elif j >= p - 1:
+            out[i] = vp[p - 1]
+        else:
+            dt = tp[j + 1] - tp[j]
+            out[i] = vp[j] + (ti - tp[j]) / dt * (vp[j + 1] - vp[j]) if dt > 0.0 else vp[j + 1]
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def first_reaching(values, start, change, fraction):  # pragma: no cover - numba
+    """First index i with (values[i] - start) / change >= fraction, -1 if none (stops at the hit)."""
+    for i in range(values.size):
+        if (values[i] - start) / change >= fraction:
+            return i
+    return -1
