@@ -164,6 +164,8 @@ def _c_source(entries: list[tuple[str, list[str], list[str], str | None, str]], 
             "        return NULL;", "    }",
             f"    Py_buffer views[{max(n, 1)}];", "    int nview = 0;", "    PyObject *result = NULL;",
         ]
+        if returns:
+            out.append(f"    {ret_c} r = 0;")   # outside the ALLOW_THREADS block, which opens a scope
         call = []
         for i, spec in enumerate(arg_types):
             dtype, ndim = parse_type(spec)
@@ -186,7 +188,7 @@ def _c_source(entries: list[tuple[str, list[str], list[str], str | None, str]], 
                 call += [f"(long long)v{i}->shape[{d}]" for d in range(ndim)]
         out.append("    Py_BEGIN_ALLOW_THREADS")
         if returns:
-            out.append(f"    {ret_c} r = {symbol}({', '.join(call)});")
+            out.append(f"    r = {symbol}({', '.join(call)});")
         else:
             out.append(f"    {symbol}({', '.join(call)});")
         out.append("    Py_END_ALLOW_THREADS")

@@ -98,3 +98,55 @@ class _Recorder:
 
     def __exit__(self, *exc):
         return False
+
+
+def test_aot_tipin_kernels_equal_jit_kernels(monkeypatch):
+    """The linear-plant kernels (expm, pwl limits, lti loops, cascade, corrections) through both backends."""
+    _aot_or_skip()
+    from drivenvh.solvers import lti, signals, substep
+    from drivenvh.solvers.tipin import first_reaching
+
+    rng = np.random.default_rng(7)
+    A = rng.normal(size=(4, 4)) - 3.0 * np.eye(4)
+    B = rng.normal(size=(4, 2))
+    u = np.cumsum(rng.normal(size=400))
+    tp, vp = np.array([0.0, 0.1, 0.1, 0.3, 0.5]), np.array([1.0, 1.0, 3.0, 2.0, 2.0])
+    t = np.linspace(-0.1, 0.6, 301)
+    C, D = rng.normal(size=(5, 4)), rng.normal(size=(5, 2))
+    steps, deltas = np.array([3, 3, 50]), rng.normal(size=(3, 4))
+    out = {}
+    for name in ("aot", "jit"):
+        monkeypatch.setenv("DRIVENVH_KERNEL", name)
+        compiled.reset()
+        assert compiled.backend("lti_expm") == name
+        phi, g0, g1 = lti.discretise_foh(A, B, 1e-2)
+        fast, slow, req = lti.cascade_outputs(phi, g0, g1, C, D, np.ones(4), u[:-1], u[1:], 1e-2, 3,
+                                              np.zeros((2, 2)), np.zeros((2, 1)), np.zeros((2, 1)), np.zeros(2),
+                                              1.0, np.zeros(2), -5.0, 5.0, 2, 0.5, corrections=(steps, deltas))
+        out[name] = [phi, g0, g1, lti.lti_outputs(phi, g0, g1, C, D, np.ones(4), u[:-1], u[1:], 1e-2),
+                     *lti.simulate_chain(u[:-1], u[1:], 1e-2, 0.1, np.ones(4), 2, -5.0, 5.0, True, 0.9, 0.05,
+                                         1e-4, 0.3, np.ones(4), 10.0, 0, 0.0, phi[None], g0[None], g1[None],
+                                         C[None], D[None], np.ones(4), 0.5),
+                     substep.correction_outputs(phi, C, steps, deltas, 80), fast, slow, req,
+                     signals.pwl_evaluate(tp, vp, t, "right"), signals.pwl_evaluate(tp, vp, t[::-1], "left"),
+                     np.array([first_reaching(u, 0.0, u.max(), 0.9)])]
+    compiled.reset()
+    for a, j in zip(out["aot"], out["jit"], strict=True):
+        assert_allclose(a, j, rtol=1e-12, atol=1e-12 * max(1.0, float(np.abs(j).max())))
+
+
+@pytest.mark.parametrize("command, scenario", [("rattle", "bench/r1.yaml"), ("tipin", "bench/t1.yaml")])
+def test_commands_run_without_numba_when_the_extension_is_current(command, scenario, tmp_path):
+    """With a current AOT extension a whole command never imports numba (the start-up cost it avoids)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    _aot_or_skip()
+    root = Path(__file__).resolve().parents[2]
+    code = ("import sys\nfrom drivenvh.cli import main\n"
+            f"sys.argv = ['drivenvh', {command!r}, {str(root / scenario)!r}, '-q', '-o', {str(tmp_path / 'r.h5')!r}]\n"
+            "try:\n    main()\nexcept SystemExit as exc:\n    assert not exc.code, exc.code\n"
+            "print('numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out[-1] == "False"
