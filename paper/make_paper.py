@@ -394,8 +394,9 @@ def study_viscosity_backlash(ctx: Context) -> Study:
     labels = {p_b: "total backlash [um]", p_c: "viscous drag coefficient (~ oil viscosity) [N*m*s/rad]"}
     figure(st, plots.plot_sweep(result, meta, ctx.figures, stem="fig7",
                                 metrics=["pairs.pair1.peak_impact_force"], scales={p_b: 1e6}, labels=labels),
-           "Peak mesh force vs viscosity for several backlash values and vs backlash for several viscosities "
-           "(paper Fig. 7), and the whole grid as a heat map (markers: no rattle, single-sided rattle).")
+           "Peak impact force (0 without impacts) vs viscosity for several backlash values and vs backlash for "
+           "several viscosities (paper Fig. 7), and the whole grid as a heat map (markers: no rattle, single-sided "
+           "rattle).")
     table = plots.sweep_table(result)
     b, c = table[p_b][0], table[p_c][0]
     peak = table["pairs.pair1.peak_impact_force"][0]
@@ -521,7 +522,8 @@ def study_onset(ctx: Context) -> Study:
                                 labels={"excitation.orders[0].amplitude": "2nd-order excitation amplitude (all "
                                         "orders scaled with it) [N*m]"},
                                 vlines=[(s_star * R1_ORDERS[0][1], "analytic on-set (section 3.3)")]),
-           "Peak mesh force vs excitation level; marker = rattle class, dashed = on-set by the paper's formula.")
+           "Peak impact force (0 without impacts) vs excitation level; marker = rattle class, dashed = on-set by "
+           "the paper's formula.")
     st.rows.append(Row("Rattle on-set threshold: no rattle while the drag torque exceeds I_w/I_p times the torque "
                        "fluctuation (wheel deceleration by drag > pinion deceleration).",
                        f"Evaluated here for R1: threshold {thr1 * 1e3:.1f} mN*m at scale 1 vs drag "

@@ -76,12 +76,18 @@ def _pair_metrics(prefix: str, kr: Any, info: ChainInfo, onset: dict[str, np.nda
     peaks = kr.cycle_peak_force[:, m] if kr.cycle_peak_force.size else np.zeros(1)
     analytic = "no_rattle" if onset["margin"][m] >= 0 else "rattle"
     agrees = (analytic == "no_rattle") == (cls == "no_rattle")
-    peak = float(max(kr.peak_force_drive[m], kr.peak_force_coast[m]))
+    peak_drive, peak_coast = float(kr.peak_force_drive[m]), float(kr.peak_force_coast[m])
+    peak_mesh = max(peak_drive, peak_coast)
+    # a flank's peak is an impact force only if that flank was struck (free flight -> contact)
+    peak = max(peak_drive if imp_d else 0.0, peak_coast if imp_c else 0.0)
     p = f"{prefix}pairs.{name}."
     mt = {
-        p + "peak_impact_force": Metric(peak, U.NEWTON, "max |F| over the window, both flanks"),
-        p + "peak_force_drive": Metric(float(kr.peak_force_drive[m]), U.NEWTON, "max |F| on the drive flank"),
-        p + "peak_force_coast": Metric(float(kr.peak_force_coast[m]), U.NEWTON,
+        p + "peak_impact_force": Metric(peak, U.NEWTON, "max |F| over the window on the flanks that saw an "
+                                        "impact (0 without impacts)"),
+        p + "peak_mesh_force": Metric(peak_mesh, U.NEWTON, "max |F| over the window, both flanks, "
+                                      "impacts or steady contact"),
+        p + "peak_force_drive": Metric(peak_drive, U.NEWTON, "max |F| on the drive flank"),
+        p + "peak_force_coast": Metric(peak_coast, U.NEWTON,
                                        "max |F| on the coast (back) flank"),
         p + "rms_force": Metric(float(kr.rms_force[m]), U.NEWTON, "RMS mesh force over the window"),
         p + "impacts_drive": Metric(imp_d, U.DIMENSIONLESS, "free flight -> drive-flank contacts"),

@@ -68,9 +68,11 @@ def _phase_row(axes: Any, result: RunResult, group: str, prefix: str, pair: str,
 
 def _pair_heading(result: RunResult, prefix: str, pair: str, label: str = "") -> str:
     cls = result.metrics.get(f"{prefix}pairs.{pair}.classification")
-    peak = _metric(result, f"{prefix}pairs.{pair}.peak_impact_force")
+    # the panel draws the mesh force: its peak, impacts or steady contact (older files: the impact peak)
+    peak = _metric(result, f"{prefix}pairs.{pair}.peak_mesh_force",
+                   _metric(result, f"{prefix}pairs.{pair}.peak_impact_force"))
     text = f"{label + ': ' if label else ''}{pair}, {str(cls.value).replace('_', ' ') if cls else ''}"
-    return text + f", peak |F| {peak:.3g} N"
+    return text + f", peak mesh force {peak:.3g} N"
 
 
 def _pair_names(result: RunResult, group: str, meta: dict[str, Any]) -> list[str]:

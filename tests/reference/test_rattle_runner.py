@@ -199,6 +199,51 @@ def test_fig7_large_drag_removes_rattle():
     assert _r1_variant(backlash="300 um", drag_factor=2.0)[1] == "no_rattle"
 
 
+def test_no_impact_means_no_impact_force_but_the_mesh_still_carries_the_drag():
+    data = _r1_dict(duration="1.3 s", settle="1 s", output_step="1 ms")
+    pair = data["transmission"]["pairs"][0]
+    pair["drag"] = {"type": "constant_viscous", "constant_torque": 0.040, "viscous_coefficient": 1.0e-3}
+    r = run_rattle(_from_dict(data), base_dir=BENCH)
+    p = "pairs.pair1."
+    assert _metric(r, p + "classification") == "no_rattle"
+    assert _metric(r, p + "impacts_drive") == _metric(r, p + "impacts_coast") == 0
+    assert _metric(r, p + "peak_impact_force") == 0.0
+    # in permanent contact the mesh force averages drag / r_w: its peak is at least that
+    mesh = _metric(r, p + "peak_mesh_force")
+    assert mesh == max(_metric(r, p + "peak_force_drive"), _metric(r, p + "peak_force_coast"))
+    assert mesh >= _metric(r, p + "drag_torque") / 0.045 > 0
+
+
+class _Reductions:
+    """The kernel's per-pair reductions for one pair, as _pair_metrics reads them."""
+
+    def __init__(self, impacts_drive, impacts_coast, peak_drive, peak_coast):
+        self.window = 0.1
+        self.impacts_drive, self.impacts_coast = np.array([impacts_drive]), np.array([impacts_coast])
+        self.peak_force_drive, self.peak_force_coast = np.array([peak_drive]), np.array([peak_coast])
+        self.cycle_peak_force = np.array([[peak_drive], [peak_coast]])
+        self.rms_force = self.contact_fraction = self.impact_energy = np.array([1.0])
+
+
+@pytest.mark.parametrize("impacts, peaks, impact_force", [
+    ((0, 0), (20.0, 0.0), 0.0),          # steady contact: no impact, no impact force
+    ((5, 0), (30.0, 80.0), 30.0),        # single-sided: the coast flank force is no impact
+    ((0, 2), (30.0, 80.0), 80.0),
+    ((4, 1), (30.0, 80.0), 80.0),        # double-sided: the larger flank peak
+])
+def test_peak_impact_force_counts_only_flanks_that_saw_an_impact(impacts, peaks, impact_force):
+    from types import SimpleNamespace
+
+    from drivenvh.metrics.rattle import _pair_metrics
+
+    info = SimpleNamespace(firing_period=0.01, engine_cycle_period=0.02, speed=100.0)
+    onset = {k: np.array([0.5]) for k in ("margin", "drag", "threshold", "threshold_rigid")}
+    metrics, row = _pair_metrics("", _Reductions(*impacts, *peaks), info, onset, 0, "g")
+    assert metrics["pairs.g.peak_impact_force"].value == impact_force
+    assert metrics["pairs.g.peak_mesh_force"].value == max(peaks)
+    assert row[2] == impact_force
+
+
 # ------------------------------------------------------------------------------------------
 # example scenarios: cold oil, dual-mass flywheel
 # ------------------------------------------------------------------------------------------
