@@ -32,6 +32,7 @@ COORDINATES = ("time", "frequency", "crank_angle", "speed", "engine_speed", "ord
                "firing_time", "rpm", "case")
 LABEL_ATTRS = {"bodies": "body", "pairs": "pair"}     # attribute holding labels -> dimension name
 DIM_MARK = "drivenvh_dimension"                       # attribute of datasets created only as dimensions
+VIEW_MARK = "drivenvh_view"                           # attribute of groups repeating data in another layout
 
 
 @dataclass

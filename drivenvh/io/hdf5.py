@@ -19,7 +19,7 @@ import h5py
 import numpy as np
 
 from drivenvh import __version__
-from drivenvh.io.dims import DIM_MARK, attach_scales, plan_dimensions
+from drivenvh.io.dims import DIM_MARK, VIEW_MARK, attach_scales, plan_dimensions
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 
 COMPRESS_ABOVE = 1024   # elements; small arrays stay uncompressed (cheaper to read)
@@ -185,7 +185,8 @@ def read_result(path: str | os.PathLike[str]) -> tuple[RunResult, dict[str, Any]
         group_attrs: dict[str, dict[str, Any]] = {}
         if command in handle:
             def visit(name: str, obj: Any) -> None:
-                if isinstance(obj, h5py.Dataset) and DIM_MARK not in obj.attrs:
+                if isinstance(obj, h5py.Dataset) and DIM_MARK not in obj.attrs \
+                        and VIEW_MARK not in obj.parent.attrs:
                     data = obj[()]
                     if obj.dtype.kind == "O":
                         data = obj.asstr()[()]
@@ -199,7 +200,7 @@ def read_result(path: str | os.PathLike[str]) -> tuple[RunResult, dict[str, Any]
             handle[command].visititems(visit)
 
             def visit_groups(name: str, obj: Any) -> None:
-                if isinstance(obj, h5py.Group) and len(obj.attrs):
+                if isinstance(obj, h5py.Group) and len(obj.attrs) and VIEW_MARK not in obj.attrs:
                     group_attrs[name] = {k: _from_attr(v) for k, v in obj.attrs.items()}
             handle[command].visititems(visit_groups)
             if len(handle[command].attrs):

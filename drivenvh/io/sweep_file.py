@@ -106,6 +106,64 @@ def _write_table(group: Any, name: str, columns: list[tuple[str, str]], data: li
     ds.attrs["description"] = description
 
 
+TABLE_VIEW = "table"        # group of /sweep holding the case table one 1-D dataset per column
+
+
+def _write_columns(group: Any, columns: list[tuple[str, str]], rows: list[list[Any]]) -> None:
+    """The case table as ``/sweep/table/<column>``: one 1-D dataset per column along the
+    ``/sweep/case`` dimension scale (netCDF-4 conventions), text as UTF-8 strings, so that
+    ``xarray.open_datatree(path, engine="h5netcdf")`` gives a ``case`` coordinate and str values.
+    The compound ``parameters``/``metrics`` tables run along the same scale. The view is marked
+    (:data:`drivenvh.io.dims.VIEW_MARK`) and :func:`drivenvh.io.hdf5.read_result` skips it."""
+    import h5py
+    import numpy as np
+
+    from drivenvh.io.dims import DIM_MARK, VIEW_MARK
+
+    # the scale sits in /sweep: netCDF dimensions are visible from their group and below only
+    case = group.create_dataset("case", data=np.array([row[0] for row in rows], dtype=np.int64))
+    case.attrs["units"] = "-"
+    case.attrs["description"] = "case index (grid: first parameter slowest)"
+    case.attrs[DIM_MARK] = np.bool_(True)
+    case.make_scale("case")
+    view = group.create_group(TABLE_VIEW)
+    view.attrs["description"] = "The case table, one dataset per column along case (SI values)."
+    view.attrs[VIEW_MARK] = np.bool_(True)
+    for k, (name, unit) in enumerate(columns):
+        if name == "case" or name in view:
+            continue
+        data = _column_array([row[k] for row in rows])
+        if data.dtype.kind == "O":
+            data = np.array([str(v) for v in data], dtype=h5py.string_dtype("utf-8"))
+        ds = view.create_dataset(name, data=data)
+        ds.attrs["units"] = unit or "-"
+        ds.dims[0].attach_scale(case)
+    for name in ("parameters", "metrics"):
+        if name in group:
+            group[name].dims[0].attach_scale(case)
+
+
+def _attach_case_scales(case: Any) -> None:
+    """Dimension scales on the series copied into one ``/cases/case_<n>`` group."""
+    import h5py
+
+    from drivenvh.io.dims import attach_scales, plan_dimensions
+
+    def labels(value: Any) -> Any:
+        if isinstance(value, str | bytes) or not hasattr(value, "__len__"):
+            return value.decode() if isinstance(value, bytes) else value
+        return [v.decode() if isinstance(v, bytes) else str(v) for v in value]
+
+    shapes: dict[str, tuple[tuple[int, ...], dict[str, Any]]] = {}
+
+    def visit(name: str, obj: Any) -> None:
+        if isinstance(obj, h5py.Dataset) and not obj.dtype.names:
+            shapes[name] = (obj.shape, {k: labels(obj.attrs[k]) for k in ("dims", "bodies", "pairs")
+                                        if k in obj.attrs})
+    case.visititems(visit)
+    attach_scales(case, plan_dimensions(shapes))
+
+
 SUMMARY_ROWS_SHOWN = 200   # case rows `drivenvh summary` prints for a sweep file
 
 
@@ -149,6 +207,7 @@ def write_sweep_file(output: Path, plan: SweepPlan, records: list[dict[str, Any]
                      "Swept scenario fields per case, SI (grid: first parameter slowest).")
         _write_table(group, "metrics", [columns[0], *mcols], [[row[0], *row[n_par + 1:]] for row in rows],
                      "Runner metrics per case; success false rows carry the error in message.")
+        _write_columns(group, columns, rows)
         group.create_dataset("definition", data=canonical_json(plan.definition()), dtype=h5py.string_dtype())
         group.create_dataset("base_scenario", data=yaml.safe_dump(plan.base_data, sort_keys=False),
                              dtype=h5py.string_dtype())
@@ -164,6 +223,7 @@ def write_sweep_file(output: Path, plan: SweepPlan, records: list[dict[str, Any]
                     with h5py.File(series_dir / f"case_{record['case']:06d}.h5", "r") as src:
                         for name in src:
                             src.copy(src[name], case, name=name)
+                    _attach_case_scales(case)
         summary = handle.create_group("summary")
         summary.attrs["n_cases"] = len(records)
         summary.attrs["n_cases.unit"] = "-"

@@ -112,3 +112,72 @@ def test_group_attributes_round_trip_and_reach_xarray(tmp_path):
     from drivenvh.io.dims import to_datatree
 
     assert to_datatree(back)["speed_0"].attrs["rpm"] == 800.0
+
+
+# --------------------------------------------------------------------------------------------
+# sweep result files
+# --------------------------------------------------------------------------------------------
+TIPIN_SWEEP = """\
+schema_version: 1
+name: shapers
+command: tipin
+base: base.yaml
+parameters:
+  controller.shaper: [precomp, ramp]
+  controller.model_error: [-0.1, 0.1]
+metrics: [p2p_acceleration, residual_ratio]
+store: full
+"""
+
+
+@pytest.fixture(scope="module")
+def sweep_file(tmp_path_factory):
+    """A 2 x 2 tip-in sweep over a text parameter (the shaper), series kept per case."""
+    from pathlib import Path
+
+    from drivenvh.sweeps.plan import load_sweep
+    from drivenvh.sweeps.run import run_sweep
+
+    folder = tmp_path_factory.mktemp("sweep")
+    root = Path(__file__).resolve().parents[2]
+    (folder / "base.yaml").write_text((root / "scenarios" / "tipin-2nd-gear.yaml").read_text())
+    (folder / "sweep.yaml").write_text(TIPIN_SWEEP)
+    run_sweep(load_sweep(folder / "sweep.yaml"), folder / "out.h5", jobs=1)
+    return folder / "out.h5"
+
+
+def test_sweep_table_columns_are_utf8_text_along_the_case_scale(sweep_file):
+    with h5py.File(sweep_file) as f:
+        table = f["sweep/table"]
+        assert h5py.h5ds.is_scale(f["sweep/case"].id) and f["sweep/case"][()].tolist() == [0, 1, 2, 3]
+        shaper = table["controller.shaper"]
+        assert h5py.check_string_dtype(shaper.dtype).encoding == "utf-8"
+        assert shaper.asstr()[()].tolist() == ["precomp", "precomp", "ramp", "ramp"]      # grid: first slowest
+        assert shaper.dims[0][0].name == "/sweep/case"
+        assert table["p2p_acceleration"].attrs["units"] == "m/s^2"
+        assert table["p2p_acceleration"].dims[0][0].name == "/sweep/case"
+        # the compound tables run along the same case dimension
+        assert f["sweep/metrics"].dims[0][0].name == "/sweep/case"
+        # per-case series: every axis has a dimension scale
+        case = f["cases/case_000000"]
+        names = [n for n in case if isinstance(case[n], h5py.Dataset)]
+        assert names and all(len(case[n].dims[k]) >= 1 or h5py.h5ds.is_scale(case[n].id)
+                             for n in names for k in range(case[n].ndim))
+    back, _ = read_result(sweep_file)
+    # the column view and the case scale are not results of their own
+    assert set(back.datasets) == {"parameters", "metrics", "definition", "base_scenario"}
+
+
+def test_xarray_opens_a_sweep_file_with_named_coordinates_and_str_text(sweep_file):
+    xr = pytest.importorskip("xarray")
+    pytest.importorskip("h5netcdf")
+    tree = xr.open_datatree(sweep_file, engine="h5netcdf")
+    table = tree["sweep/table"].to_dataset(inherit=True)
+    assert table["case"].values.tolist() == [0, 1, 2, 3]
+    assert table["controller.shaper"].dims == ("case",)
+    assert all(isinstance(v, str) for v in table["controller.shaper"].values)       # not bytes
+    assert list(table["controller.shaper"].values) == ["precomp", "precomp", "ramp", "ramp"]
+    np.testing.assert_allclose(table["controller.model_error"].values, [-0.1, 0.1, -0.1, 0.1], rtol=0, atol=0)
+    assert table["success"].values.tolist() == [True] * 4
+    series = tree["cases/case_000000"].to_dataset()
+    assert not [d for d in series.dims if d.startswith("phony_dim")]
