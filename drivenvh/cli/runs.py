@@ -210,12 +210,13 @@ def modes(scenario: ScenarioArg = None,
               show_default=False)] = None,
           rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
           as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
-          force: ForceOpt = False) -> None:
+          force: ForceOpt = False, units: UnitsOpt = "display", wide: WideOpt = False) -> None:
     """Linear modes of the scenario's network: frequencies, damping, shapes, energies, transmissibility, Campbell."""
+    json_errors("modes" if as_json else None)
     options = {"from_body": from_body, "to_body": to_body, "speeds": _speeds_or_exit(rpm)}
     run_and_report("modes", scenario, sets, output, as_json, csv, quiet,
                    lambda spec, base_dir: RUNNERS["modes"](spec, base_dir=base_dir, **options), options,
-                   force=force)
+                   force=force, units=units, wide=wide)
 
 
 @app.command()

@@ -13,7 +13,17 @@ from typing import Annotated, Any
 import typer
 
 from drivenvh.cli._app import app
-from drivenvh.cli._common import OutputOpt, QuietOpt, SetOpt, _default_output, _load, parse_number_list, print_tables
+from drivenvh.cli._common import (
+    OutputOpt,
+    QuietOpt,
+    SetOpt,
+    UnitsOpt,
+    WideOpt,
+    _default_output,
+    _load,
+    parse_number_list,
+    print_tables,
+)
 from drivenvh.cli._common import bad_input as _bad_input
 from drivenvh.cli._common import echo_err as _err
 from drivenvh.errors import ScenarioError
@@ -32,7 +42,8 @@ def _write_yaml(path: Path, data: dict, header: str) -> None:
     path.write_text(f"# {header}\n" + yaml.safe_dump(data, sort_keys=False))
 
 
-def _finish(result, spec, source_dir: Path, out: Path, options: dict, plot: bool, quiet: bool) -> None:
+def _finish(result, spec, source_dir: Path, out: Path, options: dict, plot: bool, quiet: bool,
+            units: str = "display", wide: bool = False) -> None:
     from drivenvh.io.result_file import write_result_file
 
     write_result_file(out, result, spec, source_dir, options)
@@ -48,7 +59,7 @@ def _finish(result, spec, source_dir: Path, out: Path, options: dict, plot: bool
             if not quiet:
                 _err(f"wrote {f}")
     if not quiet:
-        print_tables(result.tables)
+        print_tables(result.tables, units, wide)
         for warning in result.warnings:
             _err(f"warning: {warning}")
         _err(f"wrote {out}")
@@ -73,6 +84,7 @@ def design(
     tuned: Annotated[Path | None, typer.Option("--tuned", help="Tuned scenario YAML to write (default: "
                                                "results/<scenario>-tuned.yaml).", show_default=False)] = None,
     output: OutputOpt = None, sets: SetOpt = None, plot: PlotOpt = False, quiet: QuietOpt = False,
+    units: UnitsOpt = "display", wide: WideOpt = False,
 ) -> None:
     """Tune shapers for the smallest worst-case residual over a model-error band; Pareto table; tuned scenario."""
     from drivenvh.runners.design import TUNED_TABLE, tuned_data
@@ -98,7 +110,7 @@ def design(
     rows = _table(result, TUNED_TABLE)
     _write_yaml(tuned_path, tuned_data(source.data, rows),
                 f"written by `drivenvh design` from {source.label}: " + ", ".join(f"{f} = {v}" for f, v in rows))
-    _finish(result, spec, source.base_dir, out, options, plot, quiet)
+    _finish(result, spec, source.base_dir, out, options, plot, quiet, units, wide)
     if not quiet:
         _err(f"wrote {tuned_path}")
 
@@ -115,6 +127,7 @@ def fit(
     fitted: Annotated[Path | None, typer.Option("--fitted", help="Scenario YAML to write with the fitted plant "
                                                 "(default: results/<csv>-fitted.yaml).", show_default=False)] = None,
     output: OutputOpt = None, sets: SetOpt = None, plot: PlotOpt = False, quiet: QuietOpt = False,
+    units: UnitsOpt = "display", wide: WideOpt = False,
 ) -> None:
     """Fit f_p, zeta_p, gain and dead time to a measured tip-in; write a scenario with the fitted plant."""
     from drivenvh.runners.fit import FITTED_TABLE, fitted_data
@@ -138,6 +151,6 @@ def fit(
                            f"driver and simulation from {source.label}.")
     _write_yaml(fitted_path, data, f"written by `drivenvh fit tipin {measurement}`: reduced plant fitted to the "
                 f"measurement; controller, driver and simulation from {source.label}")
-    _finish(result, spec, source.base_dir, out, options, plot, quiet)
+    _finish(result, spec, source.base_dir, out, options, plot, quiet, units, wide)
     if not quiet:
         _err(f"wrote {fitted_path}")

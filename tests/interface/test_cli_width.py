@@ -33,7 +33,12 @@ COMMANDS = {
     "engine": ["engine", ENGINE, "--rpm", "800:6000:3"],
     "sweep": ["sweep", R1, "--command", "rattle", "--param", "transmission.pairs[0].backlash=40 um,80 um",
               "-j", "1", *SHORT],
+    "modes": ["modes", str(ROOT / "scenarios" / "network-dmf-pendulum.yaml"), "--rpm", "800,1500"],
+    "design": ["design", TIPIN, "--shaper", "zvd", "--error", "-0.2:0.2:3"],
+    "fit": ["fit", "tipin", str(ROOT / "scenarios" / "data" / "tipin-measured-synthetic.csv")],
+    "runup": ["runup", str(ROOT / "scenarios" / "runup-dmf-start.yaml"), "--set", "simulation.duration=0.4 s"],
 }
+EXTRA_OUTPUT = {"design": "--tuned", "fit": "--fitted"}     # the scenario YAML these commands also write
 
 
 def stored_columns(path):
@@ -46,7 +51,8 @@ def stored_columns(path):
 @pytest.mark.parametrize("name", list(COMMANDS))
 def test_command_output_fits_80_columns(name, tmp_path):
     out = tmp_path / f"{name}.h5"
-    result = runner.invoke(cli.app, [*COMMANDS[name], "-o", str(out)], env={"COLUMNS": "80"})
+    extra = [EXTRA_OUTPUT[name], str(tmp_path / f"{name}.yaml")] if name in EXTRA_OUTPUT else []
+    result = runner.invoke(cli.app, [*COMMANDS[name], "-o", str(out), *extra], env={"COLUMNS": "80"})
     assert result.exit_code == 0, result.output
     check_fits(result.stdout, 80)
     columns = stored_columns(out)
@@ -72,3 +78,10 @@ def test_wide_and_si_switches(tmp_path):
     assert max(len(line) for line in wide.stdout.splitlines()) > 80      # the natural layout
     bad = runner.invoke(cli.app, ["rattle", R1, "--units", "imperial", "-o", str(out)])
     assert bad.exit_code == 2
+
+
+@pytest.mark.parametrize("command", ["engine", "rattle", "threshold", "modes", "tipin", "runup", "design", "fit",
+                                     "sweep", "summary", "show", "rerun"])
+def test_every_command_with_tables_takes_units_and_wide(command):
+    help_text = runner.invoke(cli.app, [command, "--help"], env={"COLUMNS": "200"}).stdout
+    assert "--units" in help_text and "--wide" in help_text
