@@ -12,9 +12,10 @@ Rules, in order, for one axis of length ``n`` of a dataset in group ``G``:
 2. a coordinate visible from ``G`` (in ``G`` or an ancestor group, nearest first) of length ``n``:
    a 1-D dataset named in :data:`COORDINATES`. Among coordinates of one length the earlier name
    wins and the others become data along it (``rpm`` along ``speed``; the tip-in ``engine_speed``
-   series along ``time``);
-3. a list of labels in the dataset's attributes (``bodies``, ``pairs``) of length ``n``: a label
-   coordinate (``body``, ``pair``) created in ``G``;
+   series along ``time``). A coordinate name already taken by an ancestor group with another
+   length (the run-up's block ``frequency_map/time`` below the run's ``time``) is data instead;
+3. a list of labels in the dataset's attributes (``bodies``, ``pairs``, ``dofs``, ``elements``) of
+   length ``n``: a label coordinate (``body``, ``pair``, ``dof``, ``element``) created in ``G``;
 4. otherwise a dimension without coordinate values, ``dim_<n>``, shared by the datasets of
    ``G`` and its descendants that have an axis of that length.
 
@@ -30,7 +31,7 @@ from typing import Any
 # 1-D datasets with these names are coordinates (dimension scales); earlier names win a tie of lengths
 COORDINATES = ("time", "frequency", "crank_angle", "speed", "engine_speed", "orders", "model_error",
                "firing_time", "rpm", "case")
-LABEL_ATTRS = {"bodies": "body", "pairs": "pair"}     # attribute holding labels -> dimension name
+LABEL_ATTRS = {"bodies": "body", "pairs": "pair", "dofs": "dof", "elements": "element"}   # labels -> dimension
 DIM_MARK = "drivenvh_dimension"                       # attribute of datasets created only as dimensions
 VIEW_MARK = "drivenvh_view"                           # attribute of groups repeating data in another layout
 
@@ -88,7 +89,10 @@ def plan_dimensions(shapes: dict[str, tuple[tuple[int, ...], dict[str, Any]]]) -
         n = shapes[path][0][0]
         group = _group(path)
         taken = any(length == n for g in _ancestors(group) for length in by_group.get(g, {}).values())
-        if not taken:
+        # a group below one with a coordinate of this name and another length cannot reuse the
+        # name (xarray aligns a group with its parents' coordinates): it is data on its own axis
+        shadows = any(posixpath.basename(path) in by_group.get(g, {}) for g in _ancestors(group)[1:])
+        if not taken and not shadows:
             by_group.setdefault(group, {})[posixpath.basename(path)] = n
             plan.coordinates.append(path)
             plan.dims[path] = (path,)

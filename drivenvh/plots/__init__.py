@@ -20,7 +20,10 @@ Figure kinds (paper: Togai & Platten, figure numbers in brackets):
   engine speed (firing-rate limit, paper section 4.6);
 - sweep: sensitivity curves and, for two parameters, heat maps [Fig. 7];
 - design: residual vs model error of each shaper, starting and tuned, and the Pareto front;
-- fit: measured and fitted acceleration of a measured tip-in, and the residual.
+- fit: measured and fitted acceleration of a measured tip-in, and the residual;
+- modes: share of each body in the kinetic energy of each mode; natural frequencies over speed
+  with the order lines (several speeds); transmissibility (``--from``/``--to``);
+- runup: crank speed, order and frequency maps, tracked orders.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from pathlib import Path
 
 from drivenvh.plots._common import PlotDataError, PlotDependencyError, _check_format, _pyplot
 from drivenvh.plots.engine import plot_engine, plot_engine_cycle, plot_engine_order_map
+from drivenvh.plots.modes import plot_mode_energy, plot_modes, plot_modes_campbell, plot_modes_transmissibility
 from drivenvh.plots.rattle import (
     plot_campbell,
     plot_phase_comparison,
@@ -53,7 +57,8 @@ from drivenvh.plots.tipin import (
 )
 
 __all__ = [
-    "PLOTTERS", "SPECTRUM_PAD", "plot_runup", "PlotDataError", "PlotDependencyError", "plot_campbell", "plot_design",
+    "PLOTTERS", "SPECTRUM_PAD", "plot_mode_energy", "plot_modes", "plot_modes_campbell", "plot_modes_transmissibility",
+    "plot_runup", "PlotDataError", "PlotDependencyError", "plot_campbell", "plot_design",
     "plot_engine", "plot_engine_cycle", "plot_engine_order_map", "plot_fit", "plot_phase_comparison",
     "plot_phase_portraits", "plot_rattle", "plot_result_file", "plot_sweep", "plot_threshold", "plot_tipin",
     "plot_tipin_response", "plot_tipin_robustness", "plot_tipin_speed_limit", "plot_tipin_spectrum",
@@ -67,7 +72,7 @@ __all__ = [
 # the plot-kind registry: result command -> function drawing every figure of such a file
 PLOTTERS: dict[str, Callable[..., list[Path]]] = {
     "engine": plot_engine, "rattle": plot_rattle, "threshold": plot_threshold, "tipin": plot_tipin,
-    "sweep": plot_sweep, "design": plot_design, "fit": plot_fit, "runup": plot_runup}
+    "sweep": plot_sweep, "design": plot_design, "fit": plot_fit, "runup": plot_runup, "modes": plot_modes}
 
 
 def plot_result_file(path: str | Path, out_dir: str | Path = Path("results/plots"), fmt: str = "png") -> list[Path]:

@@ -190,6 +190,10 @@ def run_tipin(spec: Scenario, *, base_dir: Path, shaper: str | None = None, mode
             names.remove("feedback")
             warnings.append("realisation pulses plans the firings in advance: shaper feedback left out of the "
                             "comparison")
+        elif compare and ctrl.realisation == "motor" and ctrl.active_damping is not None and "feedback" in names:
+            names.remove("feedback")
+            warnings.append("controller.active_damping already feeds the speed back: shaper feedback left out "
+                            "of the comparison")
         runs = {name: (none_run if name == "none" else run_one(name, error)) for name in names}
     except _Failed as exc:
         return RunResult("tipin", datasets, metrics, tables, success=False, message=str(exc), warnings=warnings)

@@ -30,6 +30,22 @@ def test_a_lower_ranked_coordinate_of_the_same_length_becomes_data_along_the_fir
     assert plan.dims["torque"] == ("speed", "dim_7")
 
 
+def test_a_coordinate_name_taken_above_with_another_length_is_data_below():
+    # run-up: the order-tracking blocks have their own (coarse) times below the run's time
+    plan = plan_dimensions(shapes(time=((600,),), speed=((600,),), frequency_map__time=((5,),),
+                                  frequency_map__frequency=((101,),), frequency_map__amplitude=((5, 101),)))
+    assert plan.coordinates == ["time", "frequency_map/frequency"]
+    assert plan.dims["frequency_map/time"] == plan.dims["frequency_map/amplitude"][:1] == ("frequency_map/dim_5",)
+    assert plan.dims["frequency_map/amplitude"][1] == "frequency_map/frequency"
+
+
+def test_mode_tables_get_dof_and_element_coordinates():
+    plan = plan_dimensions(shapes(modes__shapes=((3, 2), {"dofs": ["crank", "hub", "wheel"]}),
+                                  modes__strain_share=((2, 2), {"elements": ["spring", "mesh"]})))
+    assert plan.dims["modes/shapes"] == ("modes/dof", "modes/dim_2")
+    assert plan.labels["modes/element"] == ["spring", "mesh"]
+
+
 def test_unnamed_axes_share_one_dimension_per_length_and_square_arrays_get_two():
     plan = plan_dimensions(shapes(a=((4,),), g__b=((4, 4),), g__c=((4,),)))
     assert plan.dims["a"] == ("dim_4",)

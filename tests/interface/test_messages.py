@@ -84,3 +84,13 @@ def test_implausible_plain_number_warns_with_the_probable_unit(tmp_path):
                                      "-o", str(tmp_path / "r.h5"), "--json"])
     warnings = json.loads(result.stdout)["warnings"]
     assert any('"100 um"' in w and "backlash" in w for w in warnings)
+
+
+def test_compare_with_active_damping_leaves_out_the_feedback_shaper_and_says_so(tmp_path):
+    result = runner.invoke(cli.app, ["tipin", str(ROOT / "scenarios" / "tipin-ev-active-damping.yaml"), "--compare",
+                                     "-o", str(tmp_path / "t.h5"), "--json"])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    assert not any(name.startswith("shapers.feedback.") for name in report["metrics"])
+    assert any(name.startswith("shapers.precomp.") for name in report["metrics"])
+    assert any("active_damping" in w and "feedback left out" in w for w in report["warnings"])
