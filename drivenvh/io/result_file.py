@@ -129,7 +129,8 @@ def read_result_checked(path: Path) -> tuple[RunResult, dict[str, Any]]:
     except (OSError, ValueError, TypeError, AttributeError, IndexError) as exc:
         raise ScenarioError(f"{path}: not a readable drivenvh result file ({type(exc).__name__}: "
                             f"{clip(exc)})") from None
-    for key in ("drivenvh_version", "command", "scenario"):
+    # a sweep file has no single scenario (its base scenario is /sweep/base_scenario)
+    for key in ("drivenvh_version", "command") + (() if meta.get("command") == "sweep" else ("scenario",)):
         if not isinstance(meta.get(key), str):
             raise ScenarioError(f"{path}: attribute `{key}`: missing or not a string; not a drivenvh result file")
     for table in result.tables:

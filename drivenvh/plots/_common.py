@@ -52,21 +52,55 @@ def _check_format(fmt: str) -> str:
     return fmt
 
 
+SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+MAX_TICK_DECIMALS = 6          # decimals of a tick label at most [-]
+
+
+def engineering_formatter() -> Any:
+    """A tick formatter for linear axes: plain numbers with the decimals the tick spacing needs,
+    one shared power of ten that is a multiple of 3 (``x10\u00b3``, ``x10\u207b\u2076``) when the
+    values are above 1e4 or below 1e-2, a true minus sign, no offset and no mathtext (fast)."""
+    import math
+
+    from matplotlib.ticker import Formatter
+
+    class EngineeringFormatter(Formatter):  # type: ignore[misc]
+        exponent = 0
+        decimals = 0
+
+        def set_locs(self, locs: Any) -> None:
+            lo, hi = sorted(self.axis.get_view_interval()) if self.axis is not None else (-math.inf, math.inf)
+            shown = [v for v in locs if lo - 1e-9 * abs(hi - lo) <= v <= hi + 1e-9 * abs(hi - lo)]
+            top = max((abs(v) for v in shown), default=0.0)
+            self.exponent = 3 * math.floor(math.log10(top) / 3) if top >= 1e4 or 0 < top < 1e-2 else 0
+            steps = [b - a for a, b in zip(shown, shown[1:], strict=False) if b > a]
+            step = min(steps, default=top or 1.0) / 10.0 ** self.exponent
+            self.decimals = min(MAX_TICK_DECIMALS, max(0, -math.floor(math.log10(step) + 1e-9))) if step > 0 else 0
+
+        def __call__(self, x: float, pos: Any = None) -> str:
+            text = f"{x / 10.0 ** self.exponent:.{self.decimals}f}"
+            if float(text) == 0.0:
+                text = text.lstrip("-")
+            return text.replace("-", "\u2212")
+
+        def get_offset(self) -> str:
+            return f"\u00d710{str(self.exponent).translate(SUPERSCRIPT)}" if self.exponent else ""
+
+    return EngineeringFormatter()
+
+
 def tidy_ticks(fig: Any) -> None:
-    """Readable tick labels on every linear axis: no offset (``+1.234e3``), plain numbers between
-    1e-3 and 1e4 and a shared ``x10^n`` outside that range, at most about six ticks (never
-    ``0.000060.00007`` run together)."""
+    """Readable tick labels on every linear axis (:func:`engineering_formatter`): at most as many
+    ticks as the axis has room for, so labels never run together (``0.000060.00007``)."""
     from matplotlib.ticker import MaxNLocator, ScalarFormatter
 
     for ax in fig.axes:
         for axis, scale in ((ax.xaxis, ax.get_xscale()), (ax.yaxis, ax.get_yscale())):
             if scale != "linear" or not isinstance(axis.get_major_formatter(), ScalarFormatter):
                 continue
-            formatter = ScalarFormatter(useOffset=False, useMathText=True)
-            formatter.set_powerlimits((-3, 4))
-            axis.set_major_formatter(formatter)
+            axis.set_major_formatter(engineering_formatter())
             if type(axis.get_major_locator()).__name__ == "AutoLocator":
-                axis.set_major_locator(MaxNLocator(nbins=6, steps=[1, 2, 2.5, 5, 10]))
+                axis.set_major_locator(MaxNLocator(nbins="auto", steps=[1, 2, 2.5, 5, 10]))
 
 
 def display_axis(values: Any, unit: str) -> tuple[np.ndarray, str]:

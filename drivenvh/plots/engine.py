@@ -66,7 +66,7 @@ def plot_engine_cycle(result: RunResult, meta: dict[str, Any], out_dir: Path, fm
     ax1.plot(theta, gas, color="tab:red", lw=1.0, label="gas pressure")
     ax1.plot(theta, inertia, color="tab:blue", lw=1.0, label="reciprocating inertia")
     ax1.plot(theta, total, color="k", lw=1.4, label="total (minus friction)")
-    ax1.axhline(float(np.mean(total)), color="k", ls=":", lw=0.8, label=f"mean {np.mean(total):.3g} N*m")
+    ax1.axhline(float(np.mean(total)), color="k", ls=":", lw=0.8, label=f"mean {np.mean(total):.3g} N·m")
     ax1.set_xlim(theta[0], theta[0] + 720.0 if theta[-1] > 360 else theta[0] + 360.0)
     ax1.set_xticks(np.arange(0, ax1.get_xlim()[1] + 1, 90 if theta[-1] > 360 else 45))
     ax1.set_xlabel(axis_label("crank angle from cylinder 1 firing TDC", "deg"))

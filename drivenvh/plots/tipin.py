@@ -115,7 +115,7 @@ def plot_tipin_response(result: RunResult, meta: dict[str, Any], out_dir: Path, 
         ax1.plot(t[sel], real[sel], color=colour, lw=1.3, label=s)
         ax2.plot(t[sel], acc[sel], color=colour, lw=1.3, label=f"{s}: p2p "
                  f"{_metric(result, f'shapers.{s}.p2p_acceleration', _metric(result, 'p2p_acceleration')):.3g}"
-                 " m/s^2")
+                 " m/s²")
     if single and "unshaped_acceleration" in result.datasets:
         ax2.plot(t[sel], result.datasets["unshaped_acceleration"].data[sel], color="0.5", lw=1.0, label="none")
     ax1.set_ylabel(axis_label("engine torque", U.NEWTON_METRE))

@@ -1,6 +1,7 @@
 """Every bundled example (scenarios/*.yaml) and sweep (scenarios/sweeps/*.yaml) runs and plots.
 
-Each example runs with the command it is written for, on short settings, and
+Each example runs with the command it is written for, on short settings (a few with the options
+that give every figure of their kind, and a threshold run of the rattle baseline), and
 :func:`drivenvh.plots.plot_result_file` draws every figure its file supports (Agg backend). Every
 figure is checked as it is saved: no two tick labels of an axis overlap, and no axis is labelled
 in an SI unit an engineer does not read (rad/s, K, m, Pa, an unformatted ``N*m``). Every result
@@ -30,8 +31,25 @@ COMMAND = {"network-branched": "modes", "network-dct": "rattle", "network-dmf-pe
            "network-hybrid-p2": "tipin"}
 SHORT = {"rattle": ["simulation.duration=0.1 s", "simulation.settle=0.05 s"],
          "runup": ["simulation.duration=0.3 s"], "tipin": [], "engine": [], "modes": []}
-OPTIONS = {"engine": {"speeds": [1000 * RPM, 3000 * RPM]}, "rattle": {}, "modes": {"speeds": [800 * RPM, 2000 * RPM]},
-           "tipin": {"compare": True}, "runup": {}}
+OPTIONS = {"engine": {}, "rattle": {}, "modes": {}, "tipin": {}, "runup": {}}
+# a few examples run with the options that give every figure of their kind
+EXAMPLE_OPTIONS = {
+    "engine-i4-gasoline": {"speeds": [1000 * RPM, 3000 * RPM]},
+    "rattle-dmf": {"speeds": [800 * RPM, 1000 * RPM]},
+    "network-dmf-pendulum": {"speeds": [800 * RPM, 2000 * RPM], "from_body": "crank", "to_body": "input_shaft"},
+    "tipin-2nd-gear": {"compare": True, "robustness": [-0.2, 0.0, 0.2], "speeds": [800 * RPM, 2000 * RPM]},
+}
+EXPECTED = {        # figure files of those (and of a plain run of each kind)
+    "engine-i4-gasoline": {"cycle", "order-map"},
+    "engine-i6": {"cycle"},
+    "rattle-baseline": {"phase", "transmissibility", "campbell"},
+    "rattle-dmf": {"phase-speed0", "phase-speed1", "transmissibility", "campbell"},
+    "threshold-rattle-baseline": {"map"},
+    "network-dmf-pendulum": {"energy", "campbell", "transmissibility"},
+    "network-branched": {"energy"},
+    "tipin-2nd-gear": {"response", "response-feedback", "input-spectrum", "robustness", "speed-limit"},
+    "tipin-low-rpm": {"response", "input-spectrum"},
+}
 # the sweeps, shortened: fewer values, every parameter kept (categories all kept)
 SWEEP_PARAMS = {
     "rattle-viscosity-backlash": ["transmission.pairs[0].backlash=20 um,300 um",
@@ -62,11 +80,16 @@ def results(tmp_path_factory):
         command = _command(stem)
         source = load_source(ROOT / "scenarios" / f"{stem}.yaml", SHORT[command])
         spec = validate_source(source)
-        options = OPTIONS[command]
+        options = EXAMPLE_OPTIONS.get(stem, OPTIONS[command])
         result = RUNNERS[command](spec, base_dir=source.base_dir, **options)
         assert result.success, f"{stem}: {result.message}"
         write_result_file(tmp / f"{stem}.h5", result, spec, source.base_dir, options)
         out[stem] = tmp / f"{stem}.h5"
+    source = load_source(ROOT / "scenarios" / "rattle-baseline.yaml", SHORT["rattle"])
+    spec = validate_source(source)
+    result = RUNNERS["threshold"](spec, base_dir=source.base_dir, check=False)
+    write_result_file(tmp / "threshold-rattle-baseline.h5", result, spec, source.base_dir, {"check": False})
+    out["threshold-rattle-baseline"] = tmp / "threshold-rattle-baseline.h5"
     for stem in SWEEPS:
         path = ROOT / "scenarios" / "sweeps" / f"{stem}.yaml"
         command = load_sweep(path).command
@@ -124,11 +147,16 @@ def checked(monkeypatch):
     return problems, drawn
 
 
-@pytest.mark.parametrize("key", [*EXAMPLES, *(f"sweep-{s}" for s in SWEEPS)])
+KEYS = [*EXAMPLES, "threshold-rattle-baseline", *(f"sweep-{s}" for s in SWEEPS)]
+
+
+@pytest.mark.parametrize("key", KEYS)
 def test_every_bundled_example_and_sweep_plots(results, checked, tmp_path, key):
     problems, drawn = checked
     written = plots.plot_result_file(results[key], tmp_path, "png")
     assert written, key
+    if key in EXPECTED:
+        assert {p.name for p in written} == {f"{key}-{figure}.png" for figure in EXPECTED[key]}
     for path in written:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 2_000, path.name
     assert len(drawn) >= len(written)
@@ -142,10 +170,24 @@ def test_a_categorical_sweep_draws_a_line_per_category(results, checked, tmp_pat
     assert drawn and all(categories <= set(labels) for _, labels in drawn), drawn
 
 
-@pytest.mark.parametrize("key", [*EXAMPLES, *(f"sweep-{s}" for s in SWEEPS)])
+@pytest.mark.parametrize("key", KEYS)
 def test_every_result_file_opens_in_xarray_with_named_coordinates(results, key):
     xr = pytest.importorskip("xarray")
     pytest.importorskip("h5netcdf")
     with xr.open_datatree(results[key], engine="h5netcdf", phony_dims="sort") as tree:
         dims = {d for node in tree.subtree for d in node.dataset.dims}
     assert dims and not [d for d in dims if d.startswith("phony_dim")], sorted(dims)
+
+
+def test_plot_and_summary_commands_read_a_sweep_file(results, tmp_path):
+    from typer.testing import CliRunner
+
+    from drivenvh import cli
+
+    runner = CliRunner()
+    path = str(results["sweep-tipin-model-error"])
+    plotted = runner.invoke(cli.app, ["plot", path, "-o", str(tmp_path)])
+    assert plotted.exit_code == 0, plotted.output
+    assert (tmp_path / "sweep-tipin-model-error-residual-ratio.png").exists()
+    summary = runner.invoke(cli.app, ["summary", path], env={"COLUMNS": "80"})
+    assert summary.exit_code == 0 and "precomp" in summary.stdout, summary.output

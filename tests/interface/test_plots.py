@@ -1,6 +1,7 @@
 """``drivenvh plot`` figures, ``drivenvh.plots`` helpers and ``make paper --quick``.
 
-Each figure kind is drawn (Agg backend) from a small result file written by the real runner.
+Figures are drawn (Agg backend) from small result files written by the real runners; every figure
+kind of every bundled example is drawn in test_plot_examples.py.
 The numeric helpers are checked against closed forms: the roll-off of a two-inertia isolator
 (-40 dB/decade above resonance) and the spectrum of a one-period ramp (|sinc|).
 """
@@ -33,13 +34,9 @@ pytestmark = pytest.mark.skipif(importlib.util.find_spec("matplotlib") is None, 
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
-    """Small result files of every command (real runners, shortened)."""
+    """Small engine and rattle result files (real runners, shortened)."""
     from drivenvh.runners.engine import run_engine
     from drivenvh.runners.rattle import run_rattle
-    from drivenvh.runners.threshold import run_threshold
-    from drivenvh.runners.tipin import run_tipin
-    from drivenvh.sweeps.plan import load_sweep
-    from drivenvh.sweeps.run import run_sweep
 
     tmp = tmp_path_factory.mktemp("results")
     out = {}
@@ -54,48 +51,14 @@ def files(tmp_path_factory):
         out[key] = path
 
     short = ["simulation.duration=0.12 s", "simulation.settle=0.06 s"]
-    run("engine", run_engine, PAPER / "excitation-i4.yaml", [], speeds=[1000 * RPM, 3000 * RPM, 5000 * RPM])
     run("engine1", run_engine, PAPER / "excitation-i4.yaml", [])
     run("rattle", run_rattle, PAPER / "isolation-dual-mass.yaml", short)
     run("rattle2", run_rattle, PAPER / "rattle-r1.yaml", short, speeds=[900 * RPM, 1000 * RPM])
-    run("threshold", run_threshold, PAPER / "rattle-r1.yaml", short)
-    run("tipin", run_tipin, PAPER / "tipin-shaping.yaml", ["simulation.duration=0.8 s"], compare=True,
-        robustness=[-0.2, 0.0, 0.2], speeds=[800 * RPM, 2000 * RPM])
-    run("tipin1", run_tipin, PAPER / "tipin-shaping.yaml", ["simulation.duration=0.8 s"])
-    plan = load_sweep(PAPER / "sweeps" / "rattle-viscosity-backlash.yaml", sets=short,
-                      extra_params=["transmission.pairs[0].backlash=20 um,300 um",
-                                    "transmission.pairs[0].drag.viscous_coefficient=1e-4,2.5e-3"])
-    run_sweep(plan, tmp / "sweep2.h5", jobs=1)
-    out["sweep2"] = tmp / "sweep2.h5"
-    plan = load_sweep(PAPER / "sweeps" / "rattle-onset.yaml", sets=short,
-                      extra_params=[f"excitation.orders[{k}].amplitude={0.5 * a:g},{a:g}"
-                                    for k, a in enumerate((15.0, 5.0, 2.0, 1.0))])
-    run_sweep(plan, tmp / "sweep1.h5", jobs=1)
-    out["sweep1"] = tmp / "sweep1.h5"
     return out
 
 
-EXPECTED = {
-    "engine": {"engine-cycle.png", "engine-order-map.png"},
-    "engine1": {"engine1-cycle.png"},
-    "rattle": {"rattle-phase.png", "rattle-transmissibility.png", "rattle-campbell.png"},
-    "rattle2": {"rattle2-phase-speed0.png", "rattle2-phase-speed1.png", "rattle2-campbell.png"},
-    "threshold": {"threshold-map.png"},
-    "tipin": {"tipin-response.png", "tipin-response-feedback.png", "tipin-input-spectrum.png",
-              "tipin-robustness.png", "tipin-speed-limit.png"},
-    "tipin1": {"tipin1-response.png", "tipin1-input-spectrum.png"},
-    "sweep2": {"sweep2-pairs-pair1-peak-impact-force.png", "sweep2-pairs-pair1-peak-impact-force-map.png"},
-    "sweep1": {"sweep1-pairs-pair1-peak-impact-force.png"},
-}
-
-
-@pytest.mark.parametrize("key", sorted(EXPECTED))
-def test_every_figure_kind_renders(files, tmp_path, key):
-    written = plots.plot_result_file(files[key], tmp_path, "png")
-    assert {p.name for p in written} == EXPECTED[key]
-    for path in written:
-        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-        assert 2_000 < path.stat().st_size < MAX_FIGURE_BYTES, path.name
+# every figure kind of every bundled example and sweep: tests/interface/test_plot_examples.py;
+# the paper's figures (one-parameter sweeps included): test_make_paper_quick below
 
 
 @pytest.mark.parametrize("fmt", ["svg", "pdf"])
