@@ -64,7 +64,7 @@ def engineering_formatter() -> Any:
 
     from matplotlib.ticker import Formatter
 
-    class EngineeringFormatter(Formatter):  # type: ignore[misc]
+    class EngineeringFormatter(Formatter):
         exponent = 0
         decimals = 0
 
