@@ -217,6 +217,19 @@ _bad_input = bad_input
 _err = echo_err
 
 
+# cold-cache numba compile time of the JIT kernels a command calls, on a 2-core machine [s]
+# (the rattle kernel is built at install; it compiles only when that build is missing)
+COMPILE_ESTIMATE_S = {"tipin": 15, "design": 15, "fit": 15, "runup": 60, "rattle": 30, "threshold": 30}
+
+
+def compile_notice(command: str) -> contextlib.AbstractContextManager[None]:
+    """Run a command under the first-run notice: "compiling <command> kernels (once, ~N s)" if
+    numba compiles anything while it runs (:func:`drivenvh.solvers.firstrun.watch`)."""
+    from drivenvh.solvers import firstrun
+
+    return firstrun.watch(f"{command} kernels", COMPILE_ESTIMATE_S.get(command, 20))
+
+
 @contextlib.contextmanager
 def stderr_notice(label: str, estimate_s: float) -> Iterator[None]:
     """The CLI's handler: a spinner on a terminal, else one line; the time taken at the end."""
@@ -230,4 +243,7 @@ def stderr_notice(label: str, estimate_s: float) -> Iterator[None]:
     else:
         print(text, file=sys.stderr, flush=True)
         yield
-    print(f"compiled {label} in {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
+    from drivenvh.solvers import firstrun
+
+    spent = firstrun.compile_seconds() or time.perf_counter() - start     # under watch: compiling only
+    print(f"compiled {label} in {spent:.0f} s", file=sys.stderr, flush=True)

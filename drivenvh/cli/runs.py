@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from drivenvh.cli._common import bad_input as _bad_input
+from drivenvh.cli._common import compile_notice
 from drivenvh.cli._common import echo_err as _err
 from drivenvh.errors import ScenarioError, SolverError, Terminated, interrupt_exit_code
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
@@ -67,7 +68,7 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
             check_outputs({"-o": out_path, "--csv": csv}, [*source.inputs, *data_inputs(spec, source.base_dir)],
                           command=command, results=["-o"], force=force)
             check_run(command, spec, runner_options or {})       # memory estimate against --max-memory
-            with numerical_warnings() as numerical:
+            with numerical_warnings() as numerical, compile_notice(command):
                 result = call(spec, source.base_dir)
             if numerical:
                 result = dataclasses.replace(result, warnings=[*result.warnings, *numerical])

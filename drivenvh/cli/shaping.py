@@ -21,6 +21,7 @@ from drivenvh.cli._common import (
     WideOpt,
     _default_output,
     _load,
+    compile_notice,
     parse_number_list,
     print_tables,
 )
@@ -101,7 +102,8 @@ def design(
                 raise ScenarioError(f"{name} {value}: expected a positive number")
         source, spec = _load(scenario, sets, "tipin", quiet)
         options = {"kinds": kinds, "errors": errors, "max_delay": max_delay, "max_jerk": max_jerk}
-        result = RUNNERS["design"](spec, base_dir=source.base_dir, **options)
+        with compile_notice("design"):
+            result = RUNNERS["design"](spec, base_dir=source.base_dir, **options)
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
     out = output if output is not None else _default_output(source, "design")
@@ -140,7 +142,8 @@ def fit(
             raise ScenarioError(f"--columns {columns}: expected three names time,torque,acceleration")
         source, spec = _load(scenario, sets, "tipin", True)
         options = {"measurement": str(measurement.absolute()), "columns": cols}
-        result = RUNNERS["fit"](spec, base_dir=Path.cwd(), **options)
+        with compile_notice("fit"):
+            result = RUNNERS["fit"](spec, base_dir=Path.cwd(), **options)
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
     out = output if output is not None else Path("results") / f"{measurement.stem}-fit.h5"

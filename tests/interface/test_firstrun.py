@@ -58,3 +58,48 @@ def test_stderr_notice_is_one_line_when_not_a_terminal(capsys):
         pass
     err = capsys.readouterr().err
     assert err.splitlines()[0].startswith("compiling rattle kernels (once, ~25 s")
+
+
+def _recorder(shown):
+    @contextlib.contextmanager
+    def handler(label, estimate):
+        shown.append((label, estimate))
+        yield
+
+    return handler
+
+
+def test_any_numba_compilation_under_watch_shows_the_notice_once(tmp_path):
+    source = tmp_path / "watched_mod.py"
+    source.write_text(KERNEL.replace("add_one", "add_two").replace("x + 1", "x + 2"))
+    module = _load(source)
+    shown = []
+    firstrun.set_handler(_recorder(shown))
+    try:
+        with firstrun.watch("test watched kernels", 12.0):
+            assert module.add_two(1) == 3                        # a cache miss: numba compiles
+        assert shown == [("test watched kernels", 12.0)] and firstrun.compile_seconds() > 0
+        with firstrun.watch("test other kernels", 12.0):
+            assert module.add_two(2) == 4                        # compiled already: no event
+        assert len(shown) == 1 and firstrun.compile_seconds() == 0
+    finally:
+        firstrun.set_handler(None)
+
+
+def test_the_cli_handler_listens_from_the_first_numba_import(tmp_path):
+    """set_handler before numba is imported (as the CLI does): the compile events still arrive."""
+    (tmp_path / "late_mod.py").write_text(KERNEL)
+    code = f"""
+import contextlib, sys
+sys.path.insert(0, {str(tmp_path)!r})
+from drivenvh.solvers import firstrun
+shown = []
+firstrun.set_handler(lambda label, s: contextlib.nullcontext(shown.append(label)))
+assert "numba" not in sys.modules
+with firstrun.watch("late kernels", 5.0):
+    import late_mod
+    late_mod.add_one(1)
+print(shown)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "['late kernels']"
