@@ -108,6 +108,8 @@ def show(
     from drivenvh.scenario.loader import load_source, validate_source
     from drivenvh.scenario.paths import flatten_with_units
 
+    json_errors("show" if as_json else None)
+
     try:
         source = load_source(scenario, sets or [])
         spec = validate_source(source)

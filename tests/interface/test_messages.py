@@ -94,3 +94,12 @@ def test_compare_with_active_damping_leaves_out_the_feedback_shaper_and_says_so(
     assert not any(name.startswith("shapers.feedback.") for name in report["metrics"])
     assert any(name.startswith("shapers.precomp.") for name in report["metrics"])
     assert any("active_damping" in w and "feedback left out" in w for w in report["warnings"])
+
+
+@pytest.mark.parametrize("command", ["show", "modes", "summary"])
+def test_json_error_object_on_every_command_with_json(tmp_path, command):
+    bad = tmp_path / "bad.yaml" if command != "summary" else tmp_path / "bad.h5"
+    bad.write_text("schema_version: 1\nname: x\nengine: {cylinders: -4}\n")
+    result = runner.invoke(cli.app, [command, str(bad), "--json"])
+    assert result.exit_code == 2
+    assert json.loads(result.stdout)["success"] is False and "error: " in result.stderr
