@@ -18,16 +18,33 @@ def _load(path):
 
 
 def test_cache_missing_until_compiled_then_cached_in_a_new_process(tmp_path):
+    """And in that new process: set_handler before numba is imported (as the CLI does), the
+    compile events of a fresh kernel still reach the notice."""
     source = tmp_path / "kernel_mod.py"
     source.write_text(KERNEL)
+    (tmp_path / "late_mod.py").write_text(KERNEL.replace("add_one", "add_three").replace("x + 1", "x + 3"))
     module = _load(source)
     assert firstrun.numba_cache_missing(module.add_one)
     assert module.add_one(1) == 2
     assert not firstrun.numba_cache_missing(module.add_one)          # compiled in this process
-    code = (f"import sys; sys.path.insert(0, {str(tmp_path)!r}); import kernel_mod; "
-            "from drivenvh.solvers.firstrun import numba_cache_missing; print(numba_cache_missing(kernel_mod.add_one))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "False"                                     # the on-disk cache now exists
+    code = f"""
+import contextlib, sys
+sys.path.insert(0, {str(tmp_path)!r})
+from drivenvh.solvers import firstrun
+shown = []
+firstrun.set_handler(lambda label, s: contextlib.nullcontext(shown.append(label)))
+before = "numba" in sys.modules
+with firstrun.watch("cached kernels", 5.0):
+    import kernel_mod
+    cached = not firstrun.numba_cache_missing(kernel_mod.add_one)
+with firstrun.watch("late kernels", 5.0):
+    import late_mod
+    late_mod.add_three(1)
+print(before, cached, shown)
+"""
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    # the on-disk cache of kernel_mod exists (no notice for it); late_mod compiled under the notice
+    assert run.stdout.strip() == "False True ['late kernels']", run.stderr
 
 
 def test_notice_once_per_label_and_only_when_needed():
@@ -84,22 +101,3 @@ def test_any_numba_compilation_under_watch_shows_the_notice_once(tmp_path):
         assert len(shown) == 1 and firstrun.compile_seconds() == 0
     finally:
         firstrun.set_handler(None)
-
-
-def test_the_cli_handler_listens_from_the_first_numba_import(tmp_path):
-    """set_handler before numba is imported (as the CLI does): the compile events still arrive."""
-    (tmp_path / "late_mod.py").write_text(KERNEL)
-    code = f"""
-import contextlib, sys
-sys.path.insert(0, {str(tmp_path)!r})
-from drivenvh.solvers import firstrun
-shown = []
-firstrun.set_handler(lambda label, s: contextlib.nullcontext(shown.append(label)))
-assert "numba" not in sys.modules
-with firstrun.watch("late kernels", 5.0):
-    import late_mod
-    late_mod.add_one(1)
-print(shown)
-"""
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "['late kernels']"
