@@ -214,15 +214,18 @@ def test_no_impact_means_no_impact_force_but_the_mesh_still_carries_the_drag():
     assert mesh >= _metric(r, p + "drag_torque") / 0.045 > 0
 
 
-class _Reductions:
-    """The kernel's per-pair reductions for one pair, as _pair_metrics reads them."""
+def _reductions(impacts_drive, impacts_coast, peak_drive, peak_coast):
+    """The kernel's reductions for one pair over a 0.1 s record window, as _pair_metrics reads them."""
+    from drivenvh.solvers.system import KernelResult
 
-    def __init__(self, impacts_drive, impacts_coast, peak_drive, peak_coast):
-        self.window = 0.1
-        self.impacts_drive, self.impacts_coast = np.array([impacts_drive]), np.array([impacts_coast])
-        self.peak_force_drive, self.peak_force_coast = np.array([peak_drive]), np.array([peak_coast])
-        self.cycle_peak_force = np.array([[peak_drive], [peak_coast]])
-        self.rms_force = self.contact_fraction = self.impact_energy = np.array([1.0])
+    one = np.ones(1)
+    return KernelResult(success=True, message="", method="rk4_event", t_record=0.0, t_end=0.1, cycle_period=0.01,
+                        peak_force_drive=np.array([peak_drive]), peak_force_coast=np.array([peak_coast]),
+                        rms_force=one, impacts_drive=np.array([impacts_drive]),
+                        impacts_coast=np.array([impacts_coast]), contact_fraction=one, impact_energy=one,
+                        cycle_peak_force=np.array([[peak_drive], [peak_coast]]), poincare=np.zeros((2, 1)),
+                        time=np.zeros(0), mesh_x=np.zeros((0, 1)), mesh_v=np.zeros((0, 1)),
+                        mesh_force=np.zeros((0, 1)), omega=np.zeros((0, 1)), final_state=np.zeros(1))
 
 
 @pytest.mark.parametrize("impacts, peaks, impact_force", [
@@ -238,7 +241,7 @@ def test_peak_impact_force_counts_only_flanks_that_saw_an_impact(impacts, peaks,
 
     info = SimpleNamespace(firing_period=0.01, engine_cycle_period=0.02, speed=100.0)
     onset = {k: np.array([0.5]) for k in ("margin", "drag", "threshold", "threshold_rigid")}
-    metrics, row = _pair_metrics("", _Reductions(*impacts, *peaks), info, onset, 0, "g")
+    metrics, row = _pair_metrics("", _reductions(*impacts, *peaks), info, onset, 0, "g")
     assert metrics["pairs.g.peak_impact_force"].value == impact_force
     assert metrics["pairs.g.peak_mesh_force"].value == max(peaks)
     assert row[2] == impact_force
