@@ -59,14 +59,17 @@ def main(argv: list[str] | None = None) -> dict:
     rattle = bench_rattle.main(["--skip-startup", "--repeats", str(a.repeats), "--baseline-repeats", "2"])
     for case in ("R1", "R2"):
         r = rattle[case]
-        rows.append((f"{case} in process", f"{1e3 * r['kernel']:.1f} ms", f"{r['baseline']:.2f} s",
-                     f"{r['baseline'] / r['kernel']:.0f}x", f"{r['accuracy']} | baseline {r['baseline_accuracy']}"))
+        rows.append((f"{case} in process", f"{1e3 * r['kernel']:.1f} ms (CPU {1e3 * r['kernel_cpu']:.1f} ms)",
+                     f"{r['baseline']:.2f} s (CPU {r['baseline_cpu']:.2f} s)",
+                     f"{r['baseline'] / r['kernel']:.0f}x wall, {r['baseline_cpu'] / r['kernel_cpu']:.0f}x CPU",
+                     f"{r['accuracy']} | baseline {r['baseline_accuracy']}"))
     tip = bench_tipin.main(["--repeat", str(max(a.repeats, 5))])
-    med = tip["median_s"]
+    med, cpu = tip["median_s"], tip["cpu_median_s"]
     acc = f"p2p {tip['p2p'][0]:.4f} / {tip['p2p'][1]:.5f} m/s^2 (ref 1.7584 / 0.0518)"
     for label, key in (("T1 warm (caches filled)", "run_tipin"), ("T1 from scratch", "fresh")):
-        rows.append((label, f"{1e3 * med[key]:.2f} ms", f"{1e3 * med['scipy']:.1f} ms",
-                     f"{med['scipy'] / med[key]:.1f}x", acc))
+        rows.append((label, f"{1e3 * med[key]:.2f} ms (CPU {1e3 * cpu[key]:.2f} ms)",
+                     f"{1e3 * med['scipy']:.1f} ms (CPU {1e3 * cpu['scipy']:.1f} ms)",
+                     f"{med['scipy'] / med[key]:.1f}x wall, {cpu['scipy'] / cpu[key]:.1f}x CPU", acc))
 
     cores = len(os.sched_getaffinity(0))
     py = sys.executable

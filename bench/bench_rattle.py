@@ -156,15 +156,21 @@ def _in_process(a) -> dict:
         run_kernel(case, system)  # warm-up (cache load)
         rounds = 0 if a.skip_baseline else (a.baseline_repeats if case == "R1" else 1)
         walls, base, r, m, bm = [], [], None, None, None
+        cpus, base_cpu = [], []   # process_time: this process's CPU, what a busy machine distorts least
         for _ in range(max(rounds, 1)):
             for _ in range(a.repeats):
+                c0 = time.process_time()
                 w, r, m = run_kernel(case, system)
+                cpus.append(time.process_time() - c0)
                 walls.append(w)
             if rounds:
+                c0 = time.process_time()
                 wb, nfev, bm = B.run(case)
+                base_cpu.append(time.process_time() - c0)
                 base.append(wb)
         med = statistics.median(walls)
-        table[case] = {"kernel": med, "accuracy": accuracy(case, m), "peak": m["peak"]}
+        table[case] = {"kernel": med, "kernel_cpu": statistics.median(cpus), "accuracy": accuracy(case, m),
+                       "peak": m["peak"]}
         dt = contact_step(system)
         print(f"{case} drivenvh rk4_event [{kernel_backend()}] dt {dt:.3g} s in contact, "
               f"{free_flight_step(system, dt):.3g} s in free flight ({r.n_steps} steps, {r.n_events} events): "
@@ -172,6 +178,7 @@ def _in_process(a) -> dict:
               f"n={len(walls)}); {accuracy(case, m)}")
         if base:
             table[case]["baseline"] = statistics.median(base)
+            table[case]["baseline_cpu"] = statistics.median(base_cpu)
             table[case]["baseline_accuracy"] = accuracy(case, bm)
             rtol, atol = B.TOLERANCES[case]
             print(f"{case} baseline RK45 rtol {rtol:g} atol_x {atol:g}, 1 MHz t_eval: median "
@@ -179,9 +186,10 @@ def _in_process(a) -> dict:
     if not a.skip_baseline:
         print("== ratios (baseline / drivenvh, in-process solve)")
         for case in ("R1", "R2"):
-            target = 150 if case == "R1" else 100
+            target = 300
             ratio = table[case]["baseline"] / table[case]["kernel"]
-            print(f"{case}: {ratio:.0f}x  (target >= {target}x)")
+            ratio_cpu = table[case]["baseline_cpu"] / table[case]["kernel_cpu"]
+            print(f"{case}: {ratio:.0f}x wall, {ratio_cpu:.0f}x CPU (target >= {target}x)")
     return table
 
 

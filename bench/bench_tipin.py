@@ -4,8 +4,9 @@ The baseline is the naive-user solution of docs/reference/MODEL.md section 4 wri
 independently: a plain-Python right-hand side of [phi, w_e, w_v, T_e, q, q'] integrated by RK45
 (rtol 1e-6, atol 1e-9, t_eval every 0.1 ms), once unshaped and once with the pre-compensator. The
 drivenvh figure is ``run_tipin`` on bench/t1.yaml (the same plain + precomp pair, metrics and
-datasets included). Timings are medians of in-process repeats after a warm-up (numba JIT or its
-cache); the warm-up is printed separately. The warm calls pass one BoundedCache (plant matrices,
+datasets included). Timings are medians (and minima) of in-process repeats after a warm-up (AOT kernel
+load, or numba's JIT cache); wall time and CPU time of this process (``process_time``: what a busy shared
+machine distorts least) are both reported. The warm calls pass one BoundedCache (plant matrices,
 their discretisation, the mode table, the time grid kept across calls); for reference the same call
 is also timed without it (a fresh cache per call: what a new scenario costs). Also timed: a
 13-point ``--robustness`` sweep (the scenario's shaper at each model error: 13 simulations plus the
@@ -32,7 +33,7 @@ from drivenvh.runners.tipin import run_tipin
 from drivenvh.scenario import load_scenario
 
 HERE = Path(__file__).resolve().parent
-TARGET_RATIO = 20.0  # required: at least 20x the solve_ivp baseline
+TARGET_RATIO = 25.0  # required: at least 25x the solve_ivp baseline, from scratch (no warm caches)
 
 
 def t1_parameters() -> dict[str, float]:
@@ -109,23 +110,23 @@ def main(argv: list[str] | None = None) -> dict:
     sims()
 
     # interleaved repeats: the machine is shared, so each round times all three under the same load
+    # wall (perf_counter) and CPU (process_time: this process only, robust to a busy machine) per call
     walls: dict[str, list[float]] = {"scipy": [], "run_tipin": [], "simulate": [], "fresh": []}
+    cpus: dict[str, list[float]] = {k: [] for k in walls}
     base_p2p = None
+
+    def timed(key, fn):
+        c0, w0 = time.process_time(), time.perf_counter()
+        out = fn()
+        walls[key].append(time.perf_counter() - w0)
+        cpus[key].append(time.process_time() - c0)
+        return out
+
     for _ in range(args.repeat):
-        t0 = time.perf_counter()
-        base_p2p = (scipy_t1(P, False), scipy_t1(P, True))
-        t1 = time.perf_counter()
-        res = run_tipin(spec, base_dir=HERE, cache=plants)
-        t2 = time.perf_counter()
-        sims()
-        t3 = time.perf_counter()
-        t4 = time.perf_counter()
-        run_tipin(spec, base_dir=HERE)
-        t5 = time.perf_counter()
-        walls["scipy"].append(t1 - t0)
-        walls["run_tipin"].append(t2 - t1)
-        walls["simulate"].append(t3 - t2)
-        walls["fresh"].append(t5 - t4)
+        base_p2p = timed("scipy", lambda: (scipy_t1(P, False), scipy_t1(P, True)))
+        res = timed("run_tipin", lambda: run_tipin(spec, base_dir=HERE, cache=plants))
+        timed("simulate", sims)
+        timed("fresh", lambda: run_tipin(spec, base_dir=HERE))
     errors = np.linspace(-0.3, 0.3, 13).tolist()
     rob = []
     for _ in range(max(3, args.repeat // 3)):
@@ -135,6 +136,7 @@ def main(argv: list[str] | None = None) -> dict:
 
     med = {k: statistics.median(v) for k, v in walls.items()}
     low = {k: min(v) for k, v in walls.items()}
+    cpu = {k: statistics.median(v) for k, v in cpus.items()}
     plain, shaped = res.metrics["unshaped.p2p_acceleration"].value, res.metrics["p2p_acceleration"].value
     print(f"T1 tip-in, plain + precomp, 2.1 s simulated on a 0.1 ms grid ({args.repeat} interleaved rounds; "
           f"median, min)")
@@ -147,17 +149,18 @@ def main(argv: list[str] | None = None) -> dict:
           f"{low['simulate'] * 1e3:8.2f} ms")
     print(f"  drivenvh run_tipin with a fresh plant cache (none passed): {med['fresh'] * 1e3:8.2f} ms "
           f"{low['fresh'] * 1e3:8.2f} ms")
-    print(f"  first call incl. JIT cache load: {warm:.2f} s")
+    print(f"  first call incl. kernel load: {warm:.2f} s")
     for name in ("run_tipin", "simulate", "fresh"):
-        r_med, r_min = med["scipy"] / med[name], low["scipy"] / low[name]
-        verdict = "met" if r_med >= TARGET_RATIO else "NOT met"
-        target = f" (target >= {TARGET_RATIO:.0f}x: {verdict})" if name == "run_tipin" else ""
-        print(f"  ratio scipy / {name}: {r_med:.1f}x median, {r_min:.1f}x min{target}")
+        r_med, r_min, r_cpu = med["scipy"] / med[name], low["scipy"] / low[name], cpu["scipy"] / cpu[name]
+        verdict = "met" if r_cpu >= TARGET_RATIO else "NOT met"
+        target = f" (target >= {TARGET_RATIO:.0f}x from scratch: {verdict})" if name == "fresh" else ""
+        print(f"  ratio scipy / {name}: {r_med:.1f}x median wall, {r_min:.1f}x min wall, {r_cpu:.1f}x median CPU "
+              f"({cpu[name] * 1e3:.2f} ms){target}")
     print(f"  reference p2p 1.7584 / 0.0518 m/s^2: drivenvh off by {abs(plain / 1.7584 - 1) * 100:.3f} % / "
           f"{abs(shaped / 0.0518 - 1) * 100:.3f} %")
     print(f"13-point --robustness sweep ({spec.controller.shaper} x 13 model errors + unshaped): "
           f"{statistics.median(rob):.3f} s median, {min(rob):.3f} s min")
-    return {"median_s": med, "min_s": low, "p2p": (plain, shaped), "baseline_p2p": base_p2p}
+    return {"median_s": med, "min_s": low, "cpu_median_s": cpu, "p2p": (plain, shaped), "baseline_p2p": base_p2p}
 
 
 if __name__ == "__main__":

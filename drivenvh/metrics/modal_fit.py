@@ -73,6 +73,7 @@ def _projection(time, start, end, omega, damping_ratio, drift, max_samples):
     cols = [np.ones_like(s)] + ([s] if drift else []) + [env * np.cos(wd * s), env * np.sin(wd * s)]
     G = np.column_stack(cols)
     scale = np.abs(G).max(axis=0)
-    # least squares x ~ G coef: coef = pinv(G / scale) x / scale (columns scaled to 1 for conditioning)
+    # least squares x ~ G coef with the columns scaled to 1: coef = pinv(G / scale) x / scale; only the
+    # mode's two rows are kept
     proj = np.linalg.pinv(G / scale)[-2:] / scale[-2:, None]
     return i0, i1, stride, np.ascontiguousarray(proj)
