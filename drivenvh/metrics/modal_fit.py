@@ -73,7 +73,14 @@ def _projection(time, start, end, omega, damping_ratio, drift, max_samples):
     cols = [np.ones_like(s)] + ([s] if drift else []) + [env * np.cos(wd * s), env * np.sin(wd * s)]
     G = np.column_stack(cols)
     scale = np.abs(G).max(axis=0)
-    # least squares x ~ G coef with the columns scaled to 1: coef = pinv(G / scale) x / scale; only the
-    # mode's two rows are kept
-    proj = np.linalg.pinv(G / scale)[-2:] / scale[-2:, None]
+    # least squares x ~ G coef with the columns scaled to 1 (Gs = G / scale): coef = (Gs^T Gs)^-1 Gs^T x / scale,
+    # the normal equations of a basis this well conditioned (cond(Gs) ~ 5, squared ~ 25) lose ~1 digit;
+    # an ill-conditioned window (too short for the mode) takes the pseudo-inverse instead. einsum: no
+    # BLAS threads for these few thousand multiply-adds. Only the mode's two rows are kept.
+    Gs = G / scale
+    M = np.einsum("ki,kj->ij", Gs, Gs)
+    if np.linalg.cond(M) < 1e8:
+        proj = np.einsum("ij,kj->ik", np.linalg.inv(M)[-2:], Gs) / scale[-2:, None]
+    else:
+        proj = np.linalg.pinv(Gs)[-2:] / scale[-2:, None]
     return i0, i1, stride, np.ascontiguousarray(proj)

@@ -35,3 +35,34 @@ def test_other_modes_are_largely_fitted_out():
 def test_short_window_is_nan():
     t = np.arange(0.0, 1.0, 0.1)
     assert np.isnan(modal_residual_amplitude(t, t, 0.5, 0.55, W, Z))
+
+
+def _lstsq_amplitude(t, x, start, end):
+    """The fit written out: lstsq on [1, s, e^(-zw s) cos, e^(-zw s) sin] over the window."""
+    w = (t >= start) & (t <= end)
+    s = t[w] - start
+    env = np.exp(-Z * W * s)
+    wd = W * np.sqrt(1 - Z**2)
+    G = np.column_stack([np.ones_like(s), s, env * np.cos(wd * s), env * np.sin(wd * s)])
+    coef = np.linalg.lstsq(G, x[w], rcond=None)[0]
+    return np.hypot(coef[2], coef[3])
+
+
+def test_memo_reuses_the_projection_and_gives_the_same_amplitudes():
+    t = np.arange(0.0, 2.0, 1e-4)
+    x1 = 1.5 + 0.02 * (t - 0.4) + mode(t, 0.4, 0.37, 1.1)
+    x2 = 0.3 + mode(t, 0.4, 0.011, -2.0)
+    memo: dict = {}
+    a1 = modal_residual_amplitude(t, x1, 0.4, 2.0, W, Z, memo=memo)
+    a2 = modal_residual_amplitude(t, x2, 0.4, 2.0, W, Z, memo=memo)
+    assert len(memo) == 1
+    assert (a1, a2) == (modal_residual_amplitude(t, x1, 0.4, 2.0, W, Z), modal_residual_amplitude(t, x2, 0.4, 2.0, W, Z))
+    assert a2 == pytest.approx(0.011, rel=1e-9)
+
+
+def test_ill_conditioned_short_window_matches_lstsq():
+    # 12 samples over 1.1 ms: the four columns are nearly collinear (normal equations would fail)
+    t = np.arange(0.0, 0.5, 1e-4)
+    x = 1.0 + mode(t, 0.3, 0.2, 0.4) + 1e-6 * np.sin(7e3 * t)
+    got = modal_residual_amplitude(t, x, 0.3, 0.3011, W, Z)
+    assert got == pytest.approx(_lstsq_amplitude(t, x, 0.3, 0.3011), rel=1e-4)
