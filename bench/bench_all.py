@@ -86,13 +86,14 @@ def main(argv: list[str] | None = None) -> dict:
                      f"{s1_base / s1_wall:.0f}x", f"{s1.get('n_failed', '?')} failed; single-case kernel per case"))
         before_py = py
         for label, args in MAPS.items():
-            new = _process([py, "-m", "drivenvh", *args, "-q", "-o", str(Path(tmp) / "m.h5")])
+            new = _process([py, "-m", "drivenvh", *args, "-q", "-o", str(Path(tmp) / f"{args[0]}-map.h5")])
             base = "-"
             ratio = "-"
             if a.before is not None:
                 # run from the old checkout: `python -m` puts the working directory first on sys.path
-                _process([before_py, "-m", "drivenvh", *args, "-q", "-o", str(Path(tmp) / "o.h5")], a.before)  # warm
-                old = _process([before_py, "-m", "drivenvh", *args, "-q", "-o", str(Path(tmp) / "o.h5")], a.before)
+                old_out = str(Path(tmp) / f"{args[0]}-before.h5")
+                _process([before_py, "-m", "drivenvh", *args, "-q", "-o", old_out, "--force"], a.before)  # warm
+                old = _process([before_py, "-m", "drivenvh", *args, "-q", "-o", old_out, "--force"], a.before)
                 base, ratio = f"{old:.1f} s (--before)", f"{old / new:.1f}x"
             rows.append((label, f"{new:.1f} s", base, ratio, "same metrics (golden tier unchanged)"))
 

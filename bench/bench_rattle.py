@@ -156,17 +156,17 @@ def _in_process(a) -> dict:
         run_kernel(case, system)  # warm-up (cache load)
         rounds = 0 if a.skip_baseline else (a.baseline_repeats if case == "R1" else 1)
         walls, base, r, m, bm = [], [], None, None, None
-        cpus, base_cpu = [], []   # process_time: this process's CPU, what a busy machine distorts least
+        cpus, base_cpu = [], []   # thread_time: CPU of this thread, what a busy machine distorts least
         for _ in range(max(rounds, 1)):
             for _ in range(a.repeats):
-                c0 = time.process_time()
+                c0 = time.thread_time()
                 w, r, m = run_kernel(case, system)
-                cpus.append(time.process_time() - c0)
+                cpus.append(time.thread_time() - c0)
                 walls.append(w)
             if rounds:
-                c0 = time.process_time()
+                c0 = time.thread_time()
                 wb, nfev, bm = B.run(case)
-                base_cpu.append(time.process_time() - c0)
+                base_cpu.append(time.thread_time() - c0)
                 base.append(wb)
         med = statistics.median(walls)
         table[case] = {"kernel": med, "kernel_cpu": statistics.median(cpus), "accuracy": accuracy(case, m),

@@ -5,7 +5,7 @@ independently: a plain-Python right-hand side of [phi, w_e, w_v, T_e, q, q'] int
 (rtol 1e-6, atol 1e-9, t_eval every 0.1 ms), once unshaped and once with the pre-compensator. The
 drivenvh figure is ``run_tipin`` on bench/t1.yaml (the same plain + precomp pair, metrics and
 datasets included). Timings are medians (and minima) of in-process repeats after a warm-up (AOT kernel
-load, or numba's JIT cache); wall time and CPU time of this process (``process_time``: what a busy shared
+load, or numba's JIT cache); wall time and CPU time of the calling thread (``thread_time``: what a busy shared
 machine distorts least) are both reported. The warm calls pass one BoundedCache (plant matrices,
 their discretisation, the mode table, the time grid kept across calls); for reference the same call
 is also timed without it (a fresh cache per call: what a new scenario costs). Also timed: a
@@ -110,16 +110,16 @@ def main(argv: list[str] | None = None) -> dict:
     sims()
 
     # interleaved repeats: the machine is shared, so each round times all three under the same load
-    # wall (perf_counter) and CPU (process_time: this process only, robust to a busy machine) per call
+    # wall (perf_counter) and CPU of this thread (thread_time: robust to a busy machine, blind to idle BLAS threads)
     walls: dict[str, list[float]] = {"scipy": [], "run_tipin": [], "simulate": [], "fresh": []}
     cpus: dict[str, list[float]] = {k: [] for k in walls}
     base_p2p = None
 
     def timed(key, fn):
-        c0, w0 = time.process_time(), time.perf_counter()
+        c0, w0 = time.thread_time(), time.perf_counter()
         out = fn()
         walls[key].append(time.perf_counter() - w0)
-        cpus[key].append(time.process_time() - c0)
+        cpus[key].append(time.thread_time() - c0)
         return out
 
     for _ in range(args.repeat):
