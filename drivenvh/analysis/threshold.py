@@ -4,7 +4,6 @@ that meets it."""
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any
 
 import numpy as np
 
@@ -12,6 +11,7 @@ from drivenvh.assembly.rattle import ChainInfo, _drag_parts
 from drivenvh.physics import gearset, torsional
 from drivenvh.physics.laws import LAW_KELVIN_VOIGT
 from drivenvh.scenario.transmission import (
+    Oil,
     OilDrag,
 )
 from drivenvh.solvers.system import TorsionalSystem
@@ -136,7 +136,7 @@ def _own_drag_needed(system: TorsionalSystem, info: ChainInfo, m: int, total: fl
     return max(total - others, 0.0)
 
 
-def _oil_temperature_for(drag: OilDrag, oil_spec: Any, speed: float, target: float) -> float:
+def _oil_temperature_for(drag: OilDrag, oil_spec: Oil, speed: float, target: float) -> float:
     """Highest oil temperature with drag >= target (nan if even -40 degC is not enough). [K]"""
     from scipy.optimize import brentq
 

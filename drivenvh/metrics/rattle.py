@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
@@ -99,7 +98,7 @@ def _classify(impacts_drive: int, impacts_coast: int) -> str:
 
 
 def _pair_metrics(prefix: str, kr: KernelResult, info: ChainInfo, onset: dict[str, np.ndarray], m: int,
-                  name: str) -> tuple[dict[str, Metric], list[Any]]:
+                  name: str) -> tuple[dict[str, Metric], list[str | float]]:
     window = record_window(kr)
     n_fire = window / info.firing_period
     n_engine = window / info.engine_cycle_period
@@ -149,7 +148,7 @@ def _pair_metrics(prefix: str, kr: KernelResult, info: ChainInfo, onset: dict[st
         p + "analytic_prediction": Metric(analytic, "", "no_rattle if onset_margin >= 0"),
         p + "analytic_agrees": Metric(bool(agrees), "", "analytic prediction matches the simulation"),
     }
-    row = [name, cls, peak, float(kr.rms_force[m]), n_imp / n_fire, imp_c / n_imp if n_imp else 0.0,
+    row: list[str | float] = [name, cls, peak, float(kr.rms_force[m]), n_imp / n_fire, imp_c / n_imp if n_imp else 0.0,
            float(kr.contact_fraction[m]), float(kr.impact_energy[m] / window),
            float(onset["margin"][m])]
     return mt, row

@@ -148,7 +148,11 @@ class PendulumAbsorber(StrictModel):
 
     def pendulum_length(self) -> float:
         """Length ``l`` (given, or ``R / n^2``). [m]"""
-        return self.length if self.length is not None else self.pivot_radius / self.order**2
+        if self.length is not None:
+            return self.length
+        if self.order is None:
+            raise ValueError("give either length or order (n = sqrt(R/l)), exactly one")
+        return self.pivot_radius / self.order**2
 
     def tuning_order(self) -> float:
         """Tuning order ``n = sqrt(R / l)``. [-]"""

@@ -197,9 +197,9 @@ class MeshGeometry(StrictModel):
                 raise ValueError("wheel radius missing: give wheel_base_radius, ratio or tooth numbers")
             if self.wheel_base_radius is not None and self.ratio is not None:
                 raise ValueError("give either wheel_base_radius or ratio, not both")
-            if self.wheel_base_radius is not None and teeth[0] is not None:
+            if self.wheel_base_radius is not None and self.pinion_teeth is not None and self.wheel_teeth is not None:
                 r_ratio = self.wheel_base_radius / self.pinion_base_radius
-                z_ratio = teeth[1] / teeth[0]
+                z_ratio = self.wheel_teeth / self.pinion_teeth
                 if abs(r_ratio / z_ratio - 1.0) > 0.01:
                     raise ValueError(f"base radii ratio {r_ratio:.4f} disagrees with tooth ratio "
                                      f"{z_ratio:.4f} by more than 1 %")
@@ -209,15 +209,20 @@ class MeshGeometry(StrictModel):
 
     def base_radii(self) -> tuple[float, float]:
         """Base radii (r_p, r_w) of driving and driven gear. [m]"""
-        if self.module is not None:
+        z_p, z_w = self.pinion_teeth, self.wheel_teeth
+        if self.module is not None and z_p is not None and z_w is not None:   # the validator requires both
             c = 0.5 * self.module * math.cos(self.pressure_angle)
-            return c * self.pinion_teeth, c * self.wheel_teeth
+            return c * z_p, c * z_w
         r_p = self.pinion_base_radius
+        if r_p is None:
+            raise ValueError("give pinion_base_radius or module with tooth numbers")
         if self.wheel_base_radius is not None:
             return r_p, self.wheel_base_radius
         if self.ratio is not None:
             return r_p, r_p * self.ratio
-        return r_p, r_p * self.wheel_teeth / self.pinion_teeth
+        if z_p is None or z_w is None:
+            raise ValueError("wheel radius missing: give wheel_base_radius, ratio or tooth numbers")
+        return r_p, r_p * z_w / z_p
 
 
 class GearPair(MeshGeometry):
