@@ -256,6 +256,26 @@ class Result:
 
         return to_datatree(self.run_result)
 
+    def plot(self, out_dir: str | os.PathLike[str] = ".", fmt: str = "png") -> list[Path]:
+        """Draw every figure the result supports, as ``drivenvh plot`` does (needs matplotlib).
+
+        Files are ``<scenario name>-<figure>.<fmt>`` in ``out_dir``; returns their paths.
+        """
+        import yaml
+
+        from drivenvh.plots import PLOTTERS, PlotDataError, _check_format, _pyplot
+
+        fmt = _check_format(fmt)
+        _pyplot()
+        plotter = PLOTTERS.get(self.command)
+        if plotter is None:
+            raise PlotDataError(f"no figures for command '{self.command}' (known: {', '.join(PLOTTERS)})")
+        meta = dict(self.meta)
+        if self.scenario is not None:
+            meta["scenario"] = yaml.safe_dump(self.scenario.model_dump(mode="json"), sort_keys=False)
+        stem = str(getattr(self.scenario, "name", "") or meta.get("scenario_name") or self.command)
+        return plotter(self.run_result, meta, Path(out_dir), fmt, stem=stem)
+
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the result file (HDF5, as the CLI writes it: ``drivenvh summary/plot/rerun`` read it)."""
         import yaml

@@ -29,15 +29,6 @@ print(f"force samples: {force.sizes['time']}, from {float(force.time[0]):.2f} s 
 table = drivenvh.sweep(ROOT / "scenarios/rattle-baseline.yaml", {"transmission.pairs[2].backlash": ["40 um", "80 um"]},
                        command="rattle", metrics=["pairs.3rd.peak_impact_force"], set=SHORT, units="display")
 print(table.drop(columns=["message"]).to_string(index=False))
-# 6. a plot (matplotlib: pip install 'drivenvh[plot]')
-import matplotlib  # noqa: E402
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-fig, ax = plt.subplots(figsize=(6, 3))
-ax.plot(force.time[:4000], force[:4000], lw=0.6)
-ax.set(xlabel="time [s]", ylabel=f"3rd gear mesh force [{force.attrs['units']}]")
-fig.tight_layout()
-fig.savefig(OUT / "rattle-force.png", dpi=80)
-print(f"wrote {OUT / 'rattle-force.png'}")
+# 6. every figure of the run, as `drivenvh plot` draws them (matplotlib: pip install 'drivenvh[plot]')
+for path in result.plot(OUT):
+    print(f"wrote {path}")
