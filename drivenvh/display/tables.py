@@ -310,14 +310,14 @@ def render(title: str, columns: Sequence[Column], width: int | None = DEFAULT_WI
 def format_tables(tables: Sequence[Any], width: int | None = DEFAULT_WIDTH, system: str = "display",
                   unicode: bool = True) -> str:
     """Summary tables (``title``, ``columns`` of (name, SI unit), ``rows``) as text, in display units."""
-    from drivenvh.display.values import display_columns
+    from drivenvh.display.values import display_columns, pretty_units
 
     blocks = []
     for table in tables:
         columns = display_columns(table.columns, table.rows, system, pretty=unicode)
         # a column without a single value (checks that were not run, no failure message) says nothing
         columns = [c for c in columns if any(cell.strip() for cell in c.cells)] or columns
-        blocks.append(render(table.title, columns, width, unicode))
+        blocks.append(render(pretty_units(table.title) if unicode else table.title, columns, width, unicode))
     return "\n\n".join(blocks)
 
 

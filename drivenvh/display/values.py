@@ -21,6 +21,7 @@ Nothing here imports numpy: it runs in ``drivenvh show`` and ``validate`` too.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -68,6 +69,17 @@ PRETTY_SI = {
     U.NMS_PER_RAD: "N·m·s/rad", U.NS_PER_M: "N·s/m", U.M3: "m³", U.M2_PER_S: "m²/s", U.PA_S: "Pa·s",
     U.DENSITY: "kg/m³", U.ACCEL_PER_TORQUE: "m/s²/(N·m)", U.NM_PER_RAD: "N·m/rad", "degC": "°C", "K": "K",
 }
+
+# unit labels written in ASCII inside a sentence (a table title): replaced whole, never inside a word
+_PRETTY_IN_TEXT = re.compile("(?<![\\w*^/])(" + "|".join(
+    re.escape(k) for k in sorted((k for k in PRETTY_SI if any(c in k for c in "*^") or k == "degC"),
+                                 key=len, reverse=True)) + ")(?![\\w*^/])")
+
+
+def pretty_units(text: str) -> str:
+    """A sentence with its unit labels printed (``+80 N*m, 2 m/s^2, 90 degC`` -> ``N·m, m/s², °C``)."""
+    return _PRETTY_IN_TEXT.sub(lambda m: PRETTY_SI[m.group(1)], text)
+
 
 # Quantity kind (its SI label) -> display unit(s). Where several are listed, a column takes the first
 # in which its largest magnitude is at least 1 (mm before µm, s before ms before µs).

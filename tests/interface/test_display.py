@@ -128,3 +128,11 @@ def test_width_follows_columns_env_also_when_piped(monkeypatch):
 def test_check_fits_catches_a_long_line():
     with pytest.raises(AssertionError):
         check_fits("x" * 81)
+
+
+def test_unit_labels_in_table_titles_are_printed_whole_words_only():
+    from drivenvh.display.values import pretty_units
+
+    assert pretty_units("tipin +80 N*m at 0.1 s; 2 m/s^2, oil 90 degC, k in N*m/rad") == \
+        "tipin +80 N·m at 0.1 s; 2 m/s², oil 90 °C, k in N·m/rad"
+    assert pretty_units("xN*m and N*m2 stay") == "xN*m and N*m2 stay"          # not a unit on its own
