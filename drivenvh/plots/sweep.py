@@ -322,4 +322,7 @@ def _edges(centres: np.ndarray) -> np.ndarray:
         mid = np.sqrt(c[1:] * c[:-1])
         return np.concatenate([[c[0] ** 2 / mid[0]], mid, [c[-1] ** 2 / mid[-1]]])
     mid = 0.5 * (c[1:] + c[:-1])
-    return np.concatenate([[2 * c[0] - mid[0]], mid, [2 * c[-1] - mid[-1]]])
+    first = 2 * c[0] - mid[0]
+    if c[0] >= 0 > first:           # a cell of positive values (a backlash) does not reach below 0
+        first = 0.0
+    return np.concatenate([[first], mid, [2 * c[-1] - mid[-1]]])

@@ -126,6 +126,8 @@ def test_ramp_spectrum_is_a_sinc():
 
 def test_cell_edges_midpoints():
     assert_allclose(plots.sweep._edges(np.array([1.0, 2.0, 3.0])), [0.5, 1.5, 2.5, 3.5], rtol=1e-12)
+    assert_allclose(plots.sweep._edges(np.array([20.0, 300.0])), [0.0, 160.0, 440.0], rtol=1e-12)  # not < 0
+    assert_allclose(plots.sweep._edges(np.array([-1.0, 1.0])), [-2.0, 0.0, 2.0], rtol=1e-12)
     assert_allclose(plots.sweep._edges(np.array([1.0, 10.0, 100.0])), [0.1 ** 0.5, 10 ** 0.5, 1000 ** 0.5, 10 ** 2.5],
                     rtol=1e-12)
 
