@@ -454,15 +454,16 @@ def validate_source(source: ScenarioSource, conversions: UnitConversions | None 
 def locate_messages(lines: typing.Iterable[str], source: ScenarioSource) -> list[str]:
     """Prefix ``file:line`` to each message that starts with a field path of ``source``.
 
-    Run-time refusals (a runner finding that a command cannot take part of a valid scenario) say
-    ``network.elements.rig: ...``; this gives them the line of that element in the file (or the
-    ``--set`` that wrote it), like the loader's own messages.  Other messages pass unchanged.
+    Run-time refusals of a network (a runner finding that a command cannot take part of a valid
+    ``network`` section) say ``network.elements.rig: ...``; this gives them the line of that element
+    in the file (or the ``--set`` that wrote it), like the loader's own messages.  Other messages
+    (which carry their own location) pass unchanged.
     """
     out = []
     for text in lines:
         head, sep, rest = text.partition(": ")
         loc: Loc | None = None
-        if sep and " " not in head and head.split(".")[0].split("[")[0] in source.data:
+        if sep and " " not in head and head.split(".")[0] == "network" and "network" in source.data:
             try:
                 loc = parse_field_path(head)
             except ScenarioError:
