@@ -1,13 +1,20 @@
 """Scenario fuzzing: a hypothesis strategy that mutates the bundled scenarios, and a checker.
 
-Used by ``tests/test_fuzz.py`` (a few dozen cases, validation only) and by ``make fuzz``
-(``python tests/fuzzing.py --cases 2000``: validation of every case, and the runner with a short
-duration for the cases that validate), which prints the counts: cases, exit 0, clean errors,
-failed simulations, tracebacks and hangs.
+Used by ``tests/interface/test_fuzz.py`` (a few dozen cases) and by ``make fuzz``
+(``python tests/fuzzing.py --cases 2000``), which prints the counts: cases, valid, clean errors,
+runs, clean failed simulations, tracebacks and hangs. Every case is validated, and every case that
+validates is run (sweep files too, with ``-j 1``) on a copy of ``scenarios/`` whose simulations
+are shortened (:data:`SHORT`), so that a run takes about a second.
+
+Each validation and each run is one child process forked from the fuzzing process (drivenvh is
+imported and its kernels loaded once, before the fork), so a case has its own limits: the child
+is killed after ``CASE_TIMEOUT_S`` (a hang) or when its resident memory grows by more than
+``MEMORY_CAP_BYTES`` over the fuzzing process's (a memory failure; an address-space limit backs
+the poll up). Without ``os.fork`` the cases run in-process under an alarm.
 
 A case passes when drivenvh exits 0 (1 for a runner whose simulation failed, with an
-``error: ...`` line), or 2 with nothing but ``error: ...`` lines on stderr, no traceback, within
-``CASE_TIMEOUT_S`` and with the process's peak memory under ``MEMORY_CAP_BYTES``.
+``error: ...`` line), or 2 with nothing but ``error: ...`` lines on stderr, no traceback, in time
+and within the memory cap.
 """
 
 from __future__ import annotations
@@ -15,7 +22,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import copy
-import math
+import os
 import resource
 import signal
 import sys
@@ -30,10 +37,13 @@ from hypothesis import strategies as st
 
 ROOT = Path(__file__).resolve().parent.parent
 BUNDLED = sorted((ROOT / "scenarios").glob("*.yaml")) + sorted((ROOT / "scenarios" / "sweeps").glob("*.yaml"))
-CASE_TIMEOUT_S = 60
-"""A case running longer is a hang. [s]"""
-MEMORY_CAP_BYTES = 3 * 1024**3
-"""Peak resident memory of the fuzzing process above which a case counts as a failure. [byte]"""
+CASE_TIMEOUT_S = 60.0
+"""A case (one validation or one run) running longer is a hang. [s]"""
+MEMORY_CAP_BYTES = 2 * 1024**3
+"""Resident memory a case may add to the process it is forked from. [byte]"""
+TRACE = ROOT / "scenarios" / "data" / "diesel-i4-trace.csv"
+FUZZ_TRACE = "data/fuzz-trace.csv"
+"""Where a mutated pressure trace is written in the scenario tree (relative to ``scenarios/``)."""
 MAX_ERROR_LINE = 600
 """Longest acceptable error line (an echo of a file would be longer). [-]"""
 
@@ -79,8 +89,44 @@ def _is_number_leaf(value: Any) -> bool:
     return False
 
 
+# shortened simulations of each command (merged into the bundled files of the fuzzing tree)
+SHORT: dict[str, dict[str, str]] = {
+    "rattle": {"duration": "0.25 s", "settle": "0.05 s"},
+    "threshold": {"duration": "0.25 s", "settle": "0.05 s"},
+    "tipin": {"duration": "1.5 s", "settle": "0 s"},
+    "runup": {"duration": "0.3 s"},
+    "engine": {},
+    "modes": {},
+}
+# bundled scenarios whose command is not their name's first word (docs/network.md)
+COMMAND_OF = {"network-branched": "modes", "network-dct": "rattle", "network-dmf-pendulum": "modes",
+              "network-hybrid-p2": "tipin"}
+
+
+def bundled_command(path: Path) -> str:
+    """The command a bundled scenario or sweep file is for (sweep files: ``sweep``)."""
+    if path.parent.name == "sweeps":
+        return "sweep"
+    return COMMAND_OF.get(path.stem, path.stem.split("-")[0])
+
+
+def _shorten(data: Any, command: str) -> Any:
+    if isinstance(data, dict) and SHORT.get(command):
+        simulation = data.setdefault("simulation", {})
+        if isinstance(simulation, dict):
+            simulation.update(SHORT[command])
+    return data
+
+
 def load_bundled(path: Path) -> Any:
-    return yaml.safe_load(path.read_text(encoding="utf-8"))
+    """A bundled file's data with its simulation shortened (:data:`SHORT`); a sweep's inline base too."""
+    data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    command = bundled_command(path)
+    if command != "sweep":
+        return _shorten(data, command)
+    if isinstance(data, dict) and isinstance(data.get("base"), dict):
+        _shorten(data["base"], str(data.get("command")))
+    return data
 
 
 def _paths(data: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
@@ -106,13 +152,77 @@ MARK = "__FUZZ_RAW__"
 """Placeholder in the dumped YAML replaced by a raw text snippet (numbers pyyaml cannot dump, tags)."""
 
 
+@dataclass(frozen=True)
+class Case:
+    """One mutated input: the bundled file it replaces (relative to ``scenarios/``), its text, the
+    ``--set`` options of the run and, for a trace mutation, the text of :data:`FUZZ_TRACE`."""
+
+    name: str
+    text: str
+    sets: list[str]
+    trace: str | None = None
+
+
+TRACE_DAMAGE = ["swap_rows", "extra_column", "missing_column", "cell", "few_rows", "half_cycle", "huge", "negative",
+                "nul", "crlf", "duplicate_row", "empty", "per_cylinder", "header_only", "semicolons", "descending"]
+TRACE_CELLS = ["nan", "inf", "-inf", "1e400", "abc", "", "1,5", "0x10", "1e-400", "--1", "١٢", "\x00"]
+
+
 @st.composite
-def mutated_scenario(draw: Any) -> tuple[str, str, list[str]]:
-    """(file name, YAML text, --set options) of a bundled scenario with 1..3 mutations."""
+def mutated_trace(draw: Any) -> str:
+    """The bundled diesel pressure trace with one kind of damage."""
+    lines = TRACE.read_text(encoding="utf-8").splitlines()
+    header, rows = lines[:1], lines[1:]
+    kind = draw(st.sampled_from(TRACE_DAMAGE))
+    i = draw(st.integers(0, len(rows) - 2))
+    if kind == "swap_rows":
+        rows[i], rows[i + 1] = rows[i + 1], rows[i]
+    elif kind == "extra_column":
+        rows[i] += ",3.0"
+    elif kind == "missing_column":
+        rows[i] = rows[i].split(",")[0]
+    elif kind == "cell":
+        angle, _ = rows[i].split(",")
+        rows[i] = draw(st.sampled_from([f"{angle},{c}" for c in TRACE_CELLS] + [f"{c},1.0" for c in TRACE_CELLS]))
+    elif kind == "few_rows":
+        rows = rows[: draw(st.integers(0, 4))]
+    elif kind == "half_cycle":
+        rows = rows[: len(rows) // 2]
+    elif kind in ("huge", "negative"):
+        angle, _ = rows[i].split(",")
+        value = draw(st.sampled_from(["1e300", "1e6", "1.7e308"])) if kind == "huge" else "-1"
+        rows[i] = f"{angle},{value}"
+    elif kind == "nul":
+        rows[i] = rows[i].replace(",", ",\x00", 1)
+    elif kind == "duplicate_row":
+        rows.insert(i, rows[i])
+    elif kind == "empty":
+        return ""
+    elif kind == "per_cylinder":
+        rows = [r + "," + r.split(",")[1] for r in rows]          # 2 pressure columns for a 4-cylinder engine
+    elif kind == "header_only":
+        rows = []
+    elif kind == "semicolons":
+        rows = [r.replace(",", ";") for r in rows]
+    elif kind == "descending":
+        rows = rows[::-1]
+    text = "\n".join(header + rows) + "\n"
+    return text.replace("\n", "\r\n") if kind == "crlf" else text
+
+
+@st.composite
+def mutated_scenario(draw: Any) -> Case:
+    """A bundled scenario or sweep file with 1..3 mutations (or, for one in ten, a damaged trace)."""
     source = draw(st.sampled_from(BUNDLED))
     data = copy.deepcopy(load_bundled(source))
     raws: list[str] = []
     sets: list[str] = []
+    name = str(source.relative_to(ROOT / "scenarios"))
+    if bundled_command(source) in ("engine", "rattle", "runup") and isinstance(data.get("engine"), dict) \
+            and draw(st.integers(0, 9)) == 0:
+        data["engine"]["pressure"] = {"type": "trace", "file": FUZZ_TRACE, "scale_to_imep": draw(st.booleans())}
+        text = yaml.safe_dump(data, sort_keys=False, allow_unicode=True, width=200)
+        return Case(name, text, [], draw(mutated_trace()))
     for _ in range(draw(st.integers(1, 3))):
         locs = _paths(data)
         kind = draw(st.sampled_from(["delete", "rename", "swap", "extreme", "unit", "unicode", "yaml",
@@ -187,34 +297,26 @@ def mutated_scenario(draw: Any) -> tuple[str, str, list[str]]:
             text = text[: draw(st.integers(0, max(len(text) - 1, 0)))]
         elif damage == "control":
             text = text.replace(":", ":\x07", 1)
-    return str(source.relative_to(ROOT / "scenarios")), text, sets
+    return Case(name, text, sets)
 
 
 def scenario_tree(folder: Path) -> Path:
-    """A copy of ``scenarios/`` (so that ``base:``, ``extends:`` and data files resolve) in ``folder``."""
+    """A copy of ``scenarios/`` (so that ``base:``, ``extends:`` and data files resolve) in ``folder``,
+    every bundled file shortened (:func:`load_bundled`)."""
     import shutil
 
     target = folder / "scenarios"
     if not target.exists():
         shutil.copytree(ROOT / "scenarios", target, ignore=shutil.ignore_patterns("paper"))
+        for path in BUNDLED:
+            text = yaml.safe_dump(load_bundled(path), sort_keys=False, allow_unicode=True, width=200)
+            (target / path.relative_to(ROOT / "scenarios")).write_text(text, encoding="utf-8")
     return target
 
 
 def command_for(name: str, text: str) -> str:
-    """The runner a bundled scenario is for (sweep files: `sweep`)."""
-    if "base:" in text and ("parameters:" in text or "command:" in text):
-        return "sweep"
-    for prefix in ("rattle", "tipin", "engine"):
-        if Path(name).name.startswith(prefix):
-            return prefix
-    return "rattle"
-
-
-SHORT = {
-    "rattle": ["--set", "simulation.duration=0.25 s", "--set", "simulation.settle=0.05 s"],
-    "tipin": ["--set", "simulation.duration=1.5 s", "--set", "simulation.settle=0 s"],
-    "engine": ["--rpm", "1500"],
-}
+    """The runner a mutated file is run with: its bundled file's command; a sweep runs as ``sweep``."""
+    return bundled_command(ROOT / "scenarios" / name)
 
 
 @dataclass
@@ -222,11 +324,32 @@ class Tally:
     cases: int = 0
     ok: int = 0
     clean_errors: int = 0
+    runs: int = 0
+    run_ok: int = 0
+    run_errors: int = 0
     failed_runs: int = 0
     tracebacks: int = 0
     hangs: int = 0
-    runs: int = 0
+    memory: int = 0
+    peak_case_bytes: int = 0
     problems: list[str] = field(default_factory=list)
+
+    def line(self) -> str:
+        return (f"{self.cases} cases: {self.ok} valid (exit 0), {self.clean_errors} clean errors (exit 2); "
+                f"{self.runs} runs: {self.run_ok} exit 0, {self.run_errors} clean errors (exit 2), "
+                f"{self.failed_runs} clean failed simulations (exit 1); {self.tracebacks} tracebacks, "
+                f"{self.hangs} hangs, {self.memory} over the memory cap; largest case "
+                f"+{self.peak_case_bytes / 1e6:.0f} MB")
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How one CLI invocation ended: status 'ok', 'traceback', 'hang' or 'memory'."""
+
+    status: str
+    code: int
+    stderr: str
+    grown_bytes: int = 0
 
 
 class _Hang(Exception):
@@ -251,102 +374,247 @@ def peak_rss_bytes() -> int:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024    # Linux reports KiB
 
 
-def invoke(args: list[str], timeout: float = CASE_TIMEOUT_S) -> tuple[str, int, str]:
-    """Run the CLI in-process: ('ok'|'traceback'|'hang', exit code, stderr)."""
+def _status_bytes(pid: int | str, key: str) -> int:
+    """``VmRSS``/``VmSize`` of a process from /proc [byte]; 0 where there is no /proc."""
+    try:
+        with open(f"/proc/{pid}/status", encoding="ascii") as handle:
+            for line in handle:
+                if line.startswith(key + ":"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return 0
+
+
+def _invoke_here(args: list[str]) -> Outcome:
+    """Run the CLI in this process (no caps): the outcome."""
     from typer.testing import CliRunner
 
     import drivenvh.cli as cli
 
-    runner = CliRunner()
-    try:
-        with _time_cap(timeout):
-            result = runner.invoke(cli.app, args)
-    except _Hang:
-        return "hang", -1, ""
+    result = CliRunner().invoke(cli.app, args)
     if result.exception is not None and not isinstance(result.exception, SystemExit):
         import traceback
 
-        detail = "".join(traceback.format_exception(result.exception)).strip().splitlines()
         if isinstance(result.exception, _Hang):
-            return "hang", -1, ""
-        return "traceback", -1, " | ".join(detail[-3:])
-    return "ok", result.exit_code, result.stderr
+            raise result.exception
+        detail = "".join(traceback.format_exception(result.exception)).strip().splitlines()
+        status = "memory" if isinstance(result.exception, MemoryError) else "traceback"
+        return Outcome(status, -1, " | ".join(detail[-3:]))
+    return Outcome("ok", result.exit_code, result.stderr)
 
 
-def check(status: str, code: int, stderr: str, allowed: tuple[int, ...]) -> str | None:
+def _in_child(args: list[str], write_fd: int, address_limit: int) -> None:
+    """The forked child: limits, one invocation, the outcome as JSON on ``write_fd``; never returns."""
+    import json
+
+    code = 0
+    try:
+        if address_limit:
+            resource.setrlimit(resource.RLIMIT_AS, (address_limit, address_limit))
+        outcome = _invoke_here(args)
+        payload = json.dumps([outcome.status, outcome.code, outcome.stderr])
+    except BaseException as exc:  # noqa: BLE001 - reported to the parent, which decides
+        kind = "memory" if isinstance(exc, MemoryError) else "traceback"
+        payload = json.dumps([kind, -1, f"{type(exc).__name__}: {exc}"[:2000]])
+        code = 1
+    try:
+        data = payload.encode("utf-8", "backslashreplace")
+        while data:
+            data = data[os.write(write_fd, data):]
+    finally:
+        os._exit(code)
+
+
+def invoke(args: list[str], timeout: float = CASE_TIMEOUT_S, memory_cap: int = MEMORY_CAP_BYTES) -> Outcome:
+    """Run the CLI once in a forked child under the time and memory caps (in-process without fork)."""
+    import json
+    import select
+
+    if not hasattr(os, "fork"):
+        try:
+            with _time_cap(timeout):
+                return _invoke_here(args)
+        except _Hang:
+            return Outcome("hang", -1, "")
+    base_rss = _status_bytes("self", "VmRSS")
+    size = _status_bytes("self", "VmSize")
+    address_limit = size + 2 * memory_cap if size else 0
+    read_fd, write_fd = os.pipe()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:                                       # pragma: no cover - the child
+        os.close(read_fd)
+        _in_child(args, write_fd, address_limit)
+    os.close(write_fd)
+    chunks: list[bytes] = []
+    status, grown = "", 0
+    deadline = time.monotonic() + timeout
+    try:
+        while True:
+            ready, _, _ = select.select([read_fd], [], [], 0.02)
+            if ready:
+                chunk = os.read(read_fd, 65536)
+                if not chunk:
+                    break
+                chunks.append(chunk)
+            grown = max(grown, _status_bytes(pid, "VmRSS") - base_rss)
+            if grown > memory_cap:
+                status = "memory"
+            elif time.monotonic() > deadline:
+                status = "hang"
+            if status:
+                os.kill(pid, signal.SIGKILL)
+                break
+    finally:
+        os.close(read_fd)
+        _, _, usage = os.wait4(pid, 0)
+    if base_rss:
+        grown = max(grown, usage.ru_maxrss * 1024 - base_rss)
+    if status:
+        return Outcome(status, -1, "", grown)
+    try:
+        kind, code, stderr = json.loads(b"".join(chunks).decode("utf-8"))
+    except ValueError:
+        return Outcome("traceback", -1, "the child process died without reporting", grown)
+    if base_rss and grown > memory_cap:
+        kind = "memory"
+    return Outcome(kind, code, stderr, grown)
+
+
+def check(outcome: Outcome, allowed: tuple[int, ...]) -> str | None:
     """None when the outcome is clean, else what is wrong."""
-    if status != "ok":
-        return f"{status}: {stderr}"
+    if outcome.status != "ok":
+        return f"{outcome.status}: {outcome.stderr} (+{outcome.grown_bytes / 1e6:.0f} MB)"
+    stderr, code = outcome.stderr, outcome.code
     if "Traceback" in stderr:
         return "traceback on stderr"
+    if "MemoryError" in stderr:
+        return "a MemoryError (the memory estimate missed it)"
     if code not in allowed:
-        return f"exit code {code}"
-    if code == 2:
+        return f"exit code {code}: {stderr[:300]!r}"
+    if code in (1, 2):
         lines = [line for line in stderr.splitlines() if line.strip()]
-        if not lines or not all(line.startswith("error: ") for line in lines):
+        errors = [line for line in lines if line.startswith("error: ")]
+        if code == 2 and (not lines or len(errors) != len(lines)):
             return f"exit 2 with lines other than 'error: ...': {stderr[:300]!r}"
-        if any(len(line) > MAX_ERROR_LINE for line in lines):
+        if code == 1 and not errors:
+            return f"exit 1 without an 'error: ...' line: {stderr[:300]!r}"
+        if any(len(line) > MAX_ERROR_LINE for line in errors):
             return "an error line longer than the cap (echoed content?)"
-    if peak_rss_bytes() > MEMORY_CAP_BYTES:
-        return f"peak memory {peak_rss_bytes() / 1e9:.2f} GB above the cap"
     return None
 
 
-def run_case(name: str, text: str, sets: list[str], folder: Path, tally: Tally, run: bool) -> None:
-    """Validate one mutated scenario (and run it when asked and valid); count the outcome."""
+def run_case(case: Case, folder: Path, tally: Tally, run: bool = True) -> None:
+    """Validate one mutated file (and run it when asked and valid); count the outcome."""
     tree = scenario_tree(folder)
-    path = tree / name
-    original = path.read_bytes() if path.exists() else None
-    path.write_text(text, encoding="utf-8", errors="surrogateescape")
+    if run:
+        warm_up(folder, case.name)           # the unmutated file once, in this process
+    path = tree / case.name
+    trace = tree / FUZZ_TRACE
+    original = path.read_bytes()
+    path.write_text(case.text, encoding="utf-8", errors="surrogateescape")
+    if case.trace is not None:
+        trace.write_text(case.trace, encoding="utf-8", errors="surrogateescape")
     try:
-        _run_case(name, path, text, sets, folder, tally, run)
+        _run_case(case, path, folder, tally, run)
     finally:
-        if original is not None:
-            path.write_bytes(original)
+        path.write_bytes(original)
+        trace.unlink(missing_ok=True)
 
 
-def _changes(name: str, text: str) -> str:
-    """The mutated lines (against the bundled file as dumped), for the report."""
+def _changes(case: Case) -> str:
+    """The mutated lines (against the shortened bundled file as dumped), for the report."""
     import difflib
 
-    original = yaml.safe_dump(load_bundled(ROOT / "scenarios" / name), sort_keys=False, allow_unicode=True, width=200)
-    diff = [line for line in difflib.unified_diff(original.splitlines(), text.splitlines(), lineterm="", n=0)
+    original = yaml.safe_dump(load_bundled(ROOT / "scenarios" / case.name), sort_keys=False, allow_unicode=True,
+                              width=200)
+    diff = [line for line in difflib.unified_diff(original.splitlines(), case.text.splitlines(), lineterm="", n=0)
             if line[:1] in "+-" and not line.startswith(("+++", "---"))]
-    return "\n".join(line[:200] for line in diff[:12])
+    out = "\n".join(line[:200] for line in diff[:12])
+    if case.sets:
+        out += f"\n--set {case.sets}"
+    if case.trace is not None:
+        out += f"\ntrace: {case.trace[:300]!r}"
+    return out
 
 
-def _run_case(name: str, path: Path, text: str, sets: list[str], folder: Path, tally: Tally, run: bool) -> None:
-    tally.cases += 1
-    status, code, stderr = invoke(["validate", str(path)])
-    problem = check(status, code, stderr, (0, 2))
-    if status == "hang":
-        tally.hangs += 1
-    elif problem:
-        tally.tracebacks += 1
-    if problem:
-        tally.problems.append(f"validate {name}: {problem}\n{_changes(name, text)}")
+def _count(tally: Tally, outcome: Outcome, problem: str | None, what: str, case: Case) -> None:
+    tally.peak_case_bytes = max(tally.peak_case_bytes, outcome.grown_bytes)
+    if problem is None:
         return
-    if code == 2:
+    if outcome.status == "hang":
+        tally.hangs += 1
+    elif outcome.status == "memory" or "MemoryError" in problem:
+        tally.memory += 1
+    else:
+        tally.tracebacks += 1
+    tally.problems.append(f"{what}: {problem}\n{_changes(case)}")
+
+
+def run_args(case: Case, path: Path, folder: Path) -> list[str]:
+    """The command line that runs a validated case (sweeps in-process with ``-j 1``)."""
+    command = command_for(case.name, case.text)
+    out = folder / "out.h5"
+    args = [command, str(path), "-q", "-o", str(out), "--force"]
+    if command == "sweep":
+        args += ["-j", "1", "--csv", str(folder / "out.csv")]
+    for item in case.sets:
+        args += ["--set", item]
+    return args
+
+
+def _run_case(case: Case, path: Path, folder: Path, tally: Tally, run: bool) -> None:
+    tally.cases += 1
+    command = command_for(case.name, case.text)
+    args = ["validate", str(path)] + (["--command", command] if command != "sweep" else [])
+    outcome = invoke(args)
+    problem = check(outcome, (0, 2))
+    _count(tally, outcome, problem, f"validate {case.name}", case)
+    if problem:
+        return
+    if outcome.code == 2:
         tally.clean_errors += 1
         return
     tally.ok += 1
-    command = command_for(name, text)
-    if not run or command == "sweep":
+    if not run:
         return
-    args = [command, str(path), "-q", "-o", str(folder / "out.h5"), *SHORT[command]]
-    for item in sets:
-        args += ["--set", item]
+    for stale in folder.glob("out*"):
+        if stale.is_file():
+            stale.unlink()
+    args = run_args(case, path, folder)
     tally.runs += 1
-    status, code, stderr = invoke(args)
-    problem = check(status, code, stderr, (0, 1, 2))
-    if status == "hang":
-        tally.hangs += 1
-    elif problem:
-        tally.tracebacks += 1
+    outcome = invoke(args)
+    problem = check(outcome, (0, 1, 2))
+    _count(tally, outcome, problem, " ".join(args[:2]), case)
     if problem:
-        tally.problems.append(f"{' '.join(args[:2])} {sets}: {problem}\n{_changes(name, text)}")
-    elif code == 1:
+        return
+    if outcome.code == 0:
+        tally.run_ok += 1
+    elif outcome.code == 1:
         tally.failed_runs += 1
+    else:
+        tally.run_errors += 1
+
+
+_WARM: set[tuple[Path, str]] = set()
+
+
+def warm_up(folder: Path, name: str | None = None) -> None:
+    """Run the bundled file ``name`` (every bundled file when None) once in this process, unmutated,
+    so that the forked cases start warm (imports, compiled kernels, caches loaded); a failure here
+    is a broken fuzzing tree, not a finding. Each file is warmed once per folder."""
+    tree = scenario_tree(folder)
+    names = [name] if name is not None else [str(p.relative_to(ROOT / "scenarios")) for p in BUNDLED]
+    for item in names:
+        if (folder, item) in _WARM:
+            continue
+        _WARM.add((folder, item))
+        case = Case(item, "", [])
+        outcome = _invoke_here(run_args(case, tree / item, folder))
+        if outcome.status != "ok" or outcome.code != 0:
+            raise RuntimeError(f"warm-up run of {item} failed: {outcome}")
 
 
 def main() -> int:
@@ -354,12 +622,11 @@ def main() -> int:
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", type=int, default=2000)
-    parser.add_argument("--run-every", type=int, default=5, help="run the simulation for every Nth valid case")
     parser.add_argument("--seed", type=int, default=12)
+    parser.add_argument("--timeout", type=float, default=CASE_TIMEOUT_S, help="time cap of one case [s]")
     options = parser.parse_args()
     tally = Tally()
     start = time.perf_counter()
-    valid = [0]
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
 
@@ -367,29 +634,20 @@ def main() -> int:
         @settings(max_examples=options.cases, deadline=None, database=None,
                   suppress_health_check=list(HealthCheck))
         @given(mutated_scenario())
-        def one(case: tuple[str, str, list[str]]) -> None:
-            name, text, sets = case
-            before = tally.ok
-            run = False
-            if options.run_every:
-                run = valid[0] % options.run_every == 0
-            run_case(name, text, sets, folder, tally, run)
-            if tally.ok > before:
-                valid[0] += 1
+        def one(case: Case) -> None:
+            run_case(case, folder, tally)
             if tally.cases % 100 == 0:
-                print(f"  {tally.cases} cases, {time.perf_counter() - start:.0f} s: {tally.ok} valid, "
-                      f"{tally.clean_errors} clean errors, {tally.runs} runs ({tally.failed_runs} failed cleanly), "
-                      f"{tally.tracebacks} tracebacks, {tally.hangs} hangs", file=sys.stderr, flush=True)
+                print(f"  {time.perf_counter() - start:.0f} s: {tally.line()}", file=sys.stderr, flush=True)
 
         one()
     wall = time.perf_counter() - start
-    print(f"fuzz: {tally.cases} cases in {wall:.0f} s: {tally.ok} valid (exit 0), {tally.clean_errors} clean "
-          f"errors (exit 2), {tally.runs} simulations run ({tally.failed_runs} clean failures, exit 1), "
-          f"{tally.tracebacks} tracebacks, {tally.hangs} hangs; peak memory {peak_rss_bytes() / 1e6:.0f} MB")
-    for problem in tally.problems[:20]:
+    print(f"fuzz: {wall:.0f} s, {tally.line()}")
+    for problem in tally.problems[:30]:
         print("---\n" + problem)
-    return 0 if not tally.problems and not math.isnan(wall) else 1
+    return 0 if not tally.problems and tally.cases >= options.cases else 1
 
 
 if __name__ == "__main__":
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     sys.exit(main())
