@@ -47,9 +47,10 @@ def clip(text: object, limit: int = MAX_ECHO_CHARS) -> str:
 def label(path: Path) -> str:
     """Path as the user would recognise it: relative to the working directory when inside it."""
     try:
-        return os.path.relpath(path)
-    except ValueError:
+        relative = os.path.relpath(path)
+    except ValueError:                  # another drive (Windows)
         return str(path)
+    return str(path) if relative.startswith(os.pardir) else relative
 
 
 def allow_paths(folders: list[Path]) -> None:

@@ -93,7 +93,7 @@ def _is_number_leaf(value: Any) -> bool:
 SHORT: dict[str, dict[str, str]] = {
     "rattle": {"duration": "0.25 s", "settle": "0.05 s"},
     "threshold": {"duration": "0.25 s", "settle": "0.05 s"},
-    "tipin": {"duration": "1.5 s", "settle": "0 s"},
+    "tipin": {},                       # tip-in runs are short; their events fix the duration
     "runup": {"duration": "0.3 s"},
     "engine": {},
     "modes": {},
@@ -629,6 +629,7 @@ def main() -> int:
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
+        warm_up(folder)
 
         @seed(options.seed)
         @settings(max_examples=options.cases, deadline=None, database=None,

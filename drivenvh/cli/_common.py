@@ -99,7 +99,18 @@ def _load(path: Path | None, sets: list[str] | None, command: str, quiet: bool) 
             _err(f"drivenvh {command}: no scenario given, using the built-in default {path.name} "
                  f"(see `drivenvh show` of it: {path})")
     source = load_source(path, sets or [])
-    return source, validate_source(source)
+    spec = validate_source(source)
+    check_data_files(source, spec)
+    return source, spec
+
+
+def check_data_files(source: ScenarioSource, spec: Any) -> None:
+    """Read and check the data files a valid scenario names (its pressure trace) before a run starts:
+    one line naming the data file's line, or the scenario's line of the field naming the file."""
+    from drivenvh.io.pressure_trace import check_scenario_trace
+    from drivenvh.scenario.loader import where
+
+    check_scenario_trace(spec, source.base_dir, where(source, ("engine", "pressure", "file")))
 
 
 def _default_output(source: ScenarioSource, command: str) -> Path:

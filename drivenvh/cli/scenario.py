@@ -25,6 +25,7 @@ from drivenvh.cli._common import (
     UnitsOpt,
     WideOpt,
     _read_or_exit,
+    check_data_files,
     json_errors,
     print_tables,
 )
@@ -84,6 +85,7 @@ def _validate_one(path: Path, command: str | None = None) -> str:
             return f"sweep {plan.name}: {plan.n_cases} {plan.command} cases"
     source = load_source(path)
     spec = validate_source(source)
+    check_data_files(source, spec)
     if command is not None:
         refused = missing_requirements(command, source.data, f"{source.label}:1")
         if refused:

@@ -168,10 +168,12 @@ def sigterm_as_interrupt() -> Iterator[None]:
 
 def sweep_memory(plan: SweepPlan, workers: int) -> tuple[float, str]:
     """Estimated peak memory of a sweep (base scenario's case estimate); ScenarioError above the limit."""
+    from drivenvh.io.pressure_trace import check_scenario_trace
     from drivenvh.limits import check_memory, estimate_run, estimate_sweep
     from drivenvh.scenario.loader import scenario_from_data
 
     spec = scenario_from_data(plan.base_data, label=plan.base_label)
+    check_scenario_trace(spec, plan.base_dir, plan.base_label)      # the base's trace, once
     per_case, _, hint = estimate_run(plan.command, spec, dict(plan.options))
     if plan.store != "full" and plan.command in ("rattle", "threshold"):
         per_case = 0.0                   # summary sweeps of rattle build no time series

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from drivenvh.errors import ScenarioError
-from drivenvh.safety import clip, read_bounded, resolve_reference
+from drivenvh.safety import clip, label, read_bounded, resolve_reference
 
 PERIODIC_TOLERANCE = 0.01
 """Largest |p_last - p_first| of a closed trace, relative to its peak pressure. [-]"""
@@ -29,8 +29,20 @@ PERIODIC_TOLERANCE = 0.01
 ANGLE_TOLERANCE_DEG = 1e-6
 """Tolerance on the angle span being exactly one cycle. [deg]"""
 
+MAX_PRESSURE_BAR = 1e4
+"""Largest pressure a trace may hold (1 GPa; engines peak near 250 bar): above it the file is not in bar. [bar]"""
+
 BAR = 1e5  # Pa per bar
 _SPLIT = re.compile(r"[,;\s]+")
+
+
+class TraceError(ScenarioError):
+    """A problem of a trace's content. Its message starts ``file:line:`` when the problem is on one
+    line (``line`` set), otherwise ``file:`` (``line`` None: the rows as a whole are wrong)."""
+
+    def __init__(self, message: str, line: int | None = None):
+        super().__init__(message)
+        self.line = line
 
 
 @dataclass(frozen=True)
@@ -71,9 +83,10 @@ def read_pressure_trace(path, *, strokes=4, cylinders=None):
     Raises
     ------
     ScenarioError
-        One line naming the file and the row (line number in the file) for: unreadable file,
-        non-numeric cell, ragged row, angle not strictly increasing, negative pressure, wrong column
-        count, angle span not one cycle, closed trace not periodic.
+        One line ``file:line: ...`` (a :class:`TraceError` with ``line``) for a non-numeric or
+        non-finite cell, a ragged row, an angle not strictly increasing, a negative pressure or one
+        above :data:`MAX_PRESSURE_BAR`, a closed trace not periodic; ``file: ...`` for an unreadable
+        file, too few rows, a wrong column count or an angle span that is not one cycle.
     """
     path = Path(path)
     text = read_bounded(path, "pressure trace", name=str(path))
@@ -99,7 +112,7 @@ def parse_pressure_trace(text, path, *, strokes=4, cylinders=None):
     PressureTrace
     """
     path = Path(path)
-    name = str(path)
+    name = label(path)
     cycle_deg = 180.0 * strokes
     rows: list[list[float]] = []
     lines: list[int] = []
@@ -119,55 +132,56 @@ def parse_pressure_trace(text, path, *, strokes=4, cylinders=None):
                 if not rows and all(_not_number(c) for c in cells):
                     values = None  # a header line before the data
                     break
-                raise ScenarioError(f"{name}: row {number}, column {column}: '{clip(cell)}' is not a finite "
-                                    "number")
+                raise TraceError(f"{name}:{number}: column {column}: '{clip(cell)}' is not a finite number", number)
             values.append(value)
         if values is None:
             continue
         if width is None:
             width = len(values)
             if width < 2:
-                raise ScenarioError(f"{name}: row {number}: need crank angle [deg] and at least one "
-                                    f"pressure column [bar], got {width} column")
+                raise TraceError(f"{name}:{number}: need crank angle [deg] and at least one pressure column [bar], "
+                                 f"got {width} column", number)
         elif len(values) != width:
-            raise ScenarioError(f"{name}: row {number}: {len(values)} columns, expected {width} like the first "
-                                f"data row")
+            raise TraceError(f"{name}:{number}: {len(values)} columns, expected {width} like the first data row "
+                             f"(line {lines[0]})", number)
         rows.append(values)
         lines.append(number)
     if len(rows) < 4:
-        raise ScenarioError(f"{name}: need at least 4 data rows over one cycle, got {len(rows)}")
+        raise TraceError(f"{name}: need at least 4 data rows over one cycle, got {len(rows)}")
     data = np.asarray(rows)
     angle, pressure = data[:, 0], data[:, 1:]
     n_columns = pressure.shape[1]
     if cylinders is not None and n_columns not in (1, cylinders):
-        raise ScenarioError(f"{name}: {n_columns} pressure columns, expected 1 (all cylinders) or {cylinders} "
-                            f"(one per cylinder)")
+        raise TraceError(f"{name}: {n_columns} pressure columns, expected 1 (all cylinders) or {cylinders} "
+                         f"(one per cylinder)")
     steps = np.diff(angle)
     bad = np.flatnonzero(steps <= 0)
     if bad.size:
         i = bad[0] + 1
-        raise ScenarioError(f"{name}: row {lines[i]}: crank angle {angle[i]:g} deg is not greater than "
-                            f"{angle[i - 1]:g} deg of row {lines[i - 1]} (angles must be strictly increasing)")
-    negative = np.argwhere(pressure < 0)
-    if negative.size:
-        i, j = negative[0]
-        raise ScenarioError(f"{name}: row {lines[i]}, column {j + 2}: negative pressure {pressure[i, j]:g} bar "
-                            f"(absolute pressure expected)")
+        raise TraceError(f"{name}:{lines[i]}: column 1: crank angle {angle[i]:g} deg is not greater than "
+                         f"{angle[i - 1]:g} deg of line {lines[i - 1]} (angles must be strictly increasing)", lines[i])
+    for wrong, what in ((pressure < 0, "negative pressure {:g} bar (absolute pressure expected)"),
+                        (pressure > MAX_PRESSURE_BAR, "pressure {:g} bar is above " f"{MAX_PRESSURE_BAR:g} bar: "
+                         "not a cylinder pressure in bar")):
+        found = np.argwhere(wrong)
+        if found.size:
+            i, j = found[0]
+            raise TraceError(f"{name}:{lines[i]}: column {j + 2}: " + what.format(pressure[i, j]), lines[i])
     span = angle[-1] - angle[0]
     if abs(span - cycle_deg) <= ANGLE_TOLERANCE_DEG:
         peak = pressure.max(axis=0)
         mismatch = np.abs(pressure[-1] - pressure[0])
-        worst = int(np.argmax(mismatch / peak))
+        worst = int(np.argmax(mismatch / np.maximum(peak, np.finfo(float).tiny)))
         if mismatch[worst] > PERIODIC_TOLERANCE * peak[worst]:
-            raise ScenarioError(
-                f"{name}: row {lines[-1]}, column {worst + 2}: trace is not periodic: pressure "
+            raise TraceError(
+                f"{name}:{lines[-1]}: column {worst + 2}: trace is not periodic: pressure "
                 f"{pressure[-1, worst]:g} bar at {angle[-1]:g} deg differs from {pressure[0, worst]:g} bar at "
-                f"{angle[0]:g} deg (row {lines[0]}) by more than {100 * PERIODIC_TOLERANCE:g} % of the peak "
-                f"{peak[worst]:g} bar")
+                f"{angle[0]:g} deg (line {lines[0]}) by more than {100 * PERIODIC_TOLERANCE:g} % of the peak "
+                f"{peak[worst]:g} bar", lines[-1])
         angle, pressure = angle[:-1], pressure[:-1]
     elif abs(span + steps[-1] - cycle_deg) > ANGLE_TOLERANCE_DEG:
-        raise ScenarioError(
-            f"{name}: rows {lines[0]}..{lines[-1]}: crank angle spans {span:g} deg ({angle[0]:g} to {angle[-1]:g}); "
+        raise TraceError(
+            f"{name}: lines {lines[0]}..{lines[-1]}: crank angle spans {span:g} deg ({angle[0]:g} to {angle[-1]:g}); "
             f"a trace must cover exactly one cycle of {cycle_deg:g} deg ({strokes}-stroke), the last angle "
             f"being first + {cycle_deg:g} or first + {cycle_deg:g} - one step")
     return PressureTrace(angle=np.deg2rad(angle), pressure=pressure * BAR, path=path)
@@ -200,13 +214,49 @@ def trace_text(reference: str, base_dir) -> tuple[str, Path]:
         return embedded[reference], Path(reference)
     base = Path(base_dir)
     path = resolve_reference(reference, base, base, "engine.pressure.file")
-    return str(read_bounded(path, "pressure trace", name=str(path))), path
+    return str(read_bounded(path, "pressure trace", name=label(path))), path
 
 
 def read_trace_reference(reference: str, base_dir, *, strokes=4, cylinders=None) -> PressureTrace:
     """:func:`read_pressure_trace` of ``engine.pressure.file`` (embedded, or resolved by :func:`trace_text`)."""
     text, path = trace_text(reference, base_dir)
     return parse_pressure_trace(text, path, strokes=strokes, cylinders=cylinders)
+
+
+def check_scenario_trace(spec, base_dir, where: str) -> None:
+    """Read and validate a scenario's pressure trace (if it has one) before anything runs.
+
+    A problem on one line of the trace is reported as ``trace.csv:LINE: ...``; any other (a file
+    that cannot be read or is not allowed, too few rows, a wrong span or column count) as
+    ``WHERE: engine.pressure.file: ...``, ``where`` being the scenario's ``file:line`` of that field.
+
+    Parameters
+    ----------
+    spec : Scenario
+        Validated scenario.
+    base_dir : str or Path
+        Folder the trace path is relative to (the scenario's).
+    where : str
+        ``file:line`` of ``engine.pressure.file`` in the scenario.
+
+    Raises
+    ------
+    ScenarioError
+        One line, as above.
+    """
+    engine = getattr(spec, "engine", None)
+    pressure = getattr(engine, "pressure", None)
+    if getattr(pressure, "type", None) != "trace":
+        return
+    try:
+        read_trace_reference(pressure.file, base_dir, strokes=engine.strokes, cylinders=engine.cylinders)
+    except ScenarioError as exc:
+        if isinstance(exc, TraceError) and exc.line is not None:
+            raise
+        field = "engine.pressure.file"
+        message = exc.lines[0].removeprefix(f"{field}: ")
+        prefix = f"{where}: " if where.endswith(field) else f"{where}: {field}: "     # `--set FIELD` names it
+        raise ScenarioError(prefix + message) from None
 
 
 def trace_sha256(text: str) -> str:

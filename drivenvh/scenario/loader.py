@@ -354,6 +354,12 @@ def apply_override(source: ScenarioSource, assignment: str) -> ScenarioSource:
     return ScenarioSource(path=source.path, data=data, lines=lines, inputs=source.inputs)
 
 
+def where(source: ScenarioSource, loc: Loc) -> str:
+    """``file:line`` of the value at ``loc`` (or of its nearest given parent; ``--set PATH`` for an
+    overridden one), for messages about that field."""
+    return _where(source, loc)
+
+
 def _where(source: ScenarioSource, loc: Loc) -> str:
     # a value given by --set at or below this location is what the error is about
     for key, (label, line) in source.lines.items():

@@ -189,7 +189,7 @@ def test_bad_trace_file_through_the_runner_names_file_and_row(tmp_path):
     lines = ["deg,bar"] + [f"{a:g},{v:g}" for a, v in zip(angles, p, strict=True)]
     (tmp_path / "data" / "neg.csv").write_text("\n".join(lines) + "\n")
     spec = modified(load("engine-i4-diesel.yaml"), engine={"pressure.file": "data/neg.csv"})
-    with pytest.raises(ScenarioError, match=r"neg\.csv: row 402, column 2: negative pressure -1 bar"):
+    with pytest.raises(ScenarioError, match=r"neg\.csv:402: column 2: negative pressure -1 bar"):
         run_engine(spec, base_dir=tmp_path)
     with pytest.raises(ScenarioError, match=r"cannot read pressure trace"):
         run_engine(load("engine-i4-diesel.yaml"), base_dir=tmp_path)

@@ -151,7 +151,7 @@ def test_extends_outside_the_scenario_folder_is_refused_unless_allowed(tmp_path)
 def test_absolute_extends_and_devices_are_refused(tmp_path):
     path = raw(tmp_path, "t.yaml", "extends: /etc/passwd\n")
     assert one_error(path).startswith("t.yaml:1: extends: /etc/passwd: an absolute path is refused; ")
-    assert one_error("/dev/zero") == (f"{os.path.relpath('/dev/zero')}: not a regular file (a device, FIFO or "
+    assert one_error("/dev/zero") == ("/dev/zero: not a regular file (a device, FIFO or "
                                       "socket), expected a scenario YAML file")
     fifo = tmp_path / "pipe.yaml"
     os.mkfifo(fifo)
@@ -179,8 +179,8 @@ def _diesel_copy(tmp_path):
 def test_pressure_trace_outside_or_a_device_is_refused(tmp_path):
     scenario = _diesel_copy(tmp_path)
     out = tmp_path / "r.h5"
-    for ref, message in (("/dev/zero", "engine.pressure.file: /dev/zero: an absolute path is refused; "),
-                         ("../../x.csv", f"engine.pressure.file: ../../x.csv: a path outside "
+    for ref, message in (("/dev/zero", "--set engine.pressure.file: /dev/zero: an absolute path is refused; "),
+                         ("../../x.csv", f"--set engine.pressure.file: ../../x.csv: a path outside "
                                          f"{os.path.relpath(scenario.parent)} is refused; ")):
         result = runner.invoke(cli.app, ["engine", str(scenario), "-q", "-o", str(out),
                                          "--set", f"engine.pressure.file={ref}"])

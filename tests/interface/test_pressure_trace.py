@@ -44,10 +44,10 @@ def test_writer_roundtrip(tmp_path):
 
 
 @pytest.mark.parametrize(("mutate", "match"), [
-    (lambda a, p: (a, np.where(a == 100.0, -0.5, p)), r"bad\.csv: row 232, column 2: negative pressure -0\.5 bar"),
-    (lambda a, p: (np.where(a == 100.0, 98.0, a), p), r"bad\.csv: row 232: crank angle 98 deg is not greater than "
-                                                       r"98 deg of row 231"),
-    (lambda a, p: (a * 0.5, p), r"bad\.csv: rows 2\.\.361: crank angle spans 359 deg .* one cycle of 720 deg"),
+    (lambda a, p: (a, np.where(a == 100.0, -0.5, p)), r"bad\.csv:232: column 2: negative pressure -0\.5 bar"),
+    (lambda a, p: (np.where(a == 100.0, 98.0, a), p), r"bad\.csv:232: column 1: crank angle 98 deg is not "
+                                                       r"greater than 98 deg of line 231"),
+    (lambda a, p: (a * 0.5, p), r"bad\.csv: lines 2\.\.361: crank angle spans 359 deg .* one cycle of 720 deg"),
 ])
 def test_bad_values_name_file_and_row(write, mutate, match):
     angles = np.arange(-360.0, 360.0, 2.0)   # row 2 is -360 deg, row 232 is 100 deg
@@ -62,7 +62,7 @@ def test_closed_trace_not_periodic(write):
     p = smooth(angles)
     p[-1] = p[0] + 0.02 * p.max()   # 2 % of the peak off: beyond the 1 % tolerance
     path = write("np.csv", trace_text(angles, [p]))
-    with pytest.raises(ScenarioError, match=r"np\.csv: row 722, column 2: trace is not periodic"):
+    with pytest.raises(ScenarioError, match=r"np\.csv:722: column 2: trace is not periodic"):
         read_pressure_trace(path, strokes=4)
     p[-1] = p[0] + 0.005 * p.max()  # within tolerance: accepted, endpoint dropped
     path = write("ok.csv", trace_text(angles, [p]))
@@ -71,11 +71,11 @@ def test_closed_trace_not_periodic(write):
 
 def test_non_numeric_cell_and_ragged_row(write):
     text = "angle,p\n-360,1.0\n-359,1.0\n-358,abc\n"
-    with pytest.raises(ScenarioError, match=r"t\.csv: row 4, column 2: 'abc' is not a finite number"):
+    with pytest.raises(ScenarioError, match=r"t\.csv:4: column 2: 'abc' is not a finite number"):
         read_pressure_trace(write("t.csv", text))
-    with pytest.raises(ScenarioError, match=r"r\.csv: row 3: 3 columns, expected 2"):
+    with pytest.raises(ScenarioError, match=r"r\.csv:3: 3 columns, expected 2"):
         read_pressure_trace(write("r.csv", "angle,p\n-360,1\n-359,1,2\n-358,1\n-357,1\n"))
-    with pytest.raises(ScenarioError, match=r"n\.csv: row 2, column 2: 'nan' is not a finite number"):
+    with pytest.raises(ScenarioError, match=r"n\.csv:2: column 2: 'nan' is not a finite number"):
         read_pressure_trace(write("n.csv", "-360,1\n-359,nan\n-358,1\n-357,1\n"))
 
 
