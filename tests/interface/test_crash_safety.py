@@ -72,13 +72,20 @@ def _wait_for(condition, limit=120.0):
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="parent-death signal and /proc are Linux")
 def test_sigkill_of_the_sweep_parent_then_resume_gives_the_uninterrupted_csv(sweep_file, tmp_path):
+    # the reference and the resume run in this process (warm: no interpreter start, the engine models
+    # of the reference cached); only the sweep that is killed is a separate process
+    from typer.testing import CliRunner
+
+    import drivenvh.cli as cli
+
     reference = tmp_path / "ref.csv"
     run_sweep(load_sweep(sweep_file), tmp_path / "ref.h5", jobs=1, csv=reference)
     out, csv = tmp_path / "out.h5", tmp_path / "out.csv"
     journal, _ = journal_paths(out)
-    command = [sys.executable, "-m", "drivenvh", "sweep", str(sweep_file), "-j", "2", "-o", str(out), "--csv", str(csv)]
-    parent = subprocess.Popen([*command, "-q"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _wait_for(lambda: journal.exists() and len(journal.read_bytes().splitlines()) > 4 or parent.poll() is not None)
+    args = ["sweep", str(sweep_file), "-j", "2", "-o", str(out), "--csv", str(csv)]
+    parent = subprocess.Popen([sys.executable, "-m", "drivenvh", *args, "-q"], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE)
+    _wait_for(lambda: journal.exists() and len(journal.read_bytes().splitlines()) > 2 or parent.poll() is not None)
     workers = _children(parent.pid)
     os.kill(parent.pid, signal.SIGKILL)
     parent.wait()
@@ -86,9 +93,11 @@ def test_sigkill_of_the_sweep_parent_then_resume_gives_the_uninterrupted_csv(swe
     assert workers, "the sweep ran no worker processes"
     _wait_for(lambda: not any(_alive(w) for w in workers), limit=10.0)    # died with their parent
     assert not out.exists() and journal.exists()
+    finished = len(journal.read_bytes().splitlines()) - 1
+    assert 0 < finished < 20                       # killed mid-sweep: some cases journaled, not all
 
-    resumed = subprocess.run([*command, "--resume"], capture_output=True, text=True, timeout=300)
-    assert resumed.returncode == 0, resumed.stderr
+    resumed = CliRunner().invoke(cli.app, [*args, "--resume"])
+    assert resumed.exit_code == 0, resumed.stderr
     assert "Traceback" not in resumed.stderr
     assert f"warning: took over the journal lock of process {parent.pid} on " in resumed.stderr
     assert csv.read_bytes() == reference.read_bytes()
