@@ -28,32 +28,59 @@ def plan_batches(cases: list[int], workers: int, max_batch: int = MAX_BATCH) -> 
 
 
 PR_SET_PDEATHSIG = 1        # linux/prctl.h
+WATCHDOG_PERIOD_S = 0.5
+"""How often a worker's watchdog thread checks that its parent is alive. [s]"""
 
 
-def die_with_parent() -> bool:
-    """Ask Linux to SIGKILL this process when its parent dies (``prctl(PR_SET_PDEATHSIG)``).
+def die_with_parent(pdeathsig: bool = True, watchdog: bool = True) -> bool:
+    """End this process when its parent dies.
 
-    A sweep parent killed by SIGKILL (an out-of-memory killer, ``timeout -s KILL``, a scheduler's
-    hard limit) then leaves no orphaned workers computing on. Returns False where unsupported
-    (not Linux): there the workers notice the broken pipe when they report their next batch.
+    Two mechanisms: Linux's parent-death signal (``prctl(PR_SET_PDEATHSIG, SIGKILL)``, immediate),
+    and everywhere a watchdog thread (:func:`parent_watchdog`) that sees the parent pid change
+    (the orphan is re-parented) within :data:`WATCHDOG_PERIOD_S`. A sweep parent killed by SIGKILL
+    (an out-of-memory killer, ``timeout -s KILL``, a scheduler's hard limit) so leaves no orphaned
+    workers computing on. Returns whether the parent-death signal is set.
     """
     import signal
     import sys
 
-    if not sys.platform.startswith("linux"):
-        return False
     parent = os.getppid()            # the pool's parent (or the forkserver, which dies with it)
-    try:
-        import ctypes
+    armed = False
+    if pdeathsig and sys.platform.startswith("linux"):
+        try:
+            import ctypes
 
-        libc = ctypes.CDLL(None, use_errno=True)
-        if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
-            return False
-    except (OSError, AttributeError):
-        return False
+            libc = ctypes.CDLL(None, use_errno=True)
+            armed = libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
+        except (OSError, AttributeError):
+            armed = False
     if os.getppid() != parent:           # the parent died before the prctl: nobody to report to
         os._exit(1)
-    return True
+    if watchdog:
+        parent_watchdog(parent)
+    return armed
+
+
+def parent_watchdog(parent: int, period: float = WATCHDOG_PERIOD_S, on_orphan: Any = None) -> Any:
+    """Start a daemon thread that ends this process (``os._exit(1)``, or calls ``on_orphan()``) once
+    ``os.getppid()`` is no longer ``parent``: the parent died and this process was re-parented.
+
+    Portable (no signal, no /proc); the thread sleeps between checks. Returns the thread.
+    """
+    import threading
+    import time
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(period)
+        if on_orphan is not None:
+            on_orphan()
+        else:
+            os._exit(1)
+
+    thread = threading.Thread(target=watch, name="drivenvh-parent-watchdog", daemon=True)
+    thread.start()
+    return thread
 
 
 def _worker_init(runner_ref: str | Runner) -> None:

@@ -104,6 +104,52 @@ def test_sigkill_of_the_sweep_parent_then_resume_gives_the_uninterrupted_csv(swe
     assert not journal.exists() and not journal.with_name(journal.name + ".lock").exists()
 
 
+def test_the_watchdog_sees_the_parent_change():
+    # simulated: a watchdog told its parent is some other pid sees "the parent changed" at once
+    import threading
+
+    from drivenvh.sweeps.executors import parent_watchdog
+
+    orphaned = threading.Event()
+    parent_watchdog(os.getppid() + 1_000_000, period=0.01, on_orphan=orphaned.set)
+    assert orphaned.wait(timeout=30.0)                 # a cap, not a timing assertion
+
+
+def test_without_the_parent_death_signal_the_watchdog_ends_an_orphaned_worker(tmp_path):
+    # real: a parent process forks a worker that uses only the watchdog (as off Linux); SIGKILL of
+    # the parent re-parents the worker, whose watchdog then ends it
+    script = (
+        "import os, sys, time\n"
+        "from drivenvh.sweeps.executors import die_with_parent\n"
+        "pid = os.fork()\n"
+        "if pid == 0:\n"
+        "    armed = die_with_parent(pdeathsig=False)\n"
+        "    print(os.getpid(), armed, flush=True)\n"
+        "    time.sleep(600)\n"
+        "    os._exit(0)\n"
+        "time.sleep(600)\n")
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    try:
+        worker_pid, armed = parent.stdout.readline().split()
+        worker = int(worker_pid)
+        assert armed == "False" and _running(worker)
+    finally:
+        os.kill(parent.pid, signal.SIGKILL)
+        parent.wait()
+    _wait_for(lambda: not _running(worker), limit=60.0)
+
+
+def _running(pid):
+    """Alive and not a zombie (/proc on Linux; elsewhere signal 0)."""
+    if Path("/proc").is_dir():
+        return _alive(pid)
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
 def quick_runner(spec, *, base_dir, speeds=None):
     """A stand-in runner (the journal is under test, not the physics): one metric per case."""
     from drivenvh.results import Metric, RunResult
