@@ -46,7 +46,7 @@ generate: $(STAMP_DEV)
 test-fast: $(STAMP_DEV)
 	$(BIN)/python -m pytest -q -m "not slow"
 
-## make fuzz: 2000 mutated scenarios validated (and run briefly when valid); prints the counts
+## make fuzz: 2000 mutated inputs, each validated and every valid one run (forked, capped); prints the counts
 fuzz: $(STAMP_DEV)
 	$(BIN)/python tests/fuzzing.py --cases 2000
 

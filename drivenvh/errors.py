@@ -30,6 +30,18 @@ def interrupt_exit_code(exc: BaseException) -> int:
     return 143 if isinstance(exc, Terminated) else 130
 
 
+def interrupt_in_chain(exc: BaseException | None) -> KeyboardInterrupt | None:
+    """The Ctrl-C or SIGTERM behind ``exc``, if any: a signal that landed inside a library callback
+    (numba's unpickler, a finaliser) comes back wrapped, e.g. ``SystemError ... with an exception set``."""
+    seen: set[int] = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
 def raise_terminated(signum: int, frame: object) -> None:
     """SIGTERM handler: raise :class:`Terminated` where the main thread is."""
     raise Terminated

@@ -34,11 +34,17 @@ def main() -> None:
     """Console-script entry point."""
     import signal
 
-    from drivenvh.errors import Terminated, interrupt_exit_code, raise_terminated
+    from drivenvh.errors import Terminated, interrupt_exit_code, interrupt_in_chain, raise_terminated
 
     signal.signal(signal.SIGTERM, raise_terminated)       # like Ctrl-C: no temporary file left, exit 143
     try:
         app()
+    except Exception as exc:
+        cause = interrupt_in_chain(exc)                    # a signal that came back wrapped by a library
+        if cause is None:
+            raise
+        echo_err(f"drivenvh: {'terminated' if isinstance(cause, Terminated) else 'interrupted'}")
+        sys.exit(interrupt_exit_code(cause))
     except KeyboardInterrupt as exc:
         echo_err(f"drivenvh: {'terminated' if isinstance(exc, Terminated) else 'interrupted'}")
         sys.exit(interrupt_exit_code(exc))

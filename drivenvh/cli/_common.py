@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import math
 import signal
 import sys
 import time
@@ -14,6 +15,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from drivenvh.errors import ScenarioError
+from drivenvh.scenario.safety import clip
 
 if TYPE_CHECKING:
     from drivenvh.results import RunResult, SummaryTable
@@ -69,21 +71,36 @@ def parse_speed_list(text: str, option: str = "--rpm") -> list[float]:
     return [v * RPM_TO_RAD_PER_S for v in values]
 
 
+MAX_LIST_VALUES = 100_000
+"""Most values a list option (``--rpm``, ``--robustness``, ``--error``) may expand to; checked before
+the list is built (the memory estimate of the run counts the values below it). [-]"""
+
+
 def parse_number_list(text: str, option: str) -> list[float]:
-    """``"a"``, ``"a,b,c"`` or ``"start:stop:count"`` (inclusive, evenly spaced) -> floats."""
+    """``"a"``, ``"a,b,c"`` or ``"start:stop:count"`` (inclusive, evenly spaced) -> finite floats."""
     try:
         if ":" in text:
             start_text, stop_text, count_text = text.split(":")
             start, stop, count = float(start_text), float(stop_text), int(count_text)
             if count < 1:
                 raise ValueError
-            if count == 1:
-                return [start]
-            return [start + (stop - start) * i / (count - 1) for i in range(count)]
-        return [float(part) for part in text.split(",") if part.strip()]
+            values = [start, stop]
+        else:
+            values = [float(part) for part in text.split(",") if part.strip()]
+            count = len(values)
+        if not values or not all(math.isfinite(v) for v in values):
+            raise ValueError
     except ValueError:
-        raise ScenarioError(f"{option} {text}: expected a number, a list a,b,c or a range START:STOP:COUNT "
-                            "(COUNT an integer >= 1)") from None
+        raise ScenarioError(f"{option} {clip(text)}: expected a finite number, a list a,b,c or a range "
+                            "START:STOP:COUNT (COUNT an integer >= 1)") from None
+    if count > MAX_LIST_VALUES:
+        raise ScenarioError(f"{option} {clip(text)}: {count} values, more than the {MAX_LIST_VALUES} a list option "
+                            "may have")
+    if ":" not in text:
+        return values
+    if count == 1:
+        return [start]
+    return [start + (stop - start) * i / (count - 1) for i in range(count)]
 
 
 def default_scenario_path(command: str) -> Path:

@@ -19,7 +19,7 @@ import typer
 
 from drivenvh.cli._common import bad_input as _bad_input
 from drivenvh.cli._common import echo_err as _err
-from drivenvh.errors import ScenarioError, SolverError, Terminated, interrupt_exit_code
+from drivenvh.errors import ScenarioError, SolverError, Terminated, interrupt_in_chain
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
 from drivenvh.runners import COMMANDS, RUNNERS, missing_requirements
 
@@ -89,6 +89,8 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
         except (SolverError, ArithmeticError, ValueError, RuntimeError, MemoryError) as exc:
             # ArithmeticError/ValueError/RuntimeError/MemoryError: degenerate input the schema let
             # through (e.g. 5e-324 kg) that broke a factorisation or a division: a failed simulation
+            if interrupted() or interrupt_in_chain(exc):
+                raise _stopped(command, interrupted() or interrupt_in_chain(exc)) from None
             if spec is None:
                 raise
             from drivenvh.results import RunResult
@@ -97,9 +99,12 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
                                message=failure_message(exc))
             write_result_file(out_path, result, spec, source.base_dir, runner_options or {})
         except KeyboardInterrupt as exc:
-            _err(f"drivenvh {command}: {'terminated' if isinstance(exc, Terminated) else 'interrupted'}; "
-                 "no result file written")
-            raise typer.Exit(code=interrupt_exit_code(exc)) from None
+            raise _stopped(command, exc) from None
+        except Exception as exc:
+            # a signal that landed inside a library callback comes back wrapped (SystemError ...)
+            if interrupted() or interrupt_in_chain(exc):
+                raise _stopped(command, interrupted() or interrupt_in_chain(exc)) from None
+            raise
     csv_files = write_tables_csv(csv, result.tables, units) if csv is not None else []
     if as_json:
         typer.echo(json.dumps(summary_json(result, source.label, out_path), default=_json_default))
@@ -113,6 +118,13 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
     if not result.success:
         _err(f"error: {command} failed: {result.message}")
         raise typer.Exit(code=1)
+
+
+def _stopped(command: str, signal: Any) -> typer.Exit:
+    """Ctrl-C or SIGTERM during a run (``signal`` the exception or its class): one line; the exit to raise."""
+    terminated = signal is Terminated or isinstance(signal, Terminated)
+    _err(f"drivenvh {command}: {'terminated' if terminated else 'interrupted'}; no result file written")
+    return typer.Exit(code=143 if terminated else 130)
 
 
 @contextlib.contextmanager

@@ -18,6 +18,7 @@ from drivenvh.cli._common import bad_input as _bad_input
 from drivenvh.cli._common import echo_err as _err
 from drivenvh.errors import ScenarioError
 from drivenvh.runners import RUNNERS
+from drivenvh.runners.limits import check_run
 
 DESIGN_KINDS = ("twostep", "zvd", "zvdd", "ei", "ramp", "precomp", "lowpass")   # drivenvh.analysis.design.KINDS
 
@@ -89,6 +90,7 @@ def design(
                 raise ScenarioError(f"{name} {value}: expected a positive number")
         source, spec = _load(scenario, sets, "tipin", quiet)
         options = {"kinds": kinds, "errors": errors, "max_delay": max_delay, "max_jerk": max_jerk}
+        check_run("design", spec, options)                 # memory estimate against --max-memory
         result = RUNNERS["design"](spec, base_dir=source.base_dir, **options)
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None

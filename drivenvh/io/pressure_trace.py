@@ -17,6 +17,7 @@ from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -244,8 +245,8 @@ def check_scenario_trace(spec, base_dir, where: str) -> None:
     ScenarioError
         One line, as above.
     """
-    engine = getattr(spec, "engine", None)
-    pressure = getattr(engine, "pressure", None)
+    engine: Any = getattr(spec, "engine", None)
+    pressure: Any = getattr(engine, "pressure", None)
     if getattr(pressure, "type", None) != "trace":
         return
     try:

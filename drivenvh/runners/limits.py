@@ -29,6 +29,12 @@ COPIES = 3
 SWEEP_BYTES_PER_CASE = 4400
 """Memory the sweep parent keeps per finished case (its record: metrics and message), measured. [byte]"""
 
+TABLE_VALUE_BYTES = 100
+"""Memory of one value of a summary table: the float, its row list, its JSON in the result file. [byte]"""
+
+DESIGN_EVALUATIONS = 1 + 11**2 + 60
+"""Evaluations of one ``design`` search at most: start, 11 x 11 grid, 60 Nelder-Mead steps. [-]"""
+
 LARGE_SWEEP = 100_000
 """Sweeps with more cases than this print their estimated cost before they start. [-]"""
 
@@ -87,45 +93,97 @@ def set_memory_limit(text: str) -> None:
     os.environ[MEMORY_ENV] = str(parse_size(text))
 
 
+def _chain(spec: Any) -> tuple[int, int]:
+    """(degrees of freedom, gear meshes) of a scenario's torsional model, counted high."""
+    pairs = len(spec.transmission.pairs) if getattr(spec, "transmission", None) is not None else 0
+    network = getattr(spec, "network", None)
+    if network is not None:
+        return len(network.bodies) + len(network.elements), max(pairs, len(network.elements))
+    return 5 + pairs, pairs                  # crank, flywheel(s), input shaft, load, wheels
+
+
+def _count(options: dict[str, Any], name: str) -> int:
+    return len(options.get(name) or ())
+
+
 def estimate_run(command: str, spec: Any, options: dict[str, Any]) -> tuple[float, str, str]:
     """Estimated peak memory of one run [byte], what it is made of, and what to change.
+
+    Every multiplier of a run is counted: the samples of its series (duration, output step,
+    crank resolution), the ``--rpm`` speeds, the ``--robustness`` model errors of ``tipin``, the
+    model errors of a ``design`` band, the Campbell speeds of ``modes``; a table value costs
+    :data:`TABLE_VALUE_BYTES`.
 
     Parameters
     ----------
     command : str
-        ``engine``, ``rattle``, ``threshold`` or ``tipin`` (others: 0).
+        ``engine``, ``rattle``, ``threshold``, ``tipin``, ``modes``, ``runup`` or ``design`` (others: 0).
     spec : Scenario
         Validated scenario.
     options : dict
-        Runner options (``speeds``, ``compare``, ``robustness``).
+        Runner options (``speeds``, ``compare``, ``robustness``, ``errors``, ``kinds``).
     """
     sim = spec.simulation
-    speeds = len(options.get("speeds") or ()) or 1
+    n_speeds = _count(options, "speeds")
+    speeds = n_speeds or 1
     if command in ("rattle", "threshold"):
-        pairs = len(spec.transmission.pairs)
-        dofs = 5 + pairs                                   # crank, flywheel(s), input shaft, load, wheels
+        dofs, pairs = _chain(spec)
         channels = 2 * dofs + pairs + 1                    # states, mesh forces, time
-        samples = 0 if command == "threshold" else math.floor(max(sim.duration - sim.settle, 0.0)
-                                                               / sim.output_step) + 1
+        samples = math.floor(max(sim.duration - sim.settle, 0.0) / sim.output_step) + 1
+        if command == "threshold":                         # one simulation in flight; a table row per speed and pair
+            total = samples * channels * 8.0 * COPIES + speeds * max(pairs, 1) * 8 * TABLE_VALUE_BYTES
+            return (total, f"{samples:.3g} samples x {channels} signals x 8 B x {COPIES} + {speeds} speed(s) x "
+                    f"{max(pairs, 1)} pair(s) x 8 table values", "increase simulation.output_step, shorten "
+                    "simulation.duration or give fewer --rpm values")
         total = speeds * samples * channels * 8.0 * COPIES
         return (total, f"{speeds} speed(s) x {samples:.3g} samples x {channels} signals x 8 B x {COPIES}",
                 "increase simulation.output_step or shorten simulation.duration")
     if command == "tipin":
         steps = math.floor(sim.duration / sim.step) + 1
         stored = math.floor(steps / max(1, round(sim.output_step / sim.step))) + 1
-        runs = (7 if options.get("compare") else 2) * max(speeds, 1)
+        shapers = 7 if options.get("compare") else 1
+        runs = (shapers if options.get("compare") else 2) * speeds
         channels = 16
         grid = 6                      # full-rate arrays of the time grid and one run's inputs
-        total = 8.0 * (grid * steps + runs * stored * channels * COPIES)
-        return (total, f"{grid} x {steps:.3g} steps + {runs} run(s) x {stored:.3g} samples x {channels} signals x "
-                f"{COPIES}, 8 B each", "increase simulation.step or simulation.output_step, or shorten "
-                "simulation.duration")
+        errors = _count(options, "robustness")
+        # robustness: per model error a table row (error, a ratio per shaper, up to 5 closed forms) and datasets
+        values = errors * (1 + 2 * shapers + 5) + n_speeds * shapers * 6
+        total = 8.0 * (grid * steps + runs * stored * channels * COPIES) + values * TABLE_VALUE_BYTES
+        detail = (f"{grid} x {steps:.3g} steps + {runs} run(s) x {stored:.3g} samples x {channels} signals x "
+                  f"{COPIES}, 8 B each")
+        if values:
+            detail += (f" + {values:.3g} table values ({errors} --robustness model error(s), {n_speeds} --rpm "
+                       f"speed(s)) x {TABLE_VALUE_BYTES} B")
+        return (total, detail, "increase simulation.step or simulation.output_step, shorten simulation.duration, "
+                "or give fewer --robustness/--rpm points")
     if command == "engine":
         points = math.ceil(math.pi * spec.engine.strokes / sim.crank_resolution) + 1
         channels = spec.engine.cylinders + 8
         total = speeds * points * channels * 8.0 * COPIES
         return (total, f"{speeds} speed(s) x {points:.3g} crank angles x {channels} signals x 8 B x {COPIES}",
                 "increase simulation.crank_resolution or give fewer --rpm values")
+    if command == "modes":
+        dofs, _ = _chain(spec)
+        # Campbell table and order lines (speeds x modes), mode shapes (dofs^2), transmissibility (301 points)
+        values = n_speeds * dofs * 2 + dofs * dofs + 301 * 2
+        total = values * TABLE_VALUE_BYTES
+        return (total, f"{n_speeds} --rpm speed(s) x {dofs} modes x 2 + {dofs * dofs + 602} values, "
+                f"{TABLE_VALUE_BYTES} B each", "give fewer --rpm values")
+    if command == "runup":
+        dofs, pairs = _chain(spec)
+        channels = 2 * dofs + pairs + 4                    # states, mesh forces, crank angle, time, tracked signal
+        samples = math.floor(max(sim.duration, 0.0) / sim.output_step) + 1     # recorded at >= output_step
+        total = samples * channels * 8.0 * COPIES
+        return (total, f"{samples:.3g} samples x {channels} signals x 8 B x {COPIES}",
+                "increase simulation.output_step or shorten simulation.duration")
+    if command == "design":
+        kinds = max(_count(options, "kinds"), 1)
+        errors = _count(options, "errors") or 13
+        # every evaluation of the search keeps its residual per model error
+        evaluations = kinds * DESIGN_EVALUATIONS
+        total = evaluations * errors * 8.0 * COPIES
+        return (total, f"{kinds} shaper kind(s) x {DESIGN_EVALUATIONS} evaluations x {errors} model errors x 8 B x "
+                f"{COPIES}", "give fewer --error points")
     return 0.0, "", ""
 
 

@@ -63,3 +63,55 @@ def test_sweep_case_count_against_the_limit(write):
     assert code == 2 and out[0] == ("error: sweep s: needs about 4.47 MB of memory (1000 cases x 4400 B in the parent "
                                     "+ 1 worker(s) x 69.4 kB), more than the limit of 1 MB (--max-memory); split the "
                                     "sweep into several files, or raise the limit with --max-memory SIZE")
+
+
+TIPIN = ROOT / "scenarios" / "tipin-2nd-gear.yaml"     # 2.1 s at a 0.1 ms step, output every 1 ms
+
+
+def test_robustness_points_count(tmp_path):
+    # 21001 steps (6 full-rate arrays), 7 compared runs of 2101 samples x 16 signals x 3 copies, and per model
+    # error a table row of 1 + 2 x 7 + 5 values: 50000 x 20 = 1e6 values of 100 B
+    steps, stored = 21001, 2101
+    needed = 8.0 * (6 * steps + 7 * stored * 16 * 3) + 50000 * 20 * 100
+    code, out = lines("--max-memory", "100MB", "tipin", TIPIN, "-o", "t.h5", "--compare",
+                      "--robustness", "-0.3:0.3:50000")
+    assert code == 2 and len(out) == 1
+    assert out[0] == (f"error: tipin: needs about {needed / 1e6:.3g} MB of memory (6 x 2.1e+04 steps + 7 run(s) x "
+                      "2.1e+03 samples x 16 signals x 3, 8 B each + 1e+06 table values (50000 --robustness model "
+                      "error(s), 0 --rpm speed(s)) x 100 B), more than the limit of 100 MB (--max-memory); increase "
+                      "simulation.step or simulation.output_step, shorten simulation.duration, or give fewer "
+                      "--robustness/--rpm points, or raise the limit with --max-memory SIZE")
+    assert not (tmp_path / "t.h5").exists()
+
+
+def test_design_band_and_modes_speeds_count(tmp_path):
+    # design: 3 kinds x (1 + 11 x 11 + 60) evaluations, each keeping its residual per model error
+    code, out = lines("--max-memory", "1GB", "design", TIPIN, "-o", "d.h5", "--error", "-0.3:0.3:90000")
+    assert code == 2 and out[0].startswith(f"error: design: needs about {3 * 182 * 90000 * 8 * 3 / 1e9:.3g} GB of "
+                                           "memory (3 shaper kind(s) x 182 evaluations x 90000 model errors x 8 B x 3)")
+    # modes of the branched network (8 bodies + 8 elements counted): Campbell table and order lines per speed
+    network = ROOT / "scenarios" / "network-branched.yaml"
+    code, out = lines("--max-memory", "100MB", "modes", network, "-o", "m.h5", "--rpm", "800:6000:90000")
+    values = 90000 * 16 * 2 + 16 * 16 + 602
+    assert code == 2 and out[0].startswith(f"error: modes: needs about {values * 100 / 1e6:.3g} MB of memory "
+                                           "(90000 --rpm speed(s) x 16 modes x 2")
+    assert not list(tmp_path.glob("*.h5"))
+
+
+def test_runup_output_step_counts(tmp_path):
+    # 5.3 s recorded every 1 us: 5.3e6 + 1 samples; 3 gear pairs: 2 x (5 + 3) + 3 + 4 = 23 signals
+    code, out = lines("--max-memory", "1GB", "runup", ROOT / "scenarios" / "runup-baseline.yaml", "-o", "u.h5",
+                      "--set", "simulation.output_step=1 us")
+    assert code == 2 and out[0].startswith(f"error: runup: needs about {(5_300_001 * 23 * 8 * 3) / 1e9:.3g} GB of "
+                                           "memory (5.3e+06 samples x 23 signals x 8 B x 3)")
+
+
+def test_list_options_are_capped_before_they_are_built():
+    # 10^9 values would take minutes and gigabytes to build: refused from the count alone
+    for option, command, path in (("--robustness", "tipin", TIPIN), ("--rpm", "engine", RATTLE)):
+        code, out = lines(command, path, "-o", "x.h5", option, "-0.3:0.3:1000000000")
+        assert (code, out) == (2, [f"error: {option} -0.3:0.3:1000000000: 1000000000 values, more than the 100000 a "
+                                   "list option may have"])
+    code, out = lines("tipin", TIPIN, "-o", "x.h5", "--robustness", "0:nan:3")
+    assert (code, out) == (2, ["error: --robustness 0:nan:3: expected a finite number, a list a,b,c or a range "
+                               "START:STOP:COUNT (COUNT an integer >= 1)"])

@@ -6,6 +6,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 
 import h5py
 import numpy as np
@@ -107,6 +108,22 @@ def test_sigterm_during_a_run_exits_143_without_a_file(write, tmp_path, monkeypa
         return fake_engine(spec, base_dir=base_dir)
 
     monkeypatch.setitem(RUNNERS, "engine", terminated_engine)
+    scenario = write("s.yaml", GOOD)
+    assert run("engine", scenario, "-o", "r.h5") == (143, "drivenvh engine: terminated; no result file written")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]
+
+
+def test_sigterm_wrapped_by_a_library_callback_still_exits_143(write, tmp_path, monkeypatch):
+    # the signal lands inside a C callback (numba's unpickler) and comes back as a SystemError
+    def wrapped_engine(spec, *, base_dir, speeds=None):
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(30)
+        except KeyboardInterrupt as exc:
+            raise SystemError("<function _numba_unpickle> returned a result with an exception set") from exc
+        return fake_engine(spec, base_dir=base_dir)
+
+    monkeypatch.setitem(RUNNERS, "engine", wrapped_engine)
     scenario = write("s.yaml", GOOD)
     assert run("engine", scenario, "-o", "r.h5") == (143, "drivenvh engine: terminated; no result file written")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]
