@@ -13,9 +13,12 @@ from __future__ import annotations
 import math
 import os
 import re
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from drivenvh.errors import ScenarioError
+
+if TYPE_CHECKING:
+    from drivenvh.scenario.model import Scenario
 
 MEMORY_ENV = "DRIVENVH_MAX_MEMORY"
 """Environment variable holding the memory limit in bytes (set by ``--max-memory``)."""
@@ -93,7 +96,7 @@ def set_memory_limit(text: str) -> None:
     os.environ[MEMORY_ENV] = str(parse_size(text))
 
 
-def _chain(spec: Any) -> tuple[int, int]:
+def _chain(spec: Scenario) -> tuple[int, int]:
     """(degrees of freedom, gear meshes) of a scenario's torsional model, counted high."""
     pairs = len(spec.transmission.pairs) if getattr(spec, "transmission", None) is not None else 0
     network = getattr(spec, "network", None)
@@ -106,7 +109,7 @@ def _count(options: dict[str, Any], name: str) -> int:
     return len(options.get(name) or ())
 
 
-def estimate_run(command: str, spec: Any, options: dict[str, Any]) -> tuple[float, str, str]:
+def estimate_run(command: str, spec: Scenario, options: dict[str, Any]) -> tuple[float, str, str]:
     """Estimated peak memory of one run [byte], what it is made of, and what to change.
 
     Every multiplier of a run is counted: the samples of its series (duration, output step,
@@ -195,7 +198,7 @@ def check_memory(what: str, needed: float, detail: str, hint: str) -> None:
                             f"of {format_bytes(limit)} ({source}); {hint}, or raise the limit with --max-memory SIZE")
 
 
-def check_run(command: str, spec: Any, options: dict[str, Any]) -> None:
+def check_run(command: str, spec: Scenario, options: dict[str, Any]) -> None:
     """:func:`estimate_run` against the limit, for the CLI before the runner starts."""
     needed, detail, hint = estimate_run(command, spec, options)
     check_memory(command, needed, detail, hint)
