@@ -329,6 +329,7 @@ class Tally:
     run_errors: int = 0
     failed_runs: int = 0
     tracebacks: int = 0
+    unclean: int = 0
     hangs: int = 0
     memory: int = 0
     peak_case_bytes: int = 0
@@ -338,7 +339,8 @@ class Tally:
         return (f"{self.cases} cases: {self.ok} valid (exit 0), {self.clean_errors} clean errors (exit 2); "
                 f"{self.runs} runs: {self.run_ok} exit 0, {self.run_errors} clean errors (exit 2), "
                 f"{self.failed_runs} clean failed simulations (exit 1); {self.tracebacks} tracebacks, "
-                f"{self.hangs} hangs, {self.memory} over the memory cap; largest case "
+                f"{self.unclean} unclean error outputs, {self.hangs} hangs, {self.memory} over the memory cap; "
+                f"largest case "
                 f"+{self.peak_case_bytes / 1e6:.0f} MB")
 
 
@@ -548,8 +550,10 @@ def _count(tally: Tally, outcome: Outcome, problem: str | None, what: str, case:
         tally.hangs += 1
     elif outcome.status == "memory" or "MemoryError" in problem:
         tally.memory += 1
-    else:
+    elif outcome.status == "traceback" or "traceback" in problem:
         tally.tracebacks += 1
+    else:                                   # wrong exit code, or lines other than 'error: ...'
+        tally.unclean += 1
     tally.problems.append(f"{what}: {problem}\n{_changes(case)}")
 
 

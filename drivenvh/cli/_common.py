@@ -205,9 +205,16 @@ def _speeds_or_exit(rpm: str | None) -> list[float] | None:
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
 
+_LINE_BREAKS = frozenset("\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029")
+"""Characters that end a line (``str.splitlines``); an echoed value holding one must not split a message."""
+
+
 def echo_err(line: str) -> None:
-    """One line on stderr."""
-    typer.echo(line, err=True)
+    """One line on stderr: a line break inside it (from an echoed value) is shown escaped."""
+    text = str(line)
+    if not _LINE_BREAKS.isdisjoint(text):
+        text = "".join(repr(c)[1:-1] if c in _LINE_BREAKS else c for c in text)
+    typer.echo(text, err=True)
 
 
 # the command running with --json; one command runs per process, and the app's callback and

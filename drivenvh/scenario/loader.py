@@ -268,8 +268,8 @@ def load_yaml_document(path: str | os.PathLike[str], _chain: tuple[Path, ...] = 
     except ScenarioError as exc:
         raise ScenarioError(f"{source.label}:{line}: {exc.lines[0]}") from None
     if not parent_path.exists():
-        raise ScenarioError(f"{source.label}:{line}: extends: {parent_ref}: file not found "
-                            f"(looked for {_label(parent_path)})")
+        raise ScenarioError(f"{source.label}:{line}: extends: {clip(parent_ref)}: file not found "
+                            f"(looked for {clip(_label(parent_path), 200)})")
     parent = load_yaml_document(parent_path, (*_chain, path))
     parent_data = _rebase_files(parent.data, parent_path.parent, path.parent)
     merged_lines = dict(parent.lines)

@@ -26,7 +26,7 @@ def test_mutated_inputs_validate_and_run_cleanly(case: Case, tree):
     tally = Tally()
     run_case(case, tree, tally)
     assert not tally.problems, tally.problems[0]
-    assert tally.tracebacks == tally.hangs == tally.memory == 0
+    assert tally.tracebacks == tally.unclean == tally.hangs == tally.memory == 0
     assert tally.runs == tally.ok           # every valid case was run
 
 

@@ -216,3 +216,16 @@ def test_rerun_uses_the_trace_embedded_in_the_result_file(tmp_path):
     assert result.exit_code == 2
     assert result.stderr.strip() == (f"error: {out}: /inputs/file0: embedded copy of data/diesel-i4-trace.csv does "
                                      "not match its sha256 (the result file was edited)")
+
+
+def test_a_line_break_inside_an_echoed_value_never_splits_the_message(tmp_path):
+    # found by the fuzzer: a multi-line `extends:` value, a sweep metric named U+2028 (a line separator)
+    path = raw(tmp_path, "t.yaml", 'schema_version: 1\nextends: "one\\ntwo"\n')
+    assert one_error(path) == r"t.yaml:2: extends: one\ntwo: file not found (looked for one\ntwo)"
+    raw(tmp_path, "b.yaml", "schema_version: 1\n")
+    sweep = raw(tmp_path, "s.yaml", "schema_version: 1\ncommand: engine\nbase: b.yaml\nparameters:\n"
+                                    '  engine.bore: [80 mm, 90 mm]\nmetrics: ["\\u2028"]\n')
+    result = runner.invoke(cli.app, ["sweep", str(sweep), "-j", "1", "-q", "-o", str(tmp_path / "s.h5")])
+    assert result.exit_code == 2
+    assert result.stderr.splitlines() == [r"error: s.yaml: metrics: \u2028: matches no metric of engine (`drivenvh "
+                                          "engine BASE --json` lists the names)"]
