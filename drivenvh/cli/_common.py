@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import math
 import signal
 import sys
 import time
@@ -14,6 +15,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from drivenvh.errors import ScenarioError
+from drivenvh.scenario.safety import clip
 
 if TYPE_CHECKING:
     from drivenvh.results import RunResult, SummaryTable
@@ -69,21 +71,36 @@ def parse_speed_list(text: str, option: str = "--rpm") -> list[float]:
     return [v * RPM_TO_RAD_PER_S for v in values]
 
 
+MAX_LIST_VALUES = 100_000
+"""Most values a list option (``--rpm``, ``--robustness``, ``--error``) may expand to; checked before
+the list is built (the memory estimate of the run counts the values below it). [-]"""
+
+
 def parse_number_list(text: str, option: str) -> list[float]:
-    """``"a"``, ``"a,b,c"`` or ``"start:stop:count"`` (inclusive, evenly spaced) -> floats."""
+    """``"a"``, ``"a,b,c"`` or ``"start:stop:count"`` (inclusive, evenly spaced) -> finite floats."""
     try:
         if ":" in text:
             start_text, stop_text, count_text = text.split(":")
             start, stop, count = float(start_text), float(stop_text), int(count_text)
             if count < 1:
                 raise ValueError
-            if count == 1:
-                return [start]
-            return [start + (stop - start) * i / (count - 1) for i in range(count)]
-        return [float(part) for part in text.split(",") if part.strip()]
+            values = [start, stop]
+        else:
+            values = [float(part) for part in text.split(",") if part.strip()]
+            count = len(values)
+        if not values or not all(math.isfinite(v) for v in values):
+            raise ValueError
     except ValueError:
-        raise ScenarioError(f"{option} {text}: expected a number, a list a,b,c or a range START:STOP:COUNT "
-                            "(COUNT an integer >= 1)") from None
+        raise ScenarioError(f"{option} {clip(text)}: expected a finite number, a list a,b,c or a range "
+                            "START:STOP:COUNT (COUNT an integer >= 1)") from None
+    if count > MAX_LIST_VALUES:
+        raise ScenarioError(f"{option} {clip(text)}: {count} values, more than the {MAX_LIST_VALUES} a list option "
+                            "may have")
+    if ":" not in text:
+        return values
+    if count == 1:
+        return [start]
+    return [start + (stop - start) * i / (count - 1) for i in range(count)]
 
 
 def default_scenario_path(command: str) -> Path:
@@ -100,7 +117,18 @@ def _load(path: Path | None, sets: list[str] | None, command: str, quiet: bool) 
             _err(f"drivenvh {command}: no scenario given, using the built-in default {path.name} "
                  f"(see `drivenvh show` of it: {path})")
     source = load_source(path, sets or [])
-    return source, validate_source(source)
+    spec = validate_source(source)
+    check_data_files(source, spec)
+    return source, spec
+
+
+def check_data_files(source: ScenarioSource, spec: Any) -> None:
+    """Read and check the data files a valid scenario names (its pressure trace) before a run starts:
+    one line naming the data file's line, or the scenario's line of the field naming the file."""
+    from drivenvh.io.pressure_trace import check_scenario_trace
+    from drivenvh.scenario.loader import where
+
+    check_scenario_trace(spec, source.base_dir, where(source, ("engine", "pressure", "file")))
 
 
 def _default_output(source: ScenarioSource, command: str) -> Path:
@@ -177,9 +205,16 @@ def _speeds_or_exit(rpm: str | None) -> list[float] | None:
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
 
+_LINE_BREAKS = frozenset("\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029")
+"""Characters that end a line (``str.splitlines``); an echoed value holding one must not split a message."""
+
+
 def echo_err(line: str) -> None:
-    """One line on stderr."""
-    typer.echo(line, err=True)
+    """One line on stderr: a line break inside it (from an echoed value) is shown escaped."""
+    text = str(line)
+    if not _LINE_BREAKS.isdisjoint(text):
+        text = "".join(repr(c)[1:-1] if c in _LINE_BREAKS else c for c in text)
+    typer.echo(text, err=True)
 
 
 # the command running with --json; one command runs per process, and the app's callback and

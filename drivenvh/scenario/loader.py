@@ -268,8 +268,8 @@ def load_yaml_document(path: str | os.PathLike[str], _chain: tuple[Path, ...] = 
     except ScenarioError as exc:
         raise ScenarioError(f"{source.label}:{line}: {exc.lines[0]}") from None
     if not parent_path.exists():
-        raise ScenarioError(f"{source.label}:{line}: extends: {parent_ref}: file not found "
-                            f"(looked for {_label(parent_path)})")
+        raise ScenarioError(f"{source.label}:{line}: extends: {clip(parent_ref)}: file not found "
+                            f"(looked for {clip(_label(parent_path), 200)})")
     parent = load_yaml_document(parent_path, (*_chain, path))
     parent_data = _rebase_files(parent.data, parent_path.parent, path.parent)
     merged_lines = dict(parent.lines)
@@ -353,6 +353,12 @@ def apply_override(source: ScenarioSource, assignment: str) -> ScenarioSource:
     lines = {k: v for k, v in source.lines.items() if k[:len(loc)] != loc}
     lines[loc] = (f"{SET_SOURCE} {format_loc(loc)}", 0)
     return ScenarioSource(path=source.path, data=data, lines=lines, inputs=source.inputs)
+
+
+def where(source: ScenarioSource, loc: Loc) -> str:
+    """``file:line`` of the value at ``loc`` (or of its nearest given parent; ``--set PATH`` for an
+    overridden one), for messages about that field."""
+    return _where(source, loc)
 
 
 def _where(source: ScenarioSource, loc: Loc) -> str:

@@ -72,13 +72,20 @@ def _wait_for(condition, limit=120.0):
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="parent-death signal and /proc are Linux")
 def test_sigkill_of_the_sweep_parent_then_resume_gives_the_uninterrupted_csv(sweep_file, tmp_path):
+    # the reference and the resume run in this process (warm: no interpreter start, the engine models
+    # of the reference cached); only the sweep that is killed is a separate process
+    from typer.testing import CliRunner
+
+    import drivenvh.cli as cli
+
     reference = tmp_path / "ref.csv"
     run_sweep(load_sweep(sweep_file), tmp_path / "ref.h5", jobs=1, csv=reference)
     out, csv = tmp_path / "out.h5", tmp_path / "out.csv"
     journal, _ = journal_paths(out)
-    command = [sys.executable, "-m", "drivenvh", "sweep", str(sweep_file), "-j", "2", "-o", str(out), "--csv", str(csv)]
-    parent = subprocess.Popen([*command, "-q"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _wait_for(lambda: journal.exists() and len(journal.read_bytes().splitlines()) > 4 or parent.poll() is not None)
+    args = ["sweep", str(sweep_file), "-j", "2", "-o", str(out), "--csv", str(csv)]
+    parent = subprocess.Popen([sys.executable, "-m", "drivenvh", *args, "-q"], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE)
+    _wait_for(lambda: journal.exists() and len(journal.read_bytes().splitlines()) > 2 or parent.poll() is not None)
     workers = _children(parent.pid)
     os.kill(parent.pid, signal.SIGKILL)
     parent.wait()
@@ -86,13 +93,61 @@ def test_sigkill_of_the_sweep_parent_then_resume_gives_the_uninterrupted_csv(swe
     assert workers, "the sweep ran no worker processes"
     _wait_for(lambda: not any(_alive(w) for w in workers), limit=10.0)    # died with their parent
     assert not out.exists() and journal.exists()
+    finished = len(journal.read_bytes().splitlines()) - 1
+    assert 0 < finished < 20                       # killed mid-sweep: some cases journaled, not all
 
-    resumed = subprocess.run([*command, "--resume"], capture_output=True, text=True, timeout=300)
-    assert resumed.returncode == 0, resumed.stderr
+    resumed = CliRunner().invoke(cli.app, [*args, "--resume"])
+    assert resumed.exit_code == 0, resumed.stderr
     assert "Traceback" not in resumed.stderr
     assert f"warning: took over the journal lock of process {parent.pid} on " in resumed.stderr
     assert csv.read_bytes() == reference.read_bytes()
     assert not journal.exists() and not journal.with_name(journal.name + ".lock").exists()
+
+
+def test_the_watchdog_sees_the_parent_change():
+    # simulated: a watchdog told its parent is some other pid sees "the parent changed" at once
+    import threading
+
+    from drivenvh.sweeps.executors import parent_watchdog
+
+    orphaned = threading.Event()
+    parent_watchdog(os.getppid() + 1_000_000, period=0.01, on_orphan=orphaned.set)
+    assert orphaned.wait(timeout=30.0)                 # a cap, not a timing assertion
+
+
+def test_without_the_parent_death_signal_the_watchdog_ends_an_orphaned_worker(tmp_path):
+    # real: a parent process forks a worker that uses only the watchdog (as off Linux); SIGKILL of
+    # the parent re-parents the worker, whose watchdog then ends it
+    script = (
+        "import os, sys, time\n"
+        "from drivenvh.sweeps.executors import die_with_parent\n"
+        "pid = os.fork()\n"
+        "if pid == 0:\n"
+        "    armed = die_with_parent(pdeathsig=False)\n"
+        "    print(os.getpid(), armed, flush=True)\n"
+        "    time.sleep(600)\n"
+        "    os._exit(0)\n"
+        "time.sleep(600)\n")
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    try:
+        worker_pid, armed = parent.stdout.readline().split()
+        worker = int(worker_pid)
+        assert armed == "False" and _running(worker)
+    finally:
+        os.kill(parent.pid, signal.SIGKILL)
+        parent.wait()
+    _wait_for(lambda: not _running(worker), limit=60.0)
+
+
+def _running(pid):
+    """Alive and not a zombie (/proc on Linux; elsewhere signal 0)."""
+    if Path("/proc").is_dir():
+        return _alive(pid)
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
 
 
 def quick_runner(spec, *, base_dir, speeds=None):

@@ -151,7 +151,7 @@ def test_extends_outside_the_scenario_folder_is_refused_unless_allowed(tmp_path)
 def test_absolute_extends_and_devices_are_refused(tmp_path):
     path = raw(tmp_path, "t.yaml", "extends: /etc/passwd\n")
     assert one_error(path).startswith("t.yaml:1: extends: /etc/passwd: an absolute path is refused; ")
-    assert one_error("/dev/zero") == (f"{os.path.relpath('/dev/zero')}: not a regular file (a device, FIFO or "
+    assert one_error("/dev/zero") == ("/dev/zero: not a regular file (a device, FIFO or "
                                       "socket), expected a scenario YAML file")
     fifo = tmp_path / "pipe.yaml"
     os.mkfifo(fifo)
@@ -179,8 +179,8 @@ def _diesel_copy(tmp_path):
 def test_pressure_trace_outside_or_a_device_is_refused(tmp_path):
     scenario = _diesel_copy(tmp_path)
     out = tmp_path / "r.h5"
-    for ref, message in (("/dev/zero", "engine.pressure.file: /dev/zero: an absolute path is refused; "),
-                         ("../../x.csv", f"engine.pressure.file: ../../x.csv: a path outside "
+    for ref, message in (("/dev/zero", "--set engine.pressure.file: /dev/zero: an absolute path is refused; "),
+                         ("../../x.csv", f"--set engine.pressure.file: ../../x.csv: a path outside "
                                          f"{os.path.relpath(scenario.parent)} is refused; ")):
         result = runner.invoke(cli.app, ["engine", str(scenario), "-q", "-o", str(out),
                                          "--set", f"engine.pressure.file={ref}"])
@@ -216,3 +216,16 @@ def test_rerun_uses_the_trace_embedded_in_the_result_file(tmp_path):
     assert result.exit_code == 2
     assert result.stderr.strip() == (f"error: {out}: /inputs/file0: embedded copy of data/diesel-i4-trace.csv does "
                                      "not match its sha256 (the result file was edited)")
+
+
+def test_a_line_break_inside_an_echoed_value_never_splits_the_message(tmp_path):
+    # found by the fuzzer: a multi-line `extends:` value, a sweep metric named U+2028 (a line separator)
+    path = raw(tmp_path, "t.yaml", 'schema_version: 1\nextends: "one\\ntwo"\n')
+    assert one_error(path) == r"t.yaml:2: extends: one\ntwo: file not found (looked for one\ntwo)"
+    raw(tmp_path, "b.yaml", "schema_version: 1\n")
+    sweep = raw(tmp_path, "s.yaml", "schema_version: 1\ncommand: engine\nbase: b.yaml\nparameters:\n"
+                                    '  engine.bore: [80 mm, 90 mm]\nmetrics: ["\\u2028"]\n')
+    result = runner.invoke(cli.app, ["sweep", str(sweep), "-j", "1", "-q", "-o", str(tmp_path / "s.h5")])
+    assert result.exit_code == 2
+    assert result.stderr.splitlines() == [r"error: s.yaml: metrics: \u2028: matches no metric of engine (`drivenvh "
+                                          "engine BASE --json` lists the names)"]
