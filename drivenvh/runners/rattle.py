@@ -85,7 +85,8 @@ def _require_pairs(spec: Scenario, command: str) -> None:
                             f"(scenario '{spec.name}' has none; see scenarios/rattle-baseline.yaml)")
 
 
-def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = None, series: bool = True) -> RunResult:
+def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = None, series: bool = True,
+               jobs: int | None = None) -> RunResult:
     """Gear rattle at one or several engine speeds.
 
     Parameters
@@ -99,6 +100,9 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
     series : bool, optional
         Build the decimated time series and their datasets (default True). Summary sweeps pass
         False: the series cost about a quarter of an R1 run and nobody stores them. [-]
+    jobs : int, optional
+        Worker processes for several speeds (default: every core; 1: this process). The result
+        is the same either way (:mod:`drivenvh.runners.speed_pool`). [-]
 
     Returns
     -------
@@ -107,108 +111,137 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
         several speeds are run), datasets ``speed_<i>/...`` (decimated series, Poincare section),
         ``modes/``, ``transmissibility/``, ``campbell/`` (linearised at the first speed).
     """
-    from drivenvh.solvers import contact_step
+    from drivenvh.runners.speed_pool import map_speeds
 
     _require_pairs(spec, "rattle")
     run_speeds = _speeds(spec, speeds)
+    multi = len(run_speeds) > 1
+
+    def work(i_s: int, speed: float) -> dict[str, Any]:
+        return _rattle_speed(spec, base_dir, i_s, speed, multi, series)
+
     datasets: dict[str, Dataset] = {}
     metrics: dict[str, Metric] = {}
     tables: list[SummaryTable] = []
     warnings: list[str] = []
     success, message = True, ""
-    multi = len(run_speeds) > 1
     overview: list[list[Any]] = []          # several speeds: one table, a row per speed and pair
     group_attrs: dict[str, dict[str, Any]] = {}
-    for i_s, speed in enumerate(run_speeds):
-        system, info = build_system(spec, base_dir=base_dir, speed=speed)
-        warnings += [w for w in info.warnings if w not in warnings]
-        y0 = initial_state(system, info)
-        M, C, K = linearise(system, y0, info.excitation_period)
-        if i_s == 0:
-            ds, mt, mode_table = linear_analyses(system, info, y0, M, C, K)
-            datasets.update(ds)
-            metrics.update(mt)
-        onset = onset_analysis(system, info, M, C, K)
-        kr = _simulate(system, y0, spec, info, keep_series=series, base_dir=base_dir)
-        prefix = f"speed_{i_s}." if multi else ""
-        g = f"speed_{i_s}/"
-        rpm = speed / U.RPM_TO_RAD_PER_S
-        group_attrs[f"speed_{i_s}"] = {"speed": speed, "speed.unit": U.RAD_PER_S, "rpm": rpm,
-                                       "metric_prefix": prefix}
-        metrics[prefix + "speed"] = Metric(speed, U.RAD_PER_S, f"engine speed ({rpm:.0f} rpm)")
-        metrics[prefix + "time_step"] = Metric(min(spec.simulation.step, contact_step(system)), U.SECOND,
-                                               "integration step used while a mesh is in contact "
-                                               "(simulation.step, capped at 0.35/omega_mesh)")
-        if not kr.success:
-            success = False
-            message = f"{rpm:.0f} rpm: {kr.message}"
+    for part in map_speeds(work, run_speeds, jobs):
+        warnings += [w for w in part["chain_warnings"] if w not in warnings]
+        datasets.update(part["datasets"])
+        metrics.update(part["metrics"])
+        group_attrs.update(part["group_attrs"])
+        if part["failed"]:
+            success, message = False, part["failed"]
             continue
-        scale = _state_scale(system, info)
-        period, resid = periodicity(kr.poincare, scale)
-        cycles_per_exc = info.excitation_period / info.firing_period
-        if period is not None:
-            k_fire = period * cycles_per_exc
-            label = f"periodic (period {k_fire:g} firing cycle{'' if k_fire == 1 else 's'})"
-            divergence = float("nan")
-        else:
-            y_twin = y0.copy()
-            off = system.mesh_offset
-            y_twin[off: off + system.n_meshes] += TWIN_PERTURBATION
-            tw = _simulate(system, y_twin, spec, info, keep_series=False, base_dir=base_dir)
-            # trajectory sensitivity: largest change of a per-cycle peak force, relative to the peak
-            ref_peak = max(float(np.max(kr.cycle_peak_force, initial=0.0)), 1e-12)
-            divergence = float(np.max(np.abs(tw.cycle_peak_force - kr.cycle_peak_force),
-                                      initial=0.0)) / ref_peak
-            label = "chaotic" if divergence > TWIN_DIVERGED else "aperiodic"
-        metrics[prefix + "periodicity"] = Metric(label, "", "Poincare section over excitation cycles; "
-                                                 "twin run from a 1 nm perturbed start if not periodic")
-        metrics[prefix + "period_firing_cycles"] = Metric(
-            float(period * cycles_per_exc) if period else float("nan"), U.DIMENSIONLESS,
-            "period of the steady state in firing cycles (nan: not periodic)")
-        metrics[prefix + "poincare_residual"] = Metric(resid, U.DIMENSIONLESS, "largest scaled state "
-                                                       "difference at the period found (or best k)")
-        metrics[prefix + "twin_divergence"] = Metric(divergence, U.DIMENSIONLESS, "largest change of a "
-                                                     "per-cycle peak force in the 1 nm twin run / peak")
-        metrics[prefix + "firing_cycles"] = Metric(kr.window / info.firing_period, U.DIMENSIONLESS,
-                                                   "firing cycles in the record window")
-        rows = []
-        for m, name in enumerate(info.mesh_names):
-            mt, row = _pair_metrics(prefix, kr, info, onset, m, name)
-            metrics.update(mt)
-            rows.append(row)
-            p = f"{prefix}pairs.{name}."
-            if not mt[p + "analytic_agrees"].value:
-                margin = float(mt[p + "onset_margin"].value)
-                warnings.append(f"{rpm:.0f} rpm, {name}: the analytic on-set margin {margin:+.2f} predicts "
-                                f"{mt[p + 'analytic_prediction'].value}, the simulation gives "
-                                f"{mt[p + 'classification'].value}. The linearised threshold does not hold for "
-                                "this chain (friction or a stage kink near the operating twist): trust the "
-                                "simulation")
-            if not series:
-                continue
-            pg = f"{g}pairs/{name}/"
-            datasets[pg + "x"] = Dataset(kr.mesh_x[:, m].astype(np.float32), U.METRE,
-                                         "mesh displacement r_p theta_p - r_w theta_w (decimated)")
-            datasets[pg + "v"] = Dataset(kr.mesh_v[:, m].astype(np.float32), "m/s",
-                                         "relative mesh velocity (decimated)")
-            datasets[pg + "force"] = Dataset(kr.mesh_force[:, m].astype(np.float32), U.NEWTON,
-                                             "mesh force (decimated)")
-            datasets[pg + "cycle_peak_force"] = Dataset(kr.cycle_peak_force[:, m], U.NEWTON,
-                                                        "peak |F| per excitation cycle",
-                                                        attrs={"dims": ["cycle"]})
-        if series:
-            _store_series(datasets, g, kr, info)
-        if multi:
-            overview += [[rpm, row[0], _short_label(label), *row[1:]] for row in rows]
-        else:
-            tables.append(SummaryTable(f"Gear rattle at {rpm:.0f} rpm: {label}", PAIR_COLUMNS, rows))
-        if i_s == 0:
-            tables.append(mode_table)
+        warnings += part["warnings"]
+        overview += part["overview"]
+        tables += part["tables"]
     if multi:
         tables.insert(0, SummaryTable("Gear rattle by engine speed", [("rpm", U.RPM), PAIR_COLUMNS[0],
                                       ("periodicity", ""), *PAIR_COLUMNS[1:]], overview))
     return RunResult(command="rattle", datasets=datasets, metrics=metrics, tables=tables,
                      success=success, message=message, warnings=warnings, group_attrs=group_attrs)
+
+
+def _rattle_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi: bool,
+                  series: bool) -> dict[str, Any]:
+    """One speed of :func:`run_rattle`: its datasets, metrics, tables and warnings, in the order the
+    run's merge inserts them (the first speed also carries the linear analyses)."""
+    from drivenvh.solvers import contact_step
+
+    datasets: dict[str, Dataset] = {}
+    metrics: dict[str, Metric] = {}
+    tables: list[SummaryTable] = []
+    warnings: list[str] = []
+    part: dict[str, Any] = {"datasets": datasets, "metrics": metrics, "tables": tables, "warnings": warnings,
+                            "overview": [], "failed": ""}
+    system, info = build_system(spec, base_dir=base_dir, speed=speed)
+    part["chain_warnings"] = list(info.warnings)
+    y0 = initial_state(system, info)
+    M, C, K = linearise(system, y0, info.excitation_period)
+    mode_table = None
+    if i_s == 0:
+        ds, mt, mode_table = linear_analyses(system, info, y0, M, C, K)
+        datasets.update(ds)
+        metrics.update(mt)
+    onset = onset_analysis(system, info, M, C, K)
+    kr = _simulate(system, y0, spec, info, keep_series=series, base_dir=base_dir)
+    prefix = f"speed_{i_s}." if multi else ""
+    g = f"speed_{i_s}/"
+    rpm = speed / U.RPM_TO_RAD_PER_S
+    part["group_attrs"] = {f"speed_{i_s}": {"speed": speed, "speed.unit": U.RAD_PER_S, "rpm": rpm,
+                                            "metric_prefix": prefix}}
+    metrics[prefix + "speed"] = Metric(speed, U.RAD_PER_S, f"engine speed ({rpm:.0f} rpm)")
+    metrics[prefix + "time_step"] = Metric(min(spec.simulation.step, contact_step(system)), U.SECOND,
+                                           "integration step used while a mesh is in contact "
+                                           "(simulation.step, capped at 0.35/omega_mesh)")
+    if not kr.success:
+        part["failed"] = f"{rpm:.0f} rpm: {kr.message}"
+        return part
+    scale = _state_scale(system, info)
+    period, resid = periodicity(kr.poincare, scale)
+    cycles_per_exc = info.excitation_period / info.firing_period
+    if period is not None:
+        k_fire = period * cycles_per_exc
+        label = f"periodic (period {k_fire:g} firing cycle{'' if k_fire == 1 else 's'})"
+        divergence = float("nan")
+    else:
+        y_twin = y0.copy()
+        off = system.mesh_offset
+        y_twin[off: off + system.n_meshes] += TWIN_PERTURBATION
+        tw = _simulate(system, y_twin, spec, info, keep_series=False, base_dir=base_dir)
+        # trajectory sensitivity: largest change of a per-cycle peak force, relative to the peak
+        ref_peak = max(float(np.max(kr.cycle_peak_force, initial=0.0)), 1e-12)
+        divergence = float(np.max(np.abs(tw.cycle_peak_force - kr.cycle_peak_force),
+                                  initial=0.0)) / ref_peak
+        label = "chaotic" if divergence > TWIN_DIVERGED else "aperiodic"
+    metrics[prefix + "periodicity"] = Metric(label, "", "Poincare section over excitation cycles; "
+                                             "twin run from a 1 nm perturbed start if not periodic")
+    metrics[prefix + "period_firing_cycles"] = Metric(
+        float(period * cycles_per_exc) if period else float("nan"), U.DIMENSIONLESS,
+        "period of the steady state in firing cycles (nan: not periodic)")
+    metrics[prefix + "poincare_residual"] = Metric(resid, U.DIMENSIONLESS, "largest scaled state "
+                                                   "difference at the period found (or best k)")
+    metrics[prefix + "twin_divergence"] = Metric(divergence, U.DIMENSIONLESS, "largest change of a "
+                                                 "per-cycle peak force in the 1 nm twin run / peak")
+    metrics[prefix + "firing_cycles"] = Metric(kr.window / info.firing_period, U.DIMENSIONLESS,
+                                               "firing cycles in the record window")
+    rows = []
+    for m, name in enumerate(info.mesh_names):
+        mt, row = _pair_metrics(prefix, kr, info, onset, m, name)
+        metrics.update(mt)
+        rows.append(row)
+        p = f"{prefix}pairs.{name}."
+        if not mt[p + "analytic_agrees"].value:
+            margin = float(mt[p + "onset_margin"].value)
+            warnings.append(f"{rpm:.0f} rpm, {name}: the analytic on-set margin {margin:+.2f} predicts "
+                            f"{mt[p + 'analytic_prediction'].value}, the simulation gives "
+                            f"{mt[p + 'classification'].value}. The linearised threshold does not hold for "
+                            "this chain (friction or a stage kink near the operating twist): trust the "
+                            "simulation")
+        if not series:
+            continue
+        pg = f"{g}pairs/{name}/"
+        datasets[pg + "x"] = Dataset(kr.mesh_x[:, m].astype(np.float32), U.METRE,
+                                     "mesh displacement r_p theta_p - r_w theta_w (decimated)")
+        datasets[pg + "v"] = Dataset(kr.mesh_v[:, m].astype(np.float32), "m/s",
+                                     "relative mesh velocity (decimated)")
+        datasets[pg + "force"] = Dataset(kr.mesh_force[:, m].astype(np.float32), U.NEWTON,
+                                         "mesh force (decimated)")
+        datasets[pg + "cycle_peak_force"] = Dataset(kr.cycle_peak_force[:, m], U.NEWTON,
+                                                    "peak |F| per excitation cycle",
+                                                    attrs={"dims": ["cycle"]})
+    if series:
+        _store_series(datasets, g, kr, info)
+    if multi:
+        part["overview"] = [[rpm, row[0], _short_label(label), *row[1:]] for row in rows]
+    else:
+        tables.append(SummaryTable(f"Gear rattle at {rpm:.0f} rpm: {label}", PAIR_COLUMNS, rows))
+    if mode_table is not None:
+        tables.append(mode_table)
+    return part
 
 
 def _short_label(label: str) -> str:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -24,7 +25,7 @@ CHECK_FACTORS = (1.1, 0.9)                  # drag factors on the threshold for 
 
 
 def run_threshold(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = None,
-                  check: bool = True) -> RunResult:
+                  check: bool = True, jobs: int | None = None) -> RunResult:
     """Minimum drag torque (and oil temperature) for no rattle, per loose gear, over speeds.
 
     Parameters
@@ -37,6 +38,9 @@ def run_threshold(spec: Scenario, *, base_dir: Path, speeds: list[float] | None 
         Engine speeds (default ``operating_point.speed``); several make a rattle map. [rad/s]
     check : bool
         Also simulate with every loose wheel's drag at 1.1x and 0.9x its threshold. [-]
+    jobs : int, optional
+        Worker processes for several speeds (default: every core; 1: this process). The result
+        is the same either way (:mod:`drivenvh.runners.speed_pool`). [-]
 
     Returns
     -------
@@ -46,89 +50,32 @@ def run_threshold(spec: Scenario, *, base_dir: Path, speeds: list[float] | None 
         only for ``type: oil`` drag), ``pairs.<name>.check_above`` / ``check_below``
         (classification of the check runs); datasets ``map/...`` (speeds x pairs).
     """
+    from drivenvh.runners.speed_pool import map_speeds
+
     _require_pairs(spec, "threshold")
     run_speeds = _speeds(spec, speeds)
-    network, _labels = scenario_network(spec)
-    drags = wheel_drags(network)
+    multi = len(run_speeds) > 1
+
+    def work(i_s: int, speed: float) -> dict[str, Any]:
+        return _threshold_speed(spec, base_dir, i_s, speed, multi, check)
+
     metrics: dict[str, Metric] = {}
     warnings: list[str] = []
     rows = []
     thr_map, temp_map, margin_map, cls_map = [], [], [], []
     names: list[str] = []
-    multi = len(run_speeds) > 1
     success, message = True, ""
-    for i_s, speed in enumerate(run_speeds):
-        system, info = build_system(spec, base_dir=base_dir, speed=speed)
-        y0 = initial_state(system, info)
-        M, C, K = linearise(system, y0, info.excitation_period)
-        onset = onset_analysis(system, info, M, C, K)
-        loose = [m for m, k in enumerate(info.mesh_kind) if k != "engaged"]
-        names = [info.mesh_names[m] for m in loose]
-        checks: dict[float, list[str]] = {}
-        if check:
-            for fac in CHECK_FACTORS:
-                targets: dict[int, float] = {}
-                # wheels first, the constant-mesh layshaft (which carries them) last
-                for m in sorted(loose, key=lambda m: info.mesh_kind[m] == "constant_mesh"):
-                    w = int(system.mesh_bodies[m, 1])
-                    targets[w] = _own_drag_needed(system, info, m, fac * onset["threshold"][m], targets)
-                kr = _simulate(_scaled_drag(system, info, targets), y0, spec, info, keep_series=False)
-                if not kr.success:
-                    success, message = False, f"{speed / U.RPM_TO_RAD_PER_S:.0f} rpm check: {kr.message}"
-                    checks[fac] = ["failed"] * len(loose)
-                else:
-                    checks[fac] = [_classify(int(kr.impacts_drive[m]), int(kr.impacts_coast[m]))
-                                   for m in loose]
-        prefix = f"speed_{i_s}." if multi else ""
-        rpm = speed / U.RPM_TO_RAD_PER_S
-        metrics[prefix + "speed"] = Metric(speed, U.RAD_PER_S, f"engine speed ({rpm:.0f} rpm)")
-        t_row, temp_row, mg_row, cl_row = [], [], [], []
-        for j, m in enumerate(loose):
-            name = info.mesh_names[m]
-            thr = float(onset["threshold"][m])
-            drag = drags.get(name)
-            temp = float("nan")
-            if isinstance(drag, OilDrag):
-                w = int(system.mesh_bodies[m, 1])
-                own_needed = _own_drag_needed(system, info, m, thr, {})
-                temp = _oil_temperature_for(drag, network.oil, info.nominal_speed[w], own_needed)
-                if math.isnan(temp):
-                    warnings.append(f"{rpm:.0f} rpm, {name}: even -40 degC oil does not reach the "
-                                    f"threshold drag {thr:.4g} N*m")
-            p = f"{prefix}pairs.{name}."
-            metrics[p + "drag_threshold"] = Metric(thr, U.NEWTON_METRE, "minimum drag at the mean "
-                                                   "speed for no rattle (paper §3.3)")
-            metrics[p + "drag_torque"] = Metric(float(onset["drag"][m]), U.NEWTON_METRE,
-                                                "drag of the scenario at the mean speed")
-            metrics[p + "onset_margin"] = Metric(float(onset["margin"][m]), U.DIMENSIONLESS,
-                                                 "T_drag/T_threshold - 1 (>= 0: no rattle)")
-            metrics[p + "oil_temperature"] = Metric(temp, U.KELVIN, "highest oil temperature whose "
-                                                    "drag reaches the threshold (nan: not an oil "
-                                                    "drag, or not reachable above -40 degC)")
-            metrics[p + "pinion_deceleration"] = Metric(float(onset["pinion_deceleration"][m]),
-                                                        U.RAD_PER_S2, "largest pinion deceleration "
-                                                        "(linear, all meshes in contact)")
-            above = checks.get(CHECK_FACTORS[0], [""] * len(loose))[j]
-            below = checks.get(CHECK_FACTORS[1], [""] * len(loose))[j]
-            if check and above not in ("", "no_rattle"):
-                warnings.append(f"{rpm:.0f} rpm, {name}: the analytic threshold {thr:.4g} N*m is not confirmed: "
-                                f"with 1.1x that drag the simulation still gives {above}. The linearised "
-                                "estimate is unreliable for this chain (friction or a stage kink near the "
-                                "operating twist); treat the threshold as a lower bound")
-            if check:
-                metrics[p + "check_above"] = Metric(above, "", "simulated class with drag at 1.1x "
-                                                    "threshold (expected no_rattle)")
-                metrics[p + "check_below"] = Metric(below, "", "simulated class with drag at 0.9x "
-                                                    "threshold (expected rattle)")
-            rows.append([rpm, name, thr, float(onset["drag"][m]), float(onset["margin"][m]), temp, above, below])
-            t_row.append(thr)
-            temp_row.append(temp)
-            mg_row.append(float(onset["margin"][m]))
-            cl_row.append(above)
-        thr_map.append(t_row)
-        temp_map.append(temp_row)
-        margin_map.append(mg_row)
-        cls_map.append(cl_row)
+    for part in map_speeds(work, run_speeds, jobs):
+        if part["failed"]:
+            success, message = False, part["failed"]
+        names = part["names"]
+        metrics.update(part["metrics"])
+        warnings += part["warnings"]
+        rows += part["rows"]
+        thr_map.append(part["threshold"])
+        temp_map.append(part["temperature"])
+        margin_map.append(part["margin"])
+        cls_map.append(part["classes"])
     datasets = {
         "map/speed": Dataset(np.array(run_speeds), U.RAD_PER_S, "engine speeds"),
         "map/drag_threshold": Dataset(np.array(thr_map), U.NEWTON_METRE, "minimum drag for no rattle "
@@ -145,3 +92,83 @@ def run_threshold(spec: Scenario, *, base_dir: Path, speeds: list[float] | None 
                           ("oil_temperature", U.KELVIN), ("check_above", ""), ("check_below", "")], rows)
     return RunResult(command="threshold", datasets=datasets, metrics=metrics, tables=[table],
                      success=success, message=message, warnings=warnings)
+
+
+def _threshold_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi: bool,
+                     check: bool) -> dict[str, Any]:
+    """One speed of :func:`run_threshold`: metrics, warnings, table rows and map rows."""
+    network, _labels = scenario_network(spec)
+    drags = wheel_drags(network)
+    metrics: dict[str, Metric] = {}
+    warnings: list[str] = []
+    rows = []
+    failed = ""
+    system, info = build_system(spec, base_dir=base_dir, speed=speed)
+    y0 = initial_state(system, info)
+    M, C, K = linearise(system, y0, info.excitation_period)
+    onset = onset_analysis(system, info, M, C, K)
+    loose = [m for m, k in enumerate(info.mesh_kind) if k != "engaged"]
+    names = [info.mesh_names[m] for m in loose]
+    checks: dict[float, list[str]] = {}
+    if check:
+        for fac in CHECK_FACTORS:
+            targets: dict[int, float] = {}
+            # wheels first, the constant-mesh layshaft (which carries them) last
+            for m in sorted(loose, key=lambda m: info.mesh_kind[m] == "constant_mesh"):
+                w = int(system.mesh_bodies[m, 1])
+                targets[w] = _own_drag_needed(system, info, m, fac * onset["threshold"][m], targets)
+            kr = _simulate(_scaled_drag(system, info, targets), y0, spec, info, keep_series=False)
+            if not kr.success:
+                failed = f"{speed / U.RPM_TO_RAD_PER_S:.0f} rpm check: {kr.message}"
+                checks[fac] = ["failed"] * len(loose)
+            else:
+                checks[fac] = [_classify(int(kr.impacts_drive[m]), int(kr.impacts_coast[m]))
+                               for m in loose]
+    prefix = f"speed_{i_s}." if multi else ""
+    rpm = speed / U.RPM_TO_RAD_PER_S
+    metrics[prefix + "speed"] = Metric(speed, U.RAD_PER_S, f"engine speed ({rpm:.0f} rpm)")
+    t_row, temp_row, mg_row, cl_row = [], [], [], []
+    for j, m in enumerate(loose):
+        name = info.mesh_names[m]
+        thr = float(onset["threshold"][m])
+        drag = drags.get(name)
+        temp = float("nan")
+        if isinstance(drag, OilDrag):
+            w = int(system.mesh_bodies[m, 1])
+            own_needed = _own_drag_needed(system, info, m, thr, {})
+            temp = _oil_temperature_for(drag, network.oil, info.nominal_speed[w], own_needed)
+            if math.isnan(temp):
+                warnings.append(f"{rpm:.0f} rpm, {name}: even -40 degC oil does not reach the "
+                                f"threshold drag {thr:.4g} N*m")
+        p = f"{prefix}pairs.{name}."
+        metrics[p + "drag_threshold"] = Metric(thr, U.NEWTON_METRE, "minimum drag at the mean "
+                                               "speed for no rattle (paper §3.3)")
+        metrics[p + "drag_torque"] = Metric(float(onset["drag"][m]), U.NEWTON_METRE,
+                                            "drag of the scenario at the mean speed")
+        metrics[p + "onset_margin"] = Metric(float(onset["margin"][m]), U.DIMENSIONLESS,
+                                             "T_drag/T_threshold - 1 (>= 0: no rattle)")
+        metrics[p + "oil_temperature"] = Metric(temp, U.KELVIN, "highest oil temperature whose "
+                                                "drag reaches the threshold (nan: not an oil "
+                                                "drag, or not reachable above -40 degC)")
+        metrics[p + "pinion_deceleration"] = Metric(float(onset["pinion_deceleration"][m]),
+                                                    U.RAD_PER_S2, "largest pinion deceleration "
+                                                    "(linear, all meshes in contact)")
+        above = checks.get(CHECK_FACTORS[0], [""] * len(loose))[j]
+        below = checks.get(CHECK_FACTORS[1], [""] * len(loose))[j]
+        if check and above not in ("", "no_rattle"):
+            warnings.append(f"{rpm:.0f} rpm, {name}: the analytic threshold {thr:.4g} N*m is not confirmed: "
+                            f"with 1.1x that drag the simulation still gives {above}. The linearised "
+                            "estimate is unreliable for this chain (friction or a stage kink near the "
+                            "operating twist); treat the threshold as a lower bound")
+        if check:
+            metrics[p + "check_above"] = Metric(above, "", "simulated class with drag at 1.1x "
+                                                "threshold (expected no_rattle)")
+            metrics[p + "check_below"] = Metric(below, "", "simulated class with drag at 0.9x "
+                                                "threshold (expected rattle)")
+        rows.append([rpm, name, thr, float(onset["drag"][m]), float(onset["margin"][m]), temp, above, below])
+        t_row.append(thr)
+        temp_row.append(temp)
+        mg_row.append(float(onset["margin"][m]))
+        cl_row.append(above)
+    return {"failed": failed, "names": names, "metrics": metrics, "warnings": warnings, "rows": rows,
+            "threshold": t_row, "temperature": temp_row, "margin": mg_row, "classes": cl_row}

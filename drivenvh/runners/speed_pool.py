@@ -1,0 +1,122 @@
+"""Run the engine speeds of a map (``--rpm START:STOP:COUNT``) side by side in worker processes.
+
+A map's speeds are independent simulations. :func:`map_speeds` forks one worker per core and
+hands each a share of the speeds (one speed per task, in order, so a slow speed does not hold
+back the others); the results come back in speed order and the caller merges them exactly as a
+serial loop would, so a map is the same to the bit whichever way it ran.
+
+Serial (in this process) when there is one speed or one core, when ``jobs=1``, when this process
+is itself a worker (a sweep case: its sweep already keeps every core busy), or where ``fork`` is
+unavailable or unsafe (the calling process runs other threads).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+_WORK: Callable[[int, float], Any] | None = None
+"""The function of the map being run; the forked workers inherit it (nothing to pickle)."""
+
+
+def _call(i: int, speed: float) -> Any:
+    assert _WORK is not None
+    return _WORK(i, speed)
+
+
+def _init() -> None:
+    """Worker start: die with the parent, leave Ctrl-C to the parent, default SIGTERM."""
+    import signal
+
+    _die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _die_with_parent() -> None:
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, 9, 0, 0, 0)     # PR_SET_PDEATHSIG, SIGKILL
+    except (OSError, AttributeError):
+        return
+
+
+def speed_jobs(n_speeds: int, jobs: int | None = None) -> int:
+    """Worker processes a map of ``n_speeds`` speeds uses (1: this process). [-]
+
+    Parameters
+    ----------
+    n_speeds : int
+        Speeds of the map. [-]
+    jobs : int, optional
+        Requested workers (default: every core this process may use). [-]
+    """
+    import multiprocessing
+    import threading
+
+    if n_speeds <= 1 or (jobs is not None and jobs <= 1):
+        return 1
+    if multiprocessing.parent_process() is not None:          # a sweep (or other pool) worker
+        return 1
+    if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() > 1:
+        return 1
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:
+        cores = os.cpu_count() or 1
+    return max(1, min(n_speeds, cores if jobs is None else jobs))
+
+
+def map_speeds(work: Callable[[int, float], T], speeds: Sequence[float], jobs: int | None = None) -> list[T]:
+    """``[work(i, speed) for i, speed in enumerate(speeds)]``, the speeds in worker processes.
+
+    Parameters
+    ----------
+    work : callable
+        ``work(index, speed)`` -> a picklable result; an exception it raises is re-raised here
+        (that of the lowest speed index that failed first in order).
+    speeds : sequence of float
+        Engine speeds. [rad/s]
+    jobs : int, optional
+        Worker processes (default: every core; see :func:`speed_jobs` for when it runs serially). [-]
+
+    Returns
+    -------
+    list
+        One result per speed, in speed order.
+    """
+    global _WORK
+    speeds = [float(s) for s in speeds]
+    workers = speed_jobs(len(speeds), jobs)
+    if workers <= 1:
+        return [work(i, s) for i, s in enumerate(speeds)]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
+
+    from drivenvh.errors import SolverError
+
+    previous, _WORK = _WORK, work
+    try:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork"),
+                                 initializer=_init) as pool:
+            futures = [pool.submit(_call, i, s) for i, s in enumerate(speeds)]
+            try:
+                return [f.result() for f in futures]
+            except BrokenProcessPool:
+                raise SolverError("a worker process of the speed map died (out of memory, or a crash in "
+                                  "compiled code); run again with fewer speeds") from None
+            except BaseException:
+                for f in futures:
+                    f.cancel()
+                raise
+    finally:
+        _WORK = previous

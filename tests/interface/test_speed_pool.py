@@ -1,0 +1,77 @@
+"""Speed maps in worker processes give exactly the serial result (drivenvh/runners/speed_pool.py)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drivenvh.runners.rattle import run_rattle
+from drivenvh.runners.speed_pool import map_speeds, speed_jobs
+from drivenvh.runners.threshold import run_threshold
+from drivenvh.scenario.loader import load_scenario
+from drivenvh.units import RPM_TO_RAD_PER_S
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIOS = ROOT / "scenarios"
+SHORT = ("simulation.duration=0.25 s", "simulation.settle=0.15 s", "simulation.output_step=1 ms")
+SPEEDS = [700 * RPM_TO_RAD_PER_S, 1100 * RPM_TO_RAD_PER_S, 2500 * RPM_TO_RAD_PER_S]
+
+pytestmark = pytest.mark.skipif(speed_jobs(3, 2) < 2, reason="needs fork and a single-threaded process")
+
+
+def _same(a, b) -> None:
+    """Two RunResults equal to the bit, in the same insertion order."""
+    assert list(a.metrics) == list(b.metrics)
+    for name, m in a.metrics.items():
+        n = b.metrics[name]
+        assert (m.unit, m.description) == (n.unit, n.description), name
+        if isinstance(m.value, float) and np.isnan(m.value):
+            assert np.isnan(n.value), name
+        else:
+            assert m.value == n.value, name
+    assert list(a.datasets) == list(b.datasets)
+    for name, d in a.datasets.items():
+        np.testing.assert_array_equal(d.data, b.datasets[name].data, err_msg=name)
+        assert d.attrs == b.datasets[name].attrs, name
+    assert [(t.title, t.columns) for t in a.tables] == [(t.title, t.columns) for t in b.tables]
+    for ta, tb in zip(a.tables, b.tables, strict=True):
+        np.testing.assert_array_equal(np.array(ta.rows, dtype=object), np.array(tb.rows, dtype=object))
+    assert (a.success, a.message, a.warnings, a.group_attrs) == (b.success, b.message, b.warnings, b.group_attrs)
+
+
+def test_rattle_map_in_workers_equals_serial():
+    spec = load_scenario(SCENARIOS / "rattle-baseline.yaml", SHORT)
+    serial = run_rattle(spec, base_dir=SCENARIOS, speeds=SPEEDS, jobs=1)
+    parallel = run_rattle(spec, base_dir=SCENARIOS, speeds=SPEEDS, jobs=2)
+    assert len([k for k in serial.metrics if k.endswith(".speed")]) == 3
+    _same(serial, parallel)
+
+
+def test_threshold_map_in_workers_equals_serial():
+    spec = load_scenario(SCENARIOS / "rattle-baseline.yaml", SHORT)
+    serial = run_threshold(spec, base_dir=SCENARIOS, speeds=SPEEDS, jobs=1)
+    parallel = run_threshold(spec, base_dir=SCENARIOS, speeds=SPEEDS, jobs=2)
+    assert serial.datasets["map/drag_threshold"].data.shape[0] == 3
+    _same(serial, parallel)
+
+
+def _pid_and_square(i: int, speed: float) -> tuple[int, float]:
+    return os.getpid(), speed * speed
+
+
+def test_map_speeds_uses_workers_keeps_order_and_raises():
+    out = map_speeds(_pid_and_square, [1.0, 2.0, 3.0, 4.0], jobs=2)
+    assert [v for _, v in out] == [1.0, 4.0, 9.0, 16.0]
+    assert os.getpid() not in {p for p, _ in out}
+    assert map_speeds(_pid_and_square, [3.0], jobs=2) == [(os.getpid(), 9.0)]     # one speed: no pool
+
+    def failing(i: int, speed: float) -> float:
+        if i == 1:
+            raise ValueError(f"speed {speed} refused")
+        return speed
+
+    with pytest.raises(ValueError, match="speed 2.0 refused"):
+        map_speeds(failing, [1.0, 2.0, 3.0], jobs=2)
