@@ -190,6 +190,8 @@ def _periodic_work(pressure_fn, geometry, cycle_angle):
 MAX_PRESSURE_RHS_CALLS = 50_000
 """Cap on right-hand-side evaluations of the closed-cycle pressure ODE (a normal cycle takes ~3000;
 degenerate geometry such as a 1e-9 mm stroke would otherwise run for minutes). [-]"""
+CLOSED_PART_GRIDS = 8
+"""Angle grids whose closed-cycle pressures a Wiebe model keeps (bounded memo). [-]"""
 
 
 class _TooStiff(Exception):
@@ -271,10 +273,23 @@ def wiebe_pressure_model(geometry, params, strokes=4):
     dense = solution.sol
     cycle = np.pi * strokes
 
+    memo: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
     def closed_parts(theta):
+        # motored() and combustion() of one angle grid share one dense-output evaluation, and a
+        # map's speeds reuse the grids of the first (the model is memoised by value upstream)
         t = np.clip(theta, -np.pi, np.pi)
-        y = dense(t.ravel()).reshape((2, *t.shape))
-        return y[0] * p.intake_pressure, y[1] / v_c
+        key = repr(t.shape).encode() + t.tobytes()
+        parts = memo.get(key)
+        if parts is None:
+            y = dense(t.ravel()).reshape((2, *t.shape))
+            parts = (y[0] * p.intake_pressure, y[1] / v_c)
+            for part in parts:
+                part.setflags(write=False)
+            if len(memo) >= CLOSED_PART_GRIDS:
+                memo.clear()
+            memo[key] = parts
+        return parts
 
     def motored(theta):
         t = wrap_cycle(theta, cycle)
