@@ -1,8 +1,14 @@
-"""Speed maps in worker processes give exactly the serial result (drivenvh/runners/speed_pool.py)."""
+"""Speed maps in worker processes give exactly the serial result (drivenvh/runners/speed_pool.py).
+
+The checks run in a fresh process: the pool forks only while the calling process has a single
+thread, and a test session may have left threads behind (it then runs serially, by design).
+"""
 
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -18,9 +24,6 @@ ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = ROOT / "scenarios"
 SHORT = ("simulation.duration=0.25 s", "simulation.settle=0.15 s", "simulation.output_step=1 ms")
 SPEEDS = [700 * RPM_TO_RAD_PER_S, 1100 * RPM_TO_RAD_PER_S, 2500 * RPM_TO_RAD_PER_S]
-
-pytestmark = pytest.mark.skipif(speed_jobs(3, 2) < 2, reason="needs fork and a single-threaded process")
-
 
 def _same(a, b) -> None:
     """Two RunResults equal to the bit, in the same insertion order."""
@@ -42,7 +45,7 @@ def _same(a, b) -> None:
     assert (a.success, a.message, a.warnings, a.group_attrs) == (b.success, b.message, b.warnings, b.group_attrs)
 
 
-def test_rattle_map_in_workers_equals_serial():
+def check_rattle_map_in_workers_equals_serial():
     spec = load_scenario(SCENARIOS / "rattle-baseline.yaml", SHORT)
     serial = run_rattle(spec, base_dir=SCENARIOS, speeds=SPEEDS, jobs=1)
     parallel = run_rattle(spec, base_dir=SCENARIOS, speeds=SPEEDS, jobs=2)
@@ -50,7 +53,7 @@ def test_rattle_map_in_workers_equals_serial():
     _same(serial, parallel)
 
 
-def test_threshold_map_in_workers_equals_serial():
+def check_threshold_map_in_workers_equals_serial():
     spec = load_scenario(SCENARIOS / "rattle-baseline.yaml", SHORT)
     serial = run_threshold(spec, base_dir=SCENARIOS, speeds=SPEEDS, jobs=1)
     parallel = run_threshold(spec, base_dir=SCENARIOS, speeds=SPEEDS, jobs=2)
@@ -62,7 +65,7 @@ def _pid_and_square(i: int, speed: float) -> tuple[int, float]:
     return os.getpid(), speed * speed
 
 
-def test_map_speeds_uses_workers_keeps_order_and_raises():
+def check_map_speeds_uses_workers_keeps_order_and_raises():
     out = map_speeds(_pid_and_square, [1.0, 2.0, 3.0, 4.0], jobs=2)
     assert [v for _, v in out] == [1.0, 4.0, 9.0, 16.0]
     assert os.getpid() not in {p for p, _ in out}
@@ -75,3 +78,17 @@ def test_map_speeds_uses_workers_keeps_order_and_raises():
 
     with pytest.raises(ValueError, match="speed 2.0 refused"):
         map_speeds(failing, [1.0, 2.0, 3.0], jobs=2)
+
+
+def test_speed_maps_in_worker_processes():
+    proc = subprocess.run([sys.executable, __file__], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
+    assert proc.stdout.split()[-1] == "ok"
+
+
+if __name__ == "__main__":
+    assert speed_jobs(3, 2) == 2, "a fresh process forks its speed workers"
+    check_map_speeds_uses_workers_keeps_order_and_raises()
+    check_rattle_map_in_workers_equals_serial()
+    check_threshold_map_in_workers_equals_serial()
+    print("ok")
