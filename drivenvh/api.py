@@ -383,8 +383,8 @@ def sweep(source: str | os.PathLike[str] | None = None, params: Mapping[str, Any
     validate_cases(plan)
     with tempfile.TemporaryDirectory(prefix="drivenvh-sweep-") as tmp:
         out = Path(output) if output is not None else Path(tmp) / f"{plan.name}.h5"
-        outcome = run_sweep(plan, out, jobs=jobs, validate=False)
-    columns, rows = outcome.columns, outcome.rows
+        outcome = run_sweep(plan, out, jobs=jobs, validate=False, keep_rows=True)
+    columns, rows = outcome.columns, outcome.rows or []
     if units == "display":
         from drivenvh.display.values import csv_columns
 

@@ -122,7 +122,7 @@ def outcome_json(plan: SweepPlan, outcome: SweepOutcome) -> dict[str, Any]:
     n_par = len(plan.parameters)
     metric_cols = outcome.columns[n_par + 2:-1]
     cases = []
-    for row in outcome.rows:
+    for row in outcome.rows or []:
         cases.append({
             "case": row[0],
             "success": row[n_par + 1],
@@ -270,7 +270,8 @@ def sweep(
     try:
         with sigterm_as_interrupt():
             outcome = run_sweep(plan, out_path, jobs=jobs, scheduler=scheduler, resume=resume, csv=csv_path,
-                                progress=bar, validate=False, worker_timeout=worker_timeout, csv_units=units)
+                                progress=bar, validate=False, worker_timeout=worker_timeout, csv_units=units,
+                                keep_rows=True if as_json else None)
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
     except SolverError as exc:
@@ -309,7 +310,7 @@ def _report(plan: SweepPlan, outcome: SweepOutcome, units: str = "display", wide
     from drivenvh.cli._common import print_tables
     from drivenvh.results import SummaryTable
 
-    if len(outcome.rows) <= MAX_PRINTED_ROWS:
+    if outcome.rows is not None and len(outcome.rows) <= MAX_PRINTED_ROWS:
         # parameters, success, the first metrics and the message: the rest is in the CSV
         n_par = len(plan.parameters)
         numeric = [k for k in range(n_par + 2, len(outcome.columns) - 1)

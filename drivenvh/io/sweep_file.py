@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -13,28 +16,6 @@ from drivenvh.sweeps.plan import SweepPlan, canonical_json
 # --------------------------------------------------------------------------------------------
 # tables and files
 # --------------------------------------------------------------------------------------------
-def metric_columns(records: list[dict[str, Any]]) -> list[tuple[str, str]]:
-    """Metric (name, unit) columns: names in order of first appearance, scanning cases by index."""
-    columns: dict[str, str] = {}
-    for record in records:
-        for name, (_, unit) in record["metrics"].items():
-            columns.setdefault(name, unit)
-    return list(columns.items())
-
-
-def summary_table(plan: SweepPlan, records: list[dict[str, Any]]) -> tuple[list[tuple[str, str]], list[list[Any]]]:
-    """One row per case: case, parameters (SI), success, metrics, message."""
-    mcols = metric_columns(records)
-    columns = [("case", "")] + [(p.path, p.unit) for p in plan.parameters] + [("success", "")] + mcols \
-        + [("message", "")]
-    rows = []
-    for record in records:
-        values = list(plan.case_values(record["case"]))
-        metrics = [record["metrics"].get(name, [None])[0] for name, _ in mcols]
-        rows.append([record["case"], *values, bool(record["success"]), *metrics, record["message"]])
-    return columns, rows
-
-
 def csv_cell(value: Any) -> str:
     """Deterministic CSV text: shortest round-trip floats, ``true``/``false``, empty for missing/NaN."""
     if value is None:
@@ -48,64 +29,6 @@ def csv_cell(value: Any) -> str:
     return canonical_json(value)
 
 
-def write_csv(path: Path, columns: list[tuple[str, str]], rows: list[list[Any]], units: str = "display") -> None:
-    """Write the table atomically; header cells ``name [unit]``, values in display units (or SI).
-
-    Each numeric column is converted to its display unit (:mod:`drivenvh.display.values`) and written
-    with 12 significant digits: a backlash swept as ``"60 um"`` is ``60`` in a ``[um]`` column.
-    """
-    import csv as csv_module
-    import io
-
-    from drivenvh.display.values import convert, display_unit, format_csv
-
-    shown = [display_unit(u, [row[k] for row in rows], units) if u else None for k, (_, u) in enumerate(columns)]
-    buffer = io.StringIO()
-    writer = csv_module.writer(buffer, lineterminator="\n")
-    writer.writerow([f"{n} [{shown[k].label}]" if shown[k] else n for k, (n, _) in enumerate(columns)])  # type: ignore[union-attr]
-
-    def cell(value: Any, unit: Any) -> str:
-        if unit is not None and isinstance(value, int | float) and not isinstance(value, bool):
-            return format_csv(convert(value, unit)) if value == value else ""
-        return csv_cell(value)
-
-    writer.writerows([[cell(v, shown[k]) for k, v in enumerate(row)] for row in rows])
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(buffer.getvalue(), encoding="utf-8")
-    os.replace(tmp, path)
-
-
-def _column_array(values: list[Any]) -> Any:
-    import h5py
-    import numpy as np
-
-    if values and all(isinstance(v, bool | np.bool_) for v in values):
-        return np.array(values, dtype=np.bool_)
-    if all(v is None or (isinstance(v, int | float) and not isinstance(v, bool)) for v in values):
-        return np.array([np.nan if v is None else float(v) for v in values], dtype=np.float64)
-    return np.array([csv_cell(v) for v in values], dtype=h5py.string_dtype())
-
-
-def _write_table(group: Any, name: str, columns: list[tuple[str, str]], data: list[list[Any]],
-                 description: str) -> None:
-    """A compound dataset (one row per case), ``columns``/``units`` attributes aligned with its fields."""
-    import h5py
-    import numpy as np
-
-    arrays = [_column_array([row[k] for row in data]) for k in range(len(columns))]
-    if columns and columns[0][0] == "case":
-        arrays[0] = np.array([row[0] for row in data], dtype=np.int64)
-    dtype = np.dtype([(col, arr.dtype) for (col, _), arr in zip(columns, arrays, strict=True)])
-    table = np.empty(len(data), dtype=dtype)
-    for (col, _), arr in zip(columns, arrays, strict=True):
-        table[col] = arr
-    ds = group.create_dataset(name, data=table)
-    ds.attrs["columns"] = np.array([c for c, _ in columns], dtype=h5py.string_dtype())
-    ds.attrs["units"] = np.array([u or "-" for _, u in columns], dtype=h5py.string_dtype())
-    ds.attrs["description"] = description
-
-
 SUMMARY_ROWS_SHOWN = 200   # case rows `drivenvh summary` prints for a sweep file
 
 
@@ -114,8 +37,113 @@ def _json_safe(value: Any) -> Any:
     return value.item() if hasattr(value, "item") else str(value)
 
 
-def write_sweep_file(output: Path, plan: SweepPlan, records: list[dict[str, Any]], series_dir: Path) -> None:
-    """Build the result file atomically from the finished records (sorted by case)."""
+ROWS_PER_CHUNK = 4096
+"""Cases converted to table rows and written at a time (bounds the memory of the result writing). [-]"""
+
+
+@dataclass
+class TableScan:
+    """What the result writer learns from one pass over the records (case order), before writing.
+
+    ``metric_units`` in order of first appearance; per column (parameters, success, metrics,
+    message, after ``case``) whether every value is a flag / a number or missing, and the
+    largest finite magnitude (it picks the CSV display unit); the failed cases (the first
+    ``keep`` of them) and the distinct warnings (the first ``keep`` in sorted order).
+    """
+
+    metric_units: dict[str, str] = field(default_factory=dict)
+    all_flags: list[bool] = field(default_factory=list)
+    all_numbers: list[bool] = field(default_factory=list)
+    largest: list[float] = field(default_factory=list)
+    n_records: int = 0
+    n_failed: int = 0
+    failures: list[tuple[int, str]] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+
+def _values_of(plan: SweepPlan, record: dict[str, Any], names: list[str]) -> list[Any]:
+    """One table row: case, parameters (SI), success, metrics (None where missing), message."""
+    metrics = record["metrics"]
+    return [record["case"], *plan.case_values(record["case"]), bool(record["success"]),
+            *[metrics.get(name, [None])[0] for name in names], record["message"]]
+
+
+def scan_records(plan: SweepPlan, records: Iterable[dict[str, Any]], keep: int = 100) -> TableScan:
+    """First pass of :func:`write_sweep_file`: metric columns, counts, first failures and warnings."""
+    import bisect
+
+    scan = TableScan()
+    for record in records:
+        scan.n_records += 1
+        for name, (_, unit) in record["metrics"].items():
+            scan.metric_units.setdefault(name, unit)
+        if not record["success"]:
+            scan.n_failed += 1
+            if len(scan.failures) < keep:
+                scan.failures.append((record["case"], record["message"]))
+        for w in record.get("warnings", []):
+            text = f"case {record['case']}: {w}"
+            pos = bisect.bisect_left(scan.warnings, text)
+            if (pos < len(scan.warnings) and scan.warnings[pos] == text) or pos >= keep:
+                continue
+            scan.warnings.insert(pos, text)
+            del scan.warnings[keep:]
+    return scan
+
+
+def _kinds(plan: SweepPlan, records: Iterable[dict[str, Any]], scan: TableScan) -> None:
+    """Second pass: column kinds and magnitudes (columns after ``case``)."""
+    import math
+
+    import numpy as np
+
+    names = list(scan.metric_units)
+    width = len(plan.parameters) + len(names) + 2
+    scan.all_flags = [True] * width
+    scan.all_numbers = [True] * width
+    scan.largest = [0.0] * width
+    for record in records:
+        row = _values_of(plan, record, names)
+        for k, v in enumerate(row[1:]):
+            flag = isinstance(v, bool | np.bool_)
+            number = v is None or (isinstance(v, int | float) and not isinstance(v, bool))
+            if not flag:
+                scan.all_flags[k] = False
+            if not number:
+                scan.all_numbers[k] = False
+            elif v is not None and math.isfinite(v) and abs(v) > scan.largest[k]:
+                scan.largest[k] = abs(float(v))
+
+
+def _chunk_array(values: list[Any], kind: str) -> Any:
+    import h5py
+    import numpy as np
+
+    if kind == "flag":
+        return np.array(values, dtype=np.bool_)
+    if kind == "number":
+        return np.array([np.nan if v is None else float(v) for v in values], dtype=np.float64)
+    if kind == "case":
+        return np.array(values, dtype=np.int64)
+    return np.array([csv_cell(v) for v in values], dtype=h5py.string_dtype())
+
+
+def write_sweep_file(output: Path, plan: SweepPlan, records: Callable[[], Iterable[dict[str, Any]]], series_dir: Path,
+                     csv: Path | None = None, csv_units: str = "display", keep_rows: bool = True,
+                     keep: int = 100) -> tuple[list[tuple[str, str]], list[list[Any]] | None, TableScan]:
+    """Build the result file (and the CSV) atomically from the finished records.
+
+    ``records()`` yields the records in case order; it is called three times (columns, column
+    kinds, rows), and the rows are written ROWS_PER_CHUNK at a time, so the memory used does not
+    grow with the number of cases unless ``keep_rows`` asks for the table back.
+
+    Returns
+    -------
+    columns, rows, scan
+        The summary table's (name, unit) columns, its rows (None unless ``keep_rows``) and the
+        :class:`TableScan` (counts, first failures and warnings).
+    """
+    import csv as csv_module
     from datetime import UTC, datetime
 
     import h5py
@@ -123,13 +151,23 @@ def write_sweep_file(output: Path, plan: SweepPlan, records: list[dict[str, Any]
     import yaml
 
     from drivenvh import __version__
+    from drivenvh.display.values import convert, display_unit, format_csv
     from drivenvh.io.hdf5 import atomic_h5
 
-    columns, rows = summary_table(plan, records)
+    scan = scan_records(plan, records(), keep)
+    _kinds(plan, records(), scan)
+    names = list(scan.metric_units)
+    columns = [("case", "")] + [(p.path, p.unit) for p in plan.parameters] + [("success", "")] \
+        + list(scan.metric_units.items()) + [("message", "")]
     n_par = len(plan.parameters)
-    mcols = columns[n_par + 1:]
-    n_failed = sum(not r["success"] for r in records)
-    with atomic_h5(output) as handle:
+    kinds = ["case"] + ["flag" if (scan.n_records and f) else "number" if n else "text"
+                        for f, n in zip(scan.all_flags, scan.all_numbers, strict=True)]
+    n = scan.n_records
+    n_failed = scan.n_failed
+    rows: list[list[Any]] | None = [] if keep_rows else None
+    shown: list[list[Any]] = []
+    with contextlib.ExitStack() as stack:
+        handle = stack.enter_context(atomic_h5(output))
         handle.attrs["drivenvh_version"] = __version__
         handle.attrs["schema_version"] = 1
         handle.attrs["command"] = "sweep"
@@ -137,43 +175,104 @@ def write_sweep_file(output: Path, plan: SweepPlan, records: list[dict[str, Any]
         handle.attrs["created"] = datetime.now(UTC).isoformat(timespec="seconds").replace("+00:00", "Z")
         handle.attrs["sweep_sha256"] = plan.sha256
         handle.attrs["success"] = np.bool_(n_failed == 0)
-        handle.attrs["message"] = f"{n_failed} of {len(records)} cases failed" if n_failed else ""
+        handle.attrs["message"] = f"{n_failed} of {n} cases failed" if n_failed else ""
         handle.attrs["warnings"] = "[]"
         group = handle.create_group("sweep")
         group.attrs["name"] = plan.name
         group.attrs["combine"] = plan.combine
         group.attrs["store"] = plan.store
-        group.attrs["n_cases"] = len(records)
+        group.attrs["n_cases"] = n
         group.attrs["n_failed"] = n_failed
-        _write_table(group, "parameters", columns[:n_par + 1], [row[:n_par + 1] for row in rows],
-                     "Swept scenario fields per case, SI (grid: first parameter slowest).")
-        _write_table(group, "metrics", [columns[0], *mcols], [[row[0], *row[n_par + 1:]] for row in rows],
-                     "Runner metrics per case; success false rows carry the error in message.")
+        par_idx = list(range(n_par + 1))
+        met_idx = [0, *range(n_par + 1, len(columns))]
+        tables = {}
+        for name, idx, description in (
+                ("parameters", par_idx, "Swept scenario fields per case, SI (grid: first parameter slowest)."),
+                ("metrics", met_idx, "Runner metrics per case; success false rows carry the error in message.")):
+            dtype = np.dtype([(columns[k][0], _chunk_array([], kinds[k]).dtype) for k in idx])
+            ds = group.create_dataset(name, shape=(n,), dtype=dtype)
+            ds.attrs["columns"] = np.array([columns[k][0] for k in idx], dtype=h5py.string_dtype())
+            ds.attrs["units"] = np.array([columns[k][1] or "-" for k in idx], dtype=h5py.string_dtype())
+            ds.attrs["description"] = description
+            tables[name] = (ds, idx, dtype)
         group.create_dataset("definition", data=canonical_json(plan.definition()), dtype=h5py.string_dtype())
         group.create_dataset("base_scenario", data=yaml.safe_dump(plan.base_data, sort_keys=False),
                              dtype=h5py.string_dtype())
-        if plan.store == "full":
-            cases = handle.create_group("cases")
-            for record in records:
-                case = cases.create_group(f"case_{record['case']:06d}")
-                case.attrs["success"] = np.bool_(record["success"])
-                case.attrs["message"] = record["message"]
-                for p, value in zip(plan.parameters, plan.case_values(record["case"]), strict=True):
-                    case.attrs[p.path] = value if isinstance(value, int | float | str) else canonical_json(value)
-                if record.get("series"):
-                    with h5py.File(series_dir / f"case_{record['case']:06d}.h5", "r") as src:
-                        for name in src:
-                            src.copy(src[name], case, name=name)
+        cases = handle.create_group("cases") if plan.store == "full" else None
+        writer = None
+        if csv is not None:
+            csv.parent.mkdir(parents=True, exist_ok=True)
+            tmp = csv.with_name(f".{csv.name}.tmp-{os.getpid()}")
+            stack.callback(tmp.unlink, missing_ok=True)          # no-op after the replace below
+            text = stack.enter_context(tmp.open("w", encoding="utf-8", newline=""))
+            shown_units = [display_unit(u, [scan.largest[k - 1]] if k else [], csv_units) if u else None
+                           for k, (_, u) in enumerate(columns)]
+            writer = csv_module.writer(text, lineterminator="\n")
+            writer.writerow([f"{c} [{shown_units[k].label}]" if shown_units[k] else c  # type: ignore[union-attr]
+                             for k, (c, _) in enumerate(columns)])
+
+            def cell(value: Any, unit: Any) -> str:
+                if unit is not None and isinstance(value, int | float) and not isinstance(value, bool):
+                    return format_csv(convert(value, unit)) if value == value else ""
+                return csv_cell(value)
+
+        pos = 0
+        chunk: list[list[Any]] = []
+
+        def flush() -> None:
+            nonlocal pos
+            if not chunk:
+                return
+            for ds, idx, dtype in tables.values():
+                block = np.empty(len(chunk), dtype=dtype)
+                for k in idx:
+                    block[columns[k][0]] = _chunk_array([row[k] for row in chunk], kinds[k])
+                ds[pos:pos + len(chunk)] = block
+            if writer is not None:
+                writer.writerows([[cell(v, shown_units[k]) for k, v in enumerate(row)] for row in chunk])
+            pos += len(chunk)
+            chunk.clear()
+
+        for record in records():
+            row = _values_of(plan, record, names)
+            chunk.append(row)
+            if rows is not None:
+                rows.append(row)
+            if len(shown) < SUMMARY_ROWS_SHOWN:
+                shown.append(row)
+            if cases is not None:
+                _copy_case(cases, plan, record, series_dir)
+            if len(chunk) >= ROWS_PER_CHUNK:
+                flush()
+        flush()
         summary = handle.create_group("summary")
-        summary.attrs["n_cases"] = len(records)
+        summary.attrs["n_cases"] = n
         summary.attrs["n_cases.unit"] = "-"
         summary.attrs["n_failed"] = n_failed
         summary.attrs["n_failed.unit"] = "-"
-        columns, rows = summary_table(plan, records)
-        shown = rows[:SUMMARY_ROWS_SHOWN]
-        more = f" (first {SUMMARY_ROWS_SHOWN} of {len(rows)}; all in /sweep/metrics and the CSV)" \
-            if len(rows) > SUMMARY_ROWS_SHOWN else ""
+        more = f" (first {SUMMARY_ROWS_SHOWN} of {n}; all in /sweep/metrics and the CSV)" \
+            if n > SUMMARY_ROWS_SHOWN else ""
         summary.attrs["tables_json"] = json.dumps([
             {"title": f"sweep {plan.name}: {plan.command}", "columns": [["cases", ""], ["failed", ""]],
-             "rows": [[len(records), n_failed]]},
+             "rows": [[n, n_failed]]},
             {"title": f"cases{more}", "columns": [list(c) for c in columns], "rows": shown}], default=_json_safe)
+        if csv is not None:
+            text.close()
+            os.replace(tmp, csv)
+    return columns, rows, scan
+
+
+def _copy_case(cases: Any, plan: SweepPlan, record: dict[str, Any], series_dir: Path) -> None:
+    """``/cases/case_N``: success, message, parameter values and the stored series of one case."""
+    import h5py
+    import numpy as np
+
+    case = cases.create_group(f"case_{record['case']:06d}")
+    case.attrs["success"] = np.bool_(record["success"])
+    case.attrs["message"] = record["message"]
+    for p, value in zip(plan.parameters, plan.case_values(record["case"]), strict=True):
+        case.attrs[p.path] = value if isinstance(value, int | float | str) else canonical_json(value)
+    if record.get("series"):
+        with h5py.File(series_dir / f"case_{record['case']:06d}.h5", "r") as src:
+            for name in src:
+                src.copy(src[name], case, name=name)

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import contextlib
+import itertools
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
 
 from drivenvh.errors import ScenarioError, SolverError
@@ -15,16 +16,24 @@ MAX_BATCH = 16              # cases per task at most: bounds the cases lost in f
 BATCHES_PER_WORKER = 4      # guided scheduling: a batch is at most remaining/(4*workers) cases
 
 
-def plan_batches(cases: list[int], workers: int, max_batch: int = MAX_BATCH) -> list[list[int]]:
+def iter_batches(cases: Sequence[int], workers: int, max_batch: int = MAX_BATCH) -> Iterator[list[int]]:
     """Split case indices into batches: large first, shrinking to 1 at the end (guided scheduling)."""
-    batches = []
     pos = 0
     while pos < len(cases):
         remaining = len(cases) - pos
         size = max(1, min(max_batch, math.ceil(remaining / (BATCHES_PER_WORKER * max(workers, 1)))))
-        batches.append(cases[pos:pos + size])
+        yield [int(c) for c in cases[pos:pos + size]]
         pos += size
-    return batches
+
+
+def plan_batches(cases: Sequence[int], workers: int, max_batch: int = MAX_BATCH) -> list[list[int]]:
+    """All batches of :func:`iter_batches` as a list."""
+    return list(iter_batches(cases, workers, max_batch))
+
+
+IN_FLIGHT_PER_WORKER = 4
+"""Batches submitted ahead per worker: the rest are built only when one finishes, so the sweep
+process holds a bounded number of case payloads whatever the number of cases. [-]"""
 
 
 PR_SET_PDEATHSIG = 1        # linux/prctl.h
@@ -86,28 +95,34 @@ def _mp_context(runner_ref: str | Runner) -> Any:
     return context
 
 
-def _run_local(payloads: list[dict[str, Any]], workers: int, runner_ref: str | Runner) -> Iterator[list[dict]]:
+def _run_local(payloads: Iterable[dict[str, Any]], workers: int, runner_ref: str | Runner) -> Iterator[list[dict]]:
     if workers <= 1:
         yield []
         for payload in payloads:
             yield run_batch(payload)
         return
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context(runner_ref), initializer=_worker_init,
                                initargs=(runner_ref,))
     try:
-        futures = {pool.submit(run_batch, payload): payload for payload in payloads}
+        source = iter(payloads)
+        ahead = itertools.islice(source, IN_FLIGHT_PER_WORKER * workers)
+        pending = {pool.submit(run_batch, payload) for payload in ahead}
         yield []                           # workers started: the caller may start threads (progress bar) now
-        for future in as_completed(futures):
-            try:
-                records = future.result()
-            except BrokenProcessPool:
-                raise SolverError("a worker process died (out of memory, or a crash in compiled code) while "
-                                  "cases were running; the finished cases are in the journal and --resume "
-                                  "reruns the others") from None
-            yield records
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                try:
+                    records = future.result()
+                except BrokenProcessPool:
+                    raise SolverError("a worker process died (out of memory, or a crash in compiled code) while "
+                                      "cases were running; the finished cases are in the journal and --resume "
+                                      "reruns the others") from None
+                for payload in itertools.islice(source, 1):
+                    pending.add(pool.submit(run_batch, payload))
+                yield records
     except BaseException:
         # interrupted, aborted by the caller or a dead worker: stop the in-flight batches now
         # (their cases are not in the journal and rerun on --resume)
@@ -142,7 +157,7 @@ WORKER_TIMEOUT_S = 60.0
 """Default of ``--worker-timeout``: a Dask sweep with no live worker for this long stops. [s]"""
 
 
-def _run_dask(payloads: list[dict[str, Any]], scheduler: Any, workers: int, tag: str,
+def _run_dask(payloads: Iterable[dict[str, Any]], scheduler: Any, workers: int, tag: str,
               worker_timeout: float = WORKER_TIMEOUT_S) -> Iterator[list[dict[str, Any]]]:
     """Run the batches on Dask; task keys carry ``tag`` and a per-run token (two sweeps of one
     definition on one cluster never share a key). With no live worker for ``worker_timeout``
@@ -154,26 +169,37 @@ def _run_dask(payloads: list[dict[str, Any]], scheduler: Any, workers: int, tag:
 
     client, cluster, owned = _dask_client(scheduler, workers)
     token = uuid.uuid4().hex[:8]
-    futures = []
+    pending: set[Any] = set()
+    cases_of: dict[str, list[int]] = {}
+    source = enumerate(payloads)
+
+    def submit(count: int) -> None:
+        for i, payload in itertools.islice(source, count):
+            key = f"drivenvh-sweep-{tag}-{token}-{i}"
+            cases_of[key] = [c for c, _ in payload["cases"]]
+            pending.add(client.submit(run_batch, payload, key=key, pure=False))
+
     try:
-        futures = [client.submit(run_batch, payload, key=f"drivenvh-sweep-{tag}-{token}-{i}", pure=False)
-                   for i, payload in enumerate(payloads)]
-        index = {future.key: i for i, future in enumerate(futures)}
+        submit(IN_FLIGHT_PER_WORKER * max(workers, _live_workers(client), 1))
         yield []
-        pending = set(futures)
         last_alive = time.monotonic()
         while pending:
             try:
-                done, pending = wait(pending, timeout=min(1.0, worker_timeout), return_when="FIRST_COMPLETED")
+                done, still = wait(pending, timeout=min(1.0, worker_timeout), return_when="FIRST_COMPLETED")
             except TimeoutError:
-                done = set()
+                done, still = set(), pending
+            pending.clear()
+            pending.update(still)
             for future in done:
                 try:
-                    yield future.result()
+                    records = future.result()
                 except Exception as exc:  # noqa: BLE001 - infrastructure failure (worker lost), not a case failure
-                    cases = [c for c, _ in payloads[index[future.key]]["cases"]]
+                    cases = cases_of[future.key]
                     raise SolverError(f"Dask task for cases {cases[0]}..{cases[-1]} failed ({type(exc).__name__}: "
                                       f"{exc}); --resume reruns the unfinished cases") from None
+                del cases_of[future.key]
+                submit(1)
+                yield records
             now = time.monotonic()
             if done or _live_workers(client):
                 last_alive = now
@@ -182,7 +208,7 @@ def _run_dask(payloads: list[dict[str, Any]], scheduler: Any, workers: int, tag:
                                   f"{len(pending)} task(s) unfinished, --resume reruns them")
     finally:
         with contextlib.suppress(Exception):
-            client.cancel(futures)
+            client.cancel(list(pending))
         if owned:
             with contextlib.suppress(Exception):
                 client.close()

@@ -7,6 +7,7 @@ import hashlib
 import json
 import os
 import socket
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -46,16 +47,18 @@ def _record_problem(record: Any, n_cases: int | None) -> str | None:
     return None
 
 
-def read_journal(path: Path, sha256: str, n_cases: int | None = None,
-                 problems: list[str] | None = None) -> tuple[dict[int, dict[str, Any]], int]:
-    """Finished cases of a journal and the byte length of its valid part (a torn last line is dropped).
+def scan_journal(path: Path, sha256: str, n_cases: int | None, problems: list[str],
+                 visit: Callable[[dict[str, Any], int], None]) -> int:
+    """Call ``visit(record, offset)`` for every valid record of a journal, in file order; return the
+    byte length of its valid part (a torn last line is dropped).
 
     A complete line that is not a valid record (malformed JSON, wrong shape, checksum mismatch,
     case index out of range, a duplicate) is skipped and described in ``problems``: its case reruns.
+    Only the case indices seen so far are kept (one bit per case), so a scan of any size takes
+    constant memory beyond that.
     """
-    records: dict[int, dict[str, Any]] = {}
-    problems = problems if problems is not None else []
-    valid = 0
+    seen = bytearray(n_cases) if n_cases is not None else None
+    seen_set: set[int] = set()
     try:
         handle = path.open("rb")
     except OSError as exc:
@@ -76,6 +79,7 @@ def read_journal(path: Path, sha256: str, n_cases: int | None = None,
         for number, line in enumerate(iter(lambda: handle.readline(MAX_LINE_BYTES), b""), start=2):
             if not line.endswith(b"\n"):
                 break                      # torn write of a crash: the case reruns
+            offset = valid
             valid += len(line)
             try:
                 record = json.loads(line)
@@ -84,12 +88,30 @@ def read_journal(path: Path, sha256: str, n_cases: int | None = None,
                 problem: str | None = "not valid JSON"
             else:
                 problem = _record_problem(record, n_cases)
-            if problem is None and record["case"] in records:
-                problem = f"duplicate record of case {record['case']}"
+            if problem is None:
+                case = record["case"]
+                if (seen[case] if seen is not None else case in seen_set):
+                    problem = f"duplicate record of case {case}"
+                elif seen is not None:
+                    seen[case] = 1
+                else:
+                    seen_set.add(case)
             if problem is not None:
                 problems.append(f"{path.name} line {number}: {problem}; the case reruns")
                 continue
-            records[record["case"]] = record
+            visit(record, offset)
+    return valid
+
+
+def read_journal(path: Path, sha256: str, n_cases: int | None = None,
+                 problems: list[str] | None = None) -> tuple[dict[int, dict[str, Any]], int]:
+    """Finished cases of a journal (case -> record) and the byte length of its valid part.
+
+    See :func:`scan_journal` (which this collects into a dict) for what is skipped.
+    """
+    records: dict[int, dict[str, Any]] = {}
+    valid = scan_journal(path, sha256, n_cases, problems if problems is not None else [],
+                         lambda record, _offset: records.__setitem__(record["case"], record))
     return records, valid
 
 
@@ -153,13 +175,27 @@ class JournalLock:
 
 
 class Journal:
-    """Append-only record of finished cases; one writer at a time (:class:`JournalLock`)."""
+    """Append-only record of finished cases; one writer at a time (:class:`JournalLock`).
+
+    The finished records stay on disk: in memory the journal keeps, per case, only the byte
+    offset of its line (8 bytes; -1 = not finished) and running counts, so the sweep process's
+    memory does not grow with the records. :meth:`records` reads them back in case order.
+    """
 
     def __init__(self, path: Path, series_dir: Path, sha256: str, n_cases: int, resume: bool):
+        import numpy as np
+
         self.path = path
         self.series_dir = series_dir
-        self.records: dict[int, dict[str, Any]] = {}
+        self.n_cases = n_cases
+        self.offsets = np.full(n_cases, -1, dtype=np.int64)
+        self.n_done = 0
+        self.n_failed = 0
+        self.first_success: dict[str, Any] | None = None
+        self.added_elapsed = 0.0           # sum of the case times of the records added by this process [s]
+        self.added_cpu = 0.0               # [s]
         self.problems: list[str] = []
+        self._reader: Any = None
         path.parent.mkdir(parents=True, exist_ok=True)
         if path.exists() and not resume:
             raise ScenarioError(f"{path}: a journal of an unfinished sweep exists; add --resume to continue it, "
@@ -169,33 +205,54 @@ class Journal:
             self.problems.append(self.lock.previous)
         try:
             if path.exists():
-                self.records, valid = read_journal(path, sha256, n_cases, self.problems)
+                valid = scan_journal(path, sha256, n_cases, self.problems, self._count)
                 if self.problems[1 if self.lock.previous else 0:]:
                     valid = self._compact(sha256, n_cases)      # drop the bad lines for good
                 self.handle = path.open("r+b")
                 self.handle.truncate(valid)
                 self.handle.seek(valid)
+                self.size = valid
             else:
                 self.handle = path.open("wb")  # type: ignore[assignment]
                 header = {"drivenvh_sweep_journal": JOURNAL_FORMAT, "sha256": sha256, "n_cases": n_cases}
-                self.handle.write((json.dumps(header) + "\n").encode())
+                data = (json.dumps(header) + "\n").encode()
+                self.handle.write(data)
+                self.size = len(data)
                 self._sync()
         except BaseException:
             self.lock.release()
             raise
 
+    def _count(self, record: dict[str, Any], offset: int) -> None:
+        """Take one finished record into the offsets and counts."""
+        self.offsets[record["case"]] = offset
+        self.n_done += 1
+        if not record["success"]:
+            self.n_failed += 1
+        elif self.first_success is None:
+            self.first_success = record
+
     def _compact(self, sha256: str, n_cases: int) -> int:
-        """Rewrite the journal with only its valid records (atomically); return its length."""
+        """Rewrite the journal with only its valid records, in case order (atomically); return its length."""
         header = {"drivenvh_sweep_journal": JOURNAL_FORMAT, "sha256": sha256, "n_cases": n_cases}
         data = (json.dumps(header) + "\n").encode()
-        data += b"".join((json.dumps(self.records[i], allow_nan=True) + "\n").encode() for i in sorted(self.records))
         tmp = self.path.with_name(self.path.name + ".tmp")
-        with tmp.open("wb") as handle:
+        size = len(data)
+        with self.path.open("rb") as src, tmp.open("wb") as handle:
             handle.write(data)
+            for case in range(n_cases):
+                offset = int(self.offsets[case])
+                if offset < 0:
+                    continue
+                src.seek(offset)
+                line = src.readline(MAX_LINE_BYTES)
+                self.offsets[case] = size
+                handle.write(line)
+                size += len(line)
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, self.path)
-        return len(data)
+        return size
 
     def _sync(self) -> None:
         self.handle.flush()
@@ -209,9 +266,28 @@ class Journal:
                 self._write_series(record["case"], datasets)
                 record["series"] = True
             record["crc"] = record_checksum(record)
-            self.handle.write((json.dumps(record, allow_nan=True) + "\n").encode())
-            self.records[record["case"]] = record
+            line = (json.dumps(record, allow_nan=True) + "\n").encode()
+            self.handle.write(line)
+            self._count(record, self.size)
+            self.size += len(line)
+            self.added_elapsed += float(record.get("elapsed", 0.0))
+            self.added_cpu += float(record.get("cpu", 0.0))
         self._sync()
+
+    def done(self, case: int) -> bool:
+        """True if case ``case`` is finished (its record is in the journal). [-]"""
+        return bool(self.offsets[case] >= 0)
+
+    def records(self) -> Iterator[dict[str, Any]]:
+        """The finished records in case order, read back from the journal file one at a time."""
+        self.handle.flush()
+        with self.path.open("rb") as src:
+            for case in range(self.n_cases):
+                offset = int(self.offsets[case])
+                if offset < 0:
+                    continue
+                src.seek(offset)
+                yield json.loads(src.readline(MAX_LINE_BYTES))
 
     def _write_series(self, case: int, datasets: dict[str, Any]) -> None:
         from drivenvh.io.hdf5 import atomic_h5, write_dataset

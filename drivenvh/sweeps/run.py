@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from drivenvh.errors import ScenarioError, SolverError
-from drivenvh.io.sweep_file import summary_table, write_csv, write_sweep_file
+from drivenvh.io.sweep_file import write_sweep_file
 from drivenvh.runners import COMMANDS
 from drivenvh.sweeps.cases import Runner, resolve_runner, validate_cases
 from drivenvh.sweeps.executors import (
@@ -21,12 +21,14 @@ from drivenvh.sweeps.executors import (
     _run_dask,
     _run_local,
     default_jobs,
-    plan_batches,
+    iter_batches,
 )
 from drivenvh.sweeps.journal import Journal, journal_paths
 from drivenvh.sweeps.plan import SweepPlan
 
 SERIES_OPTION = "series"    # runner keyword: build time series (True) or metrics only (False)
+ROWS_KEPT = 10_000          # cases up to which SweepOutcome.rows is filled by default
+KEPT_MESSAGES = 100         # failed cases and distinct warnings kept in SweepOutcome (the first ones)
 ProgressCallback = Callable[[int, int, int], None]
 
 
@@ -45,7 +47,7 @@ class SweepOutcome:
     n_resumed: int
     failures: list[tuple[int, str]]
     columns: list[tuple[str, str]]
-    rows: list[list[Any]]
+    rows: list[list[Any]] | None        # None unless kept (run_sweep's keep_rows): the table is in the files
     wall_time: float
     case_time: float
     case_cpu: float
@@ -98,7 +100,7 @@ def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, schedul
               resume: bool = False, csv: Path | None = None, progress: ProgressCallback | None = None,
               runner: str | Runner | None = None, max_batch: int = MAX_BATCH,
               validate: bool = True, worker_timeout: float = WORKER_TIMEOUT_S,
-              csv_units: str = "display") -> SweepOutcome:
+              csv_units: str = "display", keep_rows: bool | None = None) -> SweepOutcome:
     """Run every case of ``plan`` and write ``output`` (HDF5) and ``csv``.
 
     Parameters
@@ -128,6 +130,11 @@ def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, schedul
         Dask only: stop (SolverError, journal kept) when no worker is alive for this long. [s]
     csv_units : {"display", "si"}
         Units of the CSV columns (``60 um`` is 60 in a ``[um]`` column); the HDF5 file is SI.
+    keep_rows : bool, optional
+        Return the summary table's rows in ``SweepOutcome.rows`` (default: only up to ROWS_KEPT
+        cases). The sweep process keeps no per-case data while it runs (records stream to the
+        journal, the result files are written from it in chunks), so its memory stays flat in
+        the number of cases unless the rows are asked for.
 
     Raises
     ------
@@ -146,36 +153,38 @@ def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, schedul
     journal_path, series_dir = journal_paths(output)
     journal = Journal(journal_path, series_dir, plan.sha256, plan.n_cases, resume)
     try:
-        todo = [i for i in range(plan.n_cases) if i not in journal.records]
-        workers = max(1, min(jobs if jobs is not None else default_jobs(), len(todo) or 1))
+        import numpy as np
+
+        todo = np.flatnonzero(journal.offsets < 0)
+        n_todo = int(todo.size)
+        workers = max(1, min(jobs if jobs is not None else default_jobs(), n_todo or 1))
         payload_base = {
             "runner": runner_ref, "base": plan.base_data, "locs": tuple(p.loc for p in plan.parameters),
             "base_dir": str(plan.base_dir), "options": runner_options(plan, runner_ref), "metrics": plan.metrics,
             "store_full": plan.store == "full",
         }
-        payloads = [{**payload_base, "cases": [(i, plan.case_values(i)) for i in batch]}
-                    for batch in plan_batches(todo, workers, max_batch)]
-        failed = sum(not r["success"] for r in journal.records.values())
+        payloads = ({**payload_base, "cases": [(int(i), plan.case_values(int(i))) for i in batch]}
+                    for batch in iter_batches(todo, workers, max_batch))
         if scheduler is not None:
             stream = _run_dask(payloads, scheduler, workers, plan.sha256[:12], worker_timeout)
         else:
             stream = _run_local(payloads, workers, runner_ref)
-        checked = any(r["success"] for r in journal.records.values())
+        checked = journal.first_success is not None
         try:
             for records in stream:        # the first item is [] once the workers are started
                 if records:
                     journal.add(records)
-                failed += sum(not r["success"] for r in records)
-                if not checked and any(r["success"] for r in records):
-                    _check_metric_patterns(plan, next(r for r in records if r["success"]))
+                if not checked and journal.first_success is not None:
+                    _check_metric_patterns(plan, journal.first_success)
                     checked = True
                 if progress is not None:
-                    progress(len(journal.records), plan.n_cases, failed)
+                    progress(journal.n_done, plan.n_cases, journal.n_failed)
         finally:
             close = getattr(stream, "close", None)
             if close is not None:
                 close()
-        outcome = _finish(plan, output, csv, journal, set(todo), workers, start, csv_units)
+        keep = plan.n_cases <= ROWS_KEPT if keep_rows is None else keep_rows
+        outcome = _finish(plan, output, csv, journal, n_todo, workers, start, csv_units, keep)
         outcome.warnings[:0] = journal.problems
     except ScenarioError:
         if not resume:
@@ -201,20 +210,13 @@ def _check_metric_patterns(plan: SweepPlan, record: dict[str, Any]) -> None:
                             f"(`drivenvh {plan.command} BASE --json` lists the names)")
 
 
-def _finish(plan: SweepPlan, output: Path, csv: Path | None, journal: Journal, ran: set[int], workers: int,
-            start: float, csv_units: str = "display") -> SweepOutcome:
-    records = [journal.records[i] for i in sorted(journal.records)]
-    if len(records) != plan.n_cases:
-        raise SolverError(f"internal error: {len(records)} of {plan.n_cases} cases finished")
-    write_sweep_file(output, plan, records, journal.series_dir)
-    columns, rows = summary_table(plan, records)
-    if csv is not None:
-        write_csv(csv, columns, rows, csv_units)
-    failures = [(r["case"], r["message"]) for r in records if not r["success"]]
-    warnings = sorted({f"case {r['case']}: {w}" for r in records for w in r.get("warnings", [])})
-    return SweepOutcome(output=output, csv=csv, n_cases=plan.n_cases, n_failed=len(failures),
-                        n_run=len(ran), n_resumed=plan.n_cases - len(ran), failures=failures, columns=columns,
-                        rows=rows, wall_time=time.perf_counter() - start,
-                        case_time=sum(journal.records[i].get("elapsed", 0.0) for i in ran),
-                        case_cpu=sum(journal.records[i].get("cpu", 0.0) for i in ran), workers=workers,
-                        warnings=warnings)
+def _finish(plan: SweepPlan, output: Path, csv: Path | None, journal: Journal, n_run: int, workers: int,
+            start: float, csv_units: str = "display", keep_rows: bool = True) -> SweepOutcome:
+    if journal.n_done != plan.n_cases:
+        raise SolverError(f"internal error: {journal.n_done} of {plan.n_cases} cases finished")
+    columns, rows, scan = write_sweep_file(output, plan, journal.records, journal.series_dir, csv=csv,
+                                           csv_units=csv_units, keep_rows=keep_rows, keep=KEPT_MESSAGES)
+    return SweepOutcome(output=output, csv=csv, n_cases=plan.n_cases, n_failed=scan.n_failed,
+                        n_run=n_run, n_resumed=plan.n_cases - n_run, failures=scan.failures, columns=columns,
+                        rows=rows, wall_time=time.perf_counter() - start, case_time=journal.added_elapsed,
+                        case_cpu=journal.added_cpu, workers=workers, warnings=scan.warnings)
