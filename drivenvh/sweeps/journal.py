@@ -115,6 +115,10 @@ def read_journal(path: Path, sha256: str, n_cases: int | None = None,
     return records, valid
 
 
+SYNC_INTERVAL_S = 1.0
+"""Longest time finished records stay in the OS cache before the journal is fsynced (a power
+loss may lose the cases of that last second; a crash or kill of drivenvh loses nothing). [s]"""
+
 MAX_LINE_BYTES = 16 * 1024 * 1024
 """Longest journal line read; a longer one is treated as corrupt. [byte]"""
 
@@ -195,7 +199,7 @@ class Journal:
         self.added_elapsed = 0.0           # sum of the case times of the records added by this process [s]
         self.added_cpu = 0.0               # [s]
         self.problems: list[str] = []
-        self._reader: Any = None
+        self._synced = 0.0
         path.parent.mkdir(parents=True, exist_ok=True)
         if path.exists() and not resume:
             raise ScenarioError(f"{path}: a journal of an unfinished sweep exists; add --resume to continue it, "
@@ -254,12 +258,20 @@ class Journal:
         os.replace(tmp, self.path)
         return size
 
-    def _sync(self) -> None:
+    def _sync(self, force: bool = True) -> None:
+        """Hand the lines to the OS (they then survive a crash of this process); fsync them to the
+        disk (surviving a crash of the machine) if forced or SYNC_INTERVAL_S has passed."""
+        import time
+
         self.handle.flush()
-        os.fsync(self.handle.fileno())
+        now = time.monotonic()
+        if force or now - self._synced >= SYNC_INTERVAL_S:
+            os.fsync(self.handle.fileno())
+            self._synced = now
 
     def add(self, records: list[dict[str, Any]]) -> None:
-        """Write finished cases (their series first, then the journal lines), then fsync."""
+        """Write finished cases (their series first, then the journal lines), then flush (fsync at
+        most every SYNC_INTERVAL_S: one per batch cost about 0.3 ms per case)."""
         for record in records:
             datasets = record.pop("datasets", None)
             if datasets:
@@ -272,7 +284,7 @@ class Journal:
             self.size += len(line)
             self.added_elapsed += float(record.get("elapsed", 0.0))
             self.added_cpu += float(record.get("cpu", 0.0))
-        self._sync()
+        self._sync(force=False)
 
     def done(self, case: int) -> bool:
         """True if case ``case`` is finished (its record is in the journal). [-]"""
@@ -298,6 +310,8 @@ class Journal:
                 write_dataset(handle, name, dataset)
 
     def close(self) -> None:
+        with contextlib.suppress(OSError, ValueError):
+            self._sync()
         with contextlib.suppress(OSError, ValueError):
             self.handle.close()
         self.lock.release()
