@@ -36,13 +36,6 @@ EXPORTS: dict[str, tuple[str, str, list[str], str | None]] = {
         "int64", "int64", "int64", "float64", _F4, _F3, _I1, _F2, _F2,  # pwl tables
         _F1, _I1, _F3,  # work arrays
     ], None),
-    "rattle_batch": ("drivenvh.solvers._batch", "batch_kernel", [
-        _I2, _I2, _I2, "int64",  # topology: springs, friction, meshes, excited body
-        _F2, _F2, _F2, _F1, _F2, _F2, _F2, _F3, _F3, _F2, _F2, _F2, _F3,  # per-case parameters
-        _F2, _F2, _I2, _F2,  # per-case y0, segment bounds, segment info, steps
-        _F3, _F3, _F3, _F2, _I2, _F2, _F3, _F3,  # per-case outputs (metrics, series)
-        _F2, _I2, _F4, _F3,  # lane scratch
-    ], None),
 }
 """Kernel name -> (module, function, argument types, return type or None).
 
@@ -50,7 +43,7 @@ Argument types are numba type strings restricted to ``float64``/``int64`` scalar
 arrays of them; a kernel returns nothing, a float64 or an int64 (arrays are passed in, never
 allocated)."""
 
-COMPILE_ESTIMATE_S = {"rattle": 30, "rattle_batch": 60}
+COMPILE_ESTIMATE_S = {"rattle": 30}
 """Rough cold-cache numba compile time of each kernel on a 2-core machine (for the notice). [s]"""
 
 _HERE = Path(__file__).resolve().parent

@@ -221,13 +221,6 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
     ``u``.  The states have no truncation error; the window metrics use the Hermite interpolant
     (error ``(omega dt)^4 / 384`` relative), with each new peak re-evaluated exactly.
     """
-    from drivenvh.solvers._collect import active_collector
-
-    collector = active_collector()
-    if collector is not None:  # inside run_collected: this call joins the next batched kernel call
-        return collector.submit(system, y0, {"t_end": t_end, "t_record": t_record, "dt": dt,
-                                             "output_step": output_step, "cycle_period": cycle_period,
-                                             "dt_free": dt_free, "max_steps": max_steps, "method": method})
     _kernel = _kernel_function()
     y0 = np.ascontiguousarray(y0, dtype=np.float64)
     if y0.shape != (system.n_state,):
