@@ -43,7 +43,7 @@ ROWS_PER_CHUNK = 4096
 
 @dataclass
 class TableScan:
-    """What the result writer learns from one pass over the records (case order), before writing.
+    """What the result writer learns from a pass over the records (case order), before writing.
 
     ``metric_units`` in order of first appearance; per column (parameters, success, metrics,
     message, after ``case``) whether every value is a flag / a number or missing, and the
@@ -69,14 +69,38 @@ def _values_of(plan: SweepPlan, record: dict[str, Any], names: list[str]) -> lis
 
 
 def scan_records(plan: SweepPlan, records: Iterable[dict[str, Any]], keep: int = 100) -> TableScan:
-    """First pass of :func:`write_sweep_file`: metric columns, counts, first failures and warnings."""
+    """The pass of :func:`write_sweep_file` before writing: columns, their kinds, counts, first
+    failures and warnings, in memory independent of the number of records."""
     import bisect
+    import math
+
+    import numpy as np
 
     scan = TableScan()
+    n_par = len(plan.parameters)
+    stats: dict[Any, list[Any]] = {}      # column key -> [all flags, all numbers, largest, count]
+
+    def see(key: Any, v: Any) -> None:
+        st = stats.get(key)
+        if st is None:
+            st = stats[key] = [True, True, 0.0, 0]
+        st[3] += 1
+        if not isinstance(v, bool | np.bool_):
+            st[0] = False
+        if not (v is None or (isinstance(v, int | float) and not isinstance(v, bool))):
+            st[1] = False
+        elif v is not None and math.isfinite(v) and abs(v) > st[2]:
+            st[2] = abs(float(v))
+
     for record in records:
         scan.n_records += 1
-        for name, (_, unit) in record["metrics"].items():
+        for k, v in enumerate(plan.case_values(record["case"])):
+            see(k, v)
+        see("success", bool(record["success"]))
+        see("message", record["message"])
+        for name, (value, unit) in record["metrics"].items():
             scan.metric_units.setdefault(name, unit)
+            see(("metric", name), value)
         if not record["success"]:
             scan.n_failed += 1
             if len(scan.failures) < keep:
@@ -88,31 +112,15 @@ def scan_records(plan: SweepPlan, records: Iterable[dict[str, Any]], keep: int =
                 continue
             scan.warnings.insert(pos, text)
             del scan.warnings[keep:]
+    keys = [*range(n_par), "success", *[("metric", name) for name in scan.metric_units], "message"]
+    for key in keys:
+        flags, numbers, largest, count = stats.get(key, [True, True, 0.0, 0])
+        if count < scan.n_records:           # a metric some cases lack: None there
+            flags = False
+        scan.all_flags.append(flags)
+        scan.all_numbers.append(numbers)
+        scan.largest.append(largest)
     return scan
-
-
-def _kinds(plan: SweepPlan, records: Iterable[dict[str, Any]], scan: TableScan) -> None:
-    """Second pass: column kinds and magnitudes (columns after ``case``)."""
-    import math
-
-    import numpy as np
-
-    names = list(scan.metric_units)
-    width = len(plan.parameters) + len(names) + 2
-    scan.all_flags = [True] * width
-    scan.all_numbers = [True] * width
-    scan.largest = [0.0] * width
-    for record in records:
-        row = _values_of(plan, record, names)
-        for k, v in enumerate(row[1:]):
-            flag = isinstance(v, bool | np.bool_)
-            number = v is None or (isinstance(v, int | float) and not isinstance(v, bool))
-            if not flag:
-                scan.all_flags[k] = False
-            if not number:
-                scan.all_numbers[k] = False
-            elif v is not None and math.isfinite(v) and abs(v) > scan.largest[k]:
-                scan.largest[k] = abs(float(v))
 
 
 def _chunk_array(values: list[Any], kind: str) -> Any:
@@ -133,8 +141,8 @@ def write_sweep_file(output: Path, plan: SweepPlan, records: Callable[[], Iterab
                      keep: int = 100) -> tuple[list[tuple[str, str]], list[list[Any]] | None, TableScan]:
     """Build the result file (and the CSV) atomically from the finished records.
 
-    ``records()`` yields the records in case order; it is called three times (columns, column
-    kinds, rows), and the rows are written ROWS_PER_CHUNK at a time, so the memory used does not
+    ``records()`` yields the records in case order; it is called twice (columns and their kinds,
+    then the rows), and the rows are written ROWS_PER_CHUNK at a time, so the memory used does not
     grow with the number of cases unless ``keep_rows`` asks for the table back.
 
     Returns
@@ -155,7 +163,6 @@ def write_sweep_file(output: Path, plan: SweepPlan, records: Callable[[], Iterab
     from drivenvh.io.hdf5 import atomic_h5
 
     scan = scan_records(plan, records(), keep)
-    _kinds(plan, records(), scan)
     names = list(scan.metric_units)
     columns = [("case", "")] + [(p.path, p.unit) for p in plan.parameters] + [("success", "")] \
         + list(scan.metric_units.items()) + [("message", "")]
