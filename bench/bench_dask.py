@@ -5,8 +5,8 @@ The cases are T1 tip-ins (bench/t1.yaml, one torque step per case: about a milli
 so the per-case overhead of validation, scheduling, transfer, journal and result file is what is
 measured; a rattle case spends ~15 ms in its linear analyses alone).  For each run it prints the wall time,
 cases per second, the scheduler overhead per case, ``(wall x workers - sum of case times) / cases``,
-and the peak RSS of the parent process (the ``drivenvh sweep`` process, without the workers),
-which must stay flat in the number of cases.  From those it estimates the throughput of full R1
+and the peak RSS of the parent process (the sweep process, ``VmHWM``, without the workers and
+the scheduler), which must stay flat in the number of cases.  From those it estimates the throughput of full R1
 cases (``--case-ms``, the measured in-process R1 time) on N workers, written up in docs/sweeps.md.
 
 Not a test: nothing is asserted.  Usage::
@@ -28,10 +28,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from bench_sweep import _rss_kib  # noqa: E402  (same /proc sampling as the S1 benchmark)
 
 T1 = HERE / "t1.yaml"
-SAMPLE_S = 0.05
 
 
 def sweep_file(workdir: Path, n: int) -> Path:
@@ -50,31 +48,35 @@ def sweep_file(workdir: Path, n: int) -> Path:
     return path
 
 
-def run(path: Path, workers: int, workdir: Path) -> dict:
-    out = workdir / (path.stem + f"-{workers}.h5")
-    cmd = [sys.executable, "-m", "drivenvh", "sweep", str(path), "--scheduler", "local", "-j", str(workers),
-           "-o", str(out), "--json"]
+def child(path: Path, workers: int, workdir: Path, scheduler: str) -> dict:
+    """One sweep in this (fresh) process: run_sweep on a LocalCluster, then its figures."""
+    from drivenvh.sweeps.plan import load_sweep
+    from drivenvh.sweeps.run import run_sweep
+
+    plan = load_sweep(path)
     start = time.perf_counter()
-    with tempfile.TemporaryFile() as stdout:
-        proc = subprocess.Popen(cmd, stdout=stdout, stderr=subprocess.PIPE)
-        peak_parent = 0
-        while proc.poll() is None:
-            peak_parent = max(peak_parent, _rss_kib(proc.pid))
-            time.sleep(SAMPLE_S)
-        wall = time.perf_counter() - start
-        err = proc.stderr.read().decode() if proc.stderr else ""
-        stdout.seek(0)
-        text = stdout.read().decode()
-    if proc.returncode not in (0, 1):
-        raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{err[-2000:]}")
-    data = json.loads(text)
-    timing = data["timing"]
-    n = data["n_cases"]
-    overhead = (timing["wall_s"] * timing["workers"] - timing["case_s"]) / n
-    return {"cases": n, "failed": data["n_failed"], "workers": workers, "wall_s": wall,
-            "sweep_wall_s": timing["wall_s"], "cases_per_s": n / timing["wall_s"],
-            "mean_case_ms": 1e3 * timing["case_s"] / n, "overhead_per_case_ms": 1e3 * overhead,
-            "peak_parent_rss_mib": peak_parent / 1024}
+    outcome = run_sweep(plan, workdir / (path.stem + f"-{workers}.h5"), jobs=workers, scheduler=scheduler,
+                        csv=workdir / (path.stem + f"-{workers}.csv"))
+    wall = time.perf_counter() - start
+    with open("/proc/self/status") as handle:
+        status = dict(line.split(":", 1) for line in handle)
+    return {"cases": outcome.n_cases, "failed": outcome.n_failed, "workers": workers, "sweep_wall_s": wall,
+            "case_s": outcome.case_time, "peak_parent_rss_mib": int(status["VmHWM"].split()[0]) / 1024}
+
+
+def run(path: Path, workers: int, workdir: Path, scheduler: str = "local") -> dict:
+    cmd = [sys.executable, __file__, "--child", str(path), "--workers", str(workers), "--workdir", str(workdir),
+           "--scheduler", scheduler]
+    start = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
+    data = json.loads(proc.stdout.strip().splitlines()[-1])
+    n = data["cases"]
+    overhead = (data["sweep_wall_s"] * workers - data["case_s"]) / n
+    return {**data, "wall_s": wall, "cases_per_s": n / data["sweep_wall_s"],
+            "mean_case_ms": 1e3 * data["case_s"] / n, "overhead_per_case_ms": 1e3 * overhead}
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -84,7 +86,13 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--case-ms", type=float, default=15.0, help="time of one R1 sweep case in a worker [ms]")
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--child", type=Path, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--workdir", type=Path, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--scheduler", default="local", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
+    if a.child is not None:
+        print(json.dumps(child(a.child, a.workers[0], a.workdir, a.scheduler)))
+        return {}
     results = []
     with tempfile.TemporaryDirectory() as tmp:
         workdir = Path(tmp)

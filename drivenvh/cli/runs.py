@@ -172,15 +172,21 @@ def engine(scenario: ScenarioArg = None, rpm: RpmOpt = None, output: OutputOpt =
                    force=force, units=units, wide=wide)
 
 
+MapJobsOpt = Annotated[int | None, typer.Option(
+    "-j", "--jobs", min=1, help="Worker processes for the speeds of --rpm (default: all cores; 1: this process). "
+    "The result is the same either way.")]
+
+
 @app.command()
 def rattle(scenario: ScenarioArg = None, rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
            as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
-           force: ForceOpt = False, units: UnitsOpt = "display", wide: WideOpt = False) -> None:
+           force: ForceOpt = False, units: UnitsOpt = "display", wide: WideOpt = False,
+           jobs: MapJobsOpt = None) -> None:
     """Gear rattle: engine -> isolation -> gear pairs with backlash; impacts and forces per loose gear."""
     json_errors("rattle" if as_json else None)
     options = {"speeds": _speeds_or_exit(rpm)}
     run_and_report("rattle", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["rattle"](spec, base_dir=base_dir, **options), options,
+                   lambda spec, base_dir: RUNNERS["rattle"](spec, base_dir=base_dir, jobs=jobs, **options), options,
                    force=force, units=units, wide=wide)
 
 
@@ -191,13 +197,14 @@ def threshold(scenario: ScenarioArg = None, rpm: RpmOpt = None,
               = True,
               output: OutputOpt = None, sets: SetOpt = None,
               as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
-              force: ForceOpt = False, units: UnitsOpt = "display", wide: WideOpt = False) -> None:
+              force: ForceOpt = False, units: UnitsOpt = "display", wide: WideOpt = False,
+              jobs: MapJobsOpt = None) -> None:
     """Rattle on-set: per loose gear, the minimum drag torque and oil temperature for no rattle."""
     json_errors("threshold" if as_json else None)
     options = {"speeds": _speeds_or_exit(rpm), "check": check}
     run_and_report("threshold", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["threshold"](spec, base_dir=base_dir, **options), options,
-                   force=force, units=units, wide=wide)
+                   lambda spec, base_dir: RUNNERS["threshold"](spec, base_dir=base_dir, jobs=jobs, **options),
+                   options, force=force, units=units, wide=wide)
 
 
 @app.command()

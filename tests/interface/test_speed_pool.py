@@ -80,6 +80,23 @@ def check_map_speeds_uses_workers_keeps_order_and_raises():
         map_speeds(failing, [1.0, 2.0, 3.0], jobs=2)
 
 
+def check_cli_jobs_option(tmp: Path) -> None:
+    import json
+
+    from typer.testing import CliRunner
+
+    from drivenvh.cli import app
+
+    out = {}
+    for jobs in ("1", "2"):
+        args = ["threshold", str(SCENARIOS / "rattle-baseline.yaml"), "--rpm", "700:900:2", "-j", jobs, "--json",
+                "-o", str(tmp / f"t{jobs}.h5"), *[a for s in SHORT for a in ("--set", s)]]
+        result = CliRunner().invoke(app, args)
+        assert result.exit_code == 0, result.output
+        out[jobs] = json.loads(result.stdout)["metrics"]
+    assert out["1"] == out["2"] and any(k.endswith("drag_threshold") for k in out["1"])
+
+
 def test_speed_maps_in_worker_processes():
     proc = subprocess.run([sys.executable, __file__], capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
@@ -91,4 +108,8 @@ if __name__ == "__main__":
     check_map_speeds_uses_workers_keeps_order_and_raises()
     check_rattle_map_in_workers_equals_serial()
     check_threshold_map_in_workers_equals_serial()
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        check_cli_jobs_option(Path(folder))
     print("ok")
