@@ -185,11 +185,10 @@ def _run_dask(payloads: Iterable[dict[str, Any]], scheduler: Any, workers: int, 
         last_alive = time.monotonic()
         while pending:
             try:
-                done, still = wait(pending, timeout=min(1.0, worker_timeout), return_when="FIRST_COMPLETED")
+                done = set(wait(pending, timeout=min(1.0, worker_timeout), return_when="FIRST_COMPLETED").done)
             except TimeoutError:
-                done, still = set(), pending
-            pending.clear()
-            pending.update(still)
+                done = set()
+            pending.difference_update(done)
             for future in done:
                 try:
                     records = future.result()

@@ -115,3 +115,15 @@ def test_only_a_bounded_number_of_batches_is_built_ahead(write, tmp_path, monkey
     assert sum(built) == 10
     # batches are built as earlier ones finish: never more than the workers' share ahead of the journal
     assert all(n_built <= done + jobs + 1 for done, n_built in seen if done)
+
+
+def test_dask_sweep_finishes_when_waits_time_out(write, tmp_path):
+    # a wait shorter than a case: most waits for a finished task time out, and every case still arrives
+    distributed = pytest.importorskip("distributed")
+    write("base.yaml", BASE)
+    plan = load_sweep(write("stream.yaml", SWEEP))
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) \
+            as cluster, distributed.Client(cluster) as client:
+        outcome = run_sweep(plan, tmp_path / "d.h5", scheduler=client, max_batch=1, worker_timeout=0.005)
+    assert outcome.n_cases == 10 and outcome.n_failed == 5
+    assert [c for c, _ in outcome.failures] == [5, 6, 7, 8, 9]
