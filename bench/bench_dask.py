@@ -1,9 +1,11 @@
 #!/usr/bin/env python3
 """Scale benchmark: a 100 000-case sweep on a local Dask cluster (1 and 2 workers).
 
-The cases are T1 tip-ins (bench/t1.yaml, one torque step per case: about a millisecond of work,
-so the per-case overhead of validation, scheduling, transfer, journal and result file is what is
-measured; a rattle case spends ~15 ms in its linear analyses alone).  For each run it prints the wall time,
+The cases vary the torque step of T1 (bench/t1.yaml). With ``--runner trivial`` (default) each
+case returns three metrics without simulating (``bench_sweep_memory.trivial``), so what is
+measured is the sweep machinery per case: up-front validation, per-case validation in the worker,
+scheduling, transfer, journal and result files; ``--runner tipin`` runs the T1 tip-ins (about a
+millisecond of work each on an idle core).  For each run it prints the wall time,
 cases per second, the scheduler overhead per case, ``(wall x workers - sum of case times) / cases``,
 and the peak RSS of the parent process (the sweep process, ``VmHWM``, without the workers and
 the scheduler), which must stay flat in the number of cases.  From those it estimates the throughput of full R1
@@ -48,7 +50,7 @@ def sweep_file(workdir: Path, n: int) -> Path:
     return path
 
 
-def child(path: Path, workers: int, workdir: Path, scheduler: str) -> dict:
+def child(path: Path, workers: int, workdir: Path, scheduler: str, runner: str) -> dict:
     """One sweep in this (fresh) process: run_sweep on a LocalCluster, then its figures."""
     from drivenvh.sweeps.plan import load_sweep
     from drivenvh.sweeps.run import run_sweep
@@ -56,7 +58,8 @@ def child(path: Path, workers: int, workdir: Path, scheduler: str) -> dict:
     plan = load_sweep(path)
     start = time.perf_counter()
     outcome = run_sweep(plan, workdir / (path.stem + f"-{workers}.h5"), jobs=workers, scheduler=scheduler,
-                        csv=workdir / (path.stem + f"-{workers}.csv"))
+                        csv=workdir / (path.stem + f"-{workers}.csv"),
+                        runner="bench_sweep_memory:trivial" if runner == "trivial" else None)
     wall = time.perf_counter() - start
     with open("/proc/self/status") as handle:
         status = dict(line.split(":", 1) for line in handle)
@@ -64,11 +67,12 @@ def child(path: Path, workers: int, workdir: Path, scheduler: str) -> dict:
             "case_s": outcome.case_time, "peak_parent_rss_mib": int(status["VmHWM"].split()[0]) / 1024}
 
 
-def run(path: Path, workers: int, workdir: Path, scheduler: str = "local") -> dict:
+def run(path: Path, workers: int, workdir: Path, scheduler: str = "local", runner: str = "trivial") -> dict:
     cmd = [sys.executable, __file__, "--child", str(path), "--workers", str(workers), "--workdir", str(workdir),
-           "--scheduler", scheduler]
+           "--scheduler", scheduler, "--runner", runner]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
     start = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
     wall = time.perf_counter() - start
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
@@ -89,19 +93,22 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--child", type=Path, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--workdir", type=Path, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--scheduler", default="local", help=argparse.SUPPRESS)
+    ap.add_argument("--runner", choices=["trivial", "tipin"], default="trivial",
+                    help="trivial: a runner without a simulation (the machinery alone); tipin: T1 cases")
     a = ap.parse_args(argv)
     if a.child is not None:
-        print(json.dumps(child(a.child, a.workers[0], a.workdir, a.scheduler)))
+        print(json.dumps(child(a.child, a.workers[0], a.workdir, a.scheduler, a.runner)))
         return {}
     results = []
     with tempfile.TemporaryDirectory() as tmp:
         workdir = Path(tmp)
         small = sweep_file(workdir, a.small)
         big = sweep_file(workdir, a.cases)
-        results.append(run(small, a.workers[0], workdir))
+        results.append(run(small, a.workers[0], workdir, runner=a.runner))
         for w in a.workers:
-            results.append(run(big, w, workdir))
-    print(f"== Dask LocalCluster sweeps of T1 tip-in cases (load average "
+            results.append(run(big, w, workdir, runner=a.runner))
+    what = "trivial cases (no simulation)" if a.runner == "trivial" else "T1 tip-in cases"
+    print(f"== Dask LocalCluster sweeps of {what} (load average "
           f"{os.getloadavg()[0]:.1f} on {len(os.sched_getaffinity(0))} cores)")
     print(f"{'cases':>8} {'workers':>7} {'wall [s]':>9} {'cases/s':>8} {'case [ms]':>9} "
           f"{'overhead/case [ms]':>18} {'parent RSS [MiB]':>16}")
