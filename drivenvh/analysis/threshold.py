@@ -73,17 +73,17 @@ def onset_analysis(system: TorsionalSystem, info: ChainInfo, M: np.ndarray, C: n
     args = (system.excitation_omega, system.excitation_amplitude, system.excitation_phase,
             info.excitation_period)
 
-    def signal(dof: int, derivative: int) -> np.ndarray:
-        return torsional.steady_harmonic_signal(M, C, K, system.excitation_body, dof, *args,
-                                                n_samples=4096, derivative=derivative)[1]
+    requests = [(int(b), d) for m in range(nm) for b in system.mesh_bodies[m] for d in (0, 1, 2)]
+    _, signals = torsional.steady_harmonic_signals(M, C, K, system.excitation_body, requests, *args, n_samples=4096)
+    signal = dict(zip(requests, signals, strict=True))
 
     for m in range(nm):
         p, w = (int(v) for v in system.mesh_bodies[m])
         rp, rw = system.mesh_radii[m]
-        x_dyn = rp * signal(p, 0) - rw * signal(w, 0)
-        v_dyn = rp * signal(p, 1) - rw * signal(w, 1)
+        x_dyn = rp * signal[p, 0] - rw * signal[w, 0]
+        v_dyn = rp * signal[p, 1] - rw * signal[w, 1]
         f_dyn = system.mesh_stiffness[m] * x_dyn + system.mesh_damping[m] * v_dyn
-        acc = signal(p, 2)
+        acc = signal[p, 2]
         sub = _subtree(system, p, w)
         ratio = info.nominal_speed[sub] / info.nominal_speed[w]
         j_eff = float(np.sum(system.inertia[sub] * ratio ** 2))

@@ -234,16 +234,46 @@ def steady_harmonic_signal(M, C, K, force_dof, dof, omega, amplitude, phase, per
     Superposition of ``Re(H_k (i w_k)^d a_k exp(i(w_k t + phase_k)))`` with ``H_k`` from
     :func:`frequency_response` (the mean torque only drives the rigid-body drift and is left out).
     """
+    t, (sig,) = steady_harmonic_signals(M, C, K, force_dof, [(dof, derivative)], omega, amplitude, phase, period,
+                                        n_samples)
+    return t, sig
+
+
+def steady_harmonic_signals(M, C, K, force_dof, requests, omega, amplitude, phase, period, n_samples=2048):
+    """Several outputs of :func:`steady_harmonic_signal` for one excitation, sharing its work.
+
+    Parameters
+    ----------
+    M, C, K, force_dof, omega, amplitude, phase, period, n_samples
+        As :func:`steady_harmonic_signal`.
+    requests : sequence of (int, int)
+        ``(dof, derivative)`` of each signal wanted. [-]
+
+    Returns
+    -------
+    t : ndarray
+        (n_samples,) times. [s]
+    signals : list of ndarray
+        One (n_samples,) signal per request, equal to :func:`steady_harmonic_signal`'s.
+
+    Notes
+    -----
+    The frequency response is solved once for every body and the ``cos``/``sin`` tables of the
+    sample times are built once; each signal is then the same two products as alone.
+    """
     omega = np.asarray(omega, dtype=float)
     t = np.arange(n_samples) * (period / n_samples)
-    sig = np.zeros(n_samples)
     if omega.size == 0:
-        return t, sig
-    h = frequency_response(M, C, K, force_dof, omega / (2 * np.pi))[:, dof]
-    coef = h * (1j * omega) ** derivative * np.asarray(amplitude) * np.exp(1j * np.asarray(phase))
+        return t, [np.zeros(n_samples) for _ in requests]
+    h_all = frequency_response(M, C, K, force_dof, omega / (2 * np.pi))
     arg = np.outer(t, omega)
-    sig = np.cos(arg) @ coef.real - np.sin(arg) @ coef.imag
-    return t, sig
+    cos_arg, sin_arg = np.cos(arg), np.sin(arg)
+    amp, rotation = np.asarray(amplitude), np.exp(1j * np.asarray(phase))
+    out = []
+    for dof, derivative in requests:
+        coef = h_all[:, dof] * (1j * omega) ** derivative * amp * rotation
+        out.append(cos_arg @ coef.real - sin_arg @ coef.imag)
+    return t, out
 
 
 def campbell_table(natural_frequency_hz, orders, speeds):
