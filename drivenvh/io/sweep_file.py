@@ -29,6 +29,64 @@ def csv_cell(value: Any) -> str:
     return canonical_json(value)
 
 
+TABLE_VIEW = "table"        # group of /sweep holding the case table one 1-D dataset per column
+
+
+def _table_view(group: Any, columns: list[tuple[str, str]], kinds: list[str], n: int) -> tuple[Any, dict[int, Any]]:
+    """The case table as ``/sweep/table/<column>``: one 1-D dataset per column along the
+    ``/sweep/case`` dimension scale (netCDF-4 conventions), text as UTF-8 strings, so that
+    ``xarray.open_datatree(path, engine="h5netcdf")`` gives a ``case`` coordinate and str values.
+    The compound ``parameters``/``metrics`` tables run along the same scale. The view is marked
+    (:data:`drivenvh.io.dims.VIEW_MARK`) and :func:`drivenvh.io.hdf5.read_result` skips it.
+    Created empty here (``n`` rows); the writer fills them chunk by chunk. Returns the ``case``
+    scale and the column datasets by column index."""
+    import h5py
+    import numpy as np
+
+    from drivenvh.io.dims import DIM_MARK, VIEW_MARK
+
+    # the scale sits in /sweep: netCDF dimensions are visible from their group and below only
+    case = group.create_dataset("case", shape=(n,), dtype=np.int64)
+    case.attrs["units"] = "-"
+    case.attrs["description"] = "case index (grid: first parameter slowest)"
+    case.attrs[DIM_MARK] = np.bool_(True)
+    case.make_scale("case")
+    view = group.create_group(TABLE_VIEW)
+    view.attrs["description"] = "The case table, one dataset per column along case (SI values)."
+    view.attrs[VIEW_MARK] = np.bool_(True)
+    out: dict[int, Any] = {}
+    for k, (name, unit) in enumerate(columns):
+        if name == "case" or name in view:
+            continue
+        dtype = h5py.string_dtype("utf-8") if kinds[k] == "text" else _chunk_array([], kinds[k]).dtype
+        ds = view.create_dataset(name, shape=(n,), dtype=dtype)
+        ds.attrs["units"] = unit or "-"
+        ds.dims[0].attach_scale(case)
+        out[k] = ds
+    return case, out
+
+
+def _attach_case_scales(case: Any) -> None:
+    """Dimension scales on the series copied into one ``/cases/case_<n>`` group."""
+    import h5py
+
+    from drivenvh.io.dims import attach_scales, plan_dimensions
+
+    def labels(value: Any) -> Any:
+        if isinstance(value, str | bytes) or not hasattr(value, "__len__"):
+            return value.decode() if isinstance(value, bytes) else value
+        return [v.decode() if isinstance(v, bytes) else str(v) for v in value]
+
+    shapes: dict[str, tuple[tuple[int, ...], dict[str, Any]]] = {}
+
+    def visit(name: str, obj: Any) -> None:
+        if isinstance(obj, h5py.Dataset) and not obj.dtype.names:
+            shapes[name] = (obj.shape, {k: labels(obj.attrs[k]) for k in ("dims", "bodies", "pairs")
+                                        if k in obj.attrs})
+    case.visititems(visit)
+    attach_scales(case, plan_dimensions(shapes))
+
+
 SUMMARY_ROWS_SHOWN = 200   # case rows `drivenvh summary` prints for a sweep file
 
 
@@ -202,6 +260,9 @@ def write_sweep_file(output: Path, plan: SweepPlan, records: Callable[[], Iterab
             ds.attrs["units"] = np.array([columns[k][1] or "-" for k in idx], dtype=h5py.string_dtype())
             ds.attrs["description"] = description
             tables[name] = (ds, idx, dtype)
+        case_scale, view = _table_view(group, columns, kinds, n)
+        for ds, _, _ in tables.values():
+            ds.dims[0].attach_scale(case_scale)
         group.create_dataset("definition", data=canonical_json(plan.definition()), dtype=h5py.string_dtype())
         group.create_dataset("base_scenario", data=yaml.safe_dump(plan.base_data, sort_keys=False),
                              dtype=h5py.string_dtype())
@@ -235,6 +296,9 @@ def write_sweep_file(output: Path, plan: SweepPlan, records: Callable[[], Iterab
                 for k in idx:
                     block[columns[k][0]] = _chunk_array([row[k] for row in chunk], kinds[k])
                 ds[pos:pos + len(chunk)] = block
+            case_scale[pos:pos + len(chunk)] = _chunk_array([row[0] for row in chunk], "case")
+            for k, ds in view.items():
+                ds[pos:pos + len(chunk)] = _chunk_array([row[k] for row in chunk], kinds[k])
             if writer is not None:
                 writer.writerows([[cell(v, shown_units[k]) for k, v in enumerate(row)] for row in chunk])
             pos += len(chunk)
@@ -283,3 +347,4 @@ def _copy_case(cases: Any, plan: SweepPlan, record: dict[str, Any], series_dir: 
         with h5py.File(series_dir / f"case_{record['case']:06d}.h5", "r") as src:
             for name in src:
                 src.copy(src[name], case, name=name)
+        _attach_case_scales(case)
