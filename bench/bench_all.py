@@ -7,9 +7,10 @@ In one sequence on this machine:
   against its scipy baseline (``bench_tipin``);
 * sweep S1 (``drivenvh sweep bench/s1.yaml``, a fresh process on all cores) against 1000 scipy R1
   runs on the same cores (the R1 baseline time just measured x 1000 / cores);
-* the maps ``threshold --rpm 600:1400:17`` and ``rattle --rpm 700:6000:27`` (default scenarios),
-  against the same commands of an older checkout (``--before DIR``, run with this interpreter;
-  skipped without it);
+* the maps ``threshold --rpm 600:1400:17`` and ``rattle --rpm 700:6000:27`` on the bundled
+  ``scenarios/rattle-baseline.yaml``, speeds in worker processes, against the same command with
+  ``-j 1`` (one process; metrics compared), or against an older checkout (``--before DIR``, run
+  with this interpreter);
 * start-up per install path: ``bench_startup`` for each ``--env LABEL=PYTHON``.
 
 Not a test: nothing is asserted.  Usage::
@@ -33,14 +34,40 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
-MAPS = {"threshold map (17 speeds)": ["threshold", "--rpm", "600:1400:17"],
-        "rattle map (27 speeds)": ["rattle", "--rpm", "700:6000:27"]}
+EXAMPLE = "scenarios/rattle-baseline.yaml"
+MAPS = {"threshold map (17 speeds)": ["threshold", EXAMPLE, "--rpm", "600:1400:17"],
+        "rattle map (27 speeds)": ["rattle", EXAMPLE, "--rpm", "700:6000:27"]}
 
 
 def _process(cmd: list[str], cwd: Path = ROOT) -> float:
     t0 = time.perf_counter()
     subprocess.run(cmd, cwd=cwd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return time.perf_counter() - t0
+
+
+def _map_run(cmd: list[str]) -> tuple[float, float, dict]:
+    """Wall time, CPU time of the process tree and the ``--json`` metrics of one map command."""
+    import resource
+
+    def cpu() -> float:
+        use = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return use.ru_utime + use.ru_stime
+
+    c0, t0 = cpu(), time.perf_counter()
+    proc = subprocess.run([*cmd, "--json"], cwd=ROOT, check=True, capture_output=True, text=True)
+    return time.perf_counter() - t0, cpu() - c0, json.loads(proc.stdout)["metrics"]
+
+
+def _same_metrics(a: dict, b: dict) -> str:
+    """'identical (N metrics)' or the largest relative difference of the numeric metrics."""
+    if a == b:
+        return f"identical to -j 1 ({len(a)} metrics)"
+    worst = 0.0
+    for name, m in a.items():
+        x, y = m.get("value"), b.get(name, {}).get("value")
+        if isinstance(x, int | float) and isinstance(y, int | float) and x != y:
+            worst = max(worst, abs(x - y) / max(abs(x), abs(y), 1e-300))
+    return f"differs from -j 1: largest relative difference {worst:.2e}"
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -86,16 +113,18 @@ def main(argv: list[str] | None = None) -> dict:
                      f"{s1_base / s1_wall:.0f}x", f"{s1.get('n_failed', '?')} failed; single-case kernel per case"))
         before_py = py
         for label, args in MAPS.items():
-            new = _process([py, "-m", "drivenvh", *args, "-q", "-o", str(Path(tmp) / f"{args[0]}-map.h5")])
-            base = "-"
-            ratio = "-"
+            # the speeds in worker processes (default, all cores) against the same map in one process
+            out = ["-q", "-o", str(Path(tmp) / f"{args[0]}-map.h5"), "--force"]
+            new, new_cpu, metrics = _map_run([py, "-m", "drivenvh", *args, *out])
+            one, one_cpu, serial = _map_run([py, "-m", "drivenvh", *args, *out, "-j", "1"])
+            base, ratio = f"{one:.1f} s (-j 1, CPU {one_cpu:.1f} s)", f"{one / new:.1f}x"
             if a.before is not None:
                 # run from the old checkout: `python -m` puts the working directory first on sys.path
                 old_out = str(Path(tmp) / f"{args[0]}-before.h5")
                 _process([before_py, "-m", "drivenvh", *args, "-q", "-o", old_out, "--force"], a.before)  # warm
                 old = _process([before_py, "-m", "drivenvh", *args, "-q", "-o", old_out, "--force"], a.before)
                 base, ratio = f"{old:.1f} s (--before)", f"{old / new:.1f}x"
-            rows.append((label, f"{new:.1f} s", base, ratio, "same metrics (golden tier unchanged)"))
+            rows.append((label, f"{new:.1f} s (CPU {new_cpu:.1f} s)", base, ratio, _same_metrics(serial, metrics)))
 
     startup = {}
     for spec in a.env:
