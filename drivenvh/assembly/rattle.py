@@ -77,7 +77,9 @@ def _excitation(spec: Scenario, base_dir: Path, speed: float) -> tuple[float, np
             np.asarray(h.phases, float), True)
 
 
-def build_system(spec: Scenario, *, base_dir: Path, speed: float) -> tuple[TorsionalSystem, ChainInfo]:
+def build_system(spec: Scenario, *, base_dir: Path, speed: float,
+                 harmonics: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
+                 ) -> tuple[TorsionalSystem, ChainInfo]:
     """Translate a scenario into kernel arrays at one engine speed.
 
     Parameters
@@ -88,6 +90,10 @@ def build_system(spec: Scenario, *, base_dir: Path, speed: float) -> tuple[Torsi
         Folder of the scenario file (for engine data files).
     speed : float
         Mean engine speed (of the network's engine body). [rad/s]
+    harmonics : tuple, optional
+        (mean [N*m], orders [-], amplitudes [N*m], phases [rad]) of the crank torque at ``speed``, for an
+        ``excitation: {type: engine}`` whose spectrum the caller has already (None: computed from the
+        engine model).
 
     Returns
     -------
@@ -106,7 +112,10 @@ def build_system(spec: Scenario, *, base_dir: Path, speed: float) -> tuple[Torsi
     """
     from drivenvh.assembly.network import PRESET_INPUT_SPRING, assemble, scenario_network
 
-    mean, orders, amps, phases, _at_crank = _excitation(spec, base_dir, speed)
+    if harmonics is not None and not isinstance(spec.excitation, OrderExcitation):
+        mean, orders, amps, phases = harmonics
+    else:
+        mean, orders, amps, phases, _at_crank = _excitation(spec, base_dir, speed)
     keep = amps > AMPLITUDE_FLOOR * max(float(np.max(amps, initial=0.0)), 1e-300)
     orders, amps, phases = orders[keep], amps[keep], phases[keep]
     network, labels = scenario_network(spec)

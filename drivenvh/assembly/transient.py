@@ -60,7 +60,7 @@ def engine_tables(model: Any, points: int = TABLE_POINTS, firing_imep: Any = Non
     return np.array(tabs), period
 
 
-def crank_forcing(spec: Any, *, base_dir: Path, points: int = TABLE_POINTS, **laws: float) -> CrankForcing:
+def crank_forcing(spec: Any, *, base_dir: Path, points: int = TABLE_POINTS, **laws: Any) -> CrankForcing:
     """:class:`CrankForcing` of the scenario's engine at its IMEP (and ``operating_point.firing_imep``);
     ``laws`` set the transient fields (or later, with ``dataclasses.replace``)."""
     from drivenvh.assembly.engine import build_engine
@@ -68,6 +68,72 @@ def crank_forcing(spec: Any, *, base_dir: Path, points: int = TABLE_POINTS, **la
     model = build_engine(spec, base_dir=base_dir)
     table, period = engine_tables(model, points, spec.operating_point.firing_imep)
     return CrankForcing(table=table, cycle_angle=period, friction_torque=model.friction_torque, **laws)
+
+
+def table_harmonics(forcing: CrankForcing, speed: float, max_order: float, engine_cycle: float
+                    ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray] | None:
+    """Crank torque at constant ``speed`` [rad/s] as orders up to ``max_order`` [-], from the forcing
+    tables; None if they span more than one ``engine_cycle`` [rad] (a per-firing IMEP pattern).
+
+    At constant speed the reciprocating inertia torque is ``-C(theta) omega^2`` (no ``J_rec alpha``), so
+    ``T(theta) = P0 + P1 - C omega^2`` and the mean loses the FMEP torque, as
+    :func:`drivenvh.assembly.engine.crank_torque_harmonics` (same physics, here from the 8192-point
+    tables instead of a second evaluation of the pressure model).
+
+    Returns
+    -------
+    tuple or None
+        (mean [N*m], orders [-], amplitudes [N*m], phases [rad]).
+    """
+    tab = forcing.table
+    if forcing.cycle_angle > engine_cycle * (1.0 + 1e-12):
+        return None
+    torque = tab[0] + tab[1] - tab[3] * speed**2
+    sp = E.order_spectrum(torque, forcing.cycle_angle, max_order)
+    return (float(sp.mean) - forcing.friction_torque, np.asarray(sp.orders, float),
+            np.asarray(sp.amplitudes, float), np.asarray(sp.phases, float))
+
+
+DRAG_CHECK_POINTS = 41
+"""Speeds on which :func:`drag_linearisation_error` compares the drag laws with their tangents. [-]"""
+
+
+def drag_linearisation_error(spec: Any, info: Any, lin_speed: float, speed_range: tuple[float, float]
+                             ) -> dict[str, float]:
+    """Largest relative error of each loose wheel's linearised drag over a crank-speed range.
+
+    The kernel carries every drag as ``c0 + c_v omega`` (:func:`drivenvh.assembly.network.drag_parts`
+    at the body's nominal speed for the crank speed ``lin_speed``). Constant and Petroff bearing
+    drags are exactly affine; the churning torque (~ omega^0.59) is replaced by its tangent, which
+    over-estimates it away from ``lin_speed``. Here both are evaluated at the wheel's kinematic speed
+    for :data:`DRAG_CHECK_POINTS` crank speeds in ``speed_range`` [rad/s].
+
+    Returns
+    -------
+    dict
+        Mesh name -> max over the range of ``|T_lin - T_law| / |T_law|`` (only wheels with a drag law). [-]
+    """
+    from drivenvh.assembly.network import drag_parts, scenario_network, wheel_drags
+    from drivenvh.scenario.network import MeshElement
+
+    network, _ = scenario_network(spec)
+    laws = wheel_drags(network)
+    wheel = {name: el.wheel for name, el in network.elements.items() if isinstance(el, MeshElement)}
+    lo, hi = sorted(speed_range)
+    crank = np.linspace(max(lo, 1e-3 * hi), hi, DRAG_CHECK_POINTS)
+    ratio = info.nominal_speed / info.nominal_speed[0]
+    out: dict[str, float] = {}
+    for name, law in laws.items():
+        body = info.body_names.index(wheel[name])
+        c0, cv, _ = drag_parts(law, network.oil, float(ratio[body] * lin_speed))
+        err = 0.0
+        for w in crank * ratio[body]:
+            a, b, _ = drag_parts(law, network.oil, float(w))   # the tangent at w passes through T_law(w)
+            true = a + b * w
+            if true != 0.0:
+                err = max(err, abs(c0 + cv * w - true) / abs(true))
+        out[name] = err
+    return out
 
 
 _FORCING_CACHE: dict = {}

@@ -28,6 +28,7 @@ MIN_TRACK_RPM = 60.0       # order tracking only where the crank turns faster th
 TRACK_REVOLUTIONS = 4.0    # block length of the order tracking [rev]
 MAP_MAX_ORDER = 12.0       # highest order of the order map [-]
 FREQ_BLOCK = 0.1           # block length of the frequency map [s]
+DRAG_ERROR_WARN = 0.05     # warn when a linearised drag is off its law by more than this over the run [-]
 MAX_STEPS = 5e7            # refused as a likely input error beyond this many contact steps
 QUANTITIES = ("input_shaft_acceleration", "crank_speed", "isolation_twist", "mesh_force.<pair>")
 """Signals ``--quantity`` can track (``mesh_force.<pair>`` with a pair name of the scenario)."""
@@ -46,7 +47,7 @@ def _laws(spec: Any, j_chain: float, p1_mean: float) -> tuple[dict[str, float], 
     if prof.type == "ramp":
         laws = {"governor_gain": j_chain * 2 * math.pi * prof.governor_bandwidth, "speed_start": prof.speed_start,
                 "speed_end": prof.speed_end, "ramp_rate": prof.rate, "ramp_start": prof.hold,
-                "governor_inertia": j_chain}
+                "governor_inertia": j_chain, "prescribed": prof.crank == "prescribed"}
         return laws, prof.speed_start, spec.simulation.duration
     if prof.type == "start":
         stop = math.inf if prof.key_off is None else prof.key_off
@@ -103,7 +104,7 @@ def run_runup(spec: Any, *, base_dir: Path, quantity: str = "input_shaft_acceler
     """
     from drivenvh.analysis.linear import linear_analyses, linearise
     from drivenvh.assembly.rattle import build_system
-    from drivenvh.assembly.transient import cached_crank_forcing
+    from drivenvh.assembly.transient import cached_crank_forcing, drag_linearisation_error, table_harmonics
     from drivenvh.solvers import contact_step, static_state
     from drivenvh.solvers.transient import simulate_forced
 
@@ -112,7 +113,11 @@ def run_runup(spec: Any, *, base_dir: Path, quantity: str = "input_shaft_acceler
     prof = spec.operating_point.profile
     idle = spec.operating_point.speed
     lin_speed = prof.speed_start if prof.type == "ramp" else idle
-    system, info = build_system(spec, base_dir=base_dir, speed=lin_speed)
+    forcing = cached_crank_forcing(spec, base_dir=base_dir)
+    # the linearisation's mean-speed spectrum from the forcing tables (the pressure model runs once)
+    harmonics = table_harmonics(forcing, lin_speed, getattr(spec.excitation, "max_order", 12.0),
+                                math.pi * spec.engine.strokes)
+    system, info = build_system(spec, base_dir=base_dir, speed=lin_speed, harmonics=harmonics)
     if info.body_names[0] != "crank":
         raise ScenarioError("runup needs the engine on the crank (excitation type: engine)")
     y_lin = static_state(system, lin_speed)
@@ -122,7 +127,6 @@ def run_runup(spec: Any, *, base_dir: Path, quantity: str = "input_shaft_acceler
     free = dataclasses.replace(system, excitation_mean=0.0, excitation_omega=np.zeros(0),
                                excitation_amplitude=np.zeros(0), excitation_phase=np.zeros(0))
     j_chain = _chain_inertia(system, info)
-    forcing = cached_crank_forcing(spec, base_dir=base_dir)
     laws, w_start, t_end = _laws(spec, j_chain, float(np.mean(forcing.table[1])))
     forcing = dataclasses.replace(forcing, **laws)  # type: ignore[arg-type]
     warnings = list(info.warnings)
@@ -137,7 +141,9 @@ def run_runup(spec: Any, *, base_dir: Path, quantity: str = "input_shaft_acceler
                             f"more than {MAX_STEPS:.0e}; shorten the profile or raise its rate")
     y0 = static_state(free, w_start)
     out_step = max(spec.simulation.output_step, dt)
-    kr, states = simulate_forced(free, y0, forcing, t_end=t_end, t_record=0.0, dt=dt, output_step=out_step)
+    prescribed = bool(forcing.prescribed)
+    kr, states = simulate_forced(free, y0, forcing, t_end=t_end, t_record=0.0, dt=dt, output_step=out_step,
+                                 breaks=forcing.kinks() if prescribed else None)
     datasets: dict[str, Dataset] = dict(ds_lin)
     metrics: dict[str, Metric] = dict(mt_lin)
     tables: list[SummaryTable] = []
@@ -149,6 +155,16 @@ def run_runup(spec: Any, *, base_dir: Path, quantity: str = "input_shaft_acceler
     datasets["time"] = Dataset(t, U.SECOND, "Simulation time")
     datasets["crank_speed"] = Dataset(w, U.RAD_PER_S, "Crank speed")
     datasets["crank_angle"] = Dataset(states[:, -1], U.RADIAN, "Crank angle from cylinder 1's firing TDC")
+    if prescribed:
+        from drivenvh.solvers.transient import crank_reaction_torque
+
+        react = crank_reaction_torque(free, forcing, t, states, kr.mesh_force)
+        datasets["crank_reaction_torque"] = Dataset(react, U.NEWTON_METRE, "Torque the drive prescribing the crank "
+                                                    "speed applies to the crank (+: motoring)")
+        metrics["crank.reaction_torque_max"] = Metric(float(react.max()), U.NEWTON_METRE,
+                                                      "Largest drive torque on the prescribed crank")
+        metrics["crank.reaction_torque_min"] = Metric(float(react.min()), U.NEWTON_METRE,
+                                                      "Smallest (most braking) drive torque on the prescribed crank")
     for i, name in enumerate(info.body_names):
         datasets[f"speed/{name}"] = Dataset(states[:, i].astype(np.float32), U.RAD_PER_S, f"Speed of {name}")
     nb = system.n_bodies
@@ -268,6 +284,14 @@ def run_runup(spec: Any, *, base_dir: Path, quantity: str = "input_shaft_acceler
     tables.append(SummaryTable(f"Transient ({prof.type} profile, crank-angle coupling)",
                                [("quantity", ""), ("value", ""), ("unit", "")],
                                [[k, metrics[k].value, metrics[k].unit] for k in summary]))
+    w_range = (float(w.min()), float(w.max()))
+    for name, err in drag_linearisation_error(spec, info, lin_speed, w_range).items():
+        metrics[f"pairs.{name}.drag_error"] = Metric(err, U.DIMENSIONLESS, "largest relative error of the wheel's "
+                                                     "drag, linearised at the start speed, over the run's speeds")
+        if err > DRAG_ERROR_WARN:
+            warnings.append(f"pair {name}: its drag is linearised at {lin_speed / U.RPM_TO_RAD_PER_S:.0f} rpm; over "
+                            f"the run's {w_range[0] / U.RPM_TO_RAD_PER_S:.0f}-{w_range[1] / U.RPM_TO_RAD_PER_S:.0f} "
+                            f"rpm it is off the drag law by up to {100 * err:.0f} % (churning)")
     metrics["runup.steps"] = Metric(kr.n_steps, U.DIMENSIONLESS, "Integration steps")
     metrics["runup.events"] = Metric(kr.n_events, U.DIMENSIONLESS, "Located contact events")
     tables.append(mode_table)

@@ -52,6 +52,12 @@ def run_threshold(spec: Scenario, *, base_dir: Path, speeds: list[float] | None 
     drags = wheel_drags(network)
     metrics: dict[str, Metric] = {}
     warnings: list[str] = []
+    if spec.engine.coupling == "crank_angle":
+        # the on-set criterion is a linear frequency-domain analysis: it needs the engine torque as a
+        # Fourier table at constant speed; the check runs use the same table so that they test it
+        warnings.append("engine.coupling: crank_angle is not used by threshold: the on-set threshold and its "
+                        "check runs linearise the engine torque about constant speed (the mean_speed Fourier "
+                        "table at each speed); `drivenvh rattle` simulates the crank-angle coupling")
     rows = []
     thr_map, temp_map, margin_map, cls_map = [], [], [], []
     names: list[str] = []

@@ -22,7 +22,8 @@ class RampProfile(StrictModel):
 
     The crank speed follows the reference through a speed governor on the crank (feed-forward of
     the reference acceleration times the chain inertia, plus proportional feedback of bandwidth
-    ``governor_bandwidth``); the combustion torque is that of ``operating_point.imep``.
+    ``governor_bandwidth``), or exactly (``crank: prescribed``); the combustion torque is that of
+    ``operating_point.imep``.
     """
 
     type: Literal["ramp"] = "ramp"
@@ -32,6 +33,11 @@ class RampProfile(StrictModel):
     hold: Q(U.SECOND, "Time at speed_start before the ramp starts.", ge=0) = "0.2 s"
     governor_bandwidth: Q(U.HERTZ, "Bandwidth of the speed governor (cycles/s): gain = J_chain * 2 pi f.",
                           gt=0) = "5 Hz"
+    crank: Literal["governed", "prescribed"] = Field(
+        "governed", description="governed = engine torque plus the speed governor drive the crank (its speed "
+        "lags the reference by the torque imbalance over the gain); prescribed = the crank follows the "
+        "reference exactly (a dynamometer or an infinitely stiff governor): the engine torque acts only in "
+        "the reaction torque the drive must supply (output crank_reaction_torque).")
 
     @model_validator(mode="after")
     def _check_speeds(self) -> RampProfile:

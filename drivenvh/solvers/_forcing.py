@@ -11,6 +11,10 @@ state and evaluates, at every RK4 stage, the engine torque at the simulated angl
 The tables ``P0, P1, J_rec, C`` cover one engine cycle on a uniform grid, one row per angle
 (``tab[na]`` repeats ``tab[0]``), and are interpolated linearly. ``p`` holds the scalar parameters at the indices
 below; ``p[MODE] == 0`` switches the forcing off (the kernel then uses its harmonic table only).
+``p[PRESCRIBED] == 1`` prescribes the crank motion instead: speed, acceleration and angle follow the
+governor reference exactly (:func:`prescribed_motion`), the engine torque is not evaluated, and the
+torque the prescribing drive applies is recovered afterwards (:func:`drivenvh.solvers.transient.
+crank_reaction_torque`).
 
 Numba caches the kernel per source file: after editing this file, delete
 ``drivenvh/solvers/__pycache__/_rk4*.nb*`` (its cached kernel inlines the old code; the AOT build
@@ -44,7 +48,9 @@ GOV_ON = 17           # governor acts from [s]
 GOV_OFF = 18          # ... until [s]
 GOV_MIN = 19          # governor torque limits [N*m]
 GOV_MAX = 20
-N_PARAMS = 21
+PRESCRIBED = 21       # 1: the crank follows the reference speed exactly (prescribed motion)
+THETA0 = 22           # crank angle at t = 0 of the prescribed motion [rad]
+N_PARAMS = 23
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
@@ -60,6 +66,24 @@ def reference_speed(t, p):  # pragma: no cover - numba
     if (a > 0.0 and w >= w1) or (a < 0.0 and w <= w1):
         return w1, 0.0
     return w, a
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def prescribed_motion(t, p):  # pragma: no cover - numba
+    """Prescribed crank speed [rad/s], acceleration [rad/s^2] and angle [rad] at ``t`` [s]: the
+    reference of :func:`reference_speed` and its integral from ``THETA0`` (continuous at the kinks)."""
+    w0 = p[GOV_SPEED0]
+    w1 = p[GOV_SPEED1]
+    a = p[GOV_RATE]
+    t0 = p[GOV_START]
+    th = p[THETA0]
+    if t <= t0 or a == 0.0:
+        return w0, 0.0, th + w0 * t
+    t1 = t0 + (w1 - w0) / a       # end of the ramp
+    if t >= t1:
+        return w1, 0.0, th + w0 * t0 + 0.5 * (w0 + w1) * (t1 - t0) + w1 * (t - t1)
+    s = t - t0
+    return w0 + a * s, a, th + w0 * t0 + w0 * s + 0.5 * a * s * s
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")

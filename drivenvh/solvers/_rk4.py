@@ -42,7 +42,9 @@ from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit
 from drivenvh.solvers._events import EVENT_KINK, EVENT_SLIP, _element_events, _element_residual
 from drivenvh.solvers._forcing import MODE as _FORCING_MODE
 from drivenvh.solvers._forcing import N_PARAMS as _FORCING_PARAMS
+from drivenvh.solvers._forcing import PRESCRIBED as _FORCING_PRESCRIBED
 from drivenvh.solvers._forcing import engine_torque as _engine_torque
+from drivenvh.solvers._forcing import prescribed_motion as _prescribed_motion
 from drivenvh.solvers._pwl import _pwl_advance, _pwl_apply, _pwl_build
 
 _REANCHOR = 256  # steps between exact cos/sin re-evaluations of the excitation phasors
@@ -123,15 +125,25 @@ def _rhs_t(y, tm, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, s
 
     Forcing on: ``y[-1]`` is the crank angle; the engine torque at (theta, omega, tm) is added to the
     excitation and the crank body's inertia becomes ``J_e + J_rec(theta)``
-    (:mod:`drivenvh.solvers._forcing`)."""
+    (:mod:`drivenvh.solvers._forcing`). Prescribed crank: ``y[exc_body]`` and ``y[-1]`` are set to the
+    reference speed and angle at ``tm`` (written into ``y``) and the crank's derivative is the reference
+    acceleration."""
     forced = ex_p[_FORCING_MODE] != 0.0
     n = y.shape[0]
     tq = 0.0
     jr = 0.0
-    if forced:
+    acc = 0.0
+    prescribed = forced and ex_p[_FORCING_PRESCRIBED] != 0.0
+    if prescribed:
+        # prescribed crank: the stage (and accepted) state carries the exact reference speed and angle
+        y[exc_body], acc, y[n - 1] = _prescribed_motion(tm, ex_p)
+    elif forced:
         tq, jr = _engine_torque(y[n - 1], y[exc_body], tm, ex_p, ex_tab)
     _rhs(y, texc + tq, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, out)
-    if forced:
+    if prescribed:
+        out[exc_body] = acc
+        out[n - 1] = y[exc_body]
+    elif forced:
         out[exc_body] *= 1.0 / (1.0 + jr * inv_j[exc_body])   # (T / J_e) * J_e / (J_e + J_rec)
         out[n - 1] = y[exc_body]
 

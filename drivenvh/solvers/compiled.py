@@ -28,13 +28,14 @@ _F1, _F2, _F3, _F4 = "float64[::1]", "float64[:, ::1]", "float64[:, :, ::1]", "f
 _I1, _I2 = "int64[::1]", "int64[:, ::1]"
 
 EXPORTS: dict[str, tuple[str, str, list[str], str | None]] = {
-    "rattle": ("drivenvh.solvers._rk4", "_kernel", [
+    "rattle": ("drivenvh.solvers._rk4", "_kernel_forced", [
         _F1, _F1, _F1, "int64", "float64", _F1, _F1, _F1,  # inertia^-1, drag, excitation
         _I2, _F2, _F2, _F1, _I2, _F1, _F1, _I2, _F2,  # springs, friction, meshes
         _F1, _F1, "int64", "int64", "float64", "float64", "float64", "int64",  # y0, bounds, steps
         _F2, _F2, _F2, _F1, _F2, _F2, _F1, _I1,  # outputs
         "int64", "int64", "int64", "float64", _F4, _F3, _I1, _F2, _F2,  # pwl tables
         _F1, _I1, _F3,  # work arrays
+        _F1, _F2,  # crank-angle forcing: parameters (ex_p[0] == 0: off) and table
     ], None),
     "rattle_batch": ("drivenvh.solvers._batch", "batch_kernel", [
         _I2, _I2, _I2, "int64",  # topology: springs, friction, meshes, excited body

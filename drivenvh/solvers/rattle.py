@@ -58,6 +58,10 @@ def kernel_backend() -> str:
     return backend("rattle")
 
 
+_FORCING_OFF = (np.zeros(1), np.zeros((1, 4)))
+"""Crank-angle forcing switched off: the kernel reads only ``ex_p[0] == 0`` (solvers/_forcing.py MODE)."""
+
+
 def _kernel_function() -> Callable[..., object]:
     from drivenvh.solvers.compiled import kernel
 
@@ -270,7 +274,8 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
             system.friction_stiffness, system.friction_torque, system.mesh_bodies, _mesh_params(system),
             y0, bounds, int(rec_idx), int(n_cycles), float(dt), float(dt_free),  # type: ignore[arg-type]
             float(output_step) if n_out and output_step else 1.0, int(max_steps),
-            stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info, *pwl, *_work_arrays(system, pwl[0]))
+            stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info, *pwl, *_work_arrays(system, pwl[0]),
+            *_FORCING_OFF)
     status = int(info[0])
     window = t_end - t_record
     off = system.mesh_offset
