@@ -25,6 +25,8 @@ PULSE_SAMPLES_PER_FIRING = 25  # rows per firing interval of the pulse approxima
 PULSE_MAX_MATRIX = 20_000_000  # largest rows x firings of that problem (160 MB)
 PULSE_HARMONICS = 40  # firing-frequency harmonics in the periodic start of a pulse train
 EXACT_SHAPERS = ("none", "ramp", *ts.IMPULSE_SHAPERS)   # piecewise-linear requests: breaks located in the step
+FILTER_SHAPERS = ("lowpass", "precomp", "predict", "lti")  # linear filters on the demand
+EVENT_SHAPERS = EXACT_SHAPERS + FILTER_SHAPERS           # open-loop shapers of the event-exact chain
 # shaping filter y = 1 u + 0 (no state) in the padded form of _shape, for the fused kernels
 IDENTITY_FILTER = (np.zeros((2, 2)), np.zeros((2, 1)), np.zeros((2, 1)), np.zeros(2), 1.0, np.zeros(2))
 
@@ -72,8 +74,8 @@ def _shape(name: str, t: np.ndarray, tb: np.ndarray, vb: np.ndarray, ctrl, w_mod
     return r0, r1, None
 
 
-def _shaping_filter(name: str, ctrl, w_model: float, z_model: float, dt: float, initial: float) -> tuple:
-    """Discretised shaping filter at rest on ``initial``, zero-padded to 2 states (or in a 1-tuple if larger)."""
+def _filter_realisation(name: str, ctrl, w_model: float, z_model: float) -> tuple:
+    """Continuous realisation (A, B, C, D) of a shaping filter."""
     if name == "lowpass":
         A, B, C, D = sh.lowpass_filter(ctrl.lowpass_order, ctrl.lowpass_cutoff)
     elif name == "precomp":
@@ -85,6 +87,12 @@ def _shaping_filter(name: str, ctrl, w_model: float, z_model: float, dt: float, 
         A, B, C, D = sh.predictive_feedback(w_model, z_model, ctrl.feedback_damping)
     else:
         raise ScenarioError(f"`shaper` must be one of {', '.join(SHAPERS)}, got '{name}'")
+    return A, B, C, D
+
+
+def _shaping_filter(name: str, ctrl, w_model: float, z_model: float, dt: float, initial: float) -> tuple:
+    """Discretised shaping filter at rest on ``initial``, zero-padded to 2 states (or in a 1-tuple if larger)."""
+    A, B, C, D = _filter_realisation(name, ctrl, w_model, z_model)
     phi, g0, g1 = lti.discretise_foh(A, B, dt)
     # filter at rest on the initial demand (a static gain has no state)
     x_ss = -np.linalg.solve(A, B[:, 0]) * initial if A.shape[0] else np.zeros(0)
@@ -175,16 +183,26 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
         gain = gain_ad
     delay = int(round(act.delay / dt))
     lo, hi = act.lower, act.upper
+    sampled = shaper == "lti" and ctrl.lti is not None and ctrl.lti.sample_time > 0   # a discrete shaper
+    if gain == 0.0 and (hold or Phi.shape[0] > 1) and shaper in EVENT_SHAPERS and not sampled:
+        # firing-event hold or lash: every switch at its exact time (runners/tipin_exact.py)
+        return _exact_events(spec, setup, plant, shaper, tau, hold, tb, vb, ctrl, w_model, z_model, act,
+                             _filtered(r0, r1, filt, dt)[0])
     correction = None
-    if gain == 0.0 and not hold and Phi.shape[0] == 1 and shaper in EXACT_SHAPERS:
-        # exact events: the request is piecewise linear with known breaks; shape the demand delayed by
-        # the exact transport delay (shaping, clipping and delay commute here) and correct the steps
-        # that hold a break (solvers/substep.py). Only while the request stays inside the limits.
-        e0, e1, _ = _shape(shaper, t, tb + act.delay, vb, ctrl, w_model, z_model)
-        if min(e0.min(), e1.min()) >= lo and max(e0.max(), e1.max()) <= hi:
-            r0, r1, delay = e0, e1, 0
+    if gain == 0.0 and not hold and Phi.shape[0] == 1 and shaper in EVENT_SHAPERS and not sampled:
+        # exact events: shape the demand delayed by the exact transport delay (shaping, limits and delay
+        # commute for an open loop) and correct the steps that hold a jump or kink of the request or of
+        # the filter's input (solvers/substep.py), while the request stays inside the limits; a request
+        # that reaches them is integrated with the saturation located in the flow instead
+        e0, e1, efilt = _shape(shaper, t, tb + act.delay, vb, ctrl, w_model, z_model, None, plants)
+        f0, f1 = _filtered(e0, e1, efilt, dt)
+        if min(f0.min(), f1.min()) >= lo and max(f0.max(), f1.max()) <= hi:
+            r0, r1, filt, delay = e0, e1, efilt, 0
             correction = _break_correction(plant, tau, dt, n, shaper, tb, vb, ctrl, w_model, z_model,
-                                           act.delay, Phi[0], C[0])
+                                           act.delay, C[0], D[0])
+        else:
+            return _exact_events(spec, setup, plant, shaper, tau, False, tb, vb, ctrl, w_model, z_model, act,
+                                 _filtered(r0, r1, filt, dt)[0])
     if gain == 0.0 and not hold and Phi.shape[0] == 1 and padded is not None:
         # open loop, no firing hold, no lash, small plant: filter, clip, delay and plant in one pass
         P6, G06, G16, C6 = padded
@@ -226,9 +244,49 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
     return _run(plant, setup, Y[:, :2], Y[::setup.every, 2:], requested[::setup.every], w_model, z_model, hold)
 
 
+def _exact_events(spec, setup: Setup, plant: Plant, shaper: str, tau: float, hold: bool, tb: np.ndarray,
+                  vb: np.ndarray, ctrl, w_model: float, z_model: float, act, shaped: np.ndarray) -> Run:
+    """Open-loop run with the firing hold, lash contacts and torque limits located inside the steps."""
+    from drivenvh.runners import tipin_exact as te
+
+    lo, hi = act.lower, act.upper
+    w = w_model * (1.0 + ctrl.shaper_detuning)
+    if shaper in FILTER_SHAPERS:
+        request = te.filter_request(_filter_realisation(shaper, ctrl, w_model, z_model), tb, vb, act.delay)
+    else:
+        amps, delays, length = np.ones(1), np.zeros(1), 0.0
+        if shaper in ts.IMPULSE_SHAPERS:
+            amps, delays = ts.impulse_sequence(shaper, ctrl, w, z_model)
+        elif shaper == "ramp":
+            length = sh.ramp_shaper_duration(w, z_model)
+        request = te.request_breaks(shaper, tb, vb, act.delay, lo, hi, amps, delays, length)
+    args = te.build(plant, tau, hold, setup.dt, request, lo, hi, te.firing_angle(setup.cylinders, setup.strokes))
+    Y, _, _, _ = te.run(args, setup.dt, setup.n)
+    requested = np.clip(np.append(shaped, shaped[-1]), lo, hi)
+    return _run(plant, setup, Y[:, :2], Y[::setup.every, 2:], requested[::setup.every], w_model, z_model, hold)
+
+
 def _break_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str, tb: np.ndarray, vb: np.ndarray,
-                      ctrl, w_model: float, z_model: float, delay: float, phi: np.ndarray, C: np.ndarray) -> np.ndarray:
-    """Output corrections (n, ny) for the request's jumps and kinks inside steps (docs/tipin.md §3)."""
+                      ctrl, w_model: float, z_model: float, delay: float, C: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """Output corrections (n, ny) for the request's jumps and kinks inside steps (docs/tipin.md §3).
+
+    For a shaping filter the breaks are those of its input, the demand, and the corrected system is the
+    cascade filter -> (lag ->) plant: state [filter, plant], output rows [D_u C_f, C] (the request
+    enters the outputs through D only when there is no lag)."""
+    A, B = plant.A[0], plant.B[0]
+    if tau > 0.0:
+        A, B = dl.add_first_order_lag(A, B, tau)
+    if shaper in FILTER_SHAPERS:
+        Af, Bf, Cf, Df = (np.atleast_2d(np.asarray(a, float)) for a in _filter_realisation(shaper, ctrl, w_model,
+                                                                                           z_model))
+        nf, npl = Af.shape[0], A.shape[0]
+        Ac = np.zeros((nf + npl, nf + npl))
+        Ac[:nf, :nf], Ac[nf:, :nf], Ac[nf:, nf:] = Af, np.outer(B[:, 0], Cf[0]), A
+        bc = np.concatenate([Bf[:, 0], B[:, 0] * float(Df.ravel()[0])])
+        Cc = np.hstack([np.outer(D[:, 0], Cf[0]), C])
+        bt, bj, bs = ss.pwl_breaks(tb + delay, vb)
+        steps, deltas = ss.step_corrections(Ac, bc, dt, n - 1, bt, bj, bs)
+        return ss.correction_outputs(lti.discretise_foh(Ac, bc[:, None], dt)[0], Cc, steps, deltas, n)
     amps, delays, length, kind = np.ones(1), np.zeros(1), 0.0, shaper
     w = w_model * (1.0 + ctrl.shaper_detuning)
     if shaper in ts.IMPULSE_SHAPERS:
@@ -237,11 +295,8 @@ def _break_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str, 
     elif shaper == "ramp":
         length = sh.ramp_shaper_duration(w, z_model)
     bt, bj, bs = ss.shaped_breaks(tb, vb, kind, delays, amps, length, delay)
-    A, B = plant.A[0], plant.B[0]
-    if tau > 0.0:
-        A, B = dl.add_first_order_lag(A, B, tau)
     steps, deltas = ss.step_corrections(A, B[:, 0], dt, n - 1, bt, bj, bs)
-    return ss.correction_outputs(phi, C, steps, deltas, n)
+    return ss.correction_outputs(lti.discretise_foh(A, B[:, :1], dt)[0], C, steps, deltas, n)
 
 
 def _simulate_pulses(spec, setup: Setup, plant: Plant, shaper: str, r0: np.ndarray, r1: np.ndarray,
