@@ -66,15 +66,17 @@ def main() -> None:
     rp = ROOT / "scenarios" / "runup-baseline.yaml"
     rs = load_scenario(rp)
     run_runup(rs, base_dir=rp.parent)
-    times = []
+    times, cpu = [], []
     for _ in range(max(1, args.rounds // 2)):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         r = run_runup(rs, base_dir=rp.parent)
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     prof = rs.operating_point.profile
     span = prof.hold + abs(prof.speed_end - prof.speed_start) / prof.rate
     print(f"runup-baseline ({span:.2f} s profile): run_runup median {statistics.median(times):.3f} s, "
-          f"min {min(times):.3f} s, {r.metrics['runup.steps'].value} steps")
+          f"min {min(times):.3f} s (CPU time median {statistics.median(cpu):.3f} s), "
+          f"{r.metrics['runup.steps'].value} steps")
 
 
 if __name__ == "__main__":
