@@ -16,7 +16,6 @@ from drivenvh.physics import shaping as sh
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
 from drivenvh.runners import tipin_shaping as ts
 from drivenvh.scenario.model import Scenario
-from drivenvh.solvers import _cascade_generated as cascade
 from drivenvh.solvers import lti, signals
 from drivenvh.solvers import substep as ss
 
@@ -131,14 +130,15 @@ def simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_erro
     return run
 
 
-def _active_damping(spec, plant: Plant, w_model: float):
+def _active_damping(spec: Scenario, plant: Plant, w_model: float):
     """The plant with the band-pass states, the fed-back row and the gain of controller.active_damping."""
-    from drivenvh.assembly.tipin import _chain, gear_ratio
+    from drivenvh.assembly.tipin import _chain, gear_ratio, physical_driveline
 
     if plant.speed_index < 0:
         raise ScenarioError("controller.active_damping needs a physical driveline (it feeds back the engine-side "
                             "speed, which the reduced plant does not have)")
-    J = _chain(spec.driveline, gear_ratio(spec), spec.driveline.payload)[0]
+    p = physical_driveline(spec)
+    J = _chain(p, gear_ratio(spec), p.payload)[0]
     filt = ts.bandpass(spec.controller, w_model)
     augmented, measure = ts.with_bandpass(plant, filt)
     return augmented, measure, ts.feedback_gain(spec.controller, plant, sum(J) - J[0], w_model)
@@ -189,17 +189,26 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
         return _exact_events(spec, setup, plant, shaper, tau, hold, tb, vb, ctrl, w_model, z_model, act,
                              _filtered(r0, r1, filt, dt)[0])
     correction = None
+    out_correction = None
     if gain == 0.0 and not hold and Phi.shape[0] == 1 and shaper in EVENT_SHAPERS and not sampled:
         # exact events: shape the demand delayed by the exact transport delay (shaping, limits and delay
-        # commute for an open loop) and correct the steps that hold a jump or kink of the request or of
-        # the filter's input (solvers/substep.py), while the request stays inside the limits; a request
-        # that reaches them is integrated with the saturation located in the flow instead
-        e0, e1, efilt = _shape(shaper, t, tb + act.delay, vb, ctrl, w_model, z_model, None, plants)
+        # commute for an open loop) and correct the steps that hold a jump or kink of the request
+        # (state corrections of the plant, solvers/substep.py) or of a filter's input (output corrections
+        # of the filter -> plant cascade), while the request stays inside the limits; a request that
+        # reaches them is integrated with the saturation located in the flow instead
+        if act.delay == 0.0:   # the request is that of the first _shape (no delay to move it by)
+            e0, e1, efilt = r0, r1, filt
+        else:
+            e0, e1, efilt = _shape(shaper, t, tb + act.delay, vb, ctrl, w_model, z_model, None, plants)
         f0, f1 = _filtered(e0, e1, efilt, dt)
         if min(f0.min(), f1.min()) >= lo and max(f0.max(), f1.max()) <= hi:
             r0, r1, filt, delay = e0, e1, efilt, 0
-            correction = _break_correction(plant, tau, dt, n, shaper, tb, vb, ctrl, w_model, z_model,
-                                           act.delay, C[0], D[0])
+            if shaper in FILTER_SHAPERS:
+                out_correction = _filter_correction(plant, tau, dt, n, shaper, tb, vb, ctrl, w_model, z_model,
+                                                    act.delay, C[0], D[0])
+            else:
+                correction = _break_correction(plant, tau, dt, n, shaper, tb, vb, ctrl, w_model, z_model,
+                                               act.delay, plants)
         else:
             return _exact_events(spec, setup, plant, shaper, tau, False, tb, vb, ctrl, w_model, z_model, act,
                                  _filtered(r0, r1, filt, dt)[0])
@@ -208,12 +217,14 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
         P6, G06, G16, C6 = padded
         x6 = np.zeros(P6.shape[0])
         x6[:nx] = x0
-        kernel = cascade.cascade_outputs4 if P6.shape[0] == 4 else cascade.cascade_outputs6
-        fast, slow, requested = kernel(P6, G06, G16, C6, D[0], x6, r0, r1, dt, setup.every,  # type: ignore[call-arg]
-                                       *(filt or IDENTITY_FILTER), lo, hi, delay, plant.base_torque)
+        # the break corrections enter the plant state inside the kernel
+        fP, fG0, fG1, fC, fD, fx0 = filt or IDENTITY_FILTER
+        fast, slow, requested = lti.cascade_outputs(P6, G06, G16, C6, D[0], x6, r0, r1, dt, setup.every, fP, fG0,
+                                                    fG1, fC, fD, fx0, lo, hi, delay, plant.base_torque,
+                                                    corrections=correction)
         fast, slow = fast.T, slow.T
-        if correction is not None:
-            fast, slow = fast + correction[:, :2], slow + correction[::setup.every, 2:]
+        if out_correction is not None:
+            fast, slow = fast + out_correction[:, :2], slow + out_correction[::setup.every, 2:]
         return _run(plant, setup, fast, slow, requested, w_model, z_model, hold)
     r0, r1 = _filtered(r0, r1, filt, dt)
     if gain == 0.0 and not hold and Phi.shape[0] == 1:
@@ -227,7 +238,9 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
             u0, u1 = requested, end
         Y = lti.lti_outputs(Phi[0], G0[0], G1[0], C[0], D[0], x0, u0, u1, dt)
         if correction is not None:
-            Y = Y + correction
+            Y = Y + ss.correction_outputs(Phi[0], C[0], *correction, n)
+        if out_correction is not None:
+            Y = Y + out_correction
         full = np.empty(requested.size + 1)
         full[:-1], full[-1] = requested, requested[-1]
         return _run(plant, setup, Y[:, :2], Y[::setup.every, 2:], full[::setup.every], w_model, z_model, hold)
@@ -244,7 +257,7 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
     return _run(plant, setup, Y[:, :2], Y[::setup.every, 2:], requested[::setup.every], w_model, z_model, hold)
 
 
-def _exact_events(spec, setup: Setup, plant: Plant, shaper: str, tau: float, hold: bool, tb: np.ndarray,
+def _exact_events(spec: Scenario, setup: Setup, plant: Plant, shaper: str, tau: float, hold: bool, tb: np.ndarray,
                   vb: np.ndarray, ctrl, w_model: float, z_model: float, act, shaped: np.ndarray) -> Run:
     """Open-loop run with the firing hold, lash contacts and torque limits located inside the steps."""
     from drivenvh.runners import tipin_exact as te
@@ -266,27 +279,33 @@ def _exact_events(spec, setup: Setup, plant: Plant, shaper: str, tau: float, hol
     return _run(plant, setup, Y[:, :2], Y[::setup.every, 2:], requested[::setup.every], w_model, z_model, hold)
 
 
-def _break_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str, tb: np.ndarray, vb: np.ndarray,
-                      ctrl, w_model: float, z_model: float, delay: float, C: np.ndarray, D: np.ndarray) -> np.ndarray:
-    """Output corrections (n, ny) for the request's jumps and kinks inside steps (docs/tipin.md §3).
+def _filter_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str, tb: np.ndarray, vb: np.ndarray,
+                       ctrl, w_model: float, z_model: float, delay: float, C: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """Output corrections (n, ny) for the demand's jumps and kinks inside steps through a shaping filter.
 
-    For a shaping filter the breaks are those of its input, the demand, and the corrected system is the
-    cascade filter -> (lag ->) plant: state [filter, plant], output rows [D_u C_f, C] (the request
-    enters the outputs through D only when there is no lag)."""
+    The breaks are those of the filter's input, the demand; the corrected system is the cascade
+    filter -> (lag ->) plant, state [filter, plant], output rows [D_u C_f, C] (the request enters the
+    outputs through D only when there is no lag)."""
     A, B = plant.A[0], plant.B[0]
     if tau > 0.0:
         A, B = dl.add_first_order_lag(A, B, tau)
-    if shaper in FILTER_SHAPERS:
-        Af, Bf, Cf, Df = (np.atleast_2d(np.asarray(a, float)) for a in _filter_realisation(shaper, ctrl, w_model,
-                                                                                           z_model))
-        nf, npl = Af.shape[0], A.shape[0]
-        Ac = np.zeros((nf + npl, nf + npl))
-        Ac[:nf, :nf], Ac[nf:, :nf], Ac[nf:, nf:] = Af, np.outer(B[:, 0], Cf[0]), A
-        bc = np.concatenate([Bf[:, 0], B[:, 0] * float(Df.ravel()[0])])
-        Cc = np.hstack([np.outer(D[:, 0], Cf[0]), C])
-        bt, bj, bs = ss.pwl_breaks(tb + delay, vb)
-        steps, deltas = ss.step_corrections(Ac, bc, dt, n - 1, bt, bj, bs)
-        return ss.correction_outputs(lti.discretise_foh(Ac, bc[:, None], dt)[0], Cc, steps, deltas, n)
+    Af, Bf, Cf, Df = (np.atleast_2d(np.asarray(a, float)) for a in _filter_realisation(shaper, ctrl, w_model,
+                                                                                       z_model))
+    nf, npl = Af.shape[0], A.shape[0]
+    Ac = np.zeros((nf + npl, nf + npl))
+    Ac[:nf, :nf], Ac[nf:, :nf], Ac[nf:, nf:] = Af, np.outer(B[:, 0], Cf[0]), A
+    bc = np.concatenate([Bf[:, 0], B[:, 0] * float(Df.ravel()[0])])
+    Cc = np.hstack([np.outer(D[:, 0], Cf[0]), C])
+    bt, bj, bs = ss.pwl_breaks(tb + delay, vb)
+    steps, deltas = ss.step_corrections(Ac, bc, dt, n - 1, bt, bj, bs)
+    return ss.correction_outputs(lti.discretise_foh(Ac, bc[:, None], dt)[0], Cc, steps, deltas, n)
+
+
+def _break_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str, tb: np.ndarray, vb: np.ndarray,
+                      ctrl, w_model: float, z_model: float, delay: float,
+                      plants: BoundedCache | None) -> tuple[np.ndarray, np.ndarray]:
+    """State corrections ``(steps, deltas)`` for the request's jumps and kinks inside steps (docs/tipin.md §3),
+    memoised in ``plants`` on the plant and the break times and sizes."""
     amps, delays, length, kind = np.ones(1), np.zeros(1), 0.0, shaper
     w = w_model * (1.0 + ctrl.shaper_detuning)
     if shaper in ts.IMPULSE_SHAPERS:
@@ -295,11 +314,21 @@ def _break_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str, 
     elif shaper == "ramp":
         length = sh.ramp_shaper_duration(w, z_model)
     bt, bj, bs = ss.shaped_breaks(tb, vb, kind, delays, amps, length, delay)
-    steps, deltas = ss.step_corrections(A, B[:, 0], dt, n - 1, bt, bj, bs)
-    return ss.correction_outputs(lti.discretise_foh(A, B[:, :1], dt)[0], C, steps, deltas, n)
+
+    def build() -> tuple[np.ndarray, np.ndarray]:
+        A, B = plant.A[0], plant.B[0]
+        if tau > 0.0:
+            A, B = dl.add_first_order_lag(A, B, tau)
+        return ss.step_corrections(A, B[:, 0], dt, n - 1, bt, bj, bs)
+
+    if not plant.key:
+        return build()
+    key = ("breaks", plant.key, float(tau), float(dt), int(n), tuple(bt.tolist()), tuple(bj.tolist()),
+           tuple(bs.tolist()))
+    return _cached(plants, key, build)
 
 
-def _simulate_pulses(spec, setup: Setup, plant: Plant, shaper: str, r0: np.ndarray, r1: np.ndarray,
+def _simulate_pulses(spec: Scenario, setup: Setup, plant: Plant, shaper: str, r0: np.ndarray, r1: np.ndarray,
                      w_model: float, z_model: float, cache: dict) -> Run:
     """Realise the lagged request by combustion pulses with one IMEP per firing (paper section 4.6)."""
     ctrl = spec.controller
@@ -370,9 +399,8 @@ def _simulate_pulses(spec, setup: Setup, plant: Plant, shaper: str, r0: np.ndarr
         P6, G06, G16, C6 = padded
         x6 = np.zeros(P6.shape[0])
         x6[:x0.size] = x0
-        kernel = cascade.cascade_outputs4 if P6.shape[0] == 4 else cascade.cascade_outputs6
-        fast, slow, _ = kernel(P6, G06, G16, C6, D[0], x6, torque[:-1], torque[1:], dt, setup.every,
-                               *IDENTITY_FILTER, -np.inf, np.inf, 0, 0.0)   # the pulse train is the torque
+        fast, slow, _ = lti.cascade_outputs(P6, G06, G16, C6, D[0], x6, torque[:-1], torque[1:], dt, setup.every,
+                                            *IDENTITY_FILTER, -np.inf, np.inf, 0, 0.0)   # the pulse train is the torque
         fast, slow = fast.T, slow.T
     else:
         big = 1e30   # no clipping: the pulse train is the torque

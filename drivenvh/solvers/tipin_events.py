@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit
 
 from drivenvh.solvers._cubic import _first_exit
-from drivenvh.solvers.lti import expm_small
+from drivenvh.solvers._lti import expm_into
 
 STATUS_OK = 0
 STATUS_EVENT_LOOP = 2
@@ -54,7 +54,10 @@ def _mv(A, z, out):  # pragma: no cover - numba
 @njit(cache=True)
 def _flow(M, s, z, out):  # pragma: no cover - numba
     """out = expm(M s) z."""
-    _mv(expm_small(M * s), z, out)
+    n = M.shape[0]
+    E = np.empty((n, n))
+    expm_into(M * s, np.empty((3, n, n)), E)
+    _mv(E, z, out)
 
 
 @njit(cache=True)
