@@ -195,7 +195,8 @@ class Assembled:
 
     ``ground`` lists ``(body, stiffness, damping)`` of springs to ground (body ``ground_stiffness``
     and elements joined to ``ground``); they enter linear analyses only.  ``absorbers`` are
-    linearised by :mod:`drivenvh.analysis.modes`; the time-domain kernel does not carry them.
+    linearised by :mod:`drivenvh.analysis.modes`; the time-domain kernel integrates them on their
+    exact circular paths (``system.absorber_body``, ``absorber_params``).
     """
 
     system: Any                      # drivenvh.solvers.TorsionalSystem
@@ -214,6 +215,22 @@ class Assembled:
     has_engine: bool
     motor: tuple[str, int, Any] | None = None   # (element name, body, MotorSource) of the motor element
     warnings: list[str] = field(default_factory=list)
+    scale_of: dict[str, float] = field(default_factory=dict)    # drawn body -> s (rigid meshes refer bodies)
+    merged: dict[str, str] = field(default_factory=dict)         # body eliminated by a rigid mesh -> its carrier
+    element_scale: dict[str, float] = field(default_factory=dict)  # s of each element (torque = s x physical)
+
+    def coordinate(self, body: str) -> str:
+        """Name of the coordinate carrying the drawn body ``body`` (itself unless a rigid mesh merged it). [-]"""
+        return self.merged.get(body, body)
+
+    def body_scale(self, body: str) -> float:
+        """``s`` of a drawn body: its physical angle is ``s`` times its coordinate's angle. [-]"""
+        return self.scale_of.get(body, 1.0)
+
+    @property
+    def scale(self) -> np.ndarray:
+        """``s`` of each coordinate (:attr:`body_names` order); all 1 without rigid meshes. [-]"""
+        return np.array([self.scale_of.get(b, 1.0) for b in self.body_names])
 
     def spring_index(self, name: str) -> int | None:
         """Index of the spring element ``name`` in the system arrays (None if absent). [-]"""
@@ -285,7 +302,7 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
         Element name -> scenario location used in messages (default ``network.elements.<name>``).
     for_simulation : bool
         True: refuse what the time-domain kernel cannot integrate (springs to ground on a spinning
-        network, pendulum absorbers); False: keep them for the linear analyses. [-]
+        network); False: keep them for the linear analyses. [-]
 
     Returns
     -------
@@ -309,11 +326,19 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
     def where(name: str) -> str:
         return labels.get(name, f"network.elements.{name}")
 
+    from drivenvh.assembly.network_rigid import reduce_rigid
+
+    # rigid meshes: eliminate their far bodies, refer everything beyond through the ratio
+    drawn = network
+    reduction = reduce_rigid(network, where, lambda law, ratio: drag_parts(law, drawn.oil, speed * ratio)[:2])
+    network = reduction.network
+
     orders = np.zeros(0) if excitation_orders is None else np.asarray(excitation_orders, float)
     amps = np.zeros(0) if excitation_amplitudes is None else np.asarray(excitation_amplitudes, float)
     phases = np.zeros(0) if excitation_phases is None else np.asarray(excitation_phases, float)
     names = list(network.bodies)
     inertia = [b.inertia for b in network.bodies.values()]
+    body_scale = dict(reduction.scale)
     index = {n: i for i, n in enumerate(names)}
     ground: list[tuple[int, float, float]] = []
     ground_names: list[str] = []
@@ -362,6 +387,7 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
                     index[inner] = len(names)
                     names.append(inner)
                     inertia.append(el.inertia / n_seg)
+                    body_scale[inner] = reduction.element_scale.get(name, 1.0)
                 for k in range(n_seg):
                     spring(f"{name}_{k + 1}", nodes[k], nodes[k + 1], np.array([0.0]), np.array([n_seg * el.stiffness]),
                            n_seg * el.damping)
@@ -398,9 +424,6 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
             raise ScenarioError(f"{where(what) if grounded_elements else 'network.bodies'}: {what} holds a "
                                 "spinning body to ground; the time-domain commands need a free network "
                                 "(ground springs are for `drivenvh modes` only)")
-        if absorbers:
-            raise ScenarioError(f"{where(absorbers[0].name)}: pendulum absorbers are analysed linearised by "
-                                "`drivenvh modes`; the rattle kernel does not integrate them yet")
         if engine is None:
             raise ScenarioError("network.elements: the time-domain commands need an `engine` element "
                                 "(type: engine, body: <crank>) where the excitation acts")
@@ -525,9 +548,13 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
         drag_constant=np.array(drag_c), drag_viscous=np.array(drag_v),
         excitation_body=engine if engine is not None else ref, excitation_mean=excitation_mean,
         excitation_omega=orders * speed, excitation_amplitude=amps, excitation_phase=phases,
+        absorber_body=np.array([a.body for a in absorbers], dtype=np.int64),
+        absorber_params=np.array([[a.mass, a.pivot_radius, a.length, a.damping] for a in absorbers]).reshape(-1, 4),
     )
     return Assembled(system=system, speed=float(speed), body_names=names, nominal_speed=nominal,
                      spring_names=[s[0] for s in springs], friction_names=[f[0] for f in friction],
                      mesh_names=[m[0] for m in meshes], mesh_kind=kinds, drag_nominal=drag_nominal,
                      load_body=load_body, ground=ground, ground_names=ground_names, absorbers=absorbers,
-                     has_engine=engine is not None, motor=motor, warnings=warnings)
+                     has_engine=engine is not None, motor=motor, warnings=warnings,
+                     scale_of=body_scale, merged=dict(reduction.merged),
+                     element_scale=dict(reduction.element_scale))

@@ -7,6 +7,8 @@ pedal events, the firing-pulse table of the engine, and the records one simulati
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -140,7 +142,7 @@ def _network_plant(spec: Scenario, speed: float, key: tuple) -> Plant:
     """
     from drivenvh.assembly.network import assemble
     from drivenvh.assembly.network_linear import linearise_network
-    from drivenvh.assembly.network_plant import network_state_space, quasi_steady_state
+    from drivenvh.assembly.network_plant import lash_regimes, network_state_space, quasi_steady_state
 
     p = spec.driveline
     if not isinstance(p, NetworkPlant):
@@ -154,9 +156,14 @@ def _network_plant(spec: Scenario, speed: float, key: tuple) -> Plant:
     if asm.absorbers:
         raise ScenarioError(f"network.elements.{asm.absorbers[0].name}: tip-in does not take pendulum absorbers")
     lin = linearise_network(asm)
-    ss = network_state_space(asm, lin, vehicle=p.vehicle, wheel_radius=p.wheel_radius,
+    # a vehicle beyond a rigid ratio rides on a referred coordinate: r s turns its speed into the physical one
+    ss = network_state_space(asm, lin, vehicle=asm.coordinate(p.vehicle),
+                             wheel_radius=p.wheel_radius * asm.body_scale(p.vehicle),
                              road_load_constant=p.road_load_constant, road_load_linear=p.road_load_linear,
                              shaft=p.shaft)
+    if p.shaft is not None and asm.element_scale.get(p.shaft, 1.0) != 1.0:
+        s_e = asm.element_scale[p.shaft]          # a referred element carries s times its physical torque
+        ss = dataclasses.replace(ss, shaft=(ss.shaft[0] / s_e, ss.shaft[1] / s_e))
     drv = spec.driver
     if drv.profile == "table":
         base = drv.table[0].torque
@@ -167,6 +174,18 @@ def _network_plant(spec: Scenario, speed: float, key: tuple) -> Plant:
     if omega.size == 0:
         raise ScenarioError("network: the tip-in plant has no oscillatory mode (everything overdamped)")
     w, z = float(omega[0]), float(zeta[0])
+    lashed = [i for i, b in enumerate(asm.system.mesh_backlash) if b > 0]
+    if lashed:
+        # one mesh with backlash: three regimes (drive, free play, coast), its displacement x[0]
+        e = lin.element_names.index(asm.mesh_names[lashed[0]])
+        hb = 0.5 * float(asm.system.mesh_backlash[lashed[0]])
+        ne = lin.gains.shape[0]
+        iv = lin.dofs.index(asm.coordinate(p.vehicle))
+        A3, B3, acc3, shaft3, perm = lash_regimes(ss, lin, e, hb, ne + iv, p.wheel_radius * asm.body_scale(p.vehicle))
+        x0 = x0.copy()
+        x0[e] += hb if x0[e] >= 0.0 else -hb       # resting on the flank its load presses
+        return Plant("physical", tuple(A3), tuple(B3), x0[perm], base, w, z, w, z, tuple(acc3), tuple(shaft3),
+                     ss.speed_index, speed, ss.measure_row[perm], ss.engine_inertia, ss.dc_accel, hb, key)
     return Plant("physical", (ss.A,), (ss.B,), x0, base, w, z, w, z, (ss.accel,), (ss.shaft,), ss.speed_index,
                  speed, ss.measure_row, ss.engine_inertia, ss.dc_accel, 0.0, key)
 

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from drivenvh.cli._common import bad_input as _bad_input
+from drivenvh.cli._common import compile_notice
 from drivenvh.cli._common import echo_err as _err
 from drivenvh.errors import ScenarioError, SolverError, Terminated, interrupt_exit_code
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
@@ -57,9 +58,11 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
     """Everything a runner command shares: load, check outputs, run, write atomically, print, exit code."""
     quiet = quiet or as_json
     spec = None
+    loaded: Any = None            # the scenario source once read: run-time refusals get its file:line
     with _interrupt_guard() as interrupted:
         try:
             source, spec = _load(scenario, sets, command, quiet)
+            loaded = source
             refused = missing_requirements(command, source.data, f"{source.label}:1")
             if refused:
                 raise ScenarioError(refused)
@@ -67,7 +70,7 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
             check_outputs({"-o": out_path, "--csv": csv}, [*source.inputs, *data_inputs(spec, source.base_dir)],
                           command=command, results=["-o"], force=force)
             check_run(command, spec, runner_options or {})       # memory estimate against --max-memory
-            with numerical_warnings() as numerical:
+            with numerical_warnings() as numerical, compile_notice(command):
                 result = call(spec, source.base_dir)
             if numerical:
                 result = dataclasses.replace(result, warnings=[*result.warnings, *numerical])
@@ -85,7 +88,9 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
                 out_path.unlink(missing_ok=True)
                 raise interrupted()  # type: ignore[misc]
         except ScenarioError as exc:
-            raise _bad_input(exc.lines) from None
+            from drivenvh.scenario.loader import locate_messages
+
+            raise _bad_input(locate_messages(exc.lines, loaded) if loaded is not None else exc.lines) from None
         except (SolverError, ArithmeticError, ValueError, RuntimeError, MemoryError) as exc:
             # ArithmeticError/ValueError/RuntimeError/MemoryError: degenerate input the schema let
             # through (e.g. 5e-324 kg) that broke a factorisation or a division: a failed simulation
@@ -210,12 +215,13 @@ def modes(scenario: ScenarioArg = None,
               show_default=False)] = None,
           rpm: RpmOpt = None, output: OutputOpt = None, sets: SetOpt = None,
           as_json: JsonOpt = False, csv: CsvOpt = None, quiet: QuietOpt = False,
-          force: ForceOpt = False) -> None:
+          force: ForceOpt = False, units: UnitsOpt = "display", wide: WideOpt = False) -> None:
     """Linear modes of the scenario's network: frequencies, damping, shapes, energies, transmissibility, Campbell."""
+    json_errors("modes" if as_json else None)
     options = {"from_body": from_body, "to_body": to_body, "speeds": _speeds_or_exit(rpm)}
     run_and_report("modes", scenario, sets, output, as_json, csv, quiet,
                    lambda spec, base_dir: RUNNERS["modes"](spec, base_dir=base_dir, **options), options,
-                   force=force)
+                   force=force, units=units, wide=wide)
 
 
 @app.command()

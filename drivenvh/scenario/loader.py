@@ -451,6 +451,27 @@ def validate_source(source: ScenarioSource, conversions: UnitConversions | None 
     return spec
 
 
+def locate_messages(lines: typing.Iterable[str], source: ScenarioSource) -> list[str]:
+    """Prefix ``file:line`` to each message that starts with a field path of ``source``.
+
+    Run-time refusals of a network (a runner finding that a command cannot take part of a valid
+    ``network`` section) say ``network.elements.rig: ...``; this gives them the line of that element
+    in the file (or the ``--set`` that wrote it), like the loader's own messages.  Other messages
+    (which carry their own location) pass unchanged.
+    """
+    out = []
+    for text in lines:
+        head, sep, rest = text.partition(": ")
+        loc: Loc | None = None
+        if sep and " " not in head and head.split(".")[0] == "network" and "network" in source.data:
+            try:
+                loc = parse_field_path(head)
+            except ScenarioError:
+                loc = None
+        out.append(f"{_where(source, loc)}: {text}" if loc else text)
+    return out
+
+
 def load_source(path: str | os.PathLike[str], overrides: typing.Iterable[str] = ()) -> ScenarioSource:
     """Read a file (with ``extends``) and apply ``--set`` overrides; no validation yet."""
     source = load_yaml_document(path)
