@@ -45,7 +45,9 @@ from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit
 from drivenvh.solvers._events import EVENT_KINK, EVENT_SLIP, _element_events, _element_residual
 from drivenvh.solvers._forcing import MODE as _FORCING_MODE
 from drivenvh.solvers._forcing import N_PARAMS as _FORCING_PARAMS
+from drivenvh.solvers._forcing import PRESCRIBED as _FORCING_PRESCRIBED
 from drivenvh.solvers._forcing import engine_torque as _engine_torque
+from drivenvh.solvers._forcing import prescribed_motion as _prescribed_motion
 from drivenvh.solvers._pwl import _pwl_advance, _pwl_apply, _pwl_build
 
 _REANCHOR = 256  # steps between exact cos/sin re-evaluations of the excitation phasors
@@ -127,29 +129,41 @@ def _rhs_t(y, tm, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, s
 
     Forcing on: ``y[-1]`` is the crank angle; the engine torque at (theta, omega, tm) is added to the
     excitation and the crank body's inertia becomes ``J_e + J_rec(theta)``
-    (:mod:`drivenvh.solvers._forcing`).  Absorbers: :func:`_absorbers`."""
+    (:mod:`drivenvh.solvers._forcing`). Prescribed crank: ``y[exc_body]`` and ``y[-1]`` are set to the
+    reference speed and angle at ``tm`` (written into ``y``) and the crank's derivative is the reference
+    acceleration (absorbers on it follow that motion). Absorbers: :func:`_absorbers`."""
     forced = ex_p[_FORCING_MODE] != 0.0
     n = y.shape[0]
     tq = 0.0
     jr = 0.0
-    if forced:
+    acc = 0.0
+    prescribed = forced and ex_p[_FORCING_PRESCRIBED] != 0.0
+    if prescribed:
+        # prescribed crank: the stage (and accepted) state carries the exact reference speed and angle
+        y[exc_body], acc, y[n - 1] = _prescribed_motion(tm, ex_p)
+    elif forced:
         tq, jr = _engine_torque(y[n - 1], y[exc_body], tm, ex_p, ex_tab)
     _rhs(y, texc + tq, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, out)
-    if forced:
+    if prescribed:
+        out[exc_body] = acc
+        out[n - 1] = y[exc_body]
+    elif forced:
         out[exc_body] *= 1.0 / (1.0 + jr * inv_j[exc_body])   # (T / J_e) * J_e / (J_e + J_rec)
         out[n - 1] = y[exc_body]
     if ab.shape[0] > 0:
-        _absorbers(y, inv_j, exc_body, jr, inv_j.shape[0] + sb.shape[0] + mb.shape[0] + fb.shape[0], ab, out)
+        _absorbers(y, inv_j, exc_body, jr, inv_j.shape[0] + sb.shape[0] + mb.shape[0] + fb.shape[0], ab,
+                   exc_body if prescribed else -1, out)
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _absorbers(y, inv_j, exc_body, jr, q0, ab, out):
+def _absorbers(y, inv_j, exc_body, jr, q0, ab, fixed, out):
     """Exact circular-path pendulum absorbers (:func:`drivenvh.physics.absorber.reduced_equations`).
 
     ``ab[a] = [host, m, R, l, c]``; states ``y[q0 + 2a] = phi``, ``y[q0 + 2a + 1] = phi'``.  On entry
     ``out[host]`` is the host's acceleration without its absorbers (net torque over ``J`` or, on
     the forced crank, over ``J + J_rec``); every absorber on that host enters one reduced host
-    equation ``(J + sum m R^2 sin^2 phi) theta'' = T + sum g_a``, then each ``phi''`` follows."""
+    equation ``(J + sum m R^2 sin^2 phi) theta'' = T + sum g_a``, then each ``phi''`` follows.  The host
+    ``fixed`` (a prescribed crank, -1: none) keeps its acceleration."""
     na = ab.shape[0]
     for a in range(na):
         i = int(ab[a, 0])
@@ -158,7 +172,7 @@ def _absorbers(y, inv_j, exc_body, jr, q0, ab, out):
             if int(ab[a2, 0]) == i:
                 first = False
                 break
-        if not first:
+        if not first or i == fixed:
             continue
         jh = 1.0 / inv_j[i]
         if i == exc_body:
