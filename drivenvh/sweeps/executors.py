@@ -7,7 +7,13 @@ import itertools
 import math
 import os
 from collections.abc import Iterable, Iterator, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any, Union
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
+    CaseIndices = Union[Sequence[int], NDArray[np.integer]]
 
 from drivenvh.errors import ScenarioError, SolverError
 from drivenvh.sweeps.cases import Runner, resolve_runner, run_batch
@@ -16,7 +22,7 @@ MAX_BATCH = 16              # cases per task at most: bounds the cases lost in f
 BATCHES_PER_WORKER = 4      # guided scheduling: a batch is at most remaining/(4*workers) cases
 
 
-def iter_batches(cases: Sequence[int], workers: int, max_batch: int = MAX_BATCH) -> Iterator[list[int]]:
+def iter_batches(cases: "CaseIndices", workers: int, max_batch: int = MAX_BATCH) -> Iterator[list[int]]:
     """Split case indices into batches: large first, shrinking to 1 at the end (guided scheduling)."""
     pos = 0
     while pos < len(cases):
@@ -26,7 +32,7 @@ def iter_batches(cases: Sequence[int], workers: int, max_batch: int = MAX_BATCH)
         pos += size
 
 
-def plan_batches(cases: Sequence[int], workers: int, max_batch: int = MAX_BATCH) -> list[list[int]]:
+def plan_batches(cases: "CaseIndices", workers: int, max_batch: int = MAX_BATCH) -> list[list[int]]:
     """All batches of :func:`iter_batches` as a list."""
     return list(iter_batches(cases, workers, max_batch))
 
