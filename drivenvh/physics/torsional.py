@@ -244,8 +244,16 @@ def steady_harmonic_signals(M, C, K, force_dof, requests, omega, amplitude, phas
 
     Parameters
     ----------
-    M, C, K, force_dof, omega, amplitude, phase, period, n_samples
-        As :func:`steady_harmonic_signal`.
+    M, C, K : array_like
+        (n, n) matrices. [kg*m^2], [N*m*s/rad], [N*m/rad]
+    force_dof : int
+        Body excited. [-]
+    omega, amplitude, phase : array_like
+        (nh,) harmonic angular frequencies [rad/s], torque amplitudes [N*m] and phases [rad].
+    period : float
+        Common period of the harmonics (the signal is sampled over it). [s]
+    n_samples : int
+        Samples over one period. [-]
     requests : sequence of (int, int)
         ``(dof, derivative)`` of each signal wanted. [-]
 
