@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from drivenvh import units as U
+from drivenvh.display.values import pretty_units
 from drivenvh.plots._common import _get, _legend, _pyplot, _save, axis_label, scenario_name
 from drivenvh.results import RunResult
 
@@ -67,7 +68,7 @@ def plot_runup(result: RunResult, meta: dict[str, Any], out_dir: Path, fmt: str 
         amp = result.datasets["order_map/amplitude"]
         fig, ax = plt.subplots(figsize=(WIDTH, 3.6))
         mesh = ax.pcolormesh(x, order, _db(amp.data).T, shading="nearest", cmap="viridis")
-        fig.colorbar(mesh, ax=ax, label=f"dB re max ({amp.units})")
+        fig.colorbar(mesh, ax=ax, label=f"level [dB re max, {pretty_units(amp.units)}]")
         for f in natural:   # a mode at f Hz is excited by order k at k n / 60 = f: the curve k = 60 f / n
             k = 60.0 * f / np.maximum(sp, 1.0)
             ax.plot(x, k, color="w", lw=0.8, ls="--")
@@ -88,7 +89,7 @@ def plot_runup(result: RunResult, meta: dict[str, Any], out_dir: Path, fmt: str 
             top = min(top, 1.2 * float(result.datasets["orders/order"].data.max()) * float(sp.max()) / 60.0)
         fig, ax = plt.subplots(figsize=(WIDTH, 3.6))
         mesh = ax.pcolormesh(x, freq, _db(amp.data).T, shading="nearest", cmap="viridis")
-        fig.colorbar(mesh, ax=ax, label=f"dB re max ({amp.units})")
+        fig.colorbar(mesh, ax=ax, label=f"level [dB re max, {pretty_units(amp.units)}]")
         for k in (0.5, 1.0, 2.0, 4.0, 6.0):  # type: ignore[assignment]  # Campbell lines: order k at k n / 60
             ax.plot(x, k * sp / 60.0, color="w", lw=0.7)
             ax.annotate(f"{k:g}", (x[-1], k * sp[-1] / 60.0), color="w", fontsize=7, va="center")
