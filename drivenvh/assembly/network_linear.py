@@ -16,6 +16,7 @@ import numpy as np
 
 from drivenvh.physics import absorber as cpva
 from drivenvh.physics.isolation import jenkins_describing_function, stage_local_stiffness
+from drivenvh.physics.torsional import frequency_response
 
 DF_ITERATIONS = 60          # fixed-point iterations of the friction describing function
 DF_RTOL = 1e-4              # their convergence tolerance [-]
@@ -154,33 +155,3 @@ def linearise_network(asm, state: np.ndarray | None = None, period: float | None
     C, K = build(kv, cv)
     dofs = list(asm.body_names) + [ab.name for ab in asm.absorbers]
     return LinearNetwork(M=M0, C=C, K=K, dofs=dofs, element_names=names, gains=G, stiffness=kv, damping=cv)
-
-
-def frequency_response(M: np.ndarray, C: np.ndarray, K: np.ndarray, force_dof: int,
-                       frequency_hz: np.ndarray) -> np.ndarray:
-    """Complex angle response to a unit harmonic torque on one coordinate, all frequencies at once.
-
-    Parameters
-    ----------
-    M, C, K : ndarray
-        (n, n) matrices. [kg*m^2], [N*m*s/rad], [N*m/rad]
-    force_dof : int
-        Coordinate the torque acts on. [-]
-    frequency_hz : array_like
-        (nf,) frequencies (cycles/s), > 0. [Hz]
-
-    Returns
-    -------
-    ndarray
-        (nf, n) ``Theta`` of ``(K - w^2 M + i w C) Theta = e_force``. [rad/(N*m)]
-    """
-    w = 2 * np.pi * np.atleast_1d(np.asarray(frequency_hz, dtype=float))
-    n = M.shape[0]
-    Z = np.empty((w.size, n, n), dtype=complex)
-    np.subtract(K[None], np.multiply.outer(w * w, M), out=Z.real)
-    np.multiply.outer(w, C, out=Z.imag)
-    rhs = np.zeros((w.size, n, 1), dtype=complex)
-    rhs[:, force_dof, 0] = 1.0
-    return np.linalg.solve(Z, rhs)[:, :, 0]
-
-

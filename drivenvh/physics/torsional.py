@@ -143,7 +143,7 @@ def damped_modes(M, C, K):
 
 
 def frequency_response(M, C, K, force_dof, frequency_hz):
-    """Complex angle response to a unit harmonic torque on one body.
+    """Complex angle response to a unit harmonic torque on one body (or coordinate).
 
     Parameters
     ----------
@@ -161,17 +161,22 @@ def frequency_response(M, C, K, force_dof, frequency_hz):
 
     Notes
     -----
-    ``(K - w^2 M + i w C) Theta = e_force``, solved per frequency.
+    ``(K - w^2 M + i w C) Theta = e_force``, solved as stacked systems in blocks of frequencies
+    (at most ~2**20 matrix entries per block, so large networks on fine grids stay small in memory).
     """
     M, C, K = (np.asarray(a, dtype=float) for a in (M, C, K))
+    w = 2 * np.pi * np.atleast_1d(np.asarray(frequency_hz, dtype=float))
     n = M.shape[0]
-    rhs = np.zeros(n, dtype=complex)
-    rhs[force_dof] = 1.0
-    freqs = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
-    out = np.empty((freqs.size, n), dtype=complex)
-    for i, f in enumerate(freqs):
-        w = 2 * np.pi * f
-        out[i] = np.linalg.solve(K - w * w * M + 1j * w * C, rhs)
+    out = np.empty((w.size, n), dtype=complex)
+    block = max(1, (1 << 20) // max(n * n, 1))
+    for start in range(0, w.size, block):
+        wb = w[start:start + block]
+        Z = np.empty((wb.size, n, n), dtype=complex)
+        np.subtract(K[None], np.multiply.outer(wb * wb, M), out=Z.real)
+        np.multiply.outer(wb, C, out=Z.imag)
+        rhs = np.zeros((wb.size, n, 1), dtype=complex)
+        rhs[:, force_dof, 0] = 1.0
+        out[start:start + wb.size] = np.linalg.solve(Z, rhs)[:, :, 0]
     return out
 
 
