@@ -15,6 +15,7 @@ from drivenvh.solvers.transient import CrankForcing
 
 if TYPE_CHECKING:
     from drivenvh.assembly.rattle import ChainInfo
+    from drivenvh.cache import BoundedCache
     from drivenvh.scenario.model import Scenario
 
 TABLE_POINTS = 8192
@@ -140,16 +141,13 @@ def drag_linearisation_error(spec: Scenario, info: ChainInfo, lin_speed: float, 
     return out
 
 
-_FORCING_CACHE: dict = {}
-
-
-def cached_crank_forcing(spec: Scenario, *, base_dir: Path) -> CrankForcing:
-    """:func:`crank_forcing` without transient laws, memoised on the engine and operating-point values
-    (the Wiebe model costs ~0.5 s; a rattle run and its twin need the same tables)."""
+def cached_crank_forcing(spec: Scenario, *, base_dir: Path, cache: BoundedCache | None = None) -> CrankForcing:
+    """:func:`crank_forcing` without transient laws, memoised in the caller's ``cache`` on the engine
+    and operating-point values (the Wiebe model costs ~0.5 s; a rattle run and its twin, and the
+    cases of a sweep batch, need the same tables). Without a cache the tables are built."""
+    if cache is None:
+        return crank_forcing(spec, base_dir=base_dir)
     op = spec.operating_point
-    key = (spec.engine.model_dump_json(), op.imep, op.load_fraction, str(op.firing_imep), str(base_dir))
-    if key not in _FORCING_CACHE:
-        if len(_FORCING_CACHE) > 16:
-            _FORCING_CACHE.clear()
-        _FORCING_CACHE[key] = crank_forcing(spec, base_dir=base_dir)
-    return _FORCING_CACHE[key]
+    key = ("crank_forcing", spec.engine.model_dump_json(), op.imep, op.load_fraction, str(op.firing_imep),
+           str(base_dir))
+    return cache.get(key, lambda: crank_forcing(spec, base_dir=base_dir))

@@ -17,6 +17,7 @@ from drivenvh import units as U
 from drivenvh.analysis.linear import linear_analyses, linearise
 from drivenvh.analysis.threshold import onset_analysis
 from drivenvh.assembly.rattle import ChainInfo, build_system, initial_state
+from drivenvh.cache import BoundedCache
 from drivenvh.errors import ScenarioError
 from drivenvh.metrics.rattle import (
     PAIR_COLUMNS,
@@ -39,9 +40,10 @@ TWIN_PERTURBATION = 1e-9          # 1 nm start perturbation of the twin run [m]
 # simulation and its reduction
 # --------------------------------------------------------------------------------------------
 def _simulate(system: TorsionalSystem, y0: np.ndarray, spec: Scenario, info: ChainInfo, *, keep_series: bool,
-              base_dir: Path | None = None) -> KernelResult:
+              base_dir: Path | None = None, cache: BoundedCache | None = None) -> KernelResult:
     """The kernel run of one speed; with ``engine.coupling: crank_angle`` (and ``base_dir``) the engine
-    torque is evaluated at the simulated crank angle and speed instead of the mean-speed table."""
+    torque is evaluated at the simulated crank angle and speed instead of the mean-speed table (its
+    crank-angle tables memoised in ``cache``)."""
     from drivenvh.solvers import contact_step, simulate
 
     sim = spec.simulation
@@ -64,7 +66,7 @@ def _simulate(system: TorsionalSystem, y0: np.ndarray, spec: Scenario, info: Cha
                                 "drives the crank)")
         free = dataclasses.replace(system, excitation_mean=0.0, excitation_omega=np.zeros(0),
                                    excitation_amplitude=np.zeros(0), excitation_phase=np.zeros(0))
-        kr, _ = simulate_forced(free, y0, cached_crank_forcing(spec, base_dir=base_dir), t_end=sim.duration,
+        kr, _ = simulate_forced(free, y0, cached_crank_forcing(spec, base_dir=base_dir, cache=cache), t_end=sim.duration,
                                 t_record=sim.settle, dt=dt, output_step=out_step,
                                 cycle_period=info.excitation_period)
         return kr
@@ -93,7 +95,7 @@ def _require_pairs(spec: Scenario, command: str) -> None:
 
 
 def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = None, series: bool = True,
-               jobs: int | None = None) -> RunResult:
+               jobs: int | None = None, cache: BoundedCache | None = None) -> RunResult:
     """Gear rattle at one or several engine speeds.
 
     Parameters
@@ -110,6 +112,9 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
     jobs : int, optional
         Worker processes for several speeds (default: every core; 1: this process). The result
         is the same either way (:mod:`drivenvh.runners.speed_pool`). [-]
+    cache : BoundedCache, optional
+        Memo of the crank-angle forcing tables the caller owns (a sweep passes one per batch of
+        cases; default: one for this run).
 
     Returns
     -------
@@ -123,9 +128,10 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
     _require_pairs(spec, "rattle")
     run_speeds = _speeds(spec, speeds)
     multi = len(run_speeds) > 1
+    memo = BoundedCache() if cache is None else cache
 
     def work(i_s: int, speed: float) -> dict[str, Any]:
-        return _rattle_speed(spec, base_dir, i_s, speed, multi, series)
+        return _rattle_speed(spec, base_dir, i_s, speed, multi, series, memo)
 
     datasets: dict[str, Dataset] = {}
     metrics: dict[str, Metric] = {}
@@ -153,7 +159,7 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
 
 
 def _rattle_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi: bool,
-                  series: bool) -> dict[str, Any]:
+                  series: bool, cache: BoundedCache) -> dict[str, Any]:
     """One speed of :func:`run_rattle`: its datasets, metrics, tables and warnings, in the order the
     run's merge inserts them (the first speed also carries the linear analyses)."""
     from drivenvh.solvers import contact_step
@@ -174,7 +180,7 @@ def _rattle_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi:
         datasets.update(ds)
         metrics.update(mt)
     onset = onset_analysis(system, info, M, C, K)
-    kr = _simulate(system, y0, spec, info, keep_series=series, base_dir=base_dir)
+    kr = _simulate(system, y0, spec, info, keep_series=series, base_dir=base_dir, cache=cache)
     prefix = f"speed_{i_s}." if multi else ""
     g = f"speed_{i_s}/"
     rpm = speed / U.RPM_TO_RAD_PER_S
@@ -198,7 +204,7 @@ def _rattle_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi:
         y_twin = y0.copy()
         off = system.mesh_offset
         y_twin[off: off + system.n_meshes] += TWIN_PERTURBATION
-        tw = _simulate(system, y_twin, spec, info, keep_series=False, base_dir=base_dir)
+        tw = _simulate(system, y_twin, spec, info, keep_series=False, base_dir=base_dir, cache=cache)
         # trajectory sensitivity: largest change of a per-cycle peak force, relative to the peak
         ref_peak = max(float(np.max(kr.cycle_peak_force, initial=0.0)), 1e-12)
         divergence = float(np.max(np.abs(tw.cycle_peak_force - kr.cycle_peak_force),

@@ -25,6 +25,7 @@ from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 
 if TYPE_CHECKING:
     from drivenvh.assembly.rattle import ChainInfo
+    from drivenvh.cache import BoundedCache
     from drivenvh.scenario.model import Scenario
     from drivenvh.solvers.system import TorsionalSystem
 
@@ -88,7 +89,7 @@ def _signal(name: str, t: np.ndarray, states: np.ndarray, system: TorsionalSyste
 
 
 def run_runup(spec: Scenario, *, base_dir: Path, quantity: str = "input_shaft_acceleration",
-              revolutions: float = TRACK_REVOLUTIONS) -> RunResult:
+              revolutions: float = TRACK_REVOLUTIONS, cache: BoundedCache | None = None) -> RunResult:
     """Simulate the scenario's speed profile with crank-angle engine coupling and track orders.
 
     Parameters
@@ -101,6 +102,9 @@ def run_runup(spec: Scenario, *, base_dir: Path, quantity: str = "input_shaft_ac
         Signal to order-track (:data:`QUANTITIES`). [-]
     revolutions : float
         Order-tracking block length. [rev]
+    cache : BoundedCache, optional
+        Memo of the crank-angle forcing tables the caller owns (a sweep passes one per batch of
+        cases; default: none, the tables are built).
 
     Returns
     -------
@@ -118,7 +122,7 @@ def run_runup(spec: Scenario, *, base_dir: Path, quantity: str = "input_shaft_ac
     prof = spec.operating_point.profile
     idle = spec.operating_point.speed
     lin_speed = prof.speed_start if prof.type == "ramp" else idle
-    forcing = cached_crank_forcing(spec, base_dir=base_dir)
+    forcing = cached_crank_forcing(spec, base_dir=base_dir, cache=cache)
     # the linearisation's mean-speed spectrum from the forcing tables (the pressure model runs once)
     harmonics = table_harmonics(forcing, lin_speed, getattr(spec.excitation, "max_order", 12.0),
                                 math.pi * spec.engine.strokes)

@@ -159,3 +159,19 @@ def test_per_firing_imep_tables_carry_each_firings_work(spec):
     nominal, _ = engine_tables(model, 4096)
     window = slice(4096 // 4, 4096 // 2)
     assert table[1][window].max() < 0.7 * nominal[1][window].max()
+
+
+def test_crank_forcing_tables_are_memoised_only_in_the_callers_cache(spec):
+    from drivenvh.assembly.transient import cached_crank_forcing
+    from drivenvh.cache import BoundedCache
+
+    base = ROOT / "scenarios"
+    cache = BoundedCache(max_entries=4)
+    first = cached_crank_forcing(spec, base_dir=base, cache=cache)
+    assert cached_crank_forcing(spec, base_dir=base, cache=cache) is first and len(cache) == 1
+    assert_allclose(first.table, crank_forcing(spec, base_dir=base).table, rtol=0, atol=0)
+    half = spec.model_copy(update={"operating_point": spec.operating_point.model_copy(
+        update={"imep": spec.operating_point.imep * 0.5})})
+    other = cached_crank_forcing(half, base_dir=base, cache=cache)
+    assert len(cache) == 2 and not np.allclose(other.table[1], first.table[1])   # less combustion torque
+    assert cached_crank_forcing(spec, base_dir=base) is not first     # no cache: built anew
