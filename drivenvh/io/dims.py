@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 # 1-D datasets with these names are coordinates (dimension scales); earlier names win a tie of lengths
-COORDINATES = ("time", "frequency", "crank_angle", "speed", "engine_speed", "orders", "model_error",
+COORDINATES = ("time", "frequency", "crank_angle", "speed", "engine_speed", "orders", "order", "model_error",
                "firing_time", "rpm", "case")
 LABEL_ATTRS = {"bodies": "body", "pairs": "pair", "dofs": "dof", "elements": "element"}   # labels -> dimension
 DIM_MARK = "drivenvh_dimension"                       # attribute of datasets created only as dimensions

@@ -229,6 +229,8 @@ def run_runup(spec: Scenario, *, base_dir: Path, quantity: str = "input_shaft_ac
     hi = BIN_RPM * math.ceil(rpm[i0:i1].max() / BIN_RPM + 1e-9)
     edges = np.arange(lo, hi + 0.5 * BIN_RPM, BIN_RPM)
     datasets["bins/speed_edges"] = Dataset(edges * U.RPM_TO_RAD_PER_S, U.RAD_PER_S, "Speed-bin edges")
+    datasets["bins/speed"] = Dataset(0.5 * (edges[:-1] + edges[1:]) * U.RPM_TO_RAD_PER_S, U.RAD_PER_S,
+                                     "Centre speed of each bin")
     rows = [[float(a), float(b)] for a, b in zip(edges[:-1], edges[1:], strict=True)]
     cols = [("rpm from", U.RPM), ("rpm to", U.RPM)]
     for m, name in enumerate(info.mesh_names):

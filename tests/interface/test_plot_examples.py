@@ -191,3 +191,17 @@ def test_plot_and_summary_commands_read_a_sweep_file(results, tmp_path):
     assert (tmp_path / "sweep-tipin-model-error-residual-ratio.png").exists()
     summary = runner.invoke(cli.app, ["summary", path], env={"COLUMNS": "80"})
     assert summary.exit_code == 0 and "precomp" in summary.stdout, summary.output
+
+
+def test_run_up_order_and_bin_axes_have_coordinates(results):
+    xr = pytest.importorskip("xarray")
+    pytest.importorskip("h5netcdf")
+    key = next(k for k in KEYS if "runup" in k)
+    with xr.open_datatree(results[key], engine="h5netcdf") as tree:
+        order_map = tree["runup/order_map"].dataset
+        assert order_map["amplitude"].dims == ("speed", "order")
+        for pair in tree["runup/bins"].children.values():
+            peak = pair.dataset["peak_force"]
+            assert peak.dims == ("speed",)
+            edges = tree["runup/bins"].dataset["speed_edges"].values
+            assert (peak["speed"].values > edges[:-1]).all() and (peak["speed"].values < edges[1:]).all()
