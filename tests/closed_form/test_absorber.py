@@ -7,7 +7,7 @@ from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 from scipy.special import ellipk
 
-from drivenvh.physics.absorber import equations_of_motion, linear_matrices, tuning_order
+from drivenvh.physics.absorber import equations_of_motion, linear_matrices, reduced_equations, tuning_order
 
 
 def test_tuning_order_is_sqrt_r_over_l():
@@ -52,3 +52,22 @@ def test_linear_matrices_are_the_small_angle_limit_of_the_nonlinear_equations():
     a_h, a_p = equations_of_motion(J, m, R, ell, c, w, phi, phid, torque)
     lin = np.linalg.solve(Mfull, np.array([torque, 0.0]) - C @ [0.0, phid] - K @ [0.0, phi])
     assert_allclose([a_h, a_p], lin, rtol=1e-5)
+
+
+def test_reduced_form_of_the_kernel_solves_the_two_lagrange_equations():
+    # the kernel's eliminated form must satisfy the two Lagrange equations written out here by hand
+    J, m, R, ell, c = 0.05, 0.3, 0.08, 0.02, 1e-3
+    rng = np.random.default_rng(7)
+    w, p, pd, T = rng.uniform(50, 400, 40), rng.uniform(-2.5, 2.5, 40), rng.uniform(-300, 300, 40), \
+        rng.uniform(-200, 200, 40)
+    a_h, a_p = reduced_equations(J, m, R, ell, c, w, p, pd, T)
+    m11 = J + m * (R * R + ell * ell + 2 * R * ell * np.cos(p))
+    m12 = m * (ell * ell + R * ell * np.cos(p))
+    m22 = m * ell * ell
+    res1 = m11 * a_h + m12 * a_p - (T + m * R * ell * np.sin(p) * (2 * w * pd + pd * pd))
+    res2 = m12 * a_h + m22 * a_p - (-m * R * ell * np.sin(p) * w * w - c * pd)
+    scale = np.abs(T) + m * R * ell * (w * w + pd * pd + 2 * np.abs(w * pd))
+    assert np.max(np.abs(res1) / scale) < 1e-12 and np.max(np.abs(res2) / scale) < 1e-12
+    e_h, e_p = equations_of_motion(J, m, R, ell, c, w, p, pd, T)
+    assert_allclose(a_h, e_h, rtol=1e-10)
+    assert_allclose(a_p, e_p, rtol=1e-9, atol=1e-9 * np.abs(e_p).max())
