@@ -23,6 +23,11 @@ from drivenvh.io.dims import DIM_MARK, VIEW_MARK, attach_scales, plan_dimensions
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 
 COMPRESS_ABOVE = 1024   # elements; small arrays stay uncompressed (cheaper to read)
+# HDF5 1.8 object format (readable by every HDF5 >= 1.8, netCDF-4 and h5netcdf): groups with many
+# attributes (a map's /summary has one per metric) keep them in indexed "dense" storage; the 1.6
+# format scans every existing attribute of the object header per new one, quadratic in their count
+# (7500 summary attributes: 15.6 s against 1.3 s, measured)
+LIBVER = ("v108", "latest")
 # attributes HDF5 dimension scales and netCDF-4 readers maintain; not part of a Dataset's attrs
 INTERNAL_ATTRS = frozenset({"CLASS", "NAME", "DIMENSION_LIST", "REFERENCE_LIST", "_Netcdf4Dimid",
                             "_Netcdf4Coordinates", DIM_MARK})
@@ -35,7 +40,7 @@ def atomic_h5(path: str | os.PathLike[str]) -> Iterator[h5py.File]:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
-        with h5py.File(tmp, "w") as handle:
+        with h5py.File(tmp, "w", libver=LIBVER) as handle:
             yield handle
         os.replace(tmp, path)
     finally:

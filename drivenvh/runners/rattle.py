@@ -8,6 +8,8 @@ analytic rattle on-set check of the paper's section 3.3.
 
 from __future__ import annotations
 
+import fnmatch
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -34,22 +36,27 @@ from drivenvh.solvers.system import KernelResult, TorsionalSystem
 # a run above this many steps at the contact step (~ minutes) is refused as a likely input error
 MAX_CONTACT_STEPS = 5e7
 TWIN_PERTURBATION = 1e-9          # 1 nm start perturbation of the twin run [m]
+TWIN_PROBE_CYCLES = 4             # record-window cycles a label-only twin run covers before the full run [-]
 
 
 # --------------------------------------------------------------------------------------------
 # simulation and its reduction
 # --------------------------------------------------------------------------------------------
 def _simulate(system: TorsionalSystem, y0: np.ndarray, spec: Scenario, info: ChainInfo, *, keep_series: bool,
-              base_dir: Path | None = None, cache: BoundedCache | None = None) -> KernelResult:
+              base_dir: Path | None = None, cache: BoundedCache | None = None, t_end: float | None = None,
+              dt: float | None = None) -> KernelResult:
     """The kernel run of one speed; with ``engine.coupling: crank_angle`` (and ``base_dir``) the engine
     torque is evaluated at the simulated crank angle and speed instead of the mean-speed table (its
-    crank-angle tables memoised in ``cache``)."""
-    from drivenvh.solvers import contact_step, simulate
+    crank-angle tables memoised in ``cache``). ``t_end`` (default ``simulation.duration``) [s] ends
+    the run early: the steps, so the states and per-cycle values, are those of the full run up to
+    it. ``dt`` [s] is :func:`_contact_dt` when the caller has it already."""
+    from drivenvh.solvers import simulate
 
     sim = spec.simulation
     out_step = sim.output_step if keep_series else None
-    # the step never exceeds the kernel's contact step 0.35/omega_mesh (accuracy bound)
-    dt = min(sim.step, contact_step(system))
+    if dt is None:
+        dt = _contact_dt(system, spec)
+    end = sim.duration if t_end is None else t_end
     if sim.duration / dt > MAX_CONTACT_STEPS:
         raise ScenarioError(
             f"simulation: {sim.duration:g} s at the contact step {dt:.3g} s (0.35/omega_mesh of the stiffest mesh) "
@@ -66,12 +73,32 @@ def _simulate(system: TorsionalSystem, y0: np.ndarray, spec: Scenario, info: Cha
                                 "drives the crank)")
         free = dataclasses.replace(system, excitation_mean=0.0, excitation_omega=np.zeros(0),
                                    excitation_amplitude=np.zeros(0), excitation_phase=np.zeros(0))
-        kr, _ = simulate_forced(free, y0, cached_crank_forcing(spec, base_dir=base_dir, cache=cache), t_end=sim.duration,
+        kr, _ = simulate_forced(free, y0, cached_crank_forcing(spec, base_dir=base_dir, cache=cache), t_end=end,
                                 t_record=sim.settle, dt=dt, output_step=out_step,
                                 cycle_period=info.excitation_period)
         return kr
-    return simulate(system, y0, t_end=sim.duration, t_record=sim.settle, dt=dt,
+    return simulate(system, y0, t_end=end, t_record=sim.settle, dt=dt,
                     output_step=out_step, cycle_period=info.excitation_period)
+
+
+def _contact_dt(system: TorsionalSystem, spec: Scenario) -> float:
+    """The integration step while a mesh is in contact: ``simulation.step``, capped at the kernel's
+    contact step 0.35/omega_mesh (the accuracy bound). [s]"""
+    from drivenvh.solvers import contact_step
+
+    return min(spec.simulation.step, contact_step(system))
+
+
+def _kept(name: str, patterns: Sequence[str] | None) -> bool:
+    """Whether the metric ``name`` matches one of the shell-style ``patterns`` (None: every name)."""
+    return patterns is None or any(fnmatch.fnmatchcase(name, p) for p in patterns)
+
+
+def _linear_metrics_kept(system: TorsionalSystem, patterns: Sequence[str] | None) -> bool:
+    """Whether a pattern may match a metric of the linear analyses (``modes.<i>.frequency``, at most
+    one mode per body and absorber; ``isolation.transmissibility_at_firing``)."""
+    names = [f"modes.{i}.frequency" for i in range(1, system.n_bodies + system.n_absorbers + 1)]
+    return any(_kept(n, patterns) for n in [*names, "isolation.transmissibility_at_firing"])
 
 
 def _speeds(spec: Scenario, speeds: list[float] | None) -> list[float]:
@@ -95,7 +122,8 @@ def _require_pairs(spec: Scenario, command: str) -> None:
 
 
 def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = None, series: bool = True,
-               jobs: int | None = None, cache: BoundedCache | None = None) -> RunResult:
+               jobs: int | None = None, cache: BoundedCache | None = None,
+               keep_metrics: Sequence[str] | None = None) -> RunResult:
     """Gear rattle at one or several engine speeds.
 
     Parameters
@@ -115,6 +143,12 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
     cache : BoundedCache, optional
         Memo of the crank-angle forcing tables the caller owns (a sweep passes one per batch of
         cases; default: one for this run).
+    keep_metrics : sequence of str, optional
+        Shell-style patterns of the metric names the caller keeps (a sweep's ``metrics``; default
+        None: all). Work whose metrics no pattern matches is skipped and those metrics may be
+        missing: the linear analyses (with ``series=False``), and, without ``twin_divergence``,
+        the twin run past the first TWIN_PROBE_CYCLES record cycles once they decide
+        ``chaotic``. The kept metrics are the same either way. [-]
 
     Returns
     -------
@@ -131,7 +165,7 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
     memo = BoundedCache() if cache is None else cache
 
     def work(i_s: int, speed: float) -> dict[str, Any]:
-        return _rattle_speed(spec, base_dir, i_s, speed, multi, series, memo)
+        return _rattle_speed(spec, base_dir, i_s, speed, multi, series, memo, keep_metrics)
 
     datasets: dict[str, Dataset] = {}
     metrics: dict[str, Metric] = {}
@@ -159,11 +193,9 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
 
 
 def _rattle_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi: bool,
-                  series: bool, cache: BoundedCache) -> dict[str, Any]:
+                  series: bool, cache: BoundedCache, keep: Sequence[str] | None = None) -> dict[str, Any]:
     """One speed of :func:`run_rattle`: its datasets, metrics, tables and warnings, in the order the
     run's merge inserts them (the first speed also carries the linear analyses)."""
-    from drivenvh.solvers import contact_step
-
     datasets: dict[str, Dataset] = {}
     metrics: dict[str, Metric] = {}
     tables: list[SummaryTable] = []
@@ -175,19 +207,20 @@ def _rattle_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi:
     y0 = initial_state(system, info)
     M, C, K = linearise(system, y0, info.excitation_period)
     mode_table = None
-    if i_s == 0:
+    if i_s == 0 and (series or _linear_metrics_kept(system, keep)):
         ds, mt, mode_table = linear_analyses(system, info, y0, M, C, K)
         datasets.update(ds)
         metrics.update(mt)
     onset = onset_analysis(system, info, M, C, K)
-    kr = _simulate(system, y0, spec, info, keep_series=series, base_dir=base_dir, cache=cache)
+    dt = _contact_dt(system, spec)
+    kr = _simulate(system, y0, spec, info, keep_series=series, base_dir=base_dir, cache=cache, dt=dt)
     prefix = f"speed_{i_s}." if multi else ""
     g = f"speed_{i_s}/"
     rpm = speed / U.RPM_TO_RAD_PER_S
     part["group_attrs"] = {f"speed_{i_s}": {"speed": speed, "speed.unit": U.RAD_PER_S, "rpm": rpm,
                                             "metric_prefix": prefix}}
     metrics[prefix + "speed"] = Metric(speed, U.RAD_PER_S, f"engine speed ({rpm:.0f} rpm)")
-    metrics[prefix + "time_step"] = Metric(min(spec.simulation.step, contact_step(system)), U.SECOND,
+    metrics[prefix + "time_step"] = Metric(dt, U.SECOND,
                                            "integration step used while a mesh is in contact "
                                            "(simulation.step, capped at 0.35/omega_mesh)")
     if not kr.success:
@@ -199,16 +232,10 @@ def _rattle_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi:
     if period is not None:
         k_fire = period * cycles_per_exc
         label = f"periodic (period {k_fire:g} firing cycle{'' if k_fire == 1 else 's'})"
-        divergence = float("nan")
+        divergence, complete = float("nan"), True
     else:
-        y_twin = y0.copy()
-        off = system.mesh_offset
-        y_twin[off: off + system.n_meshes] += TWIN_PERTURBATION
-        tw = _simulate(system, y_twin, spec, info, keep_series=False, base_dir=base_dir, cache=cache)
-        # trajectory sensitivity: largest change of a per-cycle peak force, relative to the peak
-        ref_peak = max(float(np.max(kr.cycle_peak_force, initial=0.0)), 1e-12)
-        divergence = float(np.max(np.abs(tw.cycle_peak_force - kr.cycle_peak_force),
-                                  initial=0.0)) / ref_peak
+        divergence, complete = _twin_divergence(system, y0, spec, info, kr, dt, base_dir, cache,
+                                                full=_kept(prefix + "twin_divergence", keep))
         label = "chaotic" if divergence > TWIN_DIVERGED else "aperiodic"
     metrics[prefix + "periodicity"] = Metric(label, "", "Poincare section over excitation cycles; "
                                              "twin run from a 1 nm perturbed start if not periodic")
@@ -217,8 +244,9 @@ def _rattle_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi:
         "period of the steady state in firing cycles (nan: not periodic)")
     metrics[prefix + "poincare_residual"] = Metric(resid, U.DIMENSIONLESS, "largest scaled state "
                                                    "difference at the period found (or best k)")
-    metrics[prefix + "twin_divergence"] = Metric(divergence, U.DIMENSIONLESS, "largest change of a "
-                                                 "per-cycle peak force in the 1 nm twin run / peak")
+    if complete:                  # a probe's lower bound is no value of the metric
+        metrics[prefix + "twin_divergence"] = Metric(divergence, U.DIMENSIONLESS, "largest change of a "
+                                                     "per-cycle peak force in the 1 nm twin run / peak")
     metrics[prefix + "firing_cycles"] = Metric(record_window(kr) / info.firing_period, U.DIMENSIONLESS,
                                                "firing cycles in the record window")
     rows = []
@@ -255,6 +283,36 @@ def _rattle_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi:
     if mode_table is not None:
         tables.append(mode_table)
     return part
+
+
+def _twin_divergence(system: TorsionalSystem, y0: np.ndarray, spec: Scenario, info: ChainInfo, kr: KernelResult,
+                     dt: float, base_dir: Path, cache: BoundedCache, full: bool) -> tuple[float, bool]:
+    """Trajectory sensitivity of a run that is not periodic: the largest change of a per-cycle peak
+    force in a twin run from a 1 nm perturbed mesh state, relative to the run's peak [-], and
+    whether it is that value (True) or a lower bound above TWIN_DIVERGED (False).
+
+    With ``full=False`` only the label (chaotic or not) is wanted: the twin first runs to the end of
+    the record window's first TWIN_PROBE_CYCLES cycles (its steps, so its per-cycle peaks, are those
+    of the full twin up to there); a change above TWIN_DIVERGED there decides "chaotic" (returned
+    as a lower bound), otherwise the full twin runs.
+    """
+    y_twin = y0.copy()
+    off = system.mesh_offset
+    y_twin[off: off + system.n_meshes] += TWIN_PERTURBATION
+    ref_peak = max(float(np.max(kr.cycle_peak_force, initial=0.0)), 1e-12)
+    sim = spec.simulation
+    t_probe = sim.settle + TWIN_PROBE_CYCLES * info.excitation_period    # = the TWIN_PROBE_CYCLES-th cycle boundary
+    if not full and t_probe < sim.duration - info.excitation_period:
+        probe = _simulate(system, y_twin, spec, info, keep_series=False, base_dir=base_dir, cache=cache,
+                          t_end=t_probe, dt=dt)
+        n = probe.cycle_peak_force.shape[0]
+        if probe.success and n <= kr.cycle_peak_force.shape[0]:
+            change = float(np.max(np.abs(probe.cycle_peak_force - kr.cycle_peak_force[:n]), initial=0.0)) / ref_peak
+            if change > TWIN_DIVERGED:
+                return change, False
+    tw = _simulate(system, y_twin, spec, info, keep_series=False, base_dir=base_dir, cache=cache, dt=dt)
+    # trajectory sensitivity: largest change of a per-cycle peak force, relative to the peak
+    return float(np.max(np.abs(tw.cycle_peak_force - kr.cycle_peak_force), initial=0.0)) / ref_peak, True
 
 
 def _short_label(label: str) -> str:

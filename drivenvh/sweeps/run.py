@@ -27,6 +27,7 @@ from drivenvh.sweeps.journal import Journal, journal_paths
 from drivenvh.sweeps.plan import SweepPlan
 
 SERIES_OPTION = "series"    # runner keyword: build time series (True) or metrics only (False)
+KEEP_OPTION = "keep_metrics"   # runner keyword: the metric-name patterns the sweep keeps (None: all)
 ROWS_KEPT = 10_000          # cases up to which SweepOutcome.rows is filled by default
 KEPT_MESSAGES = 100         # failed cases and distinct warnings kept in SweepOutcome (the first ones)
 ProgressCallback = Callable[[int, int, int], None]
@@ -81,10 +82,12 @@ def check_runner(plan: SweepPlan, runner: str | Runner | None = None) -> str | R
 
 
 def runner_options(plan: SweepPlan, runner_ref: str | Runner) -> dict[str, Any]:
-    """The plan's options, plus ``series=False`` for a summary sweep if the runner accepts ``series``.
+    """The plan's options, plus ``series=False`` for a summary sweep if the runner accepts ``series``
+    and ``keep_metrics=<the plan's metric patterns>`` if it accepts ``keep_metrics``.
 
     A runner with a keyword ``series: bool`` may then skip building time series nobody stores
-    (SERIES_OPTION protocol, docs/sweeps.md); an explicit ``options: {series: ...}`` wins.
+    (SERIES_OPTION protocol, docs/sweeps.md), one with ``keep_metrics`` the work of metrics nobody
+    keeps (KEEP_OPTION); an explicit option of the plan wins.
     """
     options = dict(plan.options)
     try:
@@ -93,6 +96,8 @@ def runner_options(plan: SweepPlan, runner_ref: str | Runner) -> dict[str, Any]:
         return options
     if SERIES_OPTION in accepted and SERIES_OPTION not in options:
         options[SERIES_OPTION] = plan.store == "full"
+    if KEEP_OPTION in accepted and KEEP_OPTION not in options and plan.metrics is not None:
+        options[KEEP_OPTION] = tuple(plan.metrics)
     return options
 
 
