@@ -17,6 +17,8 @@ __all__ = ["LinearNetwork", "Modes", "element_torque_transmissibility", "frequen
            "linearise_network", "modes", "transmissibility"]
 
 RIGID_TOL = 1e-6            # a mode below this share of the highest frequency (and < 1e-3 Hz) is rigid [-]
+CLASSICAL_TOL = 1e-10       # modal damping off the diagonal below this share of its largest entry: classical [-]
+CLASSICAL_ZETA_MAX = 0.99   # the classical shortcut serves damping ratios below this (else the damped eigen-solve) [-]
 
 
 @dataclass(frozen=True)
@@ -54,8 +56,13 @@ def modes(lin: LinearNetwork) -> Modes:
     -----
     ``K phi = omega^2 M phi`` through the Cholesky factor ``M = L L^T``.  The damping ratio of
     mode ``i`` is ``-Re(lambda)/|lambda|`` of the eigenvalue of ``[[0, I], [-M^-1 K, -M^-1 C]]``
-    whose eigenvector is closest (largest normalised projection) to ``phi_i``; with
-    proportional damping this is ``phi^T C phi / (2 omega)``.
+    whose eigenvector is closest (largest normalised projection) to ``phi_i``.  When the
+    undamped modes (rigid ones included) diagonalise the damping, ``D = Phi^T C Phi`` diagonal
+    (classical damping, e.g. ``C = a M + b K``), every mode is an exact damped mode of its own:
+    ``lambda = -D_ii/2 +- i sqrt(omega_i^2 - D_ii^2/4)``, so ``-Re(lambda)/|lambda| =
+    D_ii / (2 omega_i)`` without the ``2n x 2n`` eigen-solve; it is used when the off-diagonal
+    entries of ``D`` are below ``CLASSICAL_TOL`` of its largest diagonal entry (their effect on the
+    poles is of second order) and every ratio is below ``CLASSICAL_ZETA_MAX``.
     """
     M, C, K = lin.M, lin.C, lin.K
     L = np.linalg.cholesky(M)
@@ -66,16 +73,56 @@ def modes(lin: LinearNetwork) -> Modes:
     f = np.sqrt(lam) / (2 * np.pi)
     top = float(f.max()) if f.size else 0.0
     elastic = f > max(RIGID_TOL * top, 1e-3)
+    basis = Li.T @ psi           # every undamped mode, rigid ones included
+    zeta = _classical_damping_ratios(C, basis, f, elastic)
     f = f[elastic]
-    phi = Li.T @ psi[:, elastic]
+    phi = basis[:, elastic]
     # sign: largest entry positive
     big = phi[np.argmax(np.abs(phi), axis=0), np.arange(phi.shape[1])]
     phi = phi * np.sign(big)
     omega2 = (2 * np.pi * f) ** 2
     kinetic = phi * (M @ phi)
     strain = lin.stiffness[:, None] * (lin.gains @ phi) ** 2 / np.where(omega2 > 0, omega2, 1.0)
-    zeta = _damping_ratios(M, C, K, phi, f)
+    if zeta is None:
+        zeta = _damping_ratios(M, C, K, phi, f)
     return Modes(frequency=f, damping_ratio=zeta, shapes=phi, kinetic_share=kinetic, strain_share=strain)
+
+
+def _classical_damping_ratios(C: np.ndarray, basis: np.ndarray, f: np.ndarray, elastic: np.ndarray
+                              ) -> np.ndarray | None:
+    """``D_ii / (2 omega_i)`` of the elastic modes when the damping is classical, else None.
+
+    Parameters
+    ----------
+    C : ndarray
+        (n, n) damping matrix. [N*m*s/rad]
+    basis : ndarray
+        (n, n) mass-normalised undamped modes, every one (rigid ones included). [1/sqrt(kg*m^2)]
+    f : ndarray
+        (n,) their natural frequencies (cycles/s). [Hz]
+    elastic : ndarray
+        (n,) bool, the elastic modes. [-]
+
+    Returns
+    -------
+    ndarray or None
+        Damping ratios of the elastic modes, or None when ``Phi^T C Phi`` is not diagonal (to
+        ``CLASSICAL_TOL``) or a ratio reaches ``CLASSICAL_ZETA_MAX``. [-]
+    """
+    if not np.any(elastic):
+        return np.zeros(0)
+    if not np.any(C):
+        return np.zeros(int(np.count_nonzero(elastic)))
+    D = basis.T @ C @ basis
+    d = np.diag(D).copy()
+    largest = float(np.max(np.abs(d)))
+    np.fill_diagonal(D, 0.0)
+    if largest == 0.0 or float(np.max(np.abs(D))) > CLASSICAL_TOL * largest:
+        return None
+    zeta = d[elastic] / (4 * np.pi * f[elastic])
+    if np.any(zeta >= CLASSICAL_ZETA_MAX) or np.any(zeta < 0.0):
+        return None
+    return zeta
 
 
 def _damping_ratios(M: np.ndarray, C: np.ndarray, K: np.ndarray, phi: np.ndarray, f: np.ndarray) -> np.ndarray:

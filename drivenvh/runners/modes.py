@@ -99,6 +99,15 @@ def run_modes(spec: Scenario, *, base_dir: Path, from_body: str | None = None, t
         ``modes/damping_ratio``, ``modes/shapes``, ``modes/kinetic_share``, ``modes/strain_share``,
         ``transmissibility/...``, ``campbell/...``.
     """
+    from drivenvh.analysis.blas import single_threaded_blas
+
+    # small dense problems: one BLAS thread is faster, and much faster on a busy machine
+    with single_threaded_blas():
+        return _run_modes(spec, base_dir=base_dir, from_body=from_body, to_body=to_body, speeds=speeds)
+
+
+def _run_modes(spec: Scenario, *, base_dir: Path, from_body: str | None, to_body: str | None,
+               speeds: list[float] | None) -> RunResult:
     from drivenvh.analysis import modes as A
 
     speed = float(spec.operating_point.speed)

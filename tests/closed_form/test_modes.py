@@ -145,3 +145,76 @@ def test_unknown_transmissibility_body_is_a_scenario_error(opt, value):
     spec = load_scenario(ROOT / "scenarios" / "network-branched.yaml")
     with pytest.raises(ScenarioError, match=f"{opt} {value}: unknown body"):
         run_modes(spec, base_dir=ROOT / "scenarios", to_body=value)
+
+
+def _damped_chain(n, inertia, stiffness, spring_damping, ground_damping):
+    bodies = {f"b{i}": {"inertia": float(inertia[i]), "ground_damping": float(ground_damping[i])} for i in range(n)}
+    elements = {f"k{i}": {"type": "spring", "between": [f"b{i}", f"b{i + 1}"], "stiffness": float(stiffness[i]),
+                          "damping": float(spring_damping[i])} for i in range(n - 1)}
+    return linearise_network(assemble(Network.model_validate({"bodies": bodies, "elements": elements}),
+                                      speed=100.0, for_simulation=False))
+
+
+def _hand_matrices(inertia, stiffness, spring_damping, ground_damping):
+    n = len(inertia)
+    M = np.diag(np.asarray(inertia, float))
+    K = np.zeros((n, n))
+    C = np.diag(np.asarray(ground_damping, float))
+    for i in range(n - 1):
+        for mat, v in ((K, stiffness[i]), (C, spring_damping[i])):
+            mat[i, i] += v
+            mat[i + 1, i + 1] += v
+            mat[i, i + 1] -= v
+            mat[i + 1, i] -= v
+    return M, C, K
+
+
+def _poles_by_dense_eigensolve(M, C, K):
+    """Oscillatory poles (Im > 0) of det(lambda^2 M + lambda C + K) = 0, dense complex eigen-solve."""
+    n = M.shape[0]
+    # generalised linear pencil A z = lambda B z with z = [q, lambda q]
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-K, -C]])
+    B = np.block([[np.eye(n), np.zeros((n, n))], [np.zeros((n, n)), M]])
+    lam = scipy.linalg.eig(A.astype(complex), B.astype(complex), right=False)
+    return lam[lam.imag > 1e-9 * (np.abs(lam) + 1.0)]
+
+
+def test_rayleigh_damped_chain_ratios_equal_the_closed_form_and_the_dense_eigensolve():
+    # C = a M + b K (drags a J_i on every body, dampers b k_i on every spring): classical damping,
+    # zeta_i = a / (2 w_i) + b w_i / 2 exactly, and the poles are -zeta w +- i w sqrt(1 - zeta^2)
+    n, a, b = 12, 0.4, 2e-5
+    J = 0.01 + 0.003 * np.arange(n)
+    k = 1e4 * (1.0 + 0.5 * np.sin(np.arange(n - 1)))
+    lin = _damped_chain(n, J, k, b * k, a * J)
+    M, C, K = _hand_matrices(J, k, b * k, a * J)
+    md = modes(lin)
+    w = np.sqrt(scipy.linalg.eigh(K, M, eigvals_only=True)[1:])          # free-free: one rigid mode
+    assert_allclose(md.damping_ratio, a / (2 * w) + b * w / 2, rtol=1e-10)
+    poles = _poles_by_dense_eigensolve(M, C, K)
+    zeta_ref = np.sort(-poles.real / np.abs(poles))
+    # the rigid mode's poles (0 and -a) are real: n - 1 oscillatory poles, one per elastic mode
+    assert poles.size == n - 1
+    assert_allclose(np.sort(md.damping_ratio), zeta_ref, rtol=1e-9)
+
+
+def test_non_proportionally_damped_chain_ratios_equal_the_dense_eigensolve():
+    # dampers on a few springs and a drag on one body: Phi^T C Phi is not diagonal
+    n = 12
+    J = 0.01 + 0.003 * np.arange(n)
+    k = 1e4 * (1.0 + 0.5 * np.sin(np.arange(n - 1)))
+    c = np.where(np.arange(n - 1) % 4 == 0, 0.3, 0.0)
+    g = np.zeros(n)
+    g[3] = 0.05
+    lin = _damped_chain(n, J, k, c, g)
+    M, C, K = _hand_matrices(J, k, c, g)
+    md = modes(lin)
+    w = np.sqrt(scipy.linalg.eigh(K, M, eigvals_only=True)[1:])
+    poles = _poles_by_dense_eigensolve(M, C, K)
+    # lightly damped and well separated: mode i's pole is the one nearest i w_i
+    ref = np.array([poles[np.argmin(np.abs(poles - 1j * wi))] for wi in w])
+    assert np.unique(ref).size == n - 1
+    assert_allclose(md.damping_ratio, -ref.real / np.abs(ref), rtol=1e-9)
+    # and not the classical shortcut: the modal damping couples the modes
+    phi = md.shapes
+    D = phi.T @ C @ phi
+    assert np.max(np.abs(D - np.diag(np.diag(D)))) > 1e-3 * np.max(np.abs(np.diag(D)))
