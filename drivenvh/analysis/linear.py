@@ -39,7 +39,8 @@ def linearise(system: TorsionalSystem, state: np.ndarray, period: float | None =
     Returns
     -------
     M, C, K : ndarray
-        [kg*m^2], [N*m*s/rad], [N*m/rad]; coordinates: the bodies, then one angle per pendulum absorber.
+        [kg*m^2], [N*m*s/rad], [N*m/rad]; coordinates: the bodies (reference bodies of springs to
+        ground left out: a spring to one is a spring to ground), then one angle per pendulum absorber.
 
     Notes
     -----
@@ -60,7 +61,7 @@ def linearise(system: TorsionalSystem, state: np.ndarray, period: float | None =
                                      np.concatenate([system.spring_damping, c_f]), system.mesh_bodies,
                                      system.mesh_radii, system.mesh_stiffness, system.mesh_damping,
                                      ground_damping=system.drag_viscous)
-        return _with_absorbers(system, state, M, C, K)
+        return _without_reference_bodies(system, *_with_absorbers(system, state, M, C, K))
 
     if nf == 0 or period is None or system.excitation_omega.size == 0:
         return build(np.zeros(0), np.zeros(0))
@@ -87,6 +88,17 @@ def linearise(system: TorsionalSystem, state: np.ndarray, period: float | None =
         if done:
             break
     return build(k_f, c_f)
+
+
+def _without_reference_bodies(system: TorsionalSystem, M: np.ndarray, C: np.ndarray, K: np.ndarray
+                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """M, C, K without the coordinates of reference bodies (infinite inertia: their motion is
+    prescribed, so a spring to one is a spring to ground in the linear model)."""
+    fixed = np.flatnonzero(np.isinf(system.inertia))
+    if not fixed.size:
+        return M, C, K
+    keep = np.setdiff1d(np.arange(M.shape[0]), fixed)
+    return M[np.ix_(keep, keep)], C[np.ix_(keep, keep)], K[np.ix_(keep, keep)]
 
 
 def _with_absorbers(system: TorsionalSystem, state: np.ndarray, M: np.ndarray, C: np.ndarray, K: np.ndarray
@@ -130,11 +142,13 @@ def linear_analyses(system: TorsionalSystem, info: ChainInfo, state: np.ndarray,
         "modes/damping_ratio": Dataset(z_el, U.DIMENSIONLESS, "Modal damping ratio"),
         "modes/shapes": Dataset(shapes_el, U.DIMENSIONLESS, "Mode shapes (rows: bodies, then absorber "
                                 "angles; columns: modes), largest entry 1",
-                                attrs={"bodies": list(info.body_names) + list(info.absorber_names)}),
+                                attrs={"bodies": [n for n, j in zip(info.body_names, system.inertia, strict=True)
+                                                  if np.isfinite(j)] + list(info.absorber_names)}),
     }
     metrics: dict[str, Metric] = {}
     rows = []
-    coords = list(info.body_names) + list(info.absorber_names)
+    coords = [n for n, j in zip(info.body_names, system.inertia, strict=True) if np.isfinite(j)] + \
+        list(info.absorber_names)
     for i, (f, z) in enumerate(zip(f_el, z_el, strict=True)):
         dom = coords[int(np.argmax(np.abs(shapes_el[:, i]) * np.sqrt(np.diag(M))))]
         rows.append([i + 1, float(f), float(z), dom])

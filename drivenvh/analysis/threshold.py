@@ -20,12 +20,15 @@ THRESHOLD_T_RANGE = (233.15, 423.15)       # oil temperatures searched by `thres
 
 
 def _subtree(system: TorsionalSystem, root: int, start: int) -> list[int]:
-    """Bodies reached from ``start`` without passing through ``root``."""
+    """Bodies reached from ``start`` without passing through ``root`` (reference bodies of springs to
+    ground, of infinite inertia, left out: they carry no inertia or drag of their own)."""
     adj: dict[int, list[int]] = {i: [] for i in range(system.n_bodies)}
+    moving = np.isfinite(system.inertia)
     for bodies in (system.spring_bodies, system.mesh_bodies, system.friction_bodies):
         for a, b in bodies:
-            adj[int(a)].append(int(b))
-            adj[int(b)].append(int(a))
+            if moving[a] and moving[b]:
+                adj[int(a)].append(int(b))
+                adj[int(b)].append(int(a))
     seen, stack = {root, start}, [start]
     while stack:
         i = stack.pop()

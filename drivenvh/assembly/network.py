@@ -194,7 +194,11 @@ class Assembled:
     """A network in kernel arrays, with names and nominal speeds.
 
     ``ground`` lists ``(body, stiffness, damping)`` of springs to ground (body ``ground_stiffness``
-    and elements joined to ``ground``); they enter linear analyses only.  ``absorbers`` are
+    and elements joined to ``ground``) of a linear-analysis assembly.  A simulation assembly
+    (``for_simulation=True``) has them in the system instead: each is a spring from its body to a
+    *reference body* of infinite inertia appended after the drawn bodies (``n_reference`` of them,
+    named ``ground:<element>``), which keeps the body's nominal speed exactly; ``ground`` is then
+    empty.  ``absorbers`` are
     linearised by :mod:`drivenvh.analysis.modes`; the time-domain kernel integrates them on their
     exact circular paths (``system.absorber_body``, ``absorber_params``).
     """
@@ -218,6 +222,7 @@ class Assembled:
     scale_of: dict[str, float] = field(default_factory=dict)    # drawn body -> s (rigid meshes refer bodies)
     merged: dict[str, str] = field(default_factory=dict)         # body eliminated by a rigid mesh -> its carrier
     element_scale: dict[str, float] = field(default_factory=dict)  # s of each element (torque = s x physical)
+    n_reference: int = 0          # reference bodies of springs to ground (last in body order; inertia inf)
 
     def coordinate(self, body: str) -> str:
         """Name of the coordinate carrying the drawn body ``body`` (itself unless a rigid mesh merged it). [-]"""
@@ -301,8 +306,9 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
     labels : dict, optional
         Element name -> scenario location used in messages (default ``network.elements.<name>``).
     for_simulation : bool
-        True: refuse what the time-domain kernel cannot integrate (springs to ground on a spinning
-        network); False: keep them for the linear analyses. [-]
+        True: the time-domain kernel's system (springs to ground become springs to reference
+        bodies of infinite inertia turning at the body's nominal speed; an ``engine`` element is
+        required); False: springs to ground stay in ``ground`` for the linear analyses. [-]
 
     Returns
     -------
@@ -416,14 +422,18 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
             drags.append((name, index[el.body], el.law))
         elif isinstance(el, LoadElement):
             loads.append((name, index[el.body], el))
+    n_drawn = len(names)
+    if for_simulation and ground:
+        # the time domain holds each grounded body by a spring to a reference body of infinite inertia
+        # (zero inverse inertia: it keeps its initial speed, the body's nominal speed, exactly)
+        for (body, k, c), gname in zip(ground, ground_names, strict=True):
+            index[f"{GROUND}:{gname}"] = len(names)
+            names.append(f"{GROUND}:{gname}")
+            inertia.append(math.inf)
+            springs.append((gname, body, index[f"{GROUND}:{gname}"], np.array([0.0]), np.array([k]), c))
     nb = len(names)
     ref = index[reference_body(network)]
     if for_simulation:
-        if grounded_elements or any(g[1] > 0 for g in ground):
-            what = grounded_elements[0] if grounded_elements else ground_names[0]
-            raise ScenarioError(f"{where(what) if grounded_elements else 'network.bodies'}: {what} holds a "
-                                "spinning body to ground; the time-domain commands need a free network "
-                                "(ground springs are for `drivenvh modes` only)")
         if engine is None:
             raise ScenarioError("network.elements: the time-domain commands need an `engine` element "
                                 "(type: engine, body: <crank>) where the excitation acts")
@@ -554,7 +564,8 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
     return Assembled(system=system, speed=float(speed), body_names=names, nominal_speed=nominal,
                      spring_names=[s[0] for s in springs], friction_names=[f[0] for f in friction],
                      mesh_names=[m[0] for m in meshes], mesh_kind=kinds, drag_nominal=drag_nominal,
-                     load_body=load_body, ground=ground, ground_names=ground_names, absorbers=absorbers,
+                     load_body=load_body, ground=[] if for_simulation else ground,
+                     ground_names=[] if for_simulation else ground_names, absorbers=absorbers,
                      has_engine=engine is not None, motor=motor, warnings=warnings,
                      scale_of=body_scale, merged=dict(reduction.merged),
-                     element_scale=dict(reduction.element_scale))
+                     element_scale=dict(reduction.element_scale), n_reference=nb - n_drawn)

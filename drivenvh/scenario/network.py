@@ -36,8 +36,9 @@ class NetworkBody(StrictModel):
     """A rigid body of the network."""
 
     inertia: Q(U.KG_M2, "Polar moment of inertia about the body's axis.", gt=0)
-    ground_stiffness: Q(U.NM_PER_RAD, "Torsional stiffness to ground (test rig, locked wheel); "
-                        "linear analyses only: a spinning body cannot be held by a spring.", ge=0) = 0.0
+    ground_stiffness: Q(U.NM_PER_RAD, "Torsional stiffness to ground (test rig, locked wheel, dynamometer "
+                        "coupling); in the time domain its ground end turns at the body's nominal speed.",
+                        ge=0) = 0.0
     ground_damping: Q(U.NMS_PER_RAD, "Viscous torque to ground on the body's absolute speed.", ge=0) = 0.0
 
 

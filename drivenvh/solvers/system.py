@@ -31,7 +31,8 @@ class TorsionalSystem:
     Attributes
     ----------
     inertia : ndarray, shape (nb,)
-        Body inertias. [kg*m^2]
+        Body inertias; ``inf`` makes a *reference body* that keeps its initial speed exactly (zero
+        inverse inertia: the end of a spring to ground, turning at its body's nominal speed). [kg*m^2]
     spring_bodies : ndarray of int64, shape (ns, 2)
         Bodies ``a, b`` of each spring; twist ``phi = theta[a] - theta[b]``; the spring torque
         ``T`` acts as ``-T`` on ``a`` and ``+T`` on ``b``. [-]
@@ -432,6 +433,8 @@ def static_state(system: TorsionalSystem, speed_body0: float) -> np.ndarray:
     n_links = system.n_springs + system.n_meshes + sum(
         1 for ab in system.friction_bodies if tuple(sorted(map(int, ab))) not in spring_pairs)
     drag = system.drag_constant + system.drag_viscous * omega
+    if np.any(np.isinf(system.inertia)):
+        return _static_state_held(system, omega, drag)
     if n_links != nb - 1:
         return _static_state_loops(system, omega, drag)
     # tree rooted at the excitation body: subtree drag of each body
@@ -528,6 +531,90 @@ def _static_state_loops(system: TorsionalSystem, omega: np.ndarray, drag: np.nda
     for fi in lone:
         a, b = system.friction_bodies[fi]
         t_f = system.friction_stiffness[fi] * (theta[a] - theta[b])
+        y[off_f + fi] = float(np.clip(t_f, -system.friction_torque[fi], system.friction_torque[fi]))
+    return y
+
+
+HELD_NEWTON_ITERATIONS = 60     # Newton iterations of the static balance with reference bodies
+HELD_RTOL = 1e-12               # their convergence: residual torque below this share of the largest load [-]
+
+
+def _static_state_held(system: TorsionalSystem, omega: np.ndarray, drag: np.ndarray) -> np.ndarray:
+    """:func:`static_state` of a network held by springs to ground (reference bodies, inertia ``inf``).
+
+    The reference bodies keep their angle (0) and speed; they take whatever torque balances the
+    excitation's mean torque and the drags at the kinematic speeds (no power balance is assumed).
+    The angles of the other bodies solve the static balance
+
+        T_mean [i == e] - D_i - sum_e g_e T_e(g_e^T theta) = 0
+
+    with every spring on its staged characteristic (exact, Newton iteration on the piecewise-linear
+    law from the first-stage solution), meshes in contact on the flank their load presses
+    (``x = d + sign(d) b/2``, ``d = r_p theta_p - r_w theta_w``), friction elements in parallel with
+    a spring unloaded and lone ones at their stick stiffness, clipped to the slip limit.
+    """
+    nb = system.n_bodies
+    free = ~np.isinf(system.inertia)
+    f = -drag.copy()
+    f[system.excitation_body] += system.excitation_mean
+    spring_pairs = {tuple(sorted(map(int, ab))) for ab in system.spring_bodies}
+    lone = [fi for fi, (a, b) in enumerate(system.friction_bodies) if tuple(sorted((int(a), int(b)))) not in spring_pairs]
+    gains: list[np.ndarray] = []
+    for a, b in system.spring_bodies:
+        g = np.zeros(nb)
+        g[a] += 1.0
+        g[b] -= 1.0
+        gains.append(g)
+    for m, (p, w) in enumerate(system.mesh_bodies):
+        g = np.zeros(nb)
+        g[p] += system.mesh_radii[m, 0]
+        g[w] -= system.mesh_radii[m, 1]
+        gains.append(g)
+    for fi in lone:
+        a, b = system.friction_bodies[fi]
+        g = np.zeros(nb)
+        g[a] += 1.0
+        g[b] -= 1.0
+        gains.append(g)
+    G = np.array(gains).reshape(len(gains), nb)
+    ns, nm = system.n_springs, system.n_meshes
+
+    def torques(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Element torque (or mesh force) and tangent stiffness at the element deformations q."""
+        t = np.empty(q.size)
+        k = np.empty(q.size)
+        for s in range(ns):
+            over = np.abs(q[s]) - system.spring_stage_angle[s]
+            act = over > 0.0
+            t[s] = np.sign(q[s]) * float(np.sum(system.spring_stage_stiffness[s] * np.where(act, over, 0.0)))
+            k[s] = float(np.sum(system.spring_stage_stiffness[s][act])) if np.any(act) else \
+                float(system.spring_stage_stiffness[s, 0])
+        t[ns: ns + nm] = system.mesh_stiffness * q[ns: ns + nm]
+        k[ns: ns + nm] = system.mesh_stiffness
+        kf = system.friction_stiffness[lone] if lone else np.zeros(0)
+        t[ns + nm:] = kf * q[ns + nm:]
+        k[ns + nm:] = kf
+        return t, k
+
+    theta = np.zeros(nb)
+    scale = max(float(np.max(np.abs(f), initial=0.0)), 1e-300)
+    Gf = G[:, free]
+    for _ in range(HELD_NEWTON_ITERATIONS):
+        t, k = torques(G @ theta)
+        resid = f - G.T @ t
+        if float(np.max(np.abs(resid[free]), initial=0.0)) <= HELD_RTOL * scale:
+            break
+        theta[free] += np.linalg.lstsq((Gf.T * k) @ Gf, resid[free], rcond=None)[0]
+    q = G @ theta
+    y = np.zeros(system.n_state)
+    y[:nb] = omega
+    y[nb: nb + ns] = q[:ns]
+    off = system.mesh_offset
+    d = q[ns: ns + nm]
+    y[off: off + nm] = d + np.where(d >= 0.0, 1.0, -1.0) * 0.5 * system.mesh_backlash
+    off_f = off + nm
+    for j, fi in enumerate(lone):
+        t_f = system.friction_stiffness[fi] * q[ns + nm + j]
         y[off_f + fi] = float(np.clip(t_f, -system.friction_torque[fi], system.friction_torque[fi]))
     return y
 
