@@ -558,7 +558,8 @@ def _static_state_held(system: TorsionalSystem, omega: np.ndarray, drag: np.ndar
     f = -drag.copy()
     f[system.excitation_body] += system.excitation_mean
     spring_pairs = {tuple(sorted(map(int, ab))) for ab in system.spring_bodies}
-    lone = [fi for fi, (a, b) in enumerate(system.friction_bodies) if tuple(sorted((int(a), int(b)))) not in spring_pairs]
+    lone = [fi for fi, (a, b) in enumerate(system.friction_bodies)
+            if tuple(sorted((int(a), int(b)))) not in spring_pairs]
     gains: list[np.ndarray] = []
     for a, b in system.spring_bodies:
         g = np.zeros(nb)
