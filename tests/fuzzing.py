@@ -46,6 +46,10 @@ FUZZ_TRACE = "data/fuzz-trace.csv"
 """Where a mutated pressure trace is written in the scenario tree (relative to ``scenarios/``)."""
 MAX_ERROR_LINE = 600
 """Longest acceptable error line (an echo of a file would be longer). [-]"""
+RUN_MAX_TIME = "20s"
+"""``--max-time`` of the runs, a third of :data:`CASE_TIMEOUT_S`: the shortened bundled runs are estimated
+at 0.1 to 8 s (a bundled sweep), so a mutation that makes a run much longer (a 1e-9 kg*m^2 wheel: 23 s)
+is refused up front, exit 2, instead of running into the time cap. [s]"""
 
 # values of every kind a field might wrongly get
 ODD_VALUES: list[Any] = [None, True, False, "", "x", [], {}, [1, 2], {"a": 1}, 0, -1, 1, 2**63, -(2**63),
@@ -561,7 +565,7 @@ def run_args(case: Case, path: Path, folder: Path) -> list[str]:
     """The command line that runs a validated case (sweeps in-process with ``-j 1``)."""
     command = command_for(case.name, case.text)
     out = folder / "out.h5"
-    args = [command, str(path), "-q", "-o", str(out), "--force"]
+    args = ["--max-time", RUN_MAX_TIME, command, str(path), "-q", "-o", str(out), "--force"]
     if command == "sweep":
         args += ["-j", "1", "--csv", str(folder / "out.csv")]
     for item in case.sets:
@@ -591,7 +595,7 @@ def _run_case(case: Case, path: Path, folder: Path, tally: Tally, run: bool) -> 
     tally.runs += 1
     outcome = invoke(args)
     problem = check(outcome, (0, 1, 2))
-    _count(tally, outcome, problem, " ".join(args[:2]), case)
+    _count(tally, outcome, problem, " ".join(args[2:4]), case)
     if problem:
         return
     if outcome.code == 0:

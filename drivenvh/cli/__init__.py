@@ -31,7 +31,31 @@ __all__ = ["RUNNERS", "app", "default_scenario_path", "main", "scenario_json_sch
 
 
 def main() -> None:
-    """Console-script entry point."""
+    """Console-script entry point.
+
+    A kernel call that a signal interrupted keeps computing in its worker thread
+    (:mod:`drivenvh.solvers.interruptible`); once the command has removed its temporary files and
+    printed its message, the process ends with ``os._exit`` so that it neither waits for that
+    thread nor tears the interpreter down under it.
+    """
+    try:
+        _main()
+    except SystemExit as exc:
+        from drivenvh.solvers.interruptible import abandoned
+
+        if abandoned():
+            import os
+
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+            if not isinstance(exc.code, int | None):
+                echo_err(str(exc.code))
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(code)
+        raise
+
+
+def _main() -> None:
     import signal
 
     from drivenvh.errors import Terminated, interrupt_exit_code, interrupt_in_chain, raise_terminated

@@ -42,6 +42,9 @@ def main_callback(
     max_memory: Annotated[str | None, typer.Option(
         "--max-memory", help="Refuse runs whose estimated memory exceeds SIZE (e.g. 8GB, 512MiB). Default: half "
         "of the machine's memory.", metavar="SIZE", show_default=False)] = None,
+    max_time: Annotated[str | None, typer.Option(
+        "--max-time", help="Refuse runs and sweeps whose estimated run time exceeds DURATION (e.g. 2h, 30min, "
+        "90s). Default: 10min.", metavar="DURATION", show_default=False)] = None,
 ) -> None:
     """Driveline NVH simulator. Run `drivenvh COMMAND --help` for a command's options."""
     from drivenvh.cli._common import json_errors, stderr_notice
@@ -56,6 +59,15 @@ def main_callback(
 
         try:
             set_memory_limit(max_memory)
+        except ScenarioError as exc:
+            raise bad_input(exc.lines) from None
+    if max_time is not None:
+        from drivenvh.cli._common import bad_input
+        from drivenvh.errors import ScenarioError
+        from drivenvh.runners.runtime import set_time_limit
+
+        try:
+            set_time_limit(max_time)
         except ScenarioError as exc:
             raise bad_input(exc.lines) from None
     if allow_path:

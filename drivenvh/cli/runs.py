@@ -70,6 +70,7 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
             check_outputs({"-o": out_path, "--csv": csv}, [*source.inputs, *data_inputs(spec, source.base_dir)],
                           command=command, results=["-o"], force=force)
             check_run(command, spec, runner_options or {})       # memory estimate against --max-memory
+            check_run_time(command, spec, runner_options or {}, source.base_dir, quiet)   # and --max-time
             with numerical_warnings() as numerical, compile_notice(command):
                 result = call(spec, source.base_dir)
             if numerical:
@@ -123,6 +124,17 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
     if not result.success:
         _err(f"error: {command} failed: {result.message}")
         raise typer.Exit(code=1)
+
+
+def check_run_time(command: str, spec: Any, options: dict[str, Any], base_dir: Path, quiet: bool) -> None:
+    """The run-time estimate against ``--max-time`` (ScenarioError above it); a long run prints its estimate."""
+    from drivenvh.runners.runtime import check_time, estimate_time, notice
+
+    estimate = estimate_time(command, spec, options, base_dir)
+    check_time(command, estimate)
+    line = notice(command, estimate)
+    if line is not None and not quiet:
+        _err(line)
 
 
 def _stopped(command: str, signal: Any) -> typer.Exit:

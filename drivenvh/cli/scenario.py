@@ -263,6 +263,9 @@ def rerun(
     try:
         check_outputs({"-o": out_path, "--csv": csv}, [result_file], command=command, results=["-o"], force=force)
         check_run(command, spec, options)
+        from drivenvh.runners.runtime import check_time, estimate_time
+
+        check_time(command, estimate_time(command, spec, options, base_dir))
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
     from drivenvh.io.hdf5 import read_inputs

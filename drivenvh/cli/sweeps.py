@@ -183,6 +183,19 @@ def sweep_memory(plan: SweepPlan, workers: int) -> tuple[float, str]:
     return needed, detail
 
 
+def sweep_time(plan: SweepPlan, workers: int) -> str | None:
+    """The sweep's run-time estimate (cases x the base scenario's case estimate / workers) against
+    ``--max-time``: ScenarioError above it; the line to print before a long sweep, else None."""
+    from drivenvh.runners.runtime import check_time, estimate_time, notice, sweep_estimate
+    from drivenvh.scenario.loader import scenario_from_data
+
+    spec = scenario_from_data(plan.base_data, label=plan.base_label)
+    estimate = sweep_estimate(plan.n_cases, estimate_time(plan.command, spec, dict(plan.options), plan.base_dir),
+                              workers)
+    check_time(f"sweep {plan.name}", estimate)
+    return notice(f"sweep {plan.name}", estimate)
+
+
 def sweep(
     sweep_or_scenario: Annotated[Path | None, typer.Argument(
         help="Sweep file (base, command, parameters), or a scenario file when --param is given.",
@@ -250,8 +263,11 @@ def sweep(
         check_outputs({"-o": out_path, "--csv": csv_path}, plan.inputs, command="sweep", results=["-o"],
                       force=force)
         needed, detail = sweep_memory(plan, workers)
+        line = sweep_time(plan, workers)
     except ScenarioError as exc:
         raise _bad_input(exc.lines) from None
+    if line is not None and not quiet:
+        _err(line)
     checking = None
     if plan.n_cases > LARGE_SWEEP and not quiet:
         _err(f"sweep {plan.name}: {plan.n_cases} cases will need about {format_bytes(needed)} of memory ({detail}) "

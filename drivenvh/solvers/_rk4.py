@@ -272,7 +272,8 @@ _NO_FORCING = np.zeros(_FORCING_PARAMS)   # MODE 0: forcing off (module constant
 _NO_TABLE = np.zeros((4, 2))
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")
+# nogil: a call can last minutes; the caller waits in another thread for signals (solvers/interruptible.py)
+@njit(cache=True, nogil=True, _nrt=False, error_model="numpy")
 def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
                    sb, sang, sk, sc, fb, fk, ft, mb, mp,
                    y0, bounds, rec_idx, n_cycles, dt, dt_free, out_step, max_steps,

@@ -72,6 +72,11 @@ Argument types are numba type strings restricted to ``float64``/``int64`` scalar
 arrays of them; a kernel returns nothing, a float64 or an int64 (arrays are passed in, never
 allocated)."""
 
+INTERRUPTIBLE = frozenset({"rattle"})
+"""Kernels whose one call may run for minutes (the rattle kernel: up to 5e7 steps); each call runs in a
+worker thread so that Ctrl-C and SIGTERM act at once (:mod:`drivenvh.solvers.interruptible`).  The
+others return in well under a second per call; a thread per call would only cost time."""
+
 COMPILE_ESTIMATE_S = {"rattle": 30, "lti_chain": 5, "cascade4": 5, "cascade6": 8}
 """Rough cold-cache numba compile time of each kernel on a 2-core machine (for the notice). [s]"""
 
@@ -139,17 +144,26 @@ def _aot_module():
     return mod if int(mod.source_hash()) == source_hash() else None
 
 
+def _interruptible(name: str, fn: Callable[..., object]) -> Callable[..., object]:
+    """``fn``, called through a worker thread if ``name`` is in :data:`INTERRUPTIBLE`."""
+    if name not in INTERRUPTIBLE:
+        return fn
+    from drivenvh.solvers.interruptible import interruptible
+
+    return interruptible(fn)
+
+
 def _announcing(name: str, dispatcher: Callable[..., object]) -> Callable[..., object]:
     """The dispatcher; on a numba cache miss, a first call wrapped in firstrun.compiling."""
     from drivenvh.solvers import firstrun
 
     if not firstrun.numba_cache_missing(dispatcher):
-        return dispatcher
+        return _interruptible(name, dispatcher)
 
     def first_call(*args: object) -> object:
         with firstrun.compiling(f"{name} kernel", COMPILE_ESTIMATE_S.get(name, 30)):
-            out = dispatcher(*args)
-        _LOADED[name] = dispatcher
+            out = _interruptible(name, dispatcher)(*args)
+        _LOADED[name] = _interruptible(name, dispatcher)
         return out
 
     return first_call
@@ -175,7 +189,7 @@ def kernel(name: str) -> Callable[..., object]:
         raise KeyError(f"unknown kernel {name!r}; known: {', '.join(EXPORTS)}")
     mod = _aot_module()
     if mod is not None:
-        fn = getattr(mod, name)
+        fn = _interruptible(name, getattr(mod, name))
         _BACKEND[name] = "aot"
     else:
         module, func_name, _, _ = EXPORTS[name]

@@ -84,10 +84,12 @@ def test_jit_fallback_announces_a_cold_compile_through_firstrun(monkeypatch):
     fn = compiled._announcing("rattle", Dispatcher())
     assert fn(1, 2) == 3 and fn(3, 4) == 7  # the second call goes through the same wrapper once more
     assert calls == [("rattle kernel", compiled.COMPILE_ESTIMATE_S["rattle"])]
-    assert isinstance(compiled._LOADED["rattle"], Dispatcher)  # later kernel() calls skip the wrapper
+    # later kernel() calls skip the compile notice; the rattle kernel still runs through a worker thread
+    assert isinstance(compiled._LOADED["rattle"].__wrapped__, Dispatcher)
     monkeypatch.setattr(firstrun, "numba_cache_missing", lambda d: False)
     d = Dispatcher()
-    assert compiled._announcing("rattle", d) is d
+    assert compiled._announcing("rattle", d).__wrapped__ is d
+    assert compiled._announcing("lti_chain", d) is d           # short kernels are called directly
 
 
 class _Recorder:
