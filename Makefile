@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP_RUN := $(VENV)/.installed-run
 STAMP_DEV := $(VENV)/.installed-dev
 
-.PHONY: demo test test-fast fuzz lint typecheck generate bench paper golden scenarios install clean defaults
+.PHONY: demo test test-fast fuzz lint typecheck generate bench bench-compare paper golden scenarios install clean defaults
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -67,6 +67,11 @@ paper: $(STAMP_DEV)
 bench: $(STAMP_DEV)
 	$(BIN)/python bench/bench_rattle.py
 	$(BIN)/python bench/bench_tipin.py
+
+## make bench-compare REV=<commit>: that revision against this tree, timed in alternation in one run
+bench-compare: $(STAMP_DEV)
+	@test -n "$(REV)" || { echo "usage: make bench-compare REV=<commit> [ROUNDS=15] [WORKDIR=dir kept for reuse]"; exit 2; }
+	$(BIN)/python bench/bench_revisions.py --old $(REV) --rounds $(or $(ROUNDS),15) $(if $(WORKDIR),--workdir $(WORKDIR))
 
 clean:
 	rm -f drivenvh/solvers/_aot*.so drivenvh/solvers/_rattle_aot*.so

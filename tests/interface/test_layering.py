@@ -146,3 +146,28 @@ def test_cli_import_is_light():
             "print(','.join(m for m in ('numpy','scipy','numba','h5py','pint') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "", f"heavy modules imported by drivenvh.cli: {out}"
+
+
+def test_architecture_doc_names_every_module():
+    """docs/architecture.md's room table names each module in its room's row (`name` in backticks)."""
+    import re
+
+    doc = (PACKAGE.parent / "docs" / "architecture.md").read_text()
+    rows = [line.split("|") for line in doc.splitlines() if line.startswith("| `")]
+
+    def names(cell: str) -> set[str]:
+        return {w for span in re.findall(r"`([^`\n]+)`", cell) for w in re.findall(r"[A-Za-z_]\w*", span)}
+
+    missing = []
+    for path in MODULES:
+        rel = path.relative_to(PACKAGE)
+        if path.stem == "__init__":
+            continue
+        if len(rel.parts) == 1:     # base layer and API: the file name in the first cell
+            found = any(f"`{path.name}`" in row[1] for row in rows)
+        else:
+            room = [row for row in rows if f"`{rel.parts[0]}/`" in row[1]]
+            found = bool(room) and path.stem in names(room[0][2])
+        if not found:
+            missing.append(str(rel))
+    assert missing == [], f"modules not in the room table of docs/architecture.md: {missing}"
