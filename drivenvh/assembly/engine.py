@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import functools
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
@@ -150,6 +151,11 @@ def wiebe_parameters(pressure: WiebePressure) -> E.WiebeParameters:
         exhaust_pressure=pressure.exhaust_pressure, exhaust_opening=pressure.exhaust_opening)
 
 
+_WIEBE_LOCK = threading.Lock()
+"""Serialises :func:`_wiebe_model` misses: the speeds of a map run in threads, and the first of
+them builds the model while the others wait for it instead of each solving it again."""
+
+
 @functools.lru_cache(maxsize=8)
 def _wiebe_model(geometry: E.CrankGeometry, params: E.WiebeParameters, strokes: int) -> E.CylinderPressureModel:
     """The built-in pressure model, cached by value: it is a function of the crank angle only, the
@@ -199,7 +205,8 @@ def build_engine(spec: Scenario, *, base_dir: Path) -> EngineModel:
         else:
             scales = [m.nominal_scale for m in models]
     else:
-        model = _wiebe_model(geometry, wiebe_parameters(pressure), strokes)
+        with _WIEBE_LOCK:
+            model = _wiebe_model(geometry, wiebe_parameters(pressure), strokes)
         models = [model] * n
         field_name = "operating_point.load_fraction" if spec.operating_point.load_fraction else "operating_point.imep"
         scales = [_scale_or_error(model, imep, field_name)] * n

@@ -202,7 +202,7 @@ def engine(scenario: ScenarioArg = None, rpm: RpmOpt = None, output: OutputOpt =
 
 
 MapJobsOpt = Annotated[int | None, typer.Option(
-    "-j", "--jobs", min=1, help="Worker processes for the speeds of --rpm (default: all cores; 1: this process). "
+    "-j", "--jobs", min=1, help="Worker threads for the speeds of --rpm (default: all cores; 1: this process). "
     "The result is the same either way.")]
 
 

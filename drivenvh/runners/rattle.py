@@ -138,7 +138,7 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
         Build the decimated time series and their datasets (default True). Summary sweeps pass
         False: the series cost about a quarter of an R1 run and nobody stores them. [-]
     jobs : int, optional
-        Worker processes for several speeds (default: every core; 1: this process). The result
+        Worker threads for several speeds (default: every core; 1: this process). The result
         is the same either way (:mod:`drivenvh.runners.speed_pool`). [-]
     cache : BoundedCache, optional
         Memo of the crank-angle forcing tables the caller owns (a sweep passes one per batch of
@@ -174,7 +174,7 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
     success, message = True, ""
     overview: list[list[Any]] = []          # several speeds: one table, a row per speed and pair
     group_attrs: dict[str, dict[str, Any]] = {}
-    for part in map_speeds(work, run_speeds, jobs):
+    for part in map_speeds(work, run_speeds, jobs, threads=True):   # the kernel releases the GIL
         warnings += [w for w in part["chain_warnings"] if w not in warnings]
         datasets.update(part["datasets"])
         metrics.update(part["metrics"])

@@ -1,13 +1,19 @@
-"""Run the engine speeds of a map (``--rpm START:STOP:COUNT``) side by side in worker processes.
+"""Run the engine speeds of a map (``--rpm START:STOP:COUNT``) side by side, in threads or worker processes.
 
-A map's speeds are independent simulations. :func:`map_speeds` forks one worker per core and
+A map's speeds are independent simulations. :func:`map_speeds` starts one worker per core and
 hands each a share of the speeds (one speed per task, in order, so a slow speed does not hold
 back the others); the results come back in speed order and the caller merges them exactly as a
 serial loop would, so a map is the same to the bit whichever way it ran.
 
+Workers are threads of this process when the work spends its time in a compiled kernel that
+releases the GIL (``threads=True``: the rattle kernel): nothing is forked or pickled (a map's
+time series are tens of MB), and the memos (the engine's pressure model) are shared. Otherwise
+forked processes.
+
 Serial (in this process) when there is one speed or one core, when ``jobs=1``, when this process
-is itself a worker (a sweep case: its sweep already keeps every core busy), or where ``fork`` is
-unavailable or unsafe (the calling process runs other threads).
+is itself a worker (a sweep case: its sweep already keeps every core busy) or runs it in another
+than the main thread, or, for processes, where ``fork`` is unavailable or unsafe (the calling
+process runs other threads).
 """
 
 from __future__ import annotations
@@ -49,8 +55,8 @@ def _die_with_parent() -> None:
         return
 
 
-def speed_jobs(n_speeds: int, jobs: int | None = None) -> int:
-    """Worker processes a map of ``n_speeds`` speeds uses (1: this process). [-]
+def speed_jobs(n_speeds: int, jobs: int | None = None, threads: bool = False) -> int:
+    """Workers a map of ``n_speeds`` speeds uses (1: this process, serially). [-]
 
     Parameters
     ----------
@@ -58,6 +64,8 @@ def speed_jobs(n_speeds: int, jobs: int | None = None) -> int:
         Speeds of the map. [-]
     jobs : int, optional
         Requested workers (default: every core this process may use). [-]
+    threads : bool, optional
+        Workers are threads (default False: forked processes). [-]
     """
     import multiprocessing
     import threading
@@ -66,7 +74,9 @@ def speed_jobs(n_speeds: int, jobs: int | None = None) -> int:
         return 1
     if multiprocessing.parent_process() is not None:          # a sweep (or other pool) worker
         return 1
-    if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() > 1:
+    if threading.current_thread() is not threading.main_thread():   # a sweep's thread, say
+        return 1
+    if not threads and ("fork" not in multiprocessing.get_all_start_methods() or threading.active_count() > 1):
         return 1
     try:
         cores = len(os.sched_getaffinity(0))
@@ -75,8 +85,9 @@ def speed_jobs(n_speeds: int, jobs: int | None = None) -> int:
     return max(1, min(n_speeds, cores if jobs is None else jobs))
 
 
-def map_speeds(work: Callable[[int, float], T], speeds: Sequence[float], jobs: int | None = None) -> list[T]:
-    """``[work(i, speed) for i, speed in enumerate(speeds)]``, the speeds in worker processes.
+def map_speeds(work: Callable[[int, float], T], speeds: Sequence[float], jobs: int | None = None,
+               threads: bool = False) -> list[T]:
+    """``[work(i, speed) for i, speed in enumerate(speeds)]``, the speeds in worker threads or processes.
 
     Parameters
     ----------
@@ -86,7 +97,10 @@ def map_speeds(work: Callable[[int, float], T], speeds: Sequence[float], jobs: i
     speeds : sequence of float
         Engine speeds. [rad/s]
     jobs : int, optional
-        Worker processes (default: every core; see :func:`speed_jobs` for when it runs serially). [-]
+        Workers (default: every core; see :func:`speed_jobs` for when it runs serially). [-]
+    threads : bool, optional
+        Threads of this process instead of forked processes, for work whose time is in a compiled
+        kernel that releases the GIL; ``work`` must then be thread-safe (default False). [-]
 
     Returns
     -------
@@ -95,9 +109,11 @@ def map_speeds(work: Callable[[int, float], T], speeds: Sequence[float], jobs: i
     """
     global _WORK
     speeds = [float(s) for s in speeds]
-    workers = speed_jobs(len(speeds), jobs)
+    workers = speed_jobs(len(speeds), jobs, threads)
     if workers <= 1:
         return [work(i, s) for i, s in enumerate(speeds)]
+    if threads:
+        return _map_threads(work, speeds, workers)
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
     from concurrent.futures.process import BrokenProcessPool
@@ -120,3 +136,16 @@ def map_speeds(work: Callable[[int, float], T], speeds: Sequence[float], jobs: i
                 raise
     finally:
         _WORK = previous
+
+
+def _map_threads(work: Callable[[int, float], T], speeds: list[float], workers: int) -> list[T]:
+    """:func:`map_speeds` on ``workers`` threads; on an exception or interruption the speeds not
+    started are cancelled (the running ones end with their kernel call)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="drivenvh-speed")
+    futures = [pool.submit(work, i, s) for i, s in enumerate(speeds)]
+    try:
+        return [f.result() for f in futures]
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)

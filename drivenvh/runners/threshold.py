@@ -39,7 +39,7 @@ def run_threshold(spec: Scenario, *, base_dir: Path, speeds: list[float] | None 
     check : bool
         Also simulate with every loose wheel's drag at 1.1x and 0.9x its threshold. [-]
     jobs : int, optional
-        Worker processes for several speeds (default: every core; 1: this process). The result
+        Worker threads for several speeds (default: every core; 1: this process). The result
         is the same either way (:mod:`drivenvh.runners.speed_pool`). [-]
 
     Returns
@@ -71,7 +71,7 @@ def run_threshold(spec: Scenario, *, base_dir: Path, speeds: list[float] | None 
     thr_map, temp_map, margin_map, cls_map = [], [], [], []
     names: list[str] = []
     success, message = True, ""
-    for part in map_speeds(work, run_speeds, jobs):
+    for part in map_speeds(work, run_speeds, jobs, threads=True):   # the kernel releases the GIL
         if part["failed"]:
             success, message = False, part["failed"]
         names = part["names"]

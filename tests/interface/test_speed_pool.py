@@ -80,6 +80,29 @@ def check_map_speeds_uses_workers_keeps_order_and_raises():
         map_speeds(failing, [1.0, 2.0, 3.0], jobs=2)
 
 
+def _thread_and_square(i: int, speed: float) -> tuple[int, float]:
+    import threading
+
+    return threading.get_ident(), speed * speed
+
+
+def check_threaded_map_keeps_order_and_raises():
+    import threading
+
+    out = map_speeds(_thread_and_square, [1.0, 2.0, 3.0, 4.0], jobs=2, threads=True)
+    assert [v for _, v in out] == [1.0, 4.0, 9.0, 16.0]
+    assert threading.get_ident() not in {t for t, _ in out}
+    assert {os.getpid()} == {p for p, _ in map_speeds(_pid_and_square, [1.0, 2.0], jobs=2, threads=True)}
+
+    def failing(i: int, speed: float) -> float:
+        if i == 1:
+            raise ValueError(f"speed {speed} refused")
+        return speed
+
+    with pytest.raises(ValueError, match="speed 2.0 refused"):
+        map_speeds(failing, [1.0, 2.0, 3.0], jobs=2, threads=True)
+
+
 def check_cli_jobs_option(tmp: Path) -> None:
     import json
 
@@ -97,6 +120,18 @@ def check_cli_jobs_option(tmp: Path) -> None:
     assert out["1"] == out["2"] and any(k.endswith("drag_threshold") for k in out["1"])
 
 
+def test_threads_serve_any_caller_but_not_a_worker_thread():
+    import threading
+
+    cores = len(os.sched_getaffinity(0))
+    assert speed_jobs(3, 2, threads=True) == min(2, cores)     # other threads alive: threads still fine
+    seen = []
+    worker = threading.Thread(target=lambda: seen.append(speed_jobs(3, 2, threads=True)))
+    worker.start()
+    worker.join()
+    assert seen == [1]            # a map called from a sweep's worker thread runs serially
+
+
 def test_speed_maps_in_worker_processes():
     proc = subprocess.run([sys.executable, __file__], capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
@@ -106,6 +141,7 @@ def test_speed_maps_in_worker_processes():
 if __name__ == "__main__":
     assert speed_jobs(3, 2) == 2, "a fresh process forks its speed workers"
     check_map_speeds_uses_workers_keeps_order_and_raises()
+    check_threaded_map_keeps_order_and_raises()
     check_rattle_map_in_workers_equals_serial()
     check_threshold_map_in_workers_equals_serial()
     import tempfile
