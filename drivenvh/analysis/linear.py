@@ -9,6 +9,7 @@ from drivenvh.assembly.rattle import ChainInfo
 from drivenvh.physics import absorber as cpva
 from drivenvh.physics import torsional
 from drivenvh.physics.isolation import jenkins_describing_function, stage_local_stiffness
+from drivenvh.physics.order_stats import sorted_unique
 from drivenvh.results import Dataset, Metric, SummaryTable
 from drivenvh.solvers.system import TorsionalSystem
 
@@ -163,7 +164,7 @@ def linear_analyses(system: TorsionalSystem, info: ChainInfo, state: np.ndarray,
             float(20 * np.log10(abs(h_fire))), U.DECIBEL,
             f"|T_input/T_engine| at the firing frequency {f_fire:.2f} Hz")
     rpm = np.linspace(*CAMPBELL_RPM)
-    orders = np.unique(np.round(info.excitation_orders, 6)) if info.excitation_orders.size else np.array([])
+    orders = sorted_unique(np.round(info.excitation_orders, 6)) if info.excitation_orders.size else np.array([])
     if orders.size and f_el.size:
         lines, crit = torsional.campbell_table(f_el, orders, rpm * U.RPM_TO_RAD_PER_S)
         ds["campbell/speed"] = Dataset(rpm * U.RPM_TO_RAD_PER_S, U.RAD_PER_S, "Engine speed grid")

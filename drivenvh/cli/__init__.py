@@ -11,8 +11,11 @@ threshold, tipin), :mod:`.sweeps` (sweep), :mod:`.plotting` (plot).
 
 from __future__ import annotations
 
+import copy
 import importlib
 import sys
+
+import typer
 
 from drivenvh.cli._app import app
 from drivenvh.cli._common import default_scenario_path, echo_err
@@ -27,7 +30,52 @@ for _module in ("scenario", "runs", "shaping"):
 app.command()(sweep)
 app.command()(plot)
 
-__all__ = ["RUNNERS", "app", "default_scenario_path", "main", "scenario_json_schema"]
+__all__ = ["RUNNERS", "app", "app_for", "default_scenario_path", "main", "scenario_json_schema"]
+
+
+# options of the app's callback that take a value (``--allow-path DIR``): skipped when looking
+# for the command name in the arguments
+_VALUE_OPTIONS = frozenset({"--allow-path", "--max-memory"})
+
+
+def _command_name(info: typer.models.CommandInfo) -> str | None:
+    """The name typer gives a registered command (its function name, ``_`` -> ``-``)."""
+    if info.name:
+        return info.name
+    return typer.main.get_command_name(info.callback.__name__) if info.callback is not None else None
+
+
+def app_for(args: list[str]) -> typer.Typer:
+    """The app to run for the command line ``args``: only the invoked command, or the whole app.
+
+    Typer builds the click command of every registered command (signature, type hints, one
+    parameter object per option) each time the app is called, ~2 ms per command. A command line
+    that names a command gets a copy of :data:`app` holding that command alone, with the same
+    callback and settings, so it parses, validates and prints exactly as the whole app does.
+    Anything else (``--help``, ``--version``, no or an unknown command, ``--``) gets :data:`app`,
+    which lists every command and suggests names.
+
+    Parameters
+    ----------
+    args : list of str
+        The command line after the program name. [-]
+    """
+    skip = False
+    for arg in args:
+        if skip:
+            skip = False
+        elif arg == "--":
+            return app
+        elif arg.startswith("-"):
+            skip = arg in _VALUE_OPTIONS
+        else:
+            chosen = [info for info in app.registered_commands if _command_name(info) == arg]
+            if len(chosen) != 1:
+                return app
+            narrowed = copy.copy(app)
+            narrowed.registered_commands = chosen
+            return narrowed
+    return app
 
 
 def main() -> None:
@@ -38,7 +86,7 @@ def main() -> None:
 
     signal.signal(signal.SIGTERM, raise_terminated)       # like Ctrl-C: no temporary file left, exit 143
     try:
-        app()
+        app_for(sys.argv[1:])()
     except Exception as exc:
         cause = interrupt_in_chain(exc)                    # a signal that came back wrapped by a library
         if cause is None:

@@ -9,6 +9,7 @@ import numpy as np
 from drivenvh import units as U
 from drivenvh.assembly.rattle import ChainInfo
 from drivenvh.physics import gearset
+from drivenvh.physics.order_stats import median, percentile
 from drivenvh.results import Metric
 from drivenvh.solvers.system import KernelResult, TorsionalSystem
 
@@ -138,9 +139,9 @@ def _pair_metrics(prefix: str, kr: KernelResult, info: ChainInfo, onset: dict[st
         p + "rattle_index": Metric(float(kr.impact_energy[m] / window), U.WATT,
                                    "impact energy 0.5 m_eq v^2 per second"),
         p + "classification": Metric(cls, "", "no_rattle | single_sided | double_sided"),
-        p + "peak_force_median": Metric(float(np.median(peaks)), U.NEWTON,
+        p + "peak_force_median": Metric(median(peaks), U.NEWTON,
                                         "median over excitation cycles of the per-cycle peak |F|"),
-        p + "peak_force_p95": Metric(float(np.percentile(peaks, 95)), U.NEWTON,
+        p + "peak_force_p95": Metric(percentile(peaks, 95), U.NEWTON,
                                      "95th percentile over cycles of the per-cycle peak |F|"),
         p + "peak_force_max": Metric(float(np.max(peaks)), U.NEWTON, "largest per-cycle peak |F|"),
         p + "drag_torque": Metric(float(onset["drag"][m]), U.NEWTON_METRE,

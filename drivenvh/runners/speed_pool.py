@@ -59,11 +59,12 @@ def speed_jobs(n_speeds: int, jobs: int | None = None) -> int:
     jobs : int, optional
         Requested workers (default: every core this process may use). [-]
     """
+    if n_speeds <= 1 or (jobs is not None and jobs <= 1):
+        return 1
+    # imported here: a one-speed run never pays multiprocessing's import (~20 ms of start-up)
     import multiprocessing
     import threading
 
-    if n_speeds <= 1 or (jobs is not None and jobs <= 1):
-        return 1
     if multiprocessing.parent_process() is not None:          # a sweep (or other pool) worker
         return 1
     if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() > 1:
