@@ -13,11 +13,17 @@ made by ``pip install .``), in separate processes, median of ``--repeats``:
   (the modules a command pulls in directly, e.g. ``numpy``, ``pydantic``, ``drivenvh.cli``),
   largest first.
 
+``--env LABEL=PYTHON`` (repeatable) measures several environments in one run instead, e.g. each
+install path before and after a change: the processes are interleaved (round after round, every
+environment runs every command once), so a change of the machine's load hits all of them alike,
+and one table gives the median wall and CPU time per environment and command.
+
 Not a test: nothing is asserted.  On a shared machine compare CPU times and ratios within one run.
 
 Usage::
 
     python bench/bench_startup.py [--python .venv/bin/python] [--repeats 5] [--top 15]
+    python bench/bench_startup.py --env before=/tmp/a/bin/python --env after=.venv/bin/python --repeats 10
 """
 
 from __future__ import annotations
@@ -81,16 +87,82 @@ def drivenvh_exe(python: Path) -> list[str]:
     return [str(python), "-m", "drivenvh"]
 
 
+def backend_of(py: Path) -> str:
+    """The rattle kernel backend of an environment (``aot`` or ``jit``)."""
+    return subprocess.run([str(py), "-c", "from drivenvh.solvers import kernel_backend as k; print(k())"],
+                          cwd=tempfile.gettempdir(), capture_output=True, text=True, check=True).stdout.strip()
+
+
+def compare(envs: dict[str, Path], repeats: int, top: int) -> dict:
+    """Interleaved whole-process times of every command in every environment, then imports per env."""
+    labels = ["python -c pass", "import deps only", *COMMANDS]
+    backends = {label: backend_of(py) for label, py in envs.items()}
+    runs: dict[tuple[str, str], list[tuple[float, float]]] = defaultdict(list)
+    imports: dict[str, dict[str, float]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        def command(py: Path, env_label: str, what: str) -> list[str]:
+            if what == "python -c pass":
+                return [str(py), "-c", "pass"]
+            if what == "import deps only":
+                return [str(py), "-c", DEPENDENCIES]
+            args = COMMANDS[what]
+            return [*drivenvh_exe(py), *args, "-o", str(Path(tmp) / f"{env_label}-{args[0]}.h5")]
+
+        for env_label, py in envs.items():          # warm-up: .pyc files, page cache
+            for what in labels:
+                run_child(command(py, env_label, what))
+        for _ in range(repeats):
+            for env_label, py in envs.items():
+                for what in labels:
+                    wall, cpu, _ = run_child(command(py, env_label, what))
+                    runs[(env_label, what)].append((wall, cpu))
+        for env_label, py in envs.items():
+            per_module: dict[str, list[float]] = defaultdict(list)
+            cmd = [str(py), "-X", "importtime", "-m", "drivenvh", *COMMANDS["rattle R1"],
+                   "-o", str(Path(tmp) / f"{env_label}-imports.h5")]
+            for _ in range(max(3, repeats // 2)):
+                _, _, err = run_child(cmd)
+                for name, value in import_times(err.splitlines()).items():
+                    per_module[name].append(value)
+            imports[env_label] = {name: statistics.median(v) for name, v in per_module.items()}
+    med = {key: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v)) for key, v in runs.items()}
+    print(f"== start-up, median of {repeats} interleaved processes per figure: wall [s] (CPU [s])")
+    width = max(len(k) for k in envs) + 2
+    print(f"{'environment':<{width}} {'backend':<8}" + "".join(f"{w:>20}" for w in labels))
+    for env_label in envs:
+        cells = "".join(f"{med[(env_label, w)][0]:>12.3f} ({med[(env_label, w)][1]:.3f})" for w in labels)
+        print(f"{env_label:<{width}} {backends[env_label]:<8}{cells}")
+    for env_label, modules in imports.items():
+        total = sum(modules.values())
+        print(f"== import time per top-level module, {env_label}, `drivenvh rattle bench/r1.yaml -q` "
+              f"(sum {1e3 * total:.0f} ms)")
+        for name, value in sorted(modules.items(), key=lambda kv: -kv[1])[:top]:
+            print(f"  {name:<40} {1e3 * value:8.1f} ms")
+    return {env_label: {"backend": backends[env_label], "python": str(envs[env_label]),
+                        "processes": {w: med[(env_label, w)] for w in labels}, "imports": imports[env_label]}
+            for env_label in envs}
+
+
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--python", type=Path, default=Path(sys.executable), help="interpreter of the environment")
+    ap.add_argument("--env", action="append", default=[], metavar="LABEL=PYTHON",
+                    help="compare environments (repeatable): interleaved runs, one table")
     ap.add_argument("--repeats", type=int, default=5, help="processes per figure (median)")
     ap.add_argument("--top", type=int, default=15, help="top-level modules listed")
+    ap.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
     a = ap.parse_args(argv)
+    if a.env:
+        envs = dict(item.split("=", 1) for item in a.env)
+        out = compare({k: Path(v) for k, v in envs.items()}, a.repeats, a.top)
+        if a.json is not None:
+            import json
+
+            a.json.write_text(json.dumps(out, indent=1))
+        return out
 
     py = a.python
-    backend = subprocess.run([str(py), "-c", "from drivenvh.solvers import kernel_backend as k; print(k())"],
-                             cwd=tempfile.gettempdir(), capture_output=True, text=True, check=True).stdout.strip()
+    backend = backend_of(py)
     print(f"== start-up, {py} (rattle kernel backend: {backend}), median of {a.repeats} processes")
     results: dict[str, tuple[float, float]] = {}
     floor = [run_child([str(py), "-c", "pass"]) for _ in range(a.repeats)]

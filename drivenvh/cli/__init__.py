@@ -35,7 +35,7 @@ __all__ = ["RUNNERS", "app", "app_for", "default_scenario_path", "main", "scenar
 
 # options of the app's callback that take a value (``--allow-path DIR``): skipped when looking
 # for the command name in the arguments
-_VALUE_OPTIONS = frozenset({"--allow-path", "--max-memory"})
+_VALUE_OPTIONS = frozenset({"--allow-path", "--max-memory", "--max-time"})
 
 
 def _command_name(info: typer.models.CommandInfo) -> str | None:

@@ -57,6 +57,8 @@ def _hits(modules, packages):
 @pytest.mark.parametrize("command", COMMANDS)
 def test_a_plain_command_imports_only_what_it_uses(command, tmp_path):
     scenario, also_never, allowed = COMMANDS[command]
+    if command != "engine" and not _aot_current():
+        pytest.skip("compiled kernels missing or stale: numba's JIT runs, and numba imports scipy and numpy.ma")
     modules = loaded_modules(command, scenario, tmp_path)
     assert {"numpy", "h5py", "pydantic", "drivenvh.cli.runs"} <= modules        # the probe saw the run
     forbidden = (*(p for p in NEVER if p not in allowed), *also_never, *(("numba",) if _aot_current() else ()))
