@@ -67,11 +67,12 @@ def speed_jobs(n_speeds: int, jobs: int | None = None, threads: bool = False) ->
     threads : bool, optional
         Workers are threads (default False: forked processes). [-]
     """
+    if n_speeds <= 1 or (jobs is not None and jobs <= 1):
+        return 1
+    # imported here: a one-speed run never pays multiprocessing's import (~20 ms of start-up)
     import multiprocessing
     import threading
 
-    if n_speeds <= 1 or (jobs is not None and jobs <= 1):
-        return 1
     if multiprocessing.parent_process() is not None:          # a sweep (or other pool) worker
         return 1
     if threading.current_thread() is not threading.main_thread():   # a sweep's thread, say
