@@ -139,14 +139,58 @@ def map_speeds(work: Callable[[int, float], T], speeds: Sequence[float], jobs: i
         _WORK = previous
 
 
-def _map_threads(work: Callable[[int, float], T], speeds: list[float], workers: int) -> list[T]:
-    """:func:`map_speeds` on ``workers`` threads; on an exception or interruption the speeds not
-    started are cancelled (the running ones end with their kernel call)."""
-    from concurrent.futures import ThreadPoolExecutor
+THREAD_POLL_S = 0.1
+"""Longest wait of the calling thread between two checks of the speed threads: a signal handler
+(Ctrl-C, SIGTERM) runs between two waits and its exception ends the map at once. [s]"""
 
-    pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="drivenvh-speed")
-    futures = [pool.submit(work, i, s) for i, s in enumerate(speeds)]
+
+def _map_threads(work: Callable[[int, float], T], speeds: list[float], workers: int) -> list[T]:
+    """:func:`map_speeds` on ``workers`` daemon threads taking the speeds in order.
+
+    On an interruption of the calling thread the map ends at once: no further speed starts, and a
+    speed thread still in a kernel call computes on until it returns, into a result nobody reads
+    (daemon threads: the process does not wait for them when it exits). When a speed fails, no
+    further speed starts; the ones running finish, and the exception of the lowest failed speed
+    index is raised (the same one as in order: every lower speed had started).
+    """
+    import queue
+    import threading
+
+    tasks: queue.SimpleQueue[tuple[int, float]] = queue.SimpleQueue()
+    for task in enumerate(speeds):
+        tasks.put(task)
+    results: list[Any] = [None] * len(speeds)
+    failed: dict[int, BaseException] = {}
+    finished = threading.Semaphore(0)
+    stop = threading.Event()
+
+    def run() -> None:
+        while not stop.is_set():
+            try:
+                i, speed = tasks.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                results[i] = work(i, speed)
+            except BaseException as exc:  # noqa: BLE001 - re-raised in the calling thread
+                failed[i] = exc
+                stop.set()
+            finally:
+                finished.release()
+
+    pool = [threading.Thread(target=run, name=f"drivenvh-speed-{k}", daemon=True) for k in range(workers)]
+    for thread in pool:
+        thread.start()
     try:
-        return [f.result() for f in futures]
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        n_done = 0
+        while n_done < len(speeds):
+            if finished.acquire(timeout=THREAD_POLL_S):
+                n_done += 1
+            elif stop.is_set() and not any(thread.is_alive() for thread in pool):
+                break                   # a speed failed and the running ones have finished
+    except BaseException:
+        stop.set()
+        raise
+    if failed:
+        raise failed[min(failed)]
+    return results

@@ -103,6 +103,42 @@ def check_threaded_map_keeps_order_and_raises():
         map_speeds(failing, [1.0, 2.0, 3.0], jobs=2, threads=True)
 
 
+class _Stop(Exception):
+    pass
+
+
+def check_threaded_map_stops_at_once_on_a_signal():
+    # the calling thread is interrupted while a speed is still running: the map raises without
+    # waiting for that speed (which is released only afterwards, or by the fallback timer)
+    import signal
+    import threading
+
+    release = threading.Event()
+    events: list[str] = []
+
+    def slow(i: int, speed: float) -> float:
+        release.wait(60.0)
+        events.append(f"speed {i} returned")
+        return speed
+
+    def on_signal(signum, frame):
+        raise _Stop
+
+    previous = signal.signal(signal.SIGUSR1, on_signal)
+    threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGUSR1)).start()
+    fallback = threading.Timer(30.0, release.set)
+    fallback.start()
+    try:
+        with pytest.raises(_Stop):
+            map_speeds(slow, [1.0, 2.0, 3.0], jobs=2, threads=True)
+        events.append("map interrupted")
+    finally:
+        signal.signal(signal.SIGUSR1, previous)
+        release.set()
+        fallback.cancel()
+    assert events[0] == "map interrupted", events
+
+
 def check_cli_jobs_option(tmp: Path) -> None:
     import json
 
@@ -142,6 +178,7 @@ if __name__ == "__main__":
     assert speed_jobs(3, 2) == 2, "a fresh process forks its speed workers"
     check_map_speeds_uses_workers_keeps_order_and_raises()
     check_threaded_map_keeps_order_and_raises()
+    check_threaded_map_stops_at_once_on_a_signal()
     check_rattle_map_in_workers_equals_serial()
     check_threshold_map_in_workers_equals_serial()
     import tempfile
