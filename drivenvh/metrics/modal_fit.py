@@ -6,7 +6,7 @@ import numpy as np
 
 
 def modal_residual_amplitude(time, signal, start, end, omega, damping_ratio, drift=True, max_samples=4000,
-                             memo=None):
+                             memo=None, grid=None):
     """Amplitude at ``start`` of the mode ``e^{lambda t}``, lambda = -zeta w + i w sqrt(1 - zeta^2), in a signal.
 
     Parameters
@@ -27,9 +27,13 @@ def modal_residual_amplitude(time, signal, start, end, omega, damping_ratio, dri
     max_samples : int
         The window is thinned to at most this many samples (evenly strided); the fit of a mode far
         below the sampling rate does not need more. [-]
-    memo : dict, optional
-        The caller's memo of the fit's projection (the pseudo-inverse of the basis), reused for other
-        signals on the same ``time`` array (same object), window and mode. [-]
+    memo : BoundedCache, optional
+        The caller's memo (:class:`drivenvh.cache.BoundedCache`) of the fit's projection (the rows of
+        the basis' pseudo-inverse), reused for other signals and calls on the same time grid, window
+        and mode. [-]
+    grid : tuple, optional
+        Plain values that describe ``time`` (e.g. ``("time", n, dt)`` for ``arange(n) * dt``), the
+        memo key of the grid; default: the bytes of ``time``. [-]
 
     Returns
     -------
@@ -46,13 +50,15 @@ def modal_residual_amplitude(time, signal, start, end, omega, damping_ratio, dri
     it from the other, faster or non-oscillatory modes (the lag, a shaping filter's own poles), which
     a peak-to-peak measure lumps in.
     """
-    key = (id(time), start, end, omega, damping_ratio, drift, max_samples)
-    found = memo.get(key) if memo is not None else None
-    if found is None or found[0] is not time:
-        found = (time, *_projection(time, start, end, omega, damping_ratio, drift, max_samples))
-        if memo is not None:
-            memo[key] = found   # time kept alive with it: its id stays unique
-    _, i0, i1, stride, proj = found
+    def build():
+        return _projection(time, start, end, omega, damping_ratio, drift, max_samples)
+
+    if memo is None:
+        i0, i1, stride, proj = build()
+    else:
+        where = grid if grid is not None else np.asarray(time, dtype=float).tobytes()
+        i0, i1, stride, proj = memo.get(("modal_fit", where, float(start), float(end), float(omega),
+                                         float(damping_ratio), bool(drift), int(max_samples)), build)
     if proj is None:
         return float("nan")
     coef = proj @ np.asarray(signal, dtype=float)[i0:i1:stride]
@@ -70,17 +76,23 @@ def _projection(time, start, end, omega, damping_ratio, drift, max_samples):
     s = t[i0:i1:stride] - start
     wd = omega * np.sqrt(1.0 - damping_ratio**2)
     env = np.exp(-damping_ratio * omega * s)
-    cols = [np.ones_like(s)] + ([s] if drift else []) + [env * np.cos(wd * s), env * np.sin(wd * s)]
-    G = np.column_stack(cols)
-    scale = np.abs(G).max(axis=0)
+    # the basis as rows (one contiguous row per column of G): [1, (s,) env cos, env sin]
+    rows = np.empty((4 if drift else 3, s.size))
+    rows[0] = 1.0
+    if drift:
+        rows[1] = s
+    np.multiply(env, np.cos(wd * s), out=rows[-2])
+    np.multiply(env, np.sin(wd * s), out=rows[-1])
+    scale = np.abs(rows).max(axis=1)
     # least squares x ~ G coef with the columns scaled to 1 (Gs = G / scale): coef = (Gs^T Gs)^-1 Gs^T x / scale,
     # the normal equations of a basis this well conditioned (cond(Gs) ~ 5, squared ~ 25) lose ~1 digit;
-    # an ill-conditioned window (too short for the mode) takes the pseudo-inverse instead. einsum: no
-    # BLAS threads for these few thousand multiply-adds. Only the mode's two rows are kept.
-    Gs = G / scale
-    M = np.einsum("ki,kj->ij", Gs, Gs)
+    # an ill-conditioned window (too short for the mode) takes the pseudo-inverse instead. Only the mode's
+    # two rows are kept. The products are a few thousand multiply-adds (matmul of these shapes stays on
+    # one BLAS thread).
+    rows /= scale[:, None]
+    M = rows @ rows.T
     if np.linalg.cond(M) < 1e8:
-        proj = np.einsum("ij,kj->ik", np.linalg.inv(M)[-2:], Gs) / scale[-2:, None]
+        proj = (np.linalg.inv(M)[-2:] @ rows) / scale[-2:, None]
     else:
-        proj = np.linalg.pinv(Gs)[-2:] / scale[-2:, None]
+        proj = np.linalg.pinv(rows.T)[-2:] / scale[-2:, None]
     return i0, i1, stride, np.ascontiguousarray(proj)

@@ -82,12 +82,13 @@ def residual_amplitude(time, acceleration, start, end):
     return float(a.max() - a.min())
 
 
-def modal_residual(time, acceleration, start, end, plant, memo=None):
+def modal_residual(time, acceleration, start, end, plant, memo=None, grid=None):
     """Amplitude of the plant's shuffle mode in the acceleration over [start, end], fitted on the true
     pole (:func:`drivenvh.metrics.modal_fit.modal_residual_amplitude`; a physical plant drifts with
-    the road load, so a straight line is fitted next to it). [m/s^2]"""
+    the road load, so a straight line is fitted next to it; ``memo``, ``grid``: the caller's
+    BoundedCache of the fit's projection and the plain-value key of ``time``). [m/s^2]"""
     return modal_residual_amplitude(time, acceleration, start, end, plant.omega, plant.zeta,
-                                    drift=plant.kind == "physical", memo=memo)
+                                    drift=plant.kind == "physical", memo=memo, grid=grid)
 
 
 METRIC_UNITS = {"p2p_acceleration": (U.M_PER_S2, "Peak-to-peak acceleration after the first peak (shuffle)"),

@@ -150,7 +150,7 @@ def run_tipin(spec: Scenario, *, base_dir: Path, shaper: str | None = None, mode
     demanded = ev.change * plant.dc_accel
 
     plain_residual: dict = {}
-    fits: dict = {}   # projections of the modal fit, shared by the runs of this call (same grid and window)
+    grid = ("time", n, dt)   # plain-value key of t: the modal fit's projection is memoised in `plants`
 
     def evaluate(run: Run, none_run: Run, e: Event, end: float) -> dict[str, float]:
         dem = e.change * plant.dc_accel
@@ -162,14 +162,14 @@ def run_tipin(spec: Scenario, *, base_dir: Path, shaper: str | None = None, mode
         if key not in plain_residual or plain_residual[key][0] is not none_run:
             band = _shuffle_band(none_run, plant)
             plain_residual[key] = (none_run, residual_amplitude(t, band, start, end),
-                                   modal_residual(t, band, start, end, plant, fits))
+                                   modal_residual(t, band, start, end, plant, plants, grid))
         _, plain_p2p, plain = plain_residual[key]
         if run is none_run:
             shaped_p2p, shaped = plain_p2p, plain
         else:
             band = _shuffle_band(run, plant)
             shaped_p2p = residual_amplitude(t, band, start, end)
-            shaped = modal_residual(t, band, start, end, plant, fits)
+            shaped = modal_residual(t, band, start, end, plant, plants, grid)
         # the shuffle mode's amplitude once the input has settled (fitted on the true pole), and the
         # older peak-to-peak ratio over the same window (it also counts the lag tail and other modes)
         res["residual_ratio"] = shaped / plain if plain > 0 else float("nan")

@@ -205,7 +205,7 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
             r0, r1, filt, delay = e0, e1, efilt, 0
             if shaper in FILTER_SHAPERS:
                 out_correction = _filter_correction(plant, tau, dt, n, shaper, tb, vb, ctrl, w_model, z_model,
-                                                    act.delay, C[0], D[0])
+                                                    act.delay, C[0], D[0], plants)
             else:
                 correction = _break_correction(plant, tau, dt, n, shaper, tb, vb, ctrl, w_model, z_model,
                                                act.delay, plants)
@@ -222,10 +222,9 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
         fast, slow, requested = lti.cascade_outputs(P6, G06, G16, C6, D[0], x6, r0, r1, dt, setup.every, fP, fG0,
                                                     fG1, fC, fD, fx0, lo, hi, delay, plant.base_torque,
                                                     corrections=correction)
-        fast, slow = fast.T, slow.T
-        if out_correction is not None:
-            fast, slow = fast + out_correction[:, :2], slow + out_correction[::setup.every, 2:]
-        return _run(plant, setup, fast, slow, requested, w_model, z_model, hold)
+        if out_correction is not None:   # rows of the outputs: contiguous adds
+            fast, slow = fast + out_correction[:2], slow + out_correction[2:, ::setup.every]
+        return _run(plant, setup, fast.T, slow.T, requested, w_model, z_model, hold)
     r0, r1 = _filtered(r0, r1, filt, dt)
     if gain == 0.0 and not hold and Phi.shape[0] == 1:
         # open loop, no firing hold, no lash: the input is known in advance (lean kernel, any size)
@@ -240,7 +239,7 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
         if correction is not None:
             Y = Y + ss.correction_outputs(Phi[0], C[0], *correction, n)
         if out_correction is not None:
-            Y = Y + out_correction
+            Y = Y + out_correction.T
         full = np.empty(requested.size + 1)
         full[:-1], full[-1] = requested, requested[-1]
         return _run(plant, setup, Y[:, :2], Y[::setup.every, 2:], full[::setup.every], w_model, z_model, hold)
@@ -280,17 +279,35 @@ def _exact_events(spec: Scenario, setup: Setup, plant: Plant, shaper: str, tau: 
 
 
 def _filter_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str, tb: np.ndarray, vb: np.ndarray,
-                       ctrl, w_model: float, z_model: float, delay: float, C: np.ndarray, D: np.ndarray) -> np.ndarray:
-    """Output corrections (n, ny) for the demand's jumps and kinks inside steps through a shaping filter.
+                       ctrl, w_model: float, z_model: float, delay: float, C: np.ndarray, D: np.ndarray,
+                       plants: BoundedCache | None = None) -> np.ndarray:
+    """Output corrections (ny, n), one contiguous row per output, for the demand's jumps and kinks inside
+    steps through a shaping filter.
 
     The breaks are those of the filter's input, the demand; the corrected system is the cascade
     filter -> (lag ->) plant, state [filter, plant], output rows [D_u C_f, C] (the request enters the
-    outputs through D only when there is no lag)."""
+    outputs through D only when there is no lag). Memoised in ``plants`` on the plant, the filter's
+    realisation, the output rows and the demand's breaks (callers do not modify the array)."""
+    Af, Bf, Cf, Df = (np.atleast_2d(np.asarray(a, float)) for a in _filter_realisation(shaper, ctrl, w_model,
+                                                                                       z_model))
+
+    def build() -> np.ndarray:
+        return _filter_correction_outputs(plant, tau, dt, n, tb, vb, delay, C, D, Af, Bf, Cf, Df)
+
+    if not plant.key:
+        return build()
+    key = ("filter_corrections", plant.key, float(tau), float(dt), int(n), float(delay),
+           *(tuple(np.asarray(a, float).ravel().tolist()) + a.shape for a in (tb, vb, C, D, Af, Bf, Cf, Df)))
+    return _cached(plants, key, build)
+
+
+def _filter_correction_outputs(plant: Plant, tau: float, dt: float, n: int, tb: np.ndarray, vb: np.ndarray,
+                               delay: float, C: np.ndarray, D: np.ndarray, Af: np.ndarray, Bf: np.ndarray,
+                               Cf: np.ndarray, Df: np.ndarray) -> np.ndarray:
+    """:func:`_filter_correction` for the filter realisation ``(Af, Bf, Cf, Df)``."""
     A, B = plant.A[0], plant.B[0]
     if tau > 0.0:
         A, B = dl.add_first_order_lag(A, B, tau)
-    Af, Bf, Cf, Df = (np.atleast_2d(np.asarray(a, float)) for a in _filter_realisation(shaper, ctrl, w_model,
-                                                                                       z_model))
     nf, npl = Af.shape[0], A.shape[0]
     Ac = np.zeros((nf + npl, nf + npl))
     Ac[:nf, :nf], Ac[nf:, :nf], Ac[nf:, nf:] = Af, np.outer(B[:, 0], Cf[0]), A
@@ -298,7 +315,7 @@ def _filter_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str,
     Cc = np.hstack([np.outer(D[:, 0], Cf[0]), C])
     bt, bj, bs = ss.pwl_breaks(tb + delay, vb)
     steps, deltas = ss.step_corrections(Ac, bc, dt, n - 1, bt, bj, bs)
-    return ss.correction_outputs(lti.discretise_foh(Ac, bc[:, None], dt)[0], Cc, steps, deltas, n)
+    return ss.correction_outputs(lti.discretise_foh(Ac, bc[:, None], dt)[0], Cc, steps, deltas, n).T
 
 
 def _break_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str, tb: np.ndarray, vb: np.ndarray,

@@ -260,13 +260,14 @@ def response2_into(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, y_start,
 
 @njit(cache=True, _nrt=False, error_model="numpy")
 def corrections_into(Phi, C, steps, deltas, Y, xw):  # pragma: no cover - numba
-    """:func:`drivenvh.solvers.substep.correction_outputs` into ``Y (n, ny)``; ``xw (2, nx)`` work."""
-    n = Y.shape[0]
+    """:func:`drivenvh.solvers.substep.correction_outputs` into ``Y (ny, n)`` (one row per output);
+    ``xw (2, nx)`` work."""
+    n = Y.shape[1]
     nx = Phi.shape[0]
     ny = C.shape[0]
-    for k in range(n):
-        for i in range(ny):
-            Y[k, i] = 0.0
+    for i in range(ny):
+        for k in range(n):
+            Y[i, k] = 0.0
     if steps.size == 0:
         return
     x = xw[0]
@@ -290,7 +291,7 @@ def corrections_into(Phi, C, steps, deltas, Y, xw):  # pragma: no cover - numba
             v = 0.0
             for j in range(nx):
                 v += C[i, j] * x[j]
-            Y[k + 1, i] = v
+            Y[i, k + 1] = v
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")

@@ -177,13 +177,14 @@ def correction_outputs(Phi, C, steps, deltas, n):
     Returns
     -------
     ndarray, shape (n, ny)
-        Output corrections (zero before the first break). [output units]
+        Output corrections (zero before the first break), the transpose of a C-contiguous
+        ``(ny, n)`` array (``.T`` gives one contiguous row per output). [output units]
     """
     C = np.ascontiguousarray(C, dtype=np.float64)
-    Y = np.empty((int(n), C.shape[0]))
+    Y = np.empty((C.shape[0], int(n)))
     nx = np.shape(Phi)[0]
     kernel("lti_corrections")(np.ascontiguousarray(Phi, dtype=np.float64), C,
                               np.ascontiguousarray(steps, dtype=np.int64),
                               np.ascontiguousarray(np.reshape(deltas, (-1, nx)), dtype=np.float64), Y,
                               np.empty((2, nx)))
-    return Y
+    return Y.T

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from drivenvh.cache import BoundedCache
 from drivenvh.metrics.modal_fit import modal_residual_amplitude
 
 W, Z = 2 * np.pi * 4.5, 0.05
@@ -52,10 +53,12 @@ def test_memo_reuses_the_projection_and_gives_the_same_amplitudes():
     t = np.arange(0.0, 2.0, 1e-4)
     x1 = 1.5 + 0.02 * (t - 0.4) + mode(t, 0.4, 0.37, 1.1)
     x2 = 0.3 + mode(t, 0.4, 0.011, -2.0)
-    memo: dict = {}
+    memo = BoundedCache()
     a1 = modal_residual_amplitude(t, x1, 0.4, 2.0, W, Z, memo=memo)
-    a2 = modal_residual_amplitude(t, x2, 0.4, 2.0, W, Z, memo=memo)
-    assert len(memo) == 1
+    a2 = modal_residual_amplitude(t, x2, 0.4, 2.0, W, Z, memo=memo, grid=("t", t.size))
+    a3 = modal_residual_amplitude(t, x2, 0.4, 2.0, W, Z, memo=memo, grid=("t", t.size))
+    assert len(memo) == 2   # one projection per grid key: the bytes of t, then ("t", n)
+    assert a3 == a2
     assert (a1, a2) == (modal_residual_amplitude(t, x1, 0.4, 2.0, W, Z), modal_residual_amplitude(t, x2, 0.4, 2.0, W, Z))
     assert a2 == pytest.approx(0.011, rel=1e-9)
 
