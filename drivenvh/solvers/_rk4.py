@@ -49,6 +49,7 @@ from drivenvh.solvers._forcing import PRESCRIBED as _FORCING_PRESCRIBED
 from drivenvh.solvers._forcing import engine_torque as _engine_torque
 from drivenvh.solvers._forcing import prescribed_motion as _prescribed_motion
 from drivenvh.solvers._pwl import _pwl_advance, _pwl_apply, _pwl_build
+from drivenvh.solvers._rk4_pair import pair_constants, pair_network, rk4_pair
 
 _REANCHOR = 256  # steps between exact cos/sin re-evaluations of the excitation phasors
 _MAX_ZERO_EVENTS = 8  # consecutive zero-length regime switches tolerated before giving up
@@ -326,10 +327,7 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
     o += nh
     zs = wk[o:o + nh]
     o += nh
-    zc_mid = wk[o:o + nh]
-    o += nh
-    zs_mid = wk[o:o + nh]
-    o += nh
+    o += 2 * nh   # two spare slots of the work layout
     zc_end = wk[o:o + nh]
     o += nh
     zs_end = wk[o:o + nh]
@@ -378,6 +376,12 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
             if sk[s_, j] != 0.0:
                 locate = True
 
+    # two bodies and one mesh only: RK4 stages on scalars (bit-identical to the general ones)
+    pair = pair_network(nb, ns, nm, nf, ab.shape[0], ex_p[_FORCING_MODE] != 0.0, n, exc_body, mb)
+    q_pair = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    if pair:
+        q_pair = pair_constants(inv_j, drag_c, drag_v, exc_body, mb, mp)
+
     t = bounds[0]
     texc = exc_mean
     for k in range(nh):
@@ -417,16 +421,14 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
                 h = 0.5 * remaining
             else:
                 h = hn
+            # half-step phasor rotation of this step: the precomputed ones for dt and dt_free, else `rc, rs`
             if h == dt:
-                for k in range(nh):
-                    rc[k] = rc_dt[k]
-                    rs[k] = rs_dt[k]
+                rcv, rsv = rc_dt, rs_dt
             elif h == dt_free:
-                for k in range(nh):
-                    rc[k] = rc_fr[k]
-                    rs[k] = rs_fr[k]
+                rcv, rsv = rc_fr, rs_fr
             else:
                 _set_rotation(exc_om, h, rc, rs)
+                rcv, rsv = rc, rs
             event_m = -1
             event_s = 2.0
             event_new = 0
@@ -438,12 +440,18 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
                 t_mid = exc_mean
                 t_end = exc_mean
                 for k in range(nh):
-                    zc_mid[k] = zc[k] * rc[k] - zs[k] * rs[k]
-                    zs_mid[k] = zs[k] * rc[k] + zc[k] * rs[k]
-                    zc_end[k] = zc_mid[k] * rc[k] - zs_mid[k] * rs[k]
-                    zs_end[k] = zs_mid[k] * rc[k] + zc_mid[k] * rs[k]
-                    t_mid += exc_amp[k] * zc_mid[k]
-                    t_end += exc_amp[k] * zc_end[k]
+                    # locals: the work views may alias, so values stored to them would be reloaded
+                    c0 = zc[k]
+                    s0 = zs[k]
+                    ca = rcv[k]
+                    sa = rsv[k]
+                    c_mid = c0 * ca - s0 * sa
+                    s_mid = s0 * ca + c0 * sa
+                    c_end = c_mid * ca - s_mid * sa
+                    zc_end[k] = c_end
+                    zs_end[k] = s_mid * ca + c_mid * sa
+                    t_mid += exc_amp[k] * c_mid
+                    t_end += exc_amp[k] * c_end
                 if method == 1:
                     # exact transition of the frozen regime (augmented with constant and harmonics)
                     code = 0
@@ -464,6 +472,8 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
                                      pw_z, pw_t)
                     _rhs_t(y1, t + h, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk,
                            ft, mb, mp, ex_p, ex_tab, ab, f1)
+                elif pair:
+                    rk4_pair(y, f, h, t_mid, t_end, regime[0], q_pair, y1, f1)
                 else:
                     _rk4_stages(y, f, h, t_mid, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc,
                                 fb, fk, ft, mb, mp, ytmp, k2, k3, k4, y1, f1, t, ex_p, ex_tab, ab)
@@ -562,6 +572,7 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
                             break
                         if attempt < 2:
                             _set_rotation(exc_om, h, rc, rs)
+                            rcv, rsv = rc, rs
                         continue
                     hb = mp[m, 4]
                     x1 = y1[off + m]
@@ -592,6 +603,7 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
                     break
                 if attempt < 2:
                     _set_rotation(exc_om, h, rc, rs)
+                    rcv, rsv = rc, rs
             if event_m >= 0 and event_s == 0.0:
                 # zero-length regime switch: no time advance
                 n_zero += 1
@@ -698,12 +710,11 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
                 t = t_seg
             else:
                 t = t + h
-            for i in range(n):
-                y[i] = y1[i]
-                f[i] = f1[i]
-            for k in range(nh):
-                zc[k] = zc_end[k]
-                zs[k] = zs_end[k]
+            # the end state becomes the start state: swap the buffers (each step rewrites y1, f1, z*_end)
+            y, y1 = y1, y
+            f, f1 = f1, f
+            zc, zc_end = zc_end, zc
+            zs, zs_end = zs_end, zs
             n_steps += 1
             since_anchor += 1
             refresh = False
