@@ -87,12 +87,11 @@ def _projection(time, start, end, omega, damping_ratio, drift, max_samples):
     # least squares x ~ G coef with the columns scaled to 1 (Gs = G / scale): coef = (Gs^T Gs)^-1 Gs^T x / scale,
     # the normal equations of a basis this well conditioned (cond(Gs) ~ 5, squared ~ 25) lose ~1 digit;
     # an ill-conditioned window (too short for the mode) takes the pseudo-inverse instead. Only the mode's
-    # two rows are kept. The products are a few thousand multiply-adds (matmul of these shapes stays on
-    # one BLAS thread).
+    # two rows are kept. einsum on the contiguous rows: no BLAS threads for these few thousand multiply-adds.
     rows /= scale[:, None]
-    M = rows @ rows.T
+    M = np.einsum("ik,jk->ij", rows, rows)
     if np.linalg.cond(M) < 1e8:
-        proj = (np.linalg.inv(M)[-2:] @ rows) / scale[-2:, None]
+        proj = np.einsum("ij,jk->ik", np.linalg.inv(M)[-2:], rows) / scale[-2:, None]
     else:
         proj = np.linalg.pinv(rows.T)[-2:] / scale[-2:, None]
     return i0, i1, stride, np.ascontiguousarray(proj)
