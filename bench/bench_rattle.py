@@ -156,17 +156,19 @@ def _in_process(a) -> dict:
         run_kernel(case, system)  # warm-up (cache load)
         rounds = 0 if a.skip_baseline else (a.baseline_repeats if case == "R1" else 1)
         walls, base, r, m, bm = [], [], None, None, None
-        cpus, base_cpu = [], []   # thread_time: CPU of this thread, what a busy machine distorts least
+        # CPU time of the process (all threads: the kernel runs in a worker thread of the interruptible
+        # call), what a busy machine distorts least; this script runs nothing else meanwhile
+        cpus, base_cpu = [], []
         for _ in range(max(rounds, 1)):
             for _ in range(a.repeats):
-                c0 = time.thread_time()
+                c0 = time.process_time()
                 w, r, m = run_kernel(case, system)
-                cpus.append(time.thread_time() - c0)
+                cpus.append(time.process_time() - c0)
                 walls.append(w)
             if rounds:
-                c0 = time.thread_time()
+                c0 = time.process_time()
                 wb, nfev, bm = B.run(case)
-                base_cpu.append(time.thread_time() - c0)
+                base_cpu.append(time.process_time() - c0)
                 base.append(wb)
         med = statistics.median(walls)
         table[case] = {"kernel": med, "kernel_cpu": statistics.median(cpus), "accuracy": accuracy(case, m),
