@@ -25,6 +25,7 @@ CLASSICAL_ZETA_MAX = 0.99   # the classical shortcut serves damping ratios below
 class Modes:
     """Elastic modes of a linear network, ascending, rigid-body modes left out.
 
+    Rows are ``lin.all_dofs`` (with open differentials: the carriers too, ``theta = T q``).
     ``shapes[:, i]`` is mass-normalised (``phi^T M phi = 1``); ``kinetic_share[j, i]`` is
     ``phi_j (M phi)_j`` (coordinate ``j``'s share of the modal kinetic energy) and
     ``strain_share[e, i]`` is ``k_e (g_e^T phi)^2 / omega^2`` (element ``e``'s share of the
@@ -81,10 +82,13 @@ def modes(lin: LinearNetwork) -> Modes:
     big = phi[np.argmax(np.abs(phi), axis=0), np.arange(phi.shape[1])]
     phi = phi * np.sign(big)
     omega2 = (2 * np.pi * f) ** 2
-    kinetic = phi * (M @ phi)
     strain = lin.stiffness[:, None] * (lin.gains @ phi) ** 2 / np.where(omega2 > 0, omega2, 1.0)
-    if zeta is None:
-        zeta = _damping_ratios(M, C, K, phi, f)
+    zeta = zeta if zeta is not None else _damping_ratios(M, C, K, phi, f)
+    if lin.expansion is not None and lin.full_mass is not None:
+        # every body, the carriers eliminated by open differentials included: theta = T q
+        phi = lin.expansion @ phi
+        M = lin.full_mass
+    kinetic = phi * (M @ phi)
     return Modes(frequency=f, damping_ratio=zeta, shapes=phi, kinetic_share=kinetic, strain_share=strain)
 
 
@@ -160,7 +164,7 @@ def transmissibility(lin: LinearNetwork, from_dof: int, to_dof: int, frequency_h
     lin : LinearNetwork
         From :func:`linearise_network`.
     from_dof, to_dof : int
-        Coordinate receiving the harmonic torque, and the one observed. [-]
+        Body (index in ``lin.all_dofs``) receiving the harmonic torque, and the one observed. [-]
     frequency_hz : array_like
         (nf,) frequencies (cycles/s). [Hz]
 
@@ -171,7 +175,7 @@ def transmissibility(lin: LinearNetwork, from_dof: int, to_dof: int, frequency_h
     accelerance : ndarray
         (nf,) complex ``-w^2 Theta_to / T_from``. [rad/s^2/(N*m)]
     """
-    h = frequency_response(lin.M, lin.C, lin.K, from_dof, frequency_hz)
+    h = lin.response(from_dof, frequency_hz)
     w = 2 * np.pi * np.atleast_1d(np.asarray(frequency_hz, dtype=float))
     return h[:, to_dof] / h[:, from_dof], -(w**2) * h[:, to_dof]
 
@@ -185,7 +189,7 @@ def element_torque_transmissibility(lin: LinearNetwork, force_dof: int, element_
     lin : LinearNetwork
         From :func:`linearise_network`.
     force_dof : int
-        Coordinate receiving the torque. [-]
+        Body (index in ``lin.all_dofs``) receiving the torque. [-]
     element_names : list of str
         Elements whose torques add (e.g. a spring and its friction element's describing function). [-]
     frequency_hz : array_like
@@ -196,7 +200,7 @@ def element_torque_transmissibility(lin: LinearNetwork, force_dof: int, element_
     ndarray
         (nf,) complex ``sum_e (k_e + i w c_e) g_e^T Theta / T``. [-]
     """
-    h = frequency_response(lin.M, lin.C, lin.K, force_dof, frequency_hz)
+    h = lin.coordinate_response(force_dof, frequency_hz)
     w = 2 * np.pi * np.atleast_1d(np.asarray(frequency_hz, dtype=float))
     out = np.zeros(w.size, dtype=complex)
     for name in element_names:

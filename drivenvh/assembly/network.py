@@ -30,6 +30,7 @@ from drivenvh.physics.laws import CONTACT_LAWS
 from drivenvh.scenario.network import (
     GROUND,
     ClutchElement,
+    DifferentialElement,
     DragElement,
     EngineSource,
     LoadElement,
@@ -223,6 +224,7 @@ class Assembled:
     merged: dict[str, str] = field(default_factory=dict)         # body eliminated by a rigid mesh -> its carrier
     element_scale: dict[str, float] = field(default_factory=dict)  # s of each element (torque = s x physical)
     n_reference: int = 0          # reference bodies of springs to ground (last in body order; inertia inf)
+    differentials: list[tuple[str, int, int, int]] = field(default_factory=list)  # (name, carrier, left, right)
 
     def coordinate(self, body: str) -> str:
         """Name of the coordinate carrying the drawn body ``body`` (itself unless a rigid mesh merged it). [-]"""
@@ -361,6 +363,7 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
     engine = None
     motor: tuple[str, int, MotorSource] | None = None
     grounded_elements = []
+    differentials: list[tuple[str, int, int, int]] = []
 
     def spring(name: str, a: str, b: str, angles: np.ndarray, stiff: np.ndarray, damping: float) -> None:
         if GROUND in (a, b):
@@ -422,6 +425,12 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
             drags.append((name, index[el.body], el.law))
         elif isinstance(el, LoadElement):
             loads.append((name, index[el.body], el))
+        elif isinstance(el, DifferentialElement):
+            if for_simulation:
+                raise ScenarioError(f"{where(name)}: an open differential is not integrated by the time-domain "
+                                    "commands (its constraint joins three bodies, the kernel's elements two); "
+                                    "`drivenvh modes` analyses it, or join both half-shafts to one body (locked)")
+            differentials.append((name, index[el.carrier], index[el.left], index[el.right]))
     n_drawn = len(names)
     if for_simulation and ground:
         # the time domain holds each grounded body by a spring to a reference body of infinite inertia
@@ -448,6 +457,10 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
     for m_i, m in enumerate(meshes):
         adj[m[1]].append((m[2], "m", m_i))
         adj[m[2]].append((m[1], "m", m_i))
+    for d_i, (_dn, c_b, l_b, r_b) in enumerate(differentials):
+        for side in (l_b, r_b):          # nominal (straight-ahead) speeds: the sides turn with the carrier
+            adj[c_b].append((side, "d", d_i))
+            adj[side].append((c_b, "d", d_i))
     nominal = np.full(nb, np.nan)
     nominal[ref] = speed
     order_seen = [ref]
@@ -568,4 +581,5 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
                      ground_names=[] if for_simulation else ground_names, absorbers=absorbers,
                      has_engine=engine is not None, motor=motor, warnings=warnings,
                      scale_of=body_scale, merged=dict(reduction.merged),
-                     element_scale=dict(reduction.element_scale), n_reference=nb - n_drawn)
+                     element_scale=dict(reduction.element_scale), n_reference=nb - n_drawn,
+                     differentials=differentials)

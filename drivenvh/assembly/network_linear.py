@@ -30,6 +30,11 @@ class LinearNetwork:
     ``dofs`` names the coordinates (bodies, then one angle per absorber).  Element ``e`` adds
     ``k_e g_e g_e^T`` to ``K`` and ``c_e g_e g_e^T`` to ``C``; ``gains[e]`` is ``g_e`` (a spring:
     +1 on a, -1 on b; a mesh: r_p on p, -r_w on w; to ground: +1 on the body).
+
+    With open differentials the carriers' angles are not coordinates: ``all_dofs`` lists every
+    body (and absorber), ``expansion`` (``T``, shape (len(all_dofs), len(dofs))) gives them from the
+    coordinates, ``theta_all = T q``, and ``M, C, K, gains`` are the reduced ``T^T M T``, ...,
+    ``G T``; ``full_mass`` is the unreduced ``M``.  Without differentials ``expansion`` is None.
     """
 
     M: np.ndarray
@@ -40,6 +45,68 @@ class LinearNetwork:
     gains: np.ndarray           # (n_elements, n_dofs)
     stiffness: np.ndarray       # (n_elements,) [N*m/rad] or [N/m] for meshes
     damping: np.ndarray         # (n_elements,)
+    expansion: np.ndarray | None = None     # T: every body's angle from the coordinates (differentials)
+    full_dofs: list[str] | None = None      # names of the rows of T
+    full_mass: np.ndarray | None = None     # M before the reduction [kg*m^2]
+
+    @property
+    def all_dofs(self) -> list[str]:
+        """Every body (then absorber) angle: ``dofs`` plus the carriers eliminated by differentials. [-]"""
+        return self.full_dofs if self.full_dofs is not None else self.dofs
+
+    def reduced_force(self, dof: int) -> np.ndarray:
+        """Generalised force on the coordinates of a unit torque on ``all_dofs[dof]`` (``T^T e``). [-]"""
+        if self.expansion is None:
+            return np.eye(len(self.dofs))[dof]
+        return np.array(self.expansion[dof], dtype=float)
+
+    def response(self, dof: int, frequency_hz: np.ndarray) -> np.ndarray:
+        """Angles of ``all_dofs`` per unit harmonic torque on ``all_dofs[dof]``, (nf, n_all). [rad/(N*m)]"""
+        h = self.coordinate_response(dof, frequency_hz)
+        return h if self.expansion is None else h @ self.expansion.T
+
+    def coordinate_response(self, dof: int, frequency_hz: np.ndarray) -> np.ndarray:
+        """Coordinates' angles (``dofs``) per unit harmonic torque on ``all_dofs[dof]``. [rad/(N*m)]"""
+        if self.expansion is None:
+            return frequency_response(self.M, self.C, self.K, dof, frequency_hz)
+        f = self.reduced_force(dof)
+        out = None
+        for k in np.flatnonzero(f):
+            part = f[k] * frequency_response(self.M, self.C, self.K, int(k), frequency_hz)
+            out = part if out is None else out + part
+        assert out is not None          # a torque on any body acts on some coordinate
+        return out
+
+
+def differential_expansion(n: int, differentials: list[tuple[str, int, int, int]]) -> tuple[np.ndarray, list[int]]:
+    """``T`` with ``theta = T q`` under the open-differential constraints, and the kept coordinates.
+
+    Parameters
+    ----------
+    n : int
+        Number of unconstrained coordinates (bodies, then absorbers). [-]
+    differentials : list of (name, carrier, left, right)
+        Each constrains ``theta_c = (theta_l + theta_r) / 2``. [-]
+
+    Returns
+    -------
+    T : ndarray
+        (n, n - len(differentials)): identity on the kept coordinates, each carrier the solution
+        of the constraints (a carrier may be the side of another differential). [-]
+    keep : list of int
+        The coordinates kept (every one but the carriers). [-]
+    """
+    carriers = [c for _n, c, _l, _r in differentials]
+    keep = [i for i in range(n) if i not in set(carriers)]
+    A = np.zeros((len(differentials), n))
+    for row, (_n, c, left, right) in enumerate(differentials):
+        A[row, c] += 1.0
+        A[row, left] -= 0.5
+        A[row, right] -= 0.5
+    T = np.zeros((n, len(keep)))
+    T[keep, np.arange(len(keep))] = 1.0
+    T[carriers, :] = -np.linalg.solve(A[:, carriers], A[:, keep])
+    return T, keep
 
 
 def linearise_network(asm, state: np.ndarray | None = None, period: float | None = None) -> LinearNetwork:
@@ -68,7 +135,10 @@ def linearise_network(asm, state: np.ndarray | None = None, period: float | None
     ``omega_1`` the largest harmonic), ``A`` half the peak-to-peak twist of the multi-harmonic
     steady response, found by under-relaxed fixed-point iteration; without excitation the
     small-amplitude limit ``k_eq = k_s``, ``k_q = 0`` (stuck).  Absorbers:
-    :func:`drivenvh.physics.absorber.linear_matrices` at the host's nominal speed.
+    :func:`drivenvh.physics.absorber.linear_matrices` at the host's nominal speed.  Open
+    differentials: ``theta = T q`` (:func:`differential_expansion`) eliminates each carrier, and the
+    model is ``T^T M T``, ``T^T C T``, ``T^T K T`` with gains ``G T`` (the constraint does no work, so
+    a carrier torque splits equally between the side gears).
     """
     sys_ = asm.system
     nb, ns, nf = sys_.n_bodies, sys_.n_springs, sys_.n_friction
@@ -122,11 +192,28 @@ def linearise_network(asm, state: np.ndarray | None = None, period: float | None
     G = np.array(gains).reshape(len(names), n)
     kv = np.array(kk)
     cv = np.array(cc)
+    M_full0 = M0
+
+    dofs = list(asm.body_names) + [ab.name for ab in asm.absorbers]
+    diffs = list(getattr(asm, "differentials", []))
+    T: np.ndarray | None = None
+    full_dofs: list[str] | None = None
+    M_full: np.ndarray | None = None
+    if diffs:
+        T, keep = differential_expansion(n, diffs)
+        M0, C0, K0, G = T.T @ M0 @ T, T.T @ C0 @ T, T.T @ K0 @ T, G @ T
+        M_full, full_dofs, dofs = M_full0, dofs, [dofs[i] for i in keep]
 
     def build(kv: np.ndarray, cv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         K = K0 + (G.T * kv) @ G
         C = C0 + (G.T * cv) @ G
         return C, K
+
+    def response(C: np.ndarray, K: np.ndarray, freq: np.ndarray) -> np.ndarray:
+        """Every body's angle per unit torque on the excitation body. [rad/(N*m)]"""
+        lin = LinearNetwork(M=M0, C=C, K=K, dofs=dofs, element_names=names, gains=G, stiffness=kv, damping=cv,
+                            expansion=T, full_dofs=full_dofs)
+        return lin.response(sys_.excitation_body, freq)
 
     fr = slice(f_first, f_first + nf)
     omega = sys_.excitation_omega
@@ -140,7 +227,7 @@ def linearise_network(asm, state: np.ndarray | None = None, period: float | None
         for _ in range(DF_ITERATIONS):
             kv[fr], cv[fr] = k_f, c_f
             C, K = build(kv, cv)
-            h = frequency_response(M0, C, K, sys_.excitation_body, omega / (2 * np.pi))
+            h = response(C, K, omega / (2 * np.pi))
             coef = (h[:, fa] - h[:, fb]) * (sys_.excitation_amplitude * np.exp(1j * sys_.excitation_phase))[:, None]
             rel = np.cos(phase) @ coef.real - np.sin(phase) @ coef.imag
             amp = 0.5 * (rel.max(axis=0) - rel.min(axis=0))
@@ -153,5 +240,7 @@ def linearise_network(asm, state: np.ndarray | None = None, period: float | None
                 break
         kv[fr], cv[fr] = k_f, c_f
     C, K = build(kv, cv)
-    dofs = list(asm.body_names) + [ab.name for ab in asm.absorbers]
-    return LinearNetwork(M=M0, C=C, K=K, dofs=dofs, element_names=names, gains=G, stiffness=kv, damping=cv)
+    if T is None:
+        return LinearNetwork(M=M0, C=C, K=K, dofs=dofs, element_names=names, gains=G, stiffness=kv, damping=cv)
+    return LinearNetwork(M=M0, C=C, K=K, dofs=dofs, element_names=names, gains=G, stiffness=kv, damping=cv,
+                         expansion=T, full_dofs=full_dofs, full_mass=M_full)

@@ -70,6 +70,10 @@ def network_state_space(asm, lin, *, vehicle: str, wheel_radius: float, road_loa
     if asm.ground:
         raise ScenarioError(f"network: {asm.ground_names[0]} holds the driveline to ground; a tip-in plant "
                             "must be free")
+    if asm.differentials:
+        raise ScenarioError(f"network.elements.{asm.differentials[0][0]}: the tip-in plant does not take an open "
+                            "differential (its states are the drawn bodies' speeds); lock it (both half-shafts "
+                            "on one body)")
     if vehicle not in lin.dofs:
         raise ScenarioError(f"driveline.vehicle: unknown body '{vehicle}'; bodies are: {', '.join(lin.dofs)}")
     n = lin.M.shape[0]

@@ -22,6 +22,7 @@ from drivenvh.errors import ScenarioError
 from drivenvh.scenario.network import (
     GROUND,
     ClutchElement,
+    DifferentialElement,
     DragElement,
     EngineSource,
     LoadElement,
@@ -162,6 +163,10 @@ def reduce_rigid(network: Network, where: Any, drag_linear: Any) -> RigidReducti
             s = scale[el.wheel]
             elements[name] = el.model_copy(update={"wheel": own(el.wheel), "vehicle": own(el.vehicle),
                                                    "wheel_radius": el.wheel_radius * s})
+        elif isinstance(el, DifferentialElement):
+            # the three bodies share one scale (ratio-1 links), so the constraint holds in referred angles
+            elements[name] = el.model_copy(update={"carrier": own(el.carrier), "left": own(el.left),
+                                                   "right": own(el.right)})
         else:
             s = scale[el.body]
             upd = {"body": own(el.body)}

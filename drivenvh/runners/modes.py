@@ -69,10 +69,10 @@ def linear_network(spec: Scenario, *, base_dir: Path, speed: float) -> tuple[Any
 
 def _dof_index(lin: Any, name: str, option: str, asm: Any = None) -> int:
     coord = asm.coordinate(name) if asm is not None else name
-    if coord not in lin.dofs:
-        known = [*lin.dofs, *(asm.merged if asm is not None else ())]
+    if coord not in lin.all_dofs:
+        known = [*lin.all_dofs, *(asm.merged if asm is not None else ())]
         raise ScenarioError(f"{option} {name}: unknown body; bodies are: {', '.join(known)}")
-    return lin.dofs.index(coord)
+    return int(lin.all_dofs.index(coord))
 
 
 def run_modes(spec: Scenario, *, base_dir: Path, from_body: str | None = None, to_body: str | None = None,
@@ -114,7 +114,7 @@ def _run_modes(spec: Scenario, *, base_dir: Path, from_body: str | None, to_body
     asm, lin, orders = linear_network(spec, base_dir=base_dir, speed=speed)
     md = A.modes(lin)
     # coordinates referred through rigid meshes: shapes in physical angles (absorber angles as they are)
-    phys = np.ones(len(lin.dofs))
+    phys = np.ones(len(lin.all_dofs))
     phys[: asm.system.n_bodies] = asm.scale
     datasets: dict[str, Dataset] = {
         "modes/frequency": Dataset(md.frequency, U.HERTZ, "natural frequencies (cycles/s) of the linearised "
@@ -122,9 +122,9 @@ def _run_modes(spec: Scenario, *, base_dir: Path, from_body: str | None, to_body
         "modes/damping_ratio": Dataset(md.damping_ratio, U.DIMENSIONLESS, "modal damping ratio"),
         "modes/shapes": Dataset(md.shapes * phys[:, None], "1/sqrt(kg*m^2)", "mass-normalised mode shapes "
                                 "phi^T M phi = 1 (rows: coordinates, columns: modes; a body beyond a rigid mesh "
-                                "carries the bodies it merged)", attrs={"dofs": lin.dofs}),
+                                "carries the bodies it merged)", attrs={"dofs": lin.all_dofs}),
         "modes/kinetic_share": Dataset(md.kinetic_share, U.DIMENSIONLESS, "share of each coordinate in the "
-                                       "modal kinetic energy (rows: coordinates)", attrs={"dofs": lin.dofs}),
+                                       "modal kinetic energy (rows: coordinates)", attrs={"dofs": lin.all_dofs}),
         "modes/strain_share": Dataset(md.strain_share, U.DIMENSIONLESS, "share of each element in the modal "
                                       "strain energy (rows: elements)", attrs={"elements": lin.element_names}),
     }
@@ -132,7 +132,7 @@ def _run_modes(spec: Scenario, *, base_dir: Path, from_body: str | None, to_body
                                                   f"'{asm.body_names[asm.system.excitation_body]}'")}
     rows = []
     for i, (f, z) in enumerate(zip(md.frequency, md.damping_ratio, strict=True)):
-        body = lin.dofs[int(np.argmax(md.kinetic_share[:, i]))]
+        body = lin.all_dofs[int(np.argmax(md.kinetic_share[:, i]))]
         elem = lin.element_names[int(np.argmax(md.strain_share[:, i]))] if lin.element_names else ""
         metrics[f"modes.{i + 1}.frequency"] = Metric(float(f), U.HERTZ, f"natural frequency of mode {i + 1}")
         metrics[f"modes.{i + 1}.damping_ratio"] = Metric(float(z), U.DIMENSIONLESS, f"damping ratio of mode {i + 1}")

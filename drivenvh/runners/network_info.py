@@ -51,6 +51,8 @@ def _params(el: Any) -> str:
             return f"constant_viscous {law.constant_torque:.4g} N*m + {law.viscous_coefficient:.4g} N*m*s/rad"
         return f"oil: bearing r={law.bearing_radius:.4g} m, L={law.bearing_length:.4g} m" + \
             (", churning" if law.churning is not None else "")
+    if t == "differential":
+        return "open: omega_c = (omega_l + omega_r)/2, T_l = T_r = T_c/2"
     if t == "load":
         return {"viscous": f"viscous {el.coefficient:.4g} N*m*s/rad", "constant": f"constant {el.torque:.4g} N*m",
                 "matched_viscous": "matched_viscous (absorbs the mean engine torque)"}[el.law]
@@ -64,6 +66,8 @@ def _joins(el: Any) -> str:
         return f"{el.pinion} -> {el.wheel}"
     if el.type == "tyre":
         return f"{el.wheel} - {el.vehicle}"
+    if el.type == "differential":
+        return f"{el.carrier} = ({el.left} + {el.right})/2"
     return el.body
 
 

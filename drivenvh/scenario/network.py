@@ -217,11 +217,28 @@ class LoadElement(StrictModel):
         return self
 
 
+class DifferentialElement(StrictModel):
+    """Open (ideal) differential: a carrier and two side gears, ``omega_c = (omega_l + omega_r) / 2``.
+
+    A kinematic constraint between three bodies: no compliance and no internal friction, so the
+    carrier torque splits equally between the side gears (``T_l = T_r = T_c / 2``, virtual work of
+    the constraint).  The carrier body carries the ring gear and the spider gears; the side-gear
+    bodies are the half-shafts' inner ends.  The linear analyses eliminate the carrier's
+    coordinate by the constraint (``drivenvh/assembly/network_linear.py``).
+    """
+
+    type: Literal["differential"] = "differential"
+    carrier: BodyName = Field(description="Carrier body (with the ring gear), turning at the mean of the sides.")
+    left: BodyName = Field(description="Left side-gear body.")
+    right: BodyName = Field(description="Right side-gear body.")
+
+
 Element = Annotated[SpringElement | ShaftElement | ClutchElement | MeshElement | TyreElement | PendulumAbsorber
-                    | EngineSource | MotorSource | DragElement | LoadElement, Field(discriminator="type")]
+                    | EngineSource | MotorSource | DragElement | LoadElement | DifferentialElement,
+                    Field(discriminator="type")]
 
 ELEMENT_TYPES = ("spring", "shaft", "clutch", "mesh", "tyre", "pendulum_absorber", "engine", "motor", "drag",
-                 "load")
+                 "load", "differential")
 
 
 class Network(StrictModel):
@@ -253,6 +270,8 @@ def element_bodies(element: object) -> list[tuple[str, str]]:
         return [("pinion", element.pinion), ("wheel", element.wheel)]
     if isinstance(element, TyreElement):
         return [("wheel", element.wheel), ("vehicle", element.vehicle)]
+    if isinstance(element, DifferentialElement):
+        return [("carrier", element.carrier), ("left", element.left), ("right", element.right)]
     return [("body", element.body)]  # type: ignore[attr-defined]
 
 
@@ -269,6 +288,10 @@ def links(network: Network) -> list[tuple[str, str, str, float]]:
             out.append((name, el.pinion, el.wheel, rp / rw))
         elif isinstance(el, TyreElement):
             out.append((name, el.wheel, el.vehicle, 1.0))
+        elif isinstance(el, DifferentialElement):
+            # nominal (straight-ahead) speeds: the sides turn with the carrier
+            out.append((name, el.carrier, el.left, 1.0))
+            out.append((name, el.carrier, el.right, 1.0))
     return out
 
 
@@ -303,6 +326,9 @@ def network_problems(network: Network) -> list[Problem]:
             if body not in bodies:
                 hint = f"; bodies are: {known}" + (", ground" if allowed_ground else "")
                 problems.append(((*loc, field), f"unknown body '{body}'{hint}"))
+        if len(refs) == 3 and len({b for _f, b in refs}) < 3:
+            problems.append((loc, "a differential needs three different bodies (carrier, left, right), got "
+                             + ", ".join(f"'{b}'" for _f, b in refs)))
         if len(refs) == 2 and refs[0][1] == refs[1][1]:
             what = "a mesh" if isinstance(el, MeshElement) else f"a {el.type}"
             problems.append((loc, f"{what} needs two different bodies, got '{refs[0][1]}' on both sides"))
@@ -355,5 +381,5 @@ def network_problems(network: Network) -> list[Problem]:
     for body in network.bodies:
         if body not in speed:
             problems.append((("network", "bodies", body), f"not connected to '{ref}' by any element "
-                             "(spring, shaft, engaged clutch, mesh or tyre)"))
+                             "(spring, shaft, engaged clutch, mesh, tyre or differential)"))
     return problems
