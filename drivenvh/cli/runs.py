@@ -49,6 +49,7 @@ from drivenvh.cli._common import (
 from drivenvh.io.outputs import check_outputs
 from drivenvh.io.result_file import _json_default, summary_json, write_result_file, write_tables_csv
 from drivenvh.runners.limits import check_run
+from drivenvh.runners.runtime import start_deadline, stop_deadline
 
 
 def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, output: Path | None,
@@ -70,9 +71,13 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
             check_outputs({"-o": out_path, "--csv": csv}, [*source.inputs, *data_inputs(spec, source.base_dir)],
                           command=command, results=["-o"], force=force)
             check_run(command, spec, runner_options or {})       # memory estimate against --max-memory
-            check_run_time(command, spec, runner_options or {}, source.base_dir, quiet)   # and --max-time
-            with numerical_warnings() as numerical, compile_notice(command):
-                result = call(spec, source.base_dir)
+            estimate = check_run_time(command, spec, runner_options or {}, source.base_dir, quiet)  # --max-time
+            start_deadline(command, estimate)          # and the limit enforced while the kernel runs
+            try:
+                with numerical_warnings() as numerical, compile_notice(command):
+                    result = call(spec, source.base_dir)
+            finally:
+                stop_deadline()
             if numerical:
                 result = dataclasses.replace(result, warnings=[*result.warnings, *numerical])
             from drivenvh.scenario.plausible import implausible_numbers
@@ -126,8 +131,9 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
         raise typer.Exit(code=1)
 
 
-def check_run_time(command: str, spec: Any, options: dict[str, Any], base_dir: Path, quiet: bool) -> None:
-    """The run-time estimate against ``--max-time`` (ScenarioError above it); a long run prints its estimate."""
+def check_run_time(command: str, spec: Any, options: dict[str, Any], base_dir: Path, quiet: bool) -> Any:
+    """The run-time estimate against ``--max-time`` (ScenarioError above it); a long run prints its estimate.
+    Returns the estimate (None: not estimated)."""
     from drivenvh.runners.runtime import check_time, estimate_time, notice
 
     estimate = estimate_time(command, spec, options, base_dir)
@@ -135,6 +141,7 @@ def check_run_time(command: str, spec: Any, options: dict[str, Any], base_dir: P
     line = notice(command, estimate)
     if line is not None and not quiet:
         _err(line)
+    return estimate
 
 
 def _stopped(command: str, signal: Any) -> typer.Exit:

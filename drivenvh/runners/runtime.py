@@ -323,3 +323,41 @@ def notice(what: str, estimate: TimeEstimate | None) -> str | None:
     limit, _ = time_limit()
     return (f"{what}: estimated {format_duration(estimate.seconds)} ({estimate.detail}); "
             f"the limit is {format_duration(limit)} (--max-time)")
+
+
+def start_deadline(what: str, estimate: TimeEstimate | None) -> None:
+    """Enforce the limit while the run lasts: a kernel call still running when it is reached is given up
+    (:func:`drivenvh.solvers.interruptible.set_deadline`) with a ScenarioError naming the limit and the
+    estimate. The estimate counts no contact events; a body much lighter than its neighbours can make
+    several per step and the run many times longer than estimated.
+
+    Parameters
+    ----------
+    what : str
+        The command, for the message.
+    estimate : TimeEstimate or None
+        From :func:`estimate_time` (None: no deadline).
+    """
+    import time
+
+    from drivenvh.solvers.interruptible import set_deadline
+
+    if estimate is None:
+        set_deadline(None)
+        return
+    limit, source = time_limit()
+
+    def error() -> ScenarioError:
+        return ScenarioError(f"{what}: stopped after {format_duration(limit)}, the limit ({source}), though "
+                             f"estimated at {format_duration(estimate.seconds)} ({estimate.detail}; the estimate counts "
+                             "no contact events, and a body much lighter than its neighbours chatters between its "
+                             f"meshes); {estimate.hint}, or raise the limit with --max-time DURATION (e.g. 2h)")
+
+    set_deadline(time.monotonic() + limit, error)
+
+
+def stop_deadline() -> None:
+    """End the deadline :func:`start_deadline` set."""
+    from drivenvh.solvers.interruptible import set_deadline
+
+    set_deadline(None)

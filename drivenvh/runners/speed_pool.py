@@ -117,6 +117,10 @@ def map_speeds(work: Callable[[int, float], T], speeds: Sequence[float], jobs: i
             except BaseException:
                 for f in futures:
                     f.cancel()
+                # Ctrl-C, SIGTERM, a run-time limit: the workers' kernel calls would run on, and leaving
+                # the pool waits for them; end them (they ignore SIGINT, and SIGTERM may reach only us)
+                for process in list((getattr(pool, "_processes", None) or {}).values()):
+                    process.terminate()
                 raise
     finally:
         _WORK = previous

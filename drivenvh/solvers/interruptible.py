@@ -15,6 +15,10 @@ until it returns, into arrays that nobody reads any more.  The CLI therefore end
 (:func:`drivenvh.cli.main`); a Python caller that catches the ``KeyboardInterrupt`` gets the
 core back when the kernel returns.
 
+A deadline (:func:`set_deadline`, the CLI's ``--max-time`` while a run lasts) is checked the same way:
+a call still running at the deadline is given up like an interrupted one and raises the limit's error;
+a call that would start after it raises at once.
+
 :func:`call` calls the kernel directly where no Python handler could act: outside the main thread (a
 Dask worker thread, a user's pool), and in a process whose SIGINT and SIGTERM are both left to the
 operating system (ignored or default, as in the pool workers of sweeps and ``--rpm`` runs, which
@@ -26,6 +30,7 @@ from __future__ import annotations
 
 import signal
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -33,6 +38,25 @@ POLL_S = 0.1
 """Longest wait of the main thread between two checks for a signal handled by another thread. [s]"""
 
 _abandoned: list[dict[str, Any]] = []
+_deadline: dict[str, Any] = {"at": None, "error": None}
+
+
+def set_deadline(at: float | None, error: Callable[[], BaseException] | None = None) -> None:
+    """Until called again with None, a kernel call still running at ``at`` is given up and raises ``error()``.
+
+    Parameters
+    ----------
+    at : float or None
+        ``time.monotonic()`` value of the deadline; None: no deadline. [s]
+    error : callable, optional
+        Builds the exception to raise (a run-time limit's message). [-]
+    """
+    _deadline["at"], _deadline["error"] = at, error
+
+
+def _past_deadline() -> bool:
+    at = _deadline["at"]
+    return at is not None and time.monotonic() >= at
 
 
 def call(function: Callable[..., Any], *args: Any) -> Any:
@@ -50,6 +74,8 @@ def call(function: Callable[..., Any], *args: Any) -> Any:
     object
         What ``function`` returned; an exception it raised is raised here.
     """
+    if _past_deadline():
+        raise _deadline["error"]()
     if threading.current_thread() is not threading.main_thread() or not _handled():
         return function(*args)
     box: dict[str, Any] = {}
@@ -70,7 +96,8 @@ def call(function: Callable[..., Any], *args: Any) -> Any:
     try:
         # a signal's handler runs here, between two waits, and its exception ends the loop
         while not finished.acquire(timeout=POLL_S):
-            pass
+            if _past_deadline():
+                raise _deadline["error"]()
     except BaseException:
         if not box.get("done"):
             _abandoned.append(box)

@@ -86,6 +86,22 @@ def test_a_signal_ends_the_wait_for_a_kernel_call_while_it_still_runs(monkeypatc
     assert not interruptible.abandoned()      # the abandoned call returned once released
 
 
+def test_a_kernel_call_still_running_at_the_deadline_raises_the_limit_error(monkeypatch):
+    monkeypatch.setattr(interruptible, "_abandoned", [])
+    release = threading.Event()
+    interruptible.set_deadline(time.monotonic() + 0.2, lambda: ScenarioError("over the limit"))
+    try:
+        with pytest.raises(ScenarioError, match="over the limit"):
+            interruptible.call(release.wait, 60)
+        assert interruptible.abandoned()
+        with pytest.raises(ScenarioError, match="over the limit"):     # past it: no further call starts
+            interruptible.call(lambda: None)
+    finally:
+        interruptible.set_deadline(None)
+        release.set()
+    assert interruptible.call(lambda: 3) == 3
+
+
 def test_kernel_errors_and_results_come_back_through_the_worker_thread():
     def failing():
         raise ValueError("bad array")
@@ -135,6 +151,49 @@ def test_sigterm_during_a_long_kernel_run_exits_143_at_once_without_a_file(tmp_p
     assert rest.strip().splitlines()[-1] == "drivenvh rattle: terminated; no result file written"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dct.yaml"]       # no result, no temporary file
     assert waited < 5.0, f"{waited:.1f} s from SIGTERM to exit"            # the kernel call had >10 s to go
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="POSIX signals")
+def test_sigterm_of_a_speed_map_ends_its_worker_processes_too(tmp_path):
+    # SIGTERM to the parent only (a scheduler's kill of the main pid): the workers' kernel calls end with it
+    (tmp_path / "dct.yaml").write_text(DCT.read_text())
+    args = [sys.executable, "-m", "drivenvh", "rattle", "dct.yaml", "-o", "r.h5", "-j", "2", "--rpm", "1000,1100,1200",
+            "--set", "simulation.duration=200 s", "--set", "simulation.settle=1 s",
+            "--set", "simulation.output_step=0.1 s"]
+    process = subprocess.Popen(args, cwd=tmp_path, stderr=subprocess.PIPE, text=True)
+    assert process.stderr.readline().startswith("rattle: estimated ")
+    time.sleep(4.0)                            # the workers are forked and inside their kernel calls
+    workers = subprocess.run(["pgrep", "-P", str(process.pid)], capture_output=True, text=True).stdout.split()
+    process.send_signal(signal.SIGTERM)
+    _, rest = process.communicate(timeout=120)
+    assert process.returncode == 143, rest
+    assert workers and not [w for w in workers if _running(int(w))]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dct.yaml"]
+
+
+def _running(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().split(")")[-1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_a_run_longer_than_its_estimate_stops_at_the_limit(tmp_path):
+    # a 1e-9 kg*m^2 output shaft chatters between its meshes: ~10 located events per contact step, a
+    # run far longer than its estimate; the limit (1.5x the estimate) stops it, exit 2, nothing written
+    sets = ["network.bodies.output.inertia=1e-9 kg*m^2", "simulation.duration=0.03 s", "simulation.settle=0.01 s"]
+    estimate = estimate_time("rattle", load_scenario(DCT, sets), {}, SCENARIOS)
+    limit = f"{max(1.5 * estimate.seconds, 1.0):.3f}s"
+    (tmp_path / "dct.yaml").write_text(DCT.read_text())
+    args = [sys.executable, "-m", "drivenvh", "--max-time", limit, "rattle", "dct.yaml", "-o", "r.h5"]
+    args += [x for item in sets for x in ("--set", item)]
+    done = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 2, done.stderr
+    err = done.stderr.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"error: rattle: stopped after {limit[:-1]}"[:28]), err
+    assert "or raise the limit with --max-time DURATION" in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dct.yaml"]
 
 
 # ------------------------------------------------------------------------------------------------
