@@ -162,8 +162,13 @@ def test_sigterm_of_a_speed_map_ends_its_worker_processes_too(tmp_path):
             "--set", "simulation.output_step=0.1 s"]
     process = subprocess.Popen(args, cwd=tmp_path, stderr=subprocess.PIPE, text=True)
     assert process.stderr.readline().startswith("rattle: estimated ")
-    time.sleep(4.0)                            # the workers are forked and inside their kernel calls
-    workers = subprocess.run(["pgrep", "-P", str(process.pid)], capture_output=True, text=True).stdout.split()
+    workers = []
+    for _ in range(600):                       # wait (at most a minute on a busy machine) for the forked workers
+        workers = subprocess.run(["pgrep", "-P", str(process.pid)], capture_output=True, text=True).stdout.split()
+        if len(workers) == 2:
+            break
+        time.sleep(0.1)
+    time.sleep(2.0)                            # inside their kernel calls
     process.send_signal(signal.SIGTERM)
     _, rest = process.communicate(timeout=120)
     assert process.returncode == 143, rest
