@@ -145,12 +145,20 @@ def map_speeds(work: Callable[[int, float], T], speeds: Sequence[float], jobs: i
 
 def _map_threads(work: Callable[[int, float], T], speeds: list[float], workers: int) -> list[T]:
     """:func:`map_speeds` on ``workers`` threads; on an exception or interruption the speeds not
-    started are cancelled (the running ones end with their kernel call)."""
+    started are cancelled and the running ones given up, not waited for: their kernel calls cannot be
+    stopped, and Ctrl-C or SIGTERM must act at once (the CLI then ends the process,
+    :func:`drivenvh.solvers.interruptible.abandoned`)."""
     from concurrent.futures import ThreadPoolExecutor
 
     pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="drivenvh-speed")
     futures = [pool.submit(work, i, s) for i, s in enumerate(speeds)]
     try:
-        return [f.result() for f in futures]
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        results = [f.result() for f in futures]
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        from drivenvh.solvers.interruptible import abandon
+
+        abandon(lambda: any(f.running() for f in futures))
+        raise
+    pool.shutdown(wait=True)
+    return results

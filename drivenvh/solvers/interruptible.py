@@ -37,7 +37,7 @@ from typing import Any
 POLL_S = 0.1
 """Longest wait of the main thread between two checks for a signal handled by another thread. [s]"""
 
-_abandoned: list[dict[str, Any]] = []
+_abandoned: list[Callable[[], bool]] = []
 _deadline: dict[str, Any] = {"at": None, "error": None}
 
 
@@ -100,7 +100,7 @@ def call(function: Callable[..., Any], *args: Any) -> Any:
                 raise _deadline["error"]()
     except BaseException:
         if not box.get("done"):
-            _abandoned.append(box)
+            abandon(lambda: not box.get("done"))
         raise
     if "error" in box:
         raise box["error"]
@@ -112,9 +112,21 @@ def _handled() -> bool:
     return any(callable(signal.getsignal(number)) for number in (signal.SIGINT, signal.SIGTERM))
 
 
+def abandon(still_running: Callable[[], bool]) -> None:
+    """Record work given up while it still runs in other threads (for :func:`abandoned`).
+
+    Parameters
+    ----------
+    still_running : callable
+        Returns True while that work has not ended. [-]
+    """
+    _abandoned.append(still_running)
+
+
 def abandoned() -> bool:
-    """True while a kernel call interrupted by a signal is still computing in its worker thread. [-]"""
-    return any(not box.get("done") for box in _abandoned)
+    """True while a kernel call interrupted by a signal (or given up otherwise) is still computing in
+    another thread. [-]"""
+    return any(still_running() for still_running in _abandoned)
 
 
 def interruptible(function: Callable[..., Any]) -> Callable[..., Any]:

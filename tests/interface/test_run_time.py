@@ -154,34 +154,22 @@ def test_sigterm_during_a_long_kernel_run_exits_143_at_once_without_a_file(tmp_p
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="POSIX signals")
-def test_sigterm_of_a_speed_map_ends_its_worker_processes_too(tmp_path):
-    # SIGTERM to the parent only (a scheduler's kill of the main pid): the workers' kernel calls end with it
+def test_sigterm_of_a_speed_map_does_not_wait_for_its_running_speeds(tmp_path):
+    # the speeds run in threads, each in a kernel call of 4e7 steps: SIGTERM leaves them, at once
     (tmp_path / "dct.yaml").write_text(DCT.read_text())
     args = [sys.executable, "-m", "drivenvh", "rattle", "dct.yaml", "-o", "r.h5", "-j", "2", "--rpm", "1000,1100,1200",
             "--set", "simulation.duration=200 s", "--set", "simulation.settle=1 s",
             "--set", "simulation.output_step=0.1 s"]
     process = subprocess.Popen(args, cwd=tmp_path, stderr=subprocess.PIPE, text=True)
     assert process.stderr.readline().startswith("rattle: estimated ")
-    workers = []
-    for _ in range(600):                       # wait (at most a minute on a busy machine) for the forked workers
-        workers = subprocess.run(["pgrep", "-P", str(process.pid)], capture_output=True, text=True).stdout.split()
-        if len(workers) == 2:
-            break
-        time.sleep(0.1)
-    time.sleep(2.0)                            # inside their kernel calls
+    time.sleep(4.0)                            # the speeds' kernel calls are running
+    sent = time.monotonic()
     process.send_signal(signal.SIGTERM)
     _, rest = process.communicate(timeout=120)
+    waited = time.monotonic() - sent
     assert process.returncode == 143, rest
-    assert workers and not [w for w in workers if _running(int(w))]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dct.yaml"]
-
-
-def _running(pid):
-    try:
-        with open(f"/proc/{pid}/stat") as handle:
-            return handle.read().split(")")[-1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
+    assert waited < 5.0, f"{waited:.1f} s from SIGTERM to exit"            # each call had >10 s to go
 
 
 def test_a_run_longer_than_its_estimate_stops_at_the_limit(tmp_path):
