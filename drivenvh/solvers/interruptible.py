@@ -15,6 +15,10 @@ until it returns, into arrays that nobody reads any more.  The CLI therefore end
 (:func:`drivenvh.cli.main`); a Python caller that catches the ``KeyboardInterrupt`` gets the
 core back when the kernel returns.
 
+A deadline (:func:`set_deadline`, the CLI's ``--max-time`` while a run lasts) is checked the same way:
+a call still running at the deadline is given up like an interrupted one and raises the limit's error;
+a call that would start after it raises at once.
+
 :func:`call` calls the kernel directly where no Python handler could act: outside the main thread (a
 Dask worker thread, a user's pool), and in a process whose SIGINT and SIGTERM are both left to the
 operating system (ignored or default, as in the pool workers of sweeps and ``--rpm`` runs, which
@@ -26,13 +30,33 @@ from __future__ import annotations
 
 import signal
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
 POLL_S = 0.1
 """Longest wait of the main thread between two checks for a signal handled by another thread. [s]"""
 
-_abandoned: list[dict[str, Any]] = []
+_abandoned: list[Callable[[], bool]] = []
+_deadline: dict[str, Any] = {"at": None, "error": None}
+
+
+def set_deadline(at: float | None, error: Callable[[], BaseException] | None = None) -> None:
+    """Until called again with None, a kernel call still running at ``at`` is given up and raises ``error()``.
+
+    Parameters
+    ----------
+    at : float or None
+        ``time.monotonic()`` value of the deadline; None: no deadline. [s]
+    error : callable, optional
+        Builds the exception to raise (a run-time limit's message). [-]
+    """
+    _deadline["at"], _deadline["error"] = at, error
+
+
+def _past_deadline() -> bool:
+    at = _deadline["at"]
+    return at is not None and time.monotonic() >= at
 
 
 def call(function: Callable[..., Any], *args: Any) -> Any:
@@ -50,6 +74,8 @@ def call(function: Callable[..., Any], *args: Any) -> Any:
     object
         What ``function`` returned; an exception it raised is raised here.
     """
+    if _past_deadline():
+        raise _deadline["error"]()
     if threading.current_thread() is not threading.main_thread() or not _handled():
         return function(*args)
     box: dict[str, Any] = {}
@@ -70,10 +96,11 @@ def call(function: Callable[..., Any], *args: Any) -> Any:
     try:
         # a signal's handler runs here, between two waits, and its exception ends the loop
         while not finished.acquire(timeout=POLL_S):
-            pass
+            if _past_deadline():
+                raise _deadline["error"]()
     except BaseException:
         if not box.get("done"):
-            _abandoned.append(box)
+            abandon(lambda: not box.get("done"))
         raise
     if "error" in box:
         raise box["error"]
@@ -85,9 +112,21 @@ def _handled() -> bool:
     return any(callable(signal.getsignal(number)) for number in (signal.SIGINT, signal.SIGTERM))
 
 
+def abandon(still_running: Callable[[], bool]) -> None:
+    """Record work given up while it still runs in other threads (for :func:`abandoned`).
+
+    Parameters
+    ----------
+    still_running : callable
+        Returns True while that work has not ended. [-]
+    """
+    _abandoned.append(still_running)
+
+
 def abandoned() -> bool:
-    """True while a kernel call interrupted by a signal is still computing in its worker thread. [-]"""
-    return any(not box.get("done") for box in _abandoned)
+    """True while a kernel call interrupted by a signal (or given up otherwise) is still computing in
+    another thread. [-]"""
+    return any(still_running() for still_running in _abandoned)
 
 
 def interruptible(function: Callable[..., Any]) -> Callable[..., Any]:
