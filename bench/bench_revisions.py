@@ -127,6 +127,13 @@ def _worker(root: Path) -> None:
             import drivenvh.solvers as S
 
             backend = S.kernel_backend() if hasattr(S, "kernel_backend") else "?"
+            try:  # revisions with a kernel table: which of its kernels are compiled ahead of time
+                from drivenvh.solvers import compiled
+
+                kinds = [compiled.backend(name) for name in compiled.EXPORTS]
+                backend += f"; kernel table {kinds.count('aot')} aot / {kinds.count('jit')} jit"
+            except ImportError:
+                pass
             reply = {"drivenvh": str(Path(drivenvh.__file__).resolve().parent), "backend": backend}
         else:
             if cmd["op"] not in ops:
@@ -350,7 +357,7 @@ def _compare(a, old: Side, new: Side, sides: list[Side], log) -> dict:
     result: dict = {"old": old.rev, "new": new.rev, "rounds": a.rounds, "backends": {k: v["backend"]
                     for k, v in info.items()}, "inputs": inputs, "load": [load0, load1], "cases": {},
                     "checks": checks}
-    print(f"old {old.rev} ({old.root}, rattle kernel {info['old']['backend']}) vs new {new.rev} "
+    print(f"old {old.rev} ({old.root}, rattle kernel {info['old']['backend']})\nvs new {new.rev} "
           f"({new.root}, rattle kernel {info['new']['backend']})")
     print(f"{a.rounds} alternating rounds; load average {load0[0]:.1f} at the start, {load1[0]:.1f} at the end; "
           f"inputs {', '.join(INPUTS)}: {inputs}")
