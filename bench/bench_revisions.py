@@ -83,6 +83,7 @@ def _worker(root: Path) -> None:
         return call
 
     def tipin(warm: bool):
+        import importlib
         import inspect
 
         from drivenvh.runners import tipin as T
@@ -95,10 +96,18 @@ def _worker(root: Path) -> None:
                 from drivenvh.cache import BoundedCache
 
                 kwargs["cache"] = BoundedCache()
-        caches = [] if warm else [getattr(T, name) for name in ("_CACHE", "_GRID") if hasattr(T, name)]
+        caches = []  # module-level plant caches of revisions without `cache=`, emptied "from scratch"
+        if not warm and "cache" not in kwargs:
+            for module in ("drivenvh.runners.tipin", "drivenvh.assembly.tipin", "drivenvh.runners.tipin_chain"):
+                try:
+                    mod = importlib.import_module(module)
+                except ImportError:
+                    continue
+                caches += [getattr(mod, name) for name in ("_CACHE", "_GRID") if isinstance(getattr(mod, name, None),
+                                                                                             dict)]
 
         def call():
-            for c in caches:  # module-level plant caches of the revision, emptied for "from scratch"
+            for c in caches:
                 c.clear()
             res = T.run_tipin(spec, base_dir=root / "bench", **kwargs)
             return {"p2p plain": res.metrics["unshaped.p2p_acceleration"].value,
