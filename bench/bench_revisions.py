@@ -21,8 +21,10 @@ load change on the shared machine hits both. The scipy baselines (``bench/baseli
 and ``bench_tipin.scipy_t1`` plain + precomp; R1 also as a whole process) run in a third worker
 (new side's interpreter) spread over the rounds. Printed: per case the medians of both sides, the
 ratio of each to the baseline median, and new/old as the median of the per-round paired ratios with
-its interquartile range; wall and CPU tables. The inputs of both sides are compared first (YAML
-contents without ``description``) and the metrics of both sides are printed next to each other.
+its interquartile range; tables of wall time, of the process's CPU time (every thread: the rattle
+kernel's worker thread, BLAS threads) and of the calling thread's CPU time. The inputs of both sides
+are compared first (YAML contents without ``description``) and the metrics of both sides are printed
+next to each other.
 
 Usage (niced on a shared machine; ~10-20 min with the default rounds)::
 
@@ -63,13 +65,14 @@ def _worker(root: Path) -> None:
     os.chdir(root)
 
     def timed(fn, n: int) -> dict:
-        walls, cpus, out = [], [], None
+        walls, cpus, threads, out = [], [], [], None
         for _ in range(n):
-            c0, w0 = time.thread_time(), time.perf_counter()
+            c0, t0, w0 = time.process_time(), time.thread_time(), time.perf_counter()
             out = fn()
             walls.append(time.perf_counter() - w0)
-            cpus.append(time.thread_time() - c0)
-        return {"wall": walls, "cpu": cpus, "check": out}
+            cpus.append(time.process_time() - c0)
+            threads.append(time.thread_time() - t0)
+        return {"wall": walls, "cpu": cpus, "thread": threads, "check": out}
 
     # each maker imports and builds its inputs (untimed) and returns the call that is timed
     def rattle(case: str):
@@ -370,12 +373,16 @@ def _compare(a, old: Side, new: Side, sides: list[Side], log) -> dict:
           f"({new.root}, rattle kernel {info['new']['backend']})")
     print(f"{a.rounds} alternating rounds; load average {load0[0]:.1f} at the start, {load1[0]:.1f} at the end; "
           f"inputs {', '.join(INPUTS)}: {inputs}")
-    for key, title in (("wall", "wall time"), ("cpu", "CPU time (in process: this thread; start-up: the process)")):
+    tables = (("wall", "wall time"), ("cpu", "CPU time of the process (every thread: BLAS, kernel worker threads)"),
+              ("thread", "CPU time of the calling thread (in process only)"))
+    for key, title in tables:
         print(f"\n{title}: medians; ratio = scipy baseline median / drivenvh median; new/old = median of the "
               "per-round paired ratios [interquartile range], < 1: new faster")
         print("| case | old | new | old ratio | new ratio | new/old |")
         print("|---|---|---|---|---|---|")
         for case, by in samples.items():
+            if key not in by["old"][0]:
+                continue
             med = {k: statistics.median(flat(v, key)) for k, v in by.items()}
             paired = [statistics.median(n[key]) / statistics.median(o[key]) for o, n in zip(by["old"], by["new"],
                                                                                              strict=True)]
@@ -388,7 +395,7 @@ def _compare(a, old: Side, new: Side, sides: list[Side], log) -> dict:
             result["cases"].setdefault(case, {})[key] = {"old": med["old"], "new": med["new"], "baseline": bmed,
                                                          "new/old": p50, "iqr": [p25, p75]}
         for name, rows in bsamples.items():
-            if rows:
+            if rows and key in rows[0]:
                 print(f"baseline {name[2:]}: {_fmt(statistics.median(flat(rows, key)))} (n={len(flat(rows, key))})")
     print("\nmetrics of both sides (same inputs, so they should agree):")
     for case, got in checks.items():
