@@ -21,8 +21,8 @@ load change on the shared machine hits both. The scipy baselines (``bench/baseli
 and ``bench_tipin.scipy_t1`` plain + precomp; R1 also as a whole process) run in a third worker
 (new side's interpreter) spread over the rounds. Printed: per case the medians of both sides, the
 ratio of each to the baseline median, and new/old as the median of the per-round paired ratios with
-its interquartile range; tables of wall time, of the process's CPU time (every thread: the rattle
-kernel's worker thread, BLAS threads) and of the calling thread's CPU time. The inputs of both sides
+its interquartile range; tables of wall time and of the process's CPU time (every thread: the rattle
+kernel's worker thread, BLAS threads; ``--json`` also keeps the calling thread's). The inputs of both sides
 are compared first (YAML contents without ``description``) and the metrics of both sides are printed
 next to each other.
 
@@ -373,8 +373,8 @@ def _compare(a, old: Side, new: Side, sides: list[Side], log) -> dict:
           f"({new.root}, rattle kernel {info['new']['backend']})")
     print(f"{a.rounds} alternating rounds; load average {load0[0]:.1f} at the start, {load1[0]:.1f} at the end; "
           f"inputs {', '.join(INPUTS)}: {inputs}")
-    tables = (("wall", "wall time"), ("cpu", "CPU time of the process (every thread: BLAS, kernel worker threads)"),
-              ("thread", "CPU time of the calling thread (in process only)"))
+    # the calling thread's CPU ("thread") goes to --json only: a kernel run in a worker thread is not in it
+    tables = (("wall", "wall time"), ("cpu", "CPU time of the process (every thread: BLAS, kernel worker threads)"))
     for key, title in tables:
         print(f"\n{title}: medians; ratio = scipy baseline median / drivenvh median; new/old = median of the "
               "per-round paired ratios [interquartile range], < 1: new faster")
