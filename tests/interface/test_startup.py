@@ -22,9 +22,8 @@ NEVER = ("matplotlib", "dask", "distributed", "multiprocessing", "concurrent.fut
 COMMANDS = {
     "rattle": ("bench/r1.yaml", ("scipy",), ()),
     "tipin": ("bench/t1.yaml", ("scipy",), ()),
-    # the Wiebe closed-cycle pressure is solved by scipy's DOP853, whose package imports these two
-    "engine": ("scenarios/engine-i4-gasoline.yaml", ("scipy.interpolate", "scipy.signal", "scipy.stats"),
-               ("numpy.ma", "concurrent.futures")),
+    # the Wiebe closed-cycle pressure is two numpy quadratures (physics/engine/closed_cycle.py), no scipy
+    "engine": ("scenarios/engine-i4-gasoline.yaml", ("scipy",), ()),
 }
 """command -> (scenario, packages it must not import besides NEVER, packages of NEVER it may import)"""
 

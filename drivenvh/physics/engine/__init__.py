@@ -38,7 +38,6 @@ from drivenvh.physics.engine.orders import (
 )
 from drivenvh.physics.engine.pressure import (
     GAS_EXCHANGE_WINDOW,
-    ODE_RTOL,
     TRACE_BLEND_START,
     TRACE_MOTORED_EXPONENT,
     WORK_QUADRATURE_POINTS,
@@ -60,7 +59,7 @@ from drivenvh.physics.engine.torque import (
 __all__ = [
     "tdc_crank_angle", "piston_kinematics", "stroke_length", "piston_acceleration", "CrankGeometry",
     "GAS_EXCHANGE_WINDOW", "TRACE_MOTORED_EXPONENT", "TRACE_BLEND_START", "WORK_QUADRATURE_POINTS",
-    "ODE_RTOL", "wiebe_burned_fraction", "WiebeParameters", "CylinderPressureModel", "wrap_cycle",
+    "wiebe_burned_fraction", "WiebeParameters", "CylinderPressureModel", "wrap_cycle",
     "wiebe_pressure_model", "trace_pressure_model", "gas_torque", "reciprocating_inertia", "inertia_torque",
     "cylinder_torques", "mean_effective_torque", "DEFAULT_FIRING_ORDERS", "firing_torque_pulse",
     "firing_angles", "crank_throw_angles", "TorqueHarmonics", "order_spectrum", "fourier_series",

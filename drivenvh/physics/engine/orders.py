@@ -7,11 +7,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-"""Crank-angle width of the exhaust-to-intake pressure blend centred on gas-exchange TDC (valve overlap). [rad]"""
-"""Polytropic exponent of the motored curve estimated under a measured trace (cylinder factors != 1). [-]"""
-"""Crank angle after firing TDC from which a measured trace's motored estimate blends back to the trace. [rad]"""
-"""Points per cycle of the periodic trapezoidal rule that integrates p dV for the IMEP scaling. [-]"""
-"""Relative tolerance of the closed-cycle pressure integration (DOP853). [-]"""
 """Default firing order of inline engines by cylinder count (others fire 1, 2, ..., N). [-]"""
 
 

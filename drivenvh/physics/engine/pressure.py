@@ -9,15 +9,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from drivenvh.physics.engine.closed_cycle import closed_cycle_pressure
+
 GAS_EXCHANGE_WINDOW = np.deg2rad(40.0)
+"""Crank-angle width of the exhaust-to-intake pressure blend centred on gas-exchange TDC (valve overlap). [rad]"""
 
 TRACE_MOTORED_EXPONENT = 1.32
+"""Polytropic exponent of the motored curve estimated under a measured trace (cylinder factors != 1). [-]"""
 
 TRACE_BLEND_START = np.deg2rad(120.0)
+"""Crank angle after firing TDC from which a measured trace's motored estimate blends back to the trace. [rad]"""
 
 WORK_QUADRATURE_POINTS = 1 << 14
-
-ODE_RTOL = 1e-10
+"""Points per cycle of the periodic trapezoidal rule that integrates p dV for the IMEP scaling. [-]"""
 
 
 # --------------------------------------------------------------------------------------------------
@@ -187,18 +191,11 @@ def _periodic_work(pressure_fn, geometry, cycle_angle):
     return float(np.sum(pressure_fn(theta) * dvolume) * (cycle_angle / WORK_QUADRATURE_POINTS))
 
 
-MAX_PRESSURE_RHS_CALLS = 50_000
-"""Cap on right-hand-side evaluations of the closed-cycle pressure ODE (a normal cycle takes ~3000;
-degenerate geometry such as a 1e-9 mm stroke would otherwise run for minutes). [-]"""
 CLOSED_PART_GRIDS = 8
 """Angle grids whose closed-cycle pressures a Wiebe model keeps (bounded memo). [-]"""
 
 
-class _TooStiff(Exception):
-    """Raised inside the ODE right-hand side to stop a runaway integration."""
-
-
-@functools.lru_cache(maxsize=64)   # pure, frozen inputs and result; two ODE solves (~0.5 s) per call
+@functools.lru_cache(maxsize=64)   # pure, frozen inputs and result; the quadrature tables take ~10 ms
 def wiebe_pressure_model(geometry, params, strokes=4):
     """Built-in cylinder pressure: polytropic compression/expansion with Wiebe heat release.
 
@@ -223,7 +220,8 @@ def wiebe_pressure_model(geometry, params, strokes=4):
 
         dp/dtheta = -n p V'/V + (n - 1) Q x_b'(theta) / V,   p(-pi) = p_int
 
-    It is linear in p and Q, so p_closed = p_0 + Q p_1 (p_0 motored: p_0(-pi) = p_int, p_1(-pi) = 0).
+    It is linear in p and Q, so p_closed = p_0 + Q p_1 (p_0 motored: p_0(-pi) = p_int, p_1(-pi) = 0),
+    both solved by their integrating factor (:func:`~drivenvh.physics.engine.closed_cycle.closed_cycle_pressure`).
     From exhaust opening theta_EVO the pressure blends to the gas-exchange pressure g(theta),
 
         p = g + w (p_closed - g),   w = (1 + cos(pi (theta - theta_EVO) / (pi - theta_EVO))) / 2,
@@ -242,48 +240,24 @@ def wiebe_pressure_model(geometry, params, strokes=4):
     p = params
     if not 0.0 < p.exhaust_opening < np.pi:
         raise ValueError(f"`exhaust_opening` must be in (0, pi) rad, got {p.exhaust_opening}")
-    v_c = geometry.clearance_volume
-    n_c, n_e = p.polytropic_compression, p.polytropic_expansion
 
-    calls = [0]
+    def burned_fraction(theta):
+        return wiebe_burned_fraction(theta, p.start_of_combustion, p.combustion_duration, p.wiebe_a, p.wiebe_m)
 
-    def rhs(theta, y):
-        calls[0] += 1
-        if calls[0] > MAX_PRESSURE_RHS_CALLS:
-            raise _TooStiff
-        volume, dvolume = geometry.volume(theta)
-        x_b, dx_b = wiebe_burned_fraction(theta, p.start_of_combustion, p.combustion_duration,
-                                          p.wiebe_a, p.wiebe_m)
-        n = n_c + (n_e - n_c) * x_b
-        # y[0] = p_0 / p_int, y[1] = p_1 * V_c (dimensionless, O(1) states)
-        return [-n * y[0] * dvolume / volume, -n * y[1] * dvolume / volume + (n - 1.0) * dx_b * v_c / volume]
-
-    breaks = sorted({-np.pi, np.pi, float(np.clip(p.start_of_combustion, -np.pi, np.pi))})
-    from scipy.integrate import solve_ivp  # lazy: scipy costs ~0.2 s of CLI start-up
-
-    try:
-        solution = solve_ivp(rhs, (-np.pi, np.pi), [1.0, 0.0], method="DOP853", rtol=ODE_RTOL, atol=1e-13,
-                             dense_output=True, max_step=(breaks[-1] - breaks[0]) / 200.0)
-    except _TooStiff:
-        raise RuntimeError(f"closed-cycle pressure integration needs more than {MAX_PRESSURE_RHS_CALLS} "
-                           "evaluations: check the engine geometry (stroke, bore, compression ratio) and the "
-                           "Wiebe parameters") from None
-    if not solution.success:  # pragma: no cover - a smooth linear ODE
-        raise RuntimeError(f"closed-cycle pressure integration failed: {solution.message}")
-    dense = solution.sol
+    closed = closed_cycle_pressure(geometry.volume, burned_fraction, p.start_of_combustion, p.combustion_duration,
+                                   p.polytropic_compression, p.polytropic_expansion, p.intake_pressure)
     cycle = np.pi * strokes
 
     memo: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
 
     def closed_parts(theta):
-        # motored() and combustion() of one angle grid share one dense-output evaluation, and a
+        # motored() and combustion() of one angle grid share one evaluation, and a
         # map's speeds reuse the grids of the first (the model is memoised by value upstream)
         t = np.clip(theta, -np.pi, np.pi)
         key = repr(t.shape).encode() + t.tobytes()
         parts = memo.get(key)
         if parts is None:
-            y = dense(t.ravel()).reshape((2, *t.shape))
-            parts = (y[0] * p.intake_pressure, y[1] / v_c)
+            parts = closed(t)
             for part in parts:
                 part.setflags(write=False)
             if len(memo) >= CLOSED_PART_GRIDS:
