@@ -350,11 +350,16 @@ def study_isolation(ctx: Context) -> Study:
     p_sm = [metric(sm, f"pairs.{p}.peak_impact_force") for p in pairs]
     p_dm = [metric(dm, f"pairs.{p}.peak_impact_force") for p in pairs]
     lower = sum(b < a for a, b in zip(p_sm, p_dm, strict=True))
+    chaotic = [label for label, r in (("single", sm), ("dual", dm)) if metric(r, "periodicity") == "chaotic"]
+    subject = "Both rattles are" if len(chaotic) == 2 else f"The {''.join(chaotic)}-mass rattle is"
+    note = (f" {subject} chaotic: such peaks move by percents, up to tens of percent, with a change of 1e-10 "
+            "relative in the engine forcing, so read them as levels." if chaotic else "")
     st.rows.append(Row("Isolation of the firing fluctuations from the transmission (flywheel/clutch design) is the "
                        "most effective practical way to reduce rattle.",
                        f"At the firing frequency {f_fire:.1f} Hz: {h_sm:.1f} dB (single) vs {h_dm:.1f} dB (dual). "
                        f"Peak impact force per gear ({', '.join(pairs)}): single {fmt_list(p_sm)} N, dual "
-                       f"{fmt_list(p_dm)} N ({lower} of {len(pairs)} gears lower with the dual-mass flywheel).",
+                       f"{fmt_list(p_dm)} N ({lower} of {len(pairs)} gears lower with the dual-mass flywheel)."
+                       + note,
                        verdict(h_dm < h_sm and lower == len(pairs), partly=h_dm < h_sm and lower > 0),
                        "" if lower == len(pairs) else "Both chains still rattle (chaotically) at this idle "
                        "operating point; per-gear peak values of chaotic rattle scatter by tens of percent."))
