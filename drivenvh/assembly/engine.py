@@ -160,7 +160,8 @@ them builds the model while the others wait for it instead of each solving it ag
 def _wiebe_model(geometry: E.CrankGeometry, params: E.WiebeParameters, strokes: int) -> E.CylinderPressureModel:
     """The built-in pressure model, cached by value: it is a function of the crank angle only, the
     same at every engine speed (its closed-cycle quadrature and work integrals take ~10 ms; an
-    ODE solve once took ~0.3 s a speed).  Geometry and parameters are frozen dataclasses (hashed by value); the model is read-only."""
+    ODE solve once took ~0.3 s a speed).  Geometry and parameters are frozen dataclasses (hashed by
+    value); the model is read-only."""
     return E.wiebe_pressure_model(geometry, params, strokes)
 
 

@@ -24,8 +24,10 @@ COMMANDS = {
     "tipin": ("bench/t1.yaml", ("scipy",), ()),
     # the Wiebe closed-cycle pressure is two numpy quadratures (physics/engine/closed_cycle.py), no scipy
     "engine": ("scenarios/engine-i4-gasoline.yaml", ("scipy",), ()),
+    # a measured pressure trace: its periodic spline is numpy too (physics/engine/periodic_spline.py)
+    "engine trace": ("scenarios/engine-i4-diesel.yaml", ("scipy",), ()),
 }
-"""command -> (scenario, packages it must not import besides NEVER, packages of NEVER it may import)"""
+"""command [label] -> (scenario, packages it must not import besides NEVER, packages of NEVER it may import)"""
 
 
 def _aot_current() -> bool:
@@ -56,6 +58,7 @@ def _hits(modules, packages):
 @pytest.mark.parametrize("command", COMMANDS)
 def test_a_plain_command_imports_only_what_it_uses(command, tmp_path):
     scenario, also_never, allowed = COMMANDS[command]
+    command = command.split()[0]
     if command != "engine" and not _aot_current():
         pytest.skip("compiled kernels missing or stale: numba's JIT runs, and numba imports scipy and numpy.ma")
     modules = loaded_modules(command, scenario, tmp_path)

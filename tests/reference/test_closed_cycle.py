@@ -50,7 +50,7 @@ def reference(geometry, p, theta):
     soc = p.start_of_combustion
     edges = [-np.pi, soc, np.pi] if -np.pi < soc < np.pi else [-np.pi, np.pi]
     y, out = [1.0, 0.0], np.empty((2, theta.size))
-    for a, b in zip(edges[:-1], edges[1:]):
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
         sol = solve_ivp(rhs, (a, b), y, method="DOP853", rtol=1e-13, atol=1e-16, dense_output=True,
                         max_step=2 * np.pi / 1000)
         inside = (theta >= a) & (theta <= b)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+
 import numpy as np
 
 CLOSED_CYCLE_NODES = 16

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from drivenvh.physics.engine.closed_cycle import closed_cycle_pressure
+from drivenvh.physics.engine.periodic_spline import periodic_cubic_spline
 
 GAS_EXCHANGE_WINDOW = np.deg2rad(40.0)
 """Crank-angle width of the exhaust-to-intake pressure blend centred on gas-exchange TDC (valve overlap). [rad]"""
@@ -316,10 +317,7 @@ def trace_pressure_model(angle, pressure, geometry, strokes=4):
         raise ValueError("`angle` and `pressure` must be 1-D arrays of the same length >= 4")
     if np.any(np.diff(theta) <= 0) or theta[-1] - theta[0] >= cycle:
         raise ValueError("`angle` must be strictly increasing and span less than one cycle")
-    from scipy.interpolate import CubicSpline  # lazy, as above
-
-    spline = CubicSpline(np.append(theta, theta[0] + cycle), np.append(values, values[0]),
-                         bc_type="periodic")
+    spline = periodic_cubic_spline(theta, values, cycle)
     start = theta[0]
 
     def measured(t):
