@@ -74,8 +74,8 @@ def linearise(system: TorsionalSystem, state: np.ndarray, period: float | None =
     c_f = np.zeros(nf)
     for _ in range(DF_ITERATIONS):
         M, C, K = build(k_f, c_f)
-        h = torsional.frequency_response(M, C, K, system.excitation_body,
-                                         system.excitation_omega / (2 * np.pi))
+        h = constrained_response(M, C, K, differential_reduction(system, M.shape[0]), system.excitation_body,
+                                 system.excitation_omega / (2 * np.pi))
         coef = (h[:, fa] - h[:, fb]) * (system.excitation_amplitude
                                         * np.exp(1j * system.excitation_phase))[:, None]
         rel = np.cos(phase) @ coef.real - np.sin(phase) @ coef.imag    # (samples, nf) twists
@@ -89,6 +89,50 @@ def linearise(system: TorsionalSystem, state: np.ndarray, period: float | None =
         if done:
             break
     return build(k_f, c_f)
+
+
+def differential_reduction(system: TorsionalSystem, n_coordinates: int) -> np.ndarray | None:
+    """``T`` with ``theta = T q`` over the coordinates of :func:`linearise` (finite bodies, then absorbers)
+    under the system's open differentials; None without any. [-]
+
+    The constrained linear model is ``T^T M T``, ``T^T C T``, ``T^T K T``; a body response is ``T`` times
+    the coordinates' (:func:`constrained_response`).
+    """
+    if not system.n_differentials:
+        return None
+    from drivenvh.solvers.differential import differential_map
+
+    return differential_map(n_coordinates, system.differential_bodies)[0]
+
+
+def constrained_response(M: np.ndarray, C: np.ndarray, K: np.ndarray, T: np.ndarray | None, force_dof: int,
+                         frequency_hz: np.ndarray) -> np.ndarray:
+    """:func:`drivenvh.physics.torsional.frequency_response` of every coordinate, under ``theta = T q``.
+
+    Parameters
+    ----------
+    M, C, K : ndarray
+        Unconstrained matrices. [kg*m^2], [N*m*s/rad], [N*m/rad]
+    T : ndarray or None
+        :func:`differential_reduction` (None: unconstrained). [-]
+    force_dof : int
+        Coordinate the unit torque acts on. [-]
+    frequency_hz : ndarray
+        Frequencies (cycles/s). [Hz]
+
+    Returns
+    -------
+    ndarray
+        (nf, n) complex angle amplitudes per unit torque. [rad/(N*m)]
+    """
+    if T is None:
+        return torsional.frequency_response(M, C, K, force_dof, frequency_hz)
+    # (T^T Z T) q = T^T e_force, theta = T q: solve with the generalised force as one extra row of K
+    Mr, Cr, Kr = T.T @ M @ T, T.T @ C @ T, T.T @ K @ T
+    w = 2 * np.pi * np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    Z = Kr[None].astype(complex) - np.multiply.outer(w * w, Mr) + 1j * np.multiply.outer(w, Cr)
+    rhs = np.broadcast_to(T[force_dof].astype(complex)[None, :, None], (w.size, T.shape[1], 1))
+    return np.linalg.solve(Z, rhs)[:, :, 0] @ T.T
 
 
 def _without_reference_bodies(system: TorsionalSystem, M: np.ndarray, C: np.ndarray, K: np.ndarray
@@ -130,8 +174,16 @@ def linear_analyses(system: TorsionalSystem, info: ChainInfo, state: np.ndarray,
     ``T_input = (-K[a, b] - i w C[a, b]) (theta_a - theta_b)``: the spring at its local stiffness
     and a friction (hysteresis) element in parallel by its describing function.
     """
-    f_n, shapes = torsional.natural_modes(M, K)
-    f_d, zeta = torsional.damped_modes(M, C, K)
+    T = differential_reduction(system, M.shape[0])
+    if T is None:
+        f_n, shapes = torsional.natural_modes(M, K)
+        f_d, zeta = torsional.damped_modes(M, C, K)
+    else:
+        # open differentials: modes of T^T M T, T^T K T; shapes over every coordinate (carriers from T)
+        f_n, shapes_q = torsional.natural_modes(T.T @ M @ T, T.T @ K @ T)
+        f_d, zeta = torsional.damped_modes(T.T @ M @ T, T.T @ C @ T, T.T @ K @ T)
+        shapes = T @ shapes_q
+        shapes /= shapes[np.argmax(np.abs(shapes), axis=0), np.arange(shapes.shape[1])]
     elastic = f_n > 1e-6 * max(float(f_n.max()), 1.0)
     f_el = f_n[elastic]
     shapes_el = shapes[:, elastic]

@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from drivenvh.analysis.linear import differential_reduction
 from drivenvh.assembly.rattle import ChainInfo, _drag_parts
 from drivenvh.physics import gearset, torsional
 from drivenvh.physics.laws import LAW_KELVIN_VOIGT
@@ -24,7 +25,8 @@ def _subtree(system: TorsionalSystem, root: int, start: int) -> list[int]:
     ground, of infinite inertia, left out: they carry no inertia or drag of their own)."""
     adj: dict[int, list[int]] = {i: [] for i in range(system.n_bodies)}
     moving = np.isfinite(system.inertia)
-    for bodies in (system.spring_bodies, system.mesh_bodies, system.friction_bodies):
+    diff_links = [(c, side) for c, left, right in system.differential_bodies for side in (left, right)]
+    for bodies in (system.spring_bodies, system.mesh_bodies, system.friction_bodies, diff_links):
         for a, b in bodies:
             if moving[a] and moving[b]:
                 adj[int(a)].append(int(b))
@@ -77,8 +79,19 @@ def onset_analysis(system: TorsionalSystem, info: ChainInfo, M: np.ndarray, C: n
             info.excitation_period)
 
     requests = [(int(b), d) for m in range(nm) for b in system.mesh_bodies[m] for d in (0, 1, 2)]
-    _, signals = torsional.steady_harmonic_signals(M, C, K, system.excitation_body, requests, *args, n_samples=4096)
-    signal = dict(zip(requests, signals, strict=True))
+    T = differential_reduction(system, M.shape[0])
+    if T is None:
+        _, signals = torsional.steady_harmonic_signals(M, C, K, system.excitation_body, requests, *args,
+                                                       n_samples=4096)
+        signal = dict(zip(requests, signals, strict=True))
+    else:
+        # open differentials: the coordinates q (theta = T q) respond to the generalised force T^T e
+        exc_q = int(np.flatnonzero(T[system.excitation_body])[0])   # the engine body is a kept coordinate
+        q_req = [(j, d) for j in range(T.shape[1]) for d in (0, 1, 2)]
+        _, q_sig = torsional.steady_harmonic_signals(T.T @ M @ T, T.T @ C @ T, T.T @ K @ T, exc_q, q_req, *args,
+                                                     n_samples=4096)
+        by_q = dict(zip(q_req, q_sig, strict=True))
+        signal = {(b, d): sum(T[b, j] * by_q[int(j), d] for j in np.flatnonzero(T[b])) for b, d in requests}
 
     for m in range(nm):
         p, w = (int(v) for v in system.mesh_bodies[m])

@@ -244,6 +244,32 @@ class Assembled:
         return self.spring_names.index(name) if name in self.spring_names else None
 
 
+def _check_differentials(differentials: list[tuple[str, int, int, int]], names: list[str], engine: int | None,
+                         absorbers: list[LinearAbsorber], where: Any) -> None:
+    """Refuse what the time-domain projection of open differentials does not take (ScenarioError)."""
+    carrier_of: dict[int, str] = {}
+    hosts = {a.body: a.name for a in absorbers}
+    for name, c, left, right in differentials:
+        if len({c, left, right}) < 3:
+            raise ScenarioError(f"{where(name)}: a rigid mesh merges two of its bodies into '{names[c]}'")
+        if c in carrier_of:
+            raise ScenarioError(f"{where(name)}: '{names[c]}' is already the carrier of '{carrier_of[c]}'")
+        carrier_of[c] = name
+        for b in (c, left, right):
+            if b == engine:
+                raise ScenarioError(f"{where(name)}: the engine acts on its body '{names[b]}'; put the engine "
+                                    "on a body outside the differential")
+            if b in hosts:
+                raise ScenarioError(f"{where(name)}: the pendulum absorber '{hosts[b]}' sits on its body "
+                                    f"'{names[b]}' (not simulated); move it off the differential")
+    from drivenvh.solvers.differential import differential_map
+
+    try:
+        differential_map(len(names), np.array([d[1:] for d in differentials], dtype=np.int64))
+    except ValueError as exc:
+        raise ScenarioError(f"{where(differentials[0][0])}: {exc}") from None
+
+
 def drag_parts(drag: Any, oil_spec: Any, speed: float, temperature: float | None = None
                ) -> tuple[float, float, list[str]]:
     """(constant, viscous) drag of one body, linearised about ``speed``. [N*m], [N*m*s/rad]
@@ -426,11 +452,9 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
         elif isinstance(el, LoadElement):
             loads.append((name, index[el.body], el))
         elif isinstance(el, DifferentialElement):
-            if for_simulation:
-                raise ScenarioError(f"{where(name)}: an open differential is not integrated by the time-domain "
-                                    "commands (its constraint joins three bodies, the kernel's elements two); "
-                                    "`drivenvh modes` analyses it, or join both half-shafts to one body (locked)")
             differentials.append((name, index[el.carrier], index[el.left], index[el.right]))
+    if for_simulation and differentials:
+        _check_differentials(differentials, names, engine, absorbers, where)
     n_drawn = len(names)
     if for_simulation and ground:
         # the time domain holds each grounded body by a spring to a reference body of infinite inertia
@@ -573,6 +597,8 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
         excitation_omega=orders * speed, excitation_amplitude=amps, excitation_phase=phases,
         absorber_body=np.array([a.body for a in absorbers], dtype=np.int64),
         absorber_params=np.array([[a.mass, a.pivot_radius, a.length, a.damping] for a in absorbers]).reshape(-1, 4),
+        differential_bodies=np.array([d[1:] for d in differentials] if for_simulation else [],
+                                     dtype=np.int64).reshape(-1, 3),
     )
     return Assembled(system=system, speed=float(speed), body_names=names, nominal_speed=nominal,
                      spring_names=[s[0] for s in springs], friction_names=[f[0] for f in friction],

@@ -51,6 +51,9 @@ from drivenvh.io.result_file import _json_default, summary_json, write_result_fi
 from drivenvh.runners.limits import check_run
 from drivenvh.runners.runtime import start_deadline, stop_deadline
 
+NETWORK_REPLACES = ("isolation", "transmission")
+"""Sections a scenario's ``network`` replaces: no warning that their defaults were used."""
+
 
 def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, output: Path | None,
                    as_json: bool, csv: Path | None, quiet: bool,
@@ -83,7 +86,8 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
             from drivenvh.scenario.plausible import implausible_numbers
 
             missing = [f"the scenario has no `{name}` section: {command} used the schema's default {name}"
-                       for name in COMMANDS[command].sections if name not in source.data]
+                       for name in COMMANDS[command].sections if name not in source.data
+                       and not (name in NETWORK_REPLACES and "network" in source.data)]
             missing += implausible_numbers(spec, source.data)
             if missing:
                 result = dataclasses.replace(result, warnings=[*missing, *result.warnings])

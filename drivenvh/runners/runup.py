@@ -117,7 +117,7 @@ def run_runup(spec: Scenario, *, base_dir: Path, quantity: str = "input_shaft_ac
     from drivenvh.solvers import contact_step, static_state
     from drivenvh.solvers.transient import simulate_forced
 
-    if not spec.transmission.pairs:
+    if spec.network is None and not spec.transmission.pairs:
         raise ScenarioError("runup needs transmission.pairs (at least one gear pair)")
     prof = spec.operating_point.profile
     idle = spec.operating_point.speed

@@ -38,13 +38,12 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
+from drivenvh.solvers._constraint import constrain as _constrain
 from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit
 from drivenvh.solvers._events import EVENT_KINK, EVENT_SLIP, _element_events, _element_residual
 from drivenvh.solvers._forcing import MODE as _FORCING_MODE
-from drivenvh.solvers._forcing import N_PARAMS as _FORCING_PARAMS
 from drivenvh.solvers._forcing import PRESCRIBED as _FORCING_PRESCRIBED
 from drivenvh.solvers._forcing import engine_torque as _engine_torque
 from drivenvh.solvers._forcing import prescribed_motion as _prescribed_motion
@@ -124,9 +123,10 @@ def _rhs(y, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb,
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _rhs_t(y, tm, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p, ex_tab,
-           ab, out):
+           ab, dif, out):
     """:func:`_rhs` at time ``tm`` plus the crank-angle engine forcing when ``ex_p[MODE] != 0`` and the
-    pendulum absorbers of ``ab``.
+    pendulum absorbers of ``ab``; open differentials ``dif`` project the body accelerations first
+    (:func:`drivenvh.solvers._constraint.constrain`; no engine or absorber sits on their bodies).
 
     Forcing on: ``y[-1]`` is the crank angle; the engine torque at (theta, omega, tm) is added to the
     excitation and the crank body's inertia becomes ``J_e + J_rec(theta)``
@@ -151,6 +151,8 @@ def _rhs_t(y, tm, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, s
     elif forced:
         out[exc_body] *= 1.0 / (1.0 + jr * inv_j[exc_body])   # (T / J_e) * J_e / (J_e + J_rec)
         out[n - 1] = y[exc_body]
+    if dif.shape[0] > 0:
+        _constrain(dif, out)
     if ab.shape[0] > 0:
         _absorbers(y, inv_j, exc_body, jr, inv_j.shape[0] + sb.shape[0] + mb.shape[0] + fb.shape[0], ab,
                    exc_body if prescribed else -1, out)
@@ -231,46 +233,27 @@ def _set_rotation(omega, h, rc, rs):
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _rk4_stages(y, f, h, t_mid, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft,
-                mb, mp, ytmp, k2, k3, k4, y1, f1, tm, ex_p, ex_tab, ab):
+                mb, mp, ytmp, k2, k3, k4, y1, f1, tm, ex_p, ex_tab, ab, dif):
     """Classical RK4 from (y, f = y') over h starting at time tm; writes y1 and f1 = y'(y1)."""
     n = y.shape[0]
     hh = 0.5 * h
     for i in range(n):
         ytmp[i] = y[i] + hh * f[i]
     _rhs_t(ytmp, tm + hh, t_mid, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
-           ex_tab, ab, k2)
+           ex_tab, ab, dif, k2)
     for i in range(n):
         ytmp[i] = y[i] + hh * k2[i]
     _rhs_t(ytmp, tm + hh, t_mid, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
-           ex_tab, ab, k3)
+           ex_tab, ab, dif, k3)
     for i in range(n):
         ytmp[i] = y[i] + h * k3[i]
     _rhs_t(ytmp, tm + h, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
-           ex_tab, ab, k4)
+           ex_tab, ab, dif, k4)
     h6 = h / 6.0
     for i in range(n):
         y1[i] = y[i] + h6 * (f[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
     _rhs_t(y1, tm + h, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
-           ex_tab, ab, f1)
-
-
-@njit(cache=True, _nrt=False, error_model="numpy")
-def _kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
-            sb, sang, sk, sc, fb, fk, ft, mb, mp,
-            y0, bounds, rec_idx, n_cycles, dt, dt_free, out_step, max_steps,
-            stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info,
-            method, lev_dt, lev_free, u, e_tab, a_tab, built, rot_c, rot_s, wk, wi, pw_work, ab):
-    """The kernel with the harmonic excitation table only (no crank-angle forcing); ``ab``: absorbers."""
-    _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, exc_ph,
-                   sb, sang, sk, sc, fb, fk, ft, mb, mp,
-                   y0, bounds, rec_idx, n_cycles, dt, dt_free, out_step, max_steps,
-                   stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info,
-                   method, lev_dt, lev_free, u, e_tab, a_tab, built, rot_c, rot_s, wk, wi, pw_work,
-                   _NO_FORCING, _NO_TABLE, ab)
-
-
-_NO_FORCING = np.zeros(_FORCING_PARAMS)   # MODE 0: forcing off (module constant, frozen into the kernel)
-_NO_TABLE = np.zeros((4, 2))
+           ex_tab, ab, dif, f1)
 
 
 # nogil: a call can last minutes; the caller waits in another thread for signals (solvers/interruptible.py)
@@ -280,9 +263,10 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
                    y0, bounds, rec_idx, n_cycles, dt, dt_free, out_step, max_steps,
                    stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info,
                    method, lev_dt, lev_free, u, e_tab, a_tab, built, rot_c, rot_s, wk, wi, pw_work, ex_p, ex_tab,
-                   ab):
+                   ab, dif):
     """The kernel; ``ex_p, ex_tab``: crank-angle forcing (:mod:`drivenvh.solvers._forcing`), theta = y[-1];
-    ``ab``: pendulum absorbers ``[host, m, R, l, c]`` (states before theta, :func:`_absorbers`)."""
+    ``ab``: pendulum absorbers ``[host, m, R, l, c]`` (states before theta, :func:`_absorbers`);
+    ``dif``: open-differential projection table (:func:`drivenvh.solvers._constraint.constrain`)."""
     nb = inv_j.shape[0]
     ns = sb.shape[0]
     nm = mb.shape[0]
@@ -389,7 +373,8 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
         zc[k] = math.cos(exc_om[k] * t + exc_ph[k])
         zs[k] = math.sin(exc_om[k] * t + exc_ph[k])
         texc += exc_amp[k] * zc[k]
-    _rhs_t(y, t, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p, ex_tab, ab, f)
+    _rhs_t(y, t, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p, ex_tab, ab,
+           dif, f)
 
     n_steps = 0
     n_events = 0
@@ -472,12 +457,12 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
                         _pwl_advance(code, y, zc, zs, h, u, e_tab, a_tab, rot_c, rot_s, y1, pw_yb, pw_pc, pw_ps,
                                      pw_z, pw_t)
                     _rhs_t(y1, t + h, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk,
-                           ft, mb, mp, ex_p, ex_tab, ab, f1)
+                           ft, mb, mp, ex_p, ex_tab, ab, dif, f1)
                 elif pair:
                     rk4_pair(y, f, h, t_mid, t_end, regime[0], q_pair, y1, f1)
                 else:
                     _rk4_stages(y, f, h, t_mid, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc,
-                                fb, fk, ft, mb, mp, ytmp, k2, k3, k4, y1, f1, t, ex_p, ex_tab, ab)
+                                fb, fk, ft, mb, mp, ytmp, k2, k3, k4, y1, f1, t, ex_p, ex_tab, ab, dif)
                 if attempt == 0:
                     # --- contact-event detection on the Hermite cubics of each x (and F, non-pulling)
                     for m in range(nm):
@@ -617,7 +602,7 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
                 for k in range(nh):
                     texc += exc_amp[k] * zc[k]
                 _rhs_t(y, t, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
-                       ex_tab, ab, f)
+                       ex_tab, ab, dif, f)
                 continue
             n_zero = 0
             # --- window metrics over [t, t + h]
@@ -755,7 +740,7 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
                 for k in range(nh):
                     texc += exc_amp[k] * zc[k]
                 _rhs_t(y, t, texc, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc, fb, fk, ft, mb, mp, ex_p,
-                       ex_tab, ab, f)
+                       ex_tab, ab, dif, f)
             if (n_steps & 63) == 0:
                 chk = 0.0
                 for i in range(n):

@@ -45,6 +45,7 @@ EXPORTS: dict[str, tuple[str, str, list[str], str | None]] = {
         _F1, _I1, _F3,  # work arrays
         _F1, _F2,  # crank-angle forcing: parameters (ex_p[0] == 0: off) and table
         _F2,  # pendulum absorbers [host, m, R, l, c]
+        _F2,  # open differentials: projection table (solvers/_constraint.py)
     ], None),
     # linear tip-in plants (drivenvh.solvers._lti, _cascade_generated; Python entry points in lti.py)
     "lti_expm": ("drivenvh.solvers._lti", "expm_into", [_F2, _F3, _F2], None),

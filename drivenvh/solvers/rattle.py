@@ -268,7 +268,7 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
             y0, bounds, int(rec_idx), int(n_cycles), float(dt), float(dt_free),  # type: ignore[arg-type]
             float(output_step) if n_out and output_step else 1.0, int(max_steps),
             stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info, *pwl, *_work_arrays(system, pwl[0]),
-            *_FORCING_OFF, system.absorber_table())
+            *_FORCING_OFF, system.absorber_table(), system.differential_table())
     status = int(info[0])
     window = t_end - t_record
     off = system.mesh_offset

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from drivenvh.solvers.differential import project_accelerations
 from drivenvh.solvers.system import LAW_NON_PULLING, KernelResult, TorsionalSystem, n_outputs, segment_bounds
 
 
@@ -29,6 +30,7 @@ def _rhs_factory(system: TorsionalSystem):
     k, c, hb = system.mesh_stiffness, system.mesh_damping, 0.5 * system.mesh_backlash
     non_pulling = system.mesh_law == LAW_NON_PULLING
     ang, stk = system.spring_stage_angle, system.spring_stage_stiffness
+    dif = system.differential_table()
 
     def forces(y, regime):
         v = rp * y[mp_] - rw * y[mw]
@@ -65,6 +67,8 @@ def _rhs_factory(system: TorsionalSystem):
             stick = (np.abs(tf) < system.friction_torque) | (tf * dw < 0.0)
             dy[off2:] = np.where(stick, system.friction_stiffness * dw, 0.0)
         dy[:nb] = tq * inv_j
+        if dif.shape[0]:
+            dy[:nb] = project_accelerations(dif, dy[:nb])
         return dy
 
     return rhs, forces

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from drivenvh.physics.laws import LAW_KELVIN_VOIGT, LAW_NON_PULLING
+from drivenvh.solvers.differential import differential_map
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,6 +78,10 @@ class TorsionalSystem:
         ``l`` [m], damping ``c`` on the relative angle [N*m*s/rad]; exact circular-path dynamics
         (:func:`drivenvh.physics.absorber.equations_of_motion`), states ``phi, phi'`` relative
         to the host.
+    differential_bodies : ndarray of int64, shape (nd, 3)
+        ``carrier, left, right`` of each open differential (default: none): the constraint
+        ``omega_c = (omega_l + omega_r) / 2`` (:mod:`drivenvh.solvers.differential`); its bodies have
+        finite inertia, carry no absorber and (with crank-angle forcing) no engine. [-]
 
     Notes
     -----
@@ -119,6 +124,7 @@ class TorsionalSystem:
     excitation_phase: np.ndarray
     absorber_body: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     absorber_params: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    differential_bodies: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64))
 
     def __post_init__(self) -> None:
         f64 = {
@@ -145,6 +151,8 @@ class TorsionalSystem:
         object.__setattr__(self, "absorber_body", np.ascontiguousarray(self.absorber_body, dtype=np.int64).reshape(-1))
         ab = np.ascontiguousarray(self.absorber_params, dtype=np.float64)
         object.__setattr__(self, "absorber_params", ab.reshape(0, 4) if ab.size == 0 else ab)
+        db = np.ascontiguousarray(self.differential_bodies, dtype=np.int64).reshape(-1, 3)
+        object.__setattr__(self, "differential_bodies", db)
         object.__setattr__(self, "excitation_body", int(self.excitation_body))
         object.__setattr__(self, "excitation_mean", float(self.excitation_mean))
         nb, ns, nm, nf = self.n_bodies, self.n_springs, self.n_meshes, self.n_friction
@@ -191,6 +199,24 @@ class TorsionalSystem:
             raise ValueError(f"`absorber_body` must index bodies 0..{nb - 1}")
         if na and (np.any(self.absorber_params[:, :3] <= 0.0) or np.any(self.absorber_params[:, 3] < 0.0)):
             raise ValueError("`absorber_params`: mass, pivot radius and length must be > 0, damping >= 0")
+        if db.size:
+            if db.min() < 0 or db.max() >= nb or any(len(set(row)) < 3 for row in db.tolist()):
+                raise ValueError(f"`differential_bodies` rows must be three different bodies of 0..{nb - 1}")
+            if np.any(np.isin(self.absorber_body, db)):
+                raise ValueError("`absorber_body`: an absorber on a body of a differential is not supported")
+            self.differential_table()      # raises on infinite inertia, a carrier twice or a loop
+
+    @property
+    def n_differentials(self) -> int:
+        """Number of open differentials ``nd``. [-]"""
+        return int(self.differential_bodies.shape[0])
+
+    def differential_table(self) -> np.ndarray:
+        """Kernel projection table of the open differentials, a new array each call (the kernel writes
+        into its column 1) (:func:`drivenvh.solvers.differential.differential_table`). [-]"""
+        from drivenvh.solvers.differential import differential_table
+
+        return differential_table(self.inertia, self.differential_bodies)
 
     @property
     def n_bodies(self) -> int:
@@ -249,10 +275,12 @@ class TorsionalSystem:
 
     @property
     def is_piecewise_linear(self) -> bool:
-        """True without friction elements, multi-stage springs and non-pulling meshes. [-]"""
+        """True without friction elements, multi-stage springs, non-pulling meshes, absorbers and
+        differentials (the exact path's regime matrices have none of them). [-]"""
         staged = self.spring_stage_stiffness[:, 1:] if self.spring_stage_stiffness.shape[1] > 1 else None
         return (self.n_friction == 0 and (staged is None or not np.any(staged != 0.0))
-                and not np.any(self.mesh_law == LAW_NON_PULLING) and self.n_absorbers == 0)
+                and not np.any(self.mesh_law == LAW_NON_PULLING) and self.n_absorbers == 0
+                and self.n_differentials == 0)
 
     def mesh_force(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Mesh forces from displacements and relative velocities, shape (..., nm). [N]
@@ -357,6 +385,10 @@ def _adjacency(system: TorsionalSystem) -> list[list[tuple[int, str, int]]]:
         for idx, (a, b) in enumerate(bodies):
             adj[int(a)].append((int(b), kind, idx))
             adj[int(b)].append((int(a), kind, idx))
+    for idx, (c, left, right) in enumerate(system.differential_bodies):
+        for side in (int(left), int(right)):    # straight ahead: the side gears turn with the carrier
+            adj[int(c)].append((side, "differential", idx))
+            adj[side].append((int(c), "differential", idx))
     return adj
 
 
@@ -435,7 +467,7 @@ def static_state(system: TorsionalSystem, speed_body0: float) -> np.ndarray:
     drag = system.drag_constant + system.drag_viscous * omega
     if np.any(np.isinf(system.inertia)):
         return _static_state_held(system, omega, drag)
-    if n_links != nb - 1:
+    if n_links != nb - 1 or system.n_differentials:
         return _static_state_loops(system, omega, drag)
     # tree rooted at the excitation body: subtree drag of each body
     root = system.excitation_body
@@ -518,7 +550,12 @@ def _static_state_loops(system: TorsionalSystem, omega: np.ndarray, drag: np.nda
         g[p] += system.mesh_radii[m, 0]
         g[w] -= system.mesh_radii[m, 1]
         couple(g, float(system.mesh_stiffness[m]))
-    theta, *_ = np.linalg.lstsq(K, f, rcond=None)
+    if system.n_differentials:
+        # theta = T q: the static balance T^T K T q = T^T f of the constrained coordinates
+        T, _keep = differential_map(nb, system.differential_bodies)
+        theta = T @ np.linalg.lstsq(T.T @ K @ T, T.T @ f, rcond=None)[0]
+    else:
+        theta, *_ = np.linalg.lstsq(K, f, rcond=None)
     y = np.zeros(system.n_state)
     y[:nb] = omega
     sb = system.spring_bodies
@@ -600,9 +637,23 @@ def _static_state_held(system: TorsionalSystem, omega: np.ndarray, drag: np.ndar
     theta = np.zeros(nb)
     scale = max(float(np.max(np.abs(f), initial=0.0)), 1e-300)
     Gf = G[:, free]
+    T = np.eye(0)
+    if system.n_differentials:
+        # open differentials: Newton on the kept coordinates q (theta = T q), torques T^T f
+        T, keep = differential_map(nb, system.differential_bodies)
+        free_q = free[keep]
+        Gf = (G @ T)[:, free_q]
     for _ in range(HELD_NEWTON_ITERATIONS):
         t, k = torques(G @ theta)
         resid = f - G.T @ t
+        if T.size:
+            resid_q = T.T @ resid
+            if float(np.max(np.abs(resid_q[free_q]), initial=0.0)) <= HELD_RTOL * scale:
+                break
+            dq = np.zeros(T.shape[1])
+            dq[free_q] = np.linalg.lstsq((Gf.T * k) @ Gf, resid_q[free_q], rcond=None)[0]
+            theta += T @ dq
+            continue
         if float(np.max(np.abs(resid[free]), initial=0.0)) <= HELD_RTOL * scale:
             break
         theta[free] += np.linalg.lstsq((Gf.T * k) @ Gf, resid[free], rcond=None)[0]

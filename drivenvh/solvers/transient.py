@@ -158,6 +158,8 @@ def simulate_forced(system: TorsionalSystem, y0: np.ndarray, forcing: CrankForci
     from drivenvh.solvers.system import n_outputs, segment_bounds
 
     kernel = _kernel_function()   # the kernel of simulate (AOT extension, else numba), forcing on
+    if np.isin(system.excitation_body, system.differential_bodies):
+        raise ValueError("crank-angle forcing on a body of an open differential is not supported")
     y0 = np.ascontiguousarray(y0, dtype=np.float64)
     if y0.shape != (system.n_state,):
         raise ValueError(f"`y0` must have shape ({system.n_state},), got {y0.shape}")
@@ -198,7 +200,7 @@ def simulate_forced(system: TorsionalSystem, y0: np.ndarray, forcing: CrankForci
            _mesh_params(system), y, bounds, int(rec_idx), int(n_cycles), float(dt), float(dt_free),
            float(output_step) if n_out else 1.0, int(max_steps), stats, cycle_peak, poincare, t_out, y_out,  # type: ignore[arg-type]
            f_out, y_final, info, *pwl, wk, wi, np.zeros((3, 1, 1)), params, forcing.kernel_table,
-           system.absorber_table())
+           system.absorber_table(), system.differential_table())
     status = int(info[0])
     window = t_end - t_record
     off = system.mesh_offset

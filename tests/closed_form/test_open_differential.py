@@ -123,8 +123,12 @@ network:
 
 
 @pytest.mark.parametrize("command,tail,pattern", [
-    ("rattle", "    diff: {type: differential, carrier: carrier, left: side_left, right: side_right}\n",
-     r"bad\.yaml:16: network\.elements\.diff: an open differential is not integrated by the time-domain"),
+    ("rattle", "    diff: {type: differential, carrier: side_right, left: side_left, right: crank}\n",
+     r"bad\.yaml:16: network\.elements\.diff: the engine acts on its body 'crank'; put the engine on a body "
+     r"outside the differential"),
+    ("threshold", "    diff: {type: differential, carrier: carrier, left: side_left, right: side_right}\n"
+     "    diff2: {type: differential, carrier: carrier, left: side_right, right: side_left}\n",
+     r"bad\.yaml:17: network\.elements\.diff2: 'carrier' is already the carrier of 'diff'"),
     ("validate", "    diff: {type: differential, carrier: carrier, left: side_left, right: side_left}\n",
      r"bad\.yaml:16: network\.elements\.diff: a differential needs three different bodies"),
     ("validate", "    diff: {type: differential, carrier: carrier, left: side_left, right: sideright}\n",

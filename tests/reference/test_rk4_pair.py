@@ -15,7 +15,7 @@ def _general(y, f, h, t_mid, t_end, regime, inv_j, drag_c, drag_v, exc_body, mb,
     y1, f1 = np.empty(n), np.empty(n)
     _rk4_stages(y, f, h, t_mid, t_end, regime, inv_j, drag_c, drag_v, exc_body, e2, np.zeros((0, 1)),
                 np.zeros((0, 1)), e1, e2, e1, e1, mb, mp, np.empty(n), np.empty(n), np.empty(n), np.empty(n),
-                y1, f1, 0.0, _MODE_OFF, np.zeros((4, 2)), np.zeros((0, 5)))
+                y1, f1, 0.0, _MODE_OFF, np.zeros((4, 2)), np.zeros((0, 5)), np.zeros((0, 3)))
     return y1, f1
 
 
