@@ -184,7 +184,8 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
     delay = int(round(act.delay / dt))
     lo, hi = act.lower, act.upper
     sampled = shaper == "lti" and ctrl.lti is not None and ctrl.lti.sample_time > 0   # a discrete shaper
-    if gain == 0.0 and (hold or Phi.shape[0] > 1) and shaper in EVENT_SHAPERS and not sampled:
+    if gain == 0.0 and (hold or Phi.shape[0] > 1) and shaper in EVENT_SHAPERS and not sampled \
+            and _piecewise_linear_request(shaper, tb, vb):
         # firing-event hold or lash: every switch at its exact time (runners/tipin_exact.py)
         return _exact_events(spec, setup, plant, shaper, tau, hold, tb, vb, ctrl, w_model, z_model, act,
                              _filtered(r0, r1, filt, dt)[0])
@@ -254,6 +255,23 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
         sh.firing_angle(setup.cylinders, setup.strokes), speed_row, 0.0 if plant.speed_index >= 0 else plant.speed,
         0, plant.half_gap, Phi, G0, G1, C, D, x0, plant.base_torque)
     return _run(plant, setup, Y[:, :2], Y[::setup.every, 2:], requested[::setup.every], w_model, z_model, hold)
+
+
+def _piecewise_linear_request(shaper: str, tb: np.ndarray, vb: np.ndarray) -> bool:
+    """Whether the shaped request is piecewise linear, as the event-exact chain needs.
+
+    The ramp shaper is a moving average: it turns the demand's jumps into ramps but its slope
+    changes (a pedal ramp) into parabolas, which that chain cannot hold; those runs take the
+    per-step chain.
+
+    Parameters
+    ----------
+    shaper : str
+        Shaper name. [-]
+    tb, vb : ndarray
+        Demand breakpoints. [s], [N*m]
+    """
+    return shaper != "ramp" or not ss.pwl_breaks(tb, vb)[2].any()
 
 
 def _exact_events(spec: Scenario, setup: Setup, plant: Plant, shaper: str, tau: float, hold: bool, tb: np.ndarray,

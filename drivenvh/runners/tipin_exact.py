@@ -224,6 +224,9 @@ def request_breaks(shaper: str, tb: np.ndarray, vb: np.ndarray, delay: float, lo
     """The ``request`` of :func:`build` for a piecewise-linear shaper (none / ramp / impulse
     sequence), limited exactly and delayed by ``delay`` [s]."""
     kind = "none" if shaper == "none" else ("ramp" if shaper == "ramp" else "twostep")
+    if kind == "ramp" and ss.pwl_breaks(tb, vb)[2].any():
+        # the moving average of a sloped demand is parabolic: its breaks would drop the slopes
+        raise ValueError("the ramp shaper's request is piecewise linear only for a demand of steps")
     bt, bj, bs = ss.shaped_breaks(tb, vb, kind, delays, amps, ramp, 0.0)
     c0, ct, cj, cs = clip_pwl(float(vb[0]), bt, bj, bs, lo, hi)
     return {"d0": c0, "breaks": (ct + delay, cj, cs)}

@@ -117,3 +117,24 @@ def test_filter_shapers_with_an_off_grid_demand_step_are_independent_of_the_step
         a = run_tipin(physical("0.1 ms", realisation="continuous", shaper=shaper), base_dir=ROOT)
         b = run_tipin(physical("0.05 ms", realisation="continuous", shaper=shaper), base_dir=ROOT)
         _same(a, b)
+
+
+def test_the_ramp_shaper_on_a_pedal_ramp_under_the_firing_hold_reaches_the_demand():
+    """A moving average of a pedal ramp is parabolic, not piecewise linear: the run still follows the
+    demand to its end value (it once held the initial torque), and halving the step moves its
+    time to 90 % of the demand by less than one step."""
+    runs = []
+    for step in ("0.1 ms", "0.05 ms"):
+        spec = physical(step, shaper="ramp")
+        spec = spec.model_copy(update={"driver": spec.driver.model_copy(update={"profile": "ramp",
+                                                                                 "pedal_time": 0.2})})
+        runs.append(run_tipin(spec, base_dir=ROOT))
+    demand = runs[0].datasets["requested_torque"].data.astype(float)
+    realised = runs[0].datasets["realised_torque"].data.astype(float)
+    assert demand[-1] > demand[0] + 10.0
+    assert_allclose(realised[-1], demand[-1], rtol=1e-9)
+    d0, d1 = (r.metrics["delay_90"].value for r in runs)
+    assert np.isfinite(d0) and d0 > 0.2                     # after the pedal movement has ended
+    assert abs(d1 - d0) <= 1e-4
+    with np.testing.assert_raises(ValueError):
+        te.request_breaks("ramp", np.array([0.0, 0.1, 0.3]), np.array([0.0, 0.0, 80.0]), 0.0, -1e3, 1e3, ramp=0.2)
