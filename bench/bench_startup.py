@@ -11,7 +11,15 @@ made by ``pip install .``), in separate processes, median of ``--repeats``:
   kernel backend the environment uses (``aot`` = compiled at install time, ``jit`` = numba);
 * ``python -X importtime`` of the rattle command: cumulative import time of every top-level module
   (the modules a command pulls in directly, e.g. ``numpy``, ``pydantic``, ``drivenvh.cli``),
-  largest first.
+  largest first;
+* ``python -X importtime`` of every command, the self time of each imported module summed per
+  top-level package (``numpy``, ``pydantic``, ``h5py``, ... and drivenvh per subpackage,
+  ``drivenvh.scenario``, ``drivenvh.cli``, ...): where each command's import time goes, nested
+  imports counted once, under the package that defines them, and the rest of the process (the run
+  itself) as whole-process CPU minus the import sum;
+* with ``--instructions`` (needs valgrind), the instructions each process executes (callgrind):
+  independent of the machine's load, so a change of a few percent shows in one run even on a busy
+  machine.
 
 ``--env LABEL=PYTHON`` (repeatable) measures several environments in one run instead, e.g. each
 install path before and after a change: the processes are interleaved (round after round, every
@@ -22,7 +30,7 @@ Not a test: nothing is asserted.  On a shared machine compare CPU times and rati
 
 Usage::
 
-    python bench/bench_startup.py [--python .venv/bin/python] [--repeats 5] [--top 15]
+    python bench/bench_startup.py [--python .venv/bin/python] [--repeats 5] [--top 15] [--instructions]
     python bench/bench_startup.py --env before=/tmp/a/bin/python --env after=.venv/bin/python --repeats 10
 """
 
@@ -83,6 +91,83 @@ def import_times(lines: list[str]) -> dict[str, float]:
     return out
 
 
+def package_of(module: str) -> str:
+    """The package a module's import time is summed under: its top-level package, or for drivenvh
+    its subpackage (``drivenvh.scenario.model`` -> ``drivenvh.scenario``)."""
+    parts = module.split(".")
+    return ".".join(parts[:2]) if parts[0] == "drivenvh" and len(parts) > 1 else parts[0]
+
+
+def self_times_by_package(lines: list[str]) -> dict[str, float]:
+    """Self import time of every module from ``-X importtime`` output, summed per :func:`package_of`. [s]"""
+    out: dict[str, float] = defaultdict(float)
+    for line in lines:
+        if not line.startswith("import time:") or "cumulative" in line:
+            continue
+        own, _, name = line.split("|", 2)
+        out[package_of(name.strip())] += float(own.split(":")[1]) * 1e-6
+    return dict(out)
+
+
+def instructions(cmd: list[str]) -> int | None:
+    """Instructions the process ``cmd`` executes (valgrind callgrind), None without valgrind. [-]"""
+    import re
+    import shutil
+
+    if shutil.which("valgrind") is None:
+        return None
+    proc = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", *cmd],
+                          cwd=tempfile.gettempdir(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                          env={k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"},
+                          text=True, check=False)
+    found = re.search(r"Collected : (\d+)", proc.stderr)
+    if proc.returncode != 0 or found is None:
+        raise RuntimeError(f"{' '.join(cmd)} under valgrind exited {proc.returncode}: {proc.stderr[-400:]}")
+    return int(found.group(1))
+
+
+def package_tables(py: Path, repeats: int, top: int, cpu: dict[str, float], tmp: str, label: str = "") -> dict:
+    """Per command: median ``-X importtime`` self time per package, printed largest first; ``cpu``
+    (label -> whole-process CPU) gives the rest of the process next to the import sum."""
+    tables: dict[str, dict[str, float]] = {}
+    for what, args in COMMANDS.items():
+        samples: dict[str, list[float]] = defaultdict(list)
+        cmd = [str(py), "-X", "importtime", "-m", "drivenvh", *args, "-o", str(Path(tmp) / f"{label}pkg-{args[0]}.h5")]
+        for _ in range(max(3, repeats // 2)):
+            _, _, err = run_child(cmd)
+            for name, value in self_times_by_package(err.splitlines()).items():
+                samples[name].append(value)
+        tables[what] = {name: statistics.median(v) for name, v in samples.items()}
+        total = sum(tables[what].values())
+        rest = f", rest of the process {1e3 * (cpu[what] - total):.0f} ms (CPU minus imports)" if what in cpu else ""
+        print(f"== {label}`drivenvh {args[0]}`: import time per package, self times summed "
+              f"(sum {1e3 * total:.0f} ms{rest})")
+        ranked = sorted(tables[what].items(), key=lambda kv: -kv[1])
+        for name, value in ranked[:top]:
+            print(f"  {name:<28} {1e3 * value:7.1f} ms")
+        print(f"  {'(' + str(len(ranked) - min(top, len(ranked))) + ' more)':<28} "
+              f"{1e3 * sum(v for _, v in ranked[top:]):7.1f} ms")
+    return tables
+
+
+def instruction_table(envs: dict[str, Path], tmp: str) -> dict[str, dict[str, int | None]]:
+    """Instructions of ``python -c pass``, the dependency imports and each command, per environment."""
+    out: dict[str, dict[str, int | None]] = {}
+    for env_label, py in envs.items():
+        row: dict[str, int | None] = {"python -c pass": instructions([str(py), "-c", "pass"]),
+                                      "import deps only": instructions([str(py), "-c", DEPENDENCIES])}
+        for what, args in COMMANDS.items():
+            row[what] = instructions([*drivenvh_exe(py), *args, "-o", str(Path(tmp) / f"{env_label}-ir-{args[0]}.h5")])
+        out[env_label] = row
+    labels = list(next(iter(out.values())))
+    print("== instructions per process (valgrind callgrind, independent of the load) [10^6]")
+    width = max(len(k) for k in envs) + 2
+    print(f"{'environment':<{width}}" + "".join(f"{w:>18}" for w in labels))
+    for env_label, row in out.items():
+        print(f"{env_label:<{width}}" + "".join(f"{(v or 0) / 1e6:>18.0f}" for v in row.values()))
+    return out
+
+
 def drivenvh_exe(python: Path) -> list[str]:
     return [str(python), "-m", "drivenvh"]
 
@@ -93,7 +178,7 @@ def backend_of(py: Path) -> str:
                           cwd=tempfile.gettempdir(), capture_output=True, text=True, check=True).stdout.strip()
 
 
-def compare(envs: dict[str, Path], repeats: int, top: int) -> dict:
+def compare(envs: dict[str, Path], repeats: int, top: int, count_instructions: bool = False) -> dict:
     """Interleaved whole-process times of every command in every environment, then imports per env."""
     labels = ["python -c pass", "import deps only", *COMMANDS]
     backends = {label: backend_of(py) for label, py in envs.items()}
@@ -125,7 +210,11 @@ def compare(envs: dict[str, Path], repeats: int, top: int) -> dict:
                 for name, value in import_times(err.splitlines()).items():
                     per_module[name].append(value)
             imports[env_label] = {name: statistics.median(v) for name, v in per_module.items()}
-    med = {key: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v)) for key, v in runs.items()}
+        med = {key: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v))
+               for key, v in runs.items()}
+        packages = {env_label: package_tables(py, repeats, top, {w: med[(env_label, w)][1] for w in COMMANDS},
+                                              tmp, f"{env_label}: ") for env_label, py in envs.items()}
+        counted = instruction_table(envs, tmp) if count_instructions else {}
     print(f"== start-up, median of {repeats} interleaved processes per figure: wall [s] (CPU [s])")
     width = max(len(k) for k in envs) + 2
     print(f"{'environment':<{width}} {'backend':<8}" + "".join(f"{w:>20}" for w in labels))
@@ -139,7 +228,8 @@ def compare(envs: dict[str, Path], repeats: int, top: int) -> dict:
         for name, value in sorted(modules.items(), key=lambda kv: -kv[1])[:top]:
             print(f"  {name:<40} {1e3 * value:8.1f} ms")
     return {env_label: {"backend": backends[env_label], "python": str(envs[env_label]),
-                        "processes": {w: med[(env_label, w)] for w in labels}, "imports": imports[env_label]}
+                        "processes": {w: med[(env_label, w)] for w in labels}, "imports": imports[env_label],
+                        "packages": packages[env_label], "instructions": counted.get(env_label)}
             for env_label in envs}
 
 
@@ -151,10 +241,12 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--repeats", type=int, default=5, help="processes per figure (median)")
     ap.add_argument("--top", type=int, default=15, help="top-level modules listed")
     ap.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
+    ap.add_argument("--instructions", action="store_true",
+                    help="also count each process's instructions with valgrind (slow: ~1 min per process)")
     a = ap.parse_args(argv)
     if a.env:
         envs = dict(item.split("=", 1) for item in a.env)
-        out = compare({k: Path(v) for k, v in envs.items()}, a.repeats, a.top)
+        out = compare({k: Path(v) for k, v in envs.items()}, a.repeats, a.top, a.instructions)
         if a.json is not None:
             import json
 
@@ -186,12 +278,15 @@ def main(argv: list[str] | None = None) -> dict:
             _, _, err = run_child(cmd)
             for name, value in import_times(err.splitlines()).items():
                 per_module[name].append(value)
+        packages = package_tables(py, a.repeats, a.top, {w: results[w][1] for w in COMMANDS}, tmp)
+        counted = instruction_table({"this environment": py}, tmp)["this environment"] if a.instructions else None
     med = {name: statistics.median(v) for name, v in per_module.items()}
     total = sum(med.values())
     print(f"== import time per top-level module, `drivenvh rattle bench/r1.yaml -q` (sum {1e3 * total:.0f} ms)")
     for name, value in sorted(med.items(), key=lambda kv: -kv[1])[:a.top]:
         print(f"{name:<40} {1e3 * value:8.1f} ms")
-    return {"backend": backend, "processes": results, "imports": med}
+    return {"backend": backend, "processes": results, "imports": med, "packages": packages,
+            "instructions": counted}
 
 
 if __name__ == "__main__":

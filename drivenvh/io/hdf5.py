@@ -23,6 +23,9 @@ from drivenvh.io.dims import DIM_MARK, VIEW_MARK, attach_scales, plan_dimensions
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 
 COMPRESS_ABOVE = 1024   # elements; small arrays stay uncompressed (cheaper to read)
+# gzip level of the series (with shuffle). Level 1 instead of 4: writing R1's six 200001-sample
+# series takes 51 instead of 63 ms of CPU (68 instead of 78 ms for noisy data), files 3 % larger
+GZIP_LEVEL = 1
 # HDF5 1.8 object format (readable by every HDF5 >= 1.8, netCDF-4 and h5netcdf): groups with many
 # attributes (a map's /summary has one per metric) keep them in indexed "dense" storage; the 1.6
 # format scans every existing attribute of the object header per new one, quadratic in their count
@@ -65,7 +68,7 @@ def write_dataset(group: h5py.Group, name: str, dataset: Dataset) -> None:
         data = data.astype(np.float64)
     kwargs: dict[str, Any] = {}
     if data.size > COMPRESS_ABOVE and data.dtype.kind in "fiub":
-        kwargs = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
+        kwargs = {"compression": "gzip", "compression_opts": GZIP_LEVEL, "shuffle": True}
     ds = group.create_dataset(name, data=data, **kwargs)
     ds.attrs["units"] = dataset.units
     ds.attrs["description"] = dataset.description

@@ -1,8 +1,11 @@
 """The one base model every scenario section derives from."""
 
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 from pydantic import BaseModel, ConfigDict
+
+M = TypeVar("M", bound=BaseModel)
 
 
 def _describe_properties(schema: dict[str, Any], cls: type) -> None:
@@ -31,3 +34,21 @@ class StrictModel(BaseModel):
     # allow_inf_nan=False: 1e400, .inf and .nan are refused in every numeric field
     model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True, allow_inf_nan=False,
                               json_schema_extra=_describe_properties)
+
+
+def default_of(model: type[M]) -> Callable[[], M]:
+    """``default_factory`` of a section or sub-model field: builds ``model()`` with its defaults.
+
+    A plain function rather than the class itself: pydantic inspects a factory's signature (does it
+    take the validated data?), and a model class's signature is generated from all of its fields,
+    once per class, at every start of the program.
+
+    Parameters
+    ----------
+    model : type
+        The pydantic model whose default instance the field gets. [-]
+    """
+    def build() -> M:
+        return model()
+
+    return build

@@ -1,13 +1,11 @@
 """Scenario sections: ``engine`` (geometry, cylinder pressure) and ``operating_point``."""
 
-from __future__ import annotations
-
-from typing import Annotated, Literal
+from typing import Annotated, Literal, Self
 
 from pydantic import Field, model_validator
 
 from drivenvh import units as U
-from drivenvh.scenario.base import StrictModel
+from drivenvh.scenario.base import StrictModel, default_of
 from drivenvh.scenario.profile import ConstantProfile, SpeedProfile
 from drivenvh.scenario.quantity import Q
 
@@ -35,7 +33,7 @@ class WiebePressure(StrictModel):
                        "starts (reached at BDC).", gt=0, lt=3.14) = "130 deg"
 
     @model_validator(mode="after")
-    def _combustion_before_blowdown(self) -> WiebePressure:
+    def _combustion_before_blowdown(self) -> Self:
         end = self.start_of_combustion + self.combustion_duration
         if end >= self.exhaust_opening:
             raise ValueError(f"combustion ends at {end:.4g} rad (start_of_combustion + combustion_duration), "
@@ -83,7 +81,7 @@ class Engine(StrictModel):
     cylinder_factors: list[Annotated[float, Field(ge=0)]] | None = Field(
         None, description="Per-cylinder scale of the combustion pressure above motored (1 = nominal, "
         "0 = misfire) [-]")
-    pressure: PressureModel = Field(default_factory=WiebePressure, description="Cylinder pressure model.")
+    pressure: PressureModel = Field(default_factory=default_of(WiebePressure), description="Cylinder pressure model.")
     crankcase_pressure: Q(U.PASCAL, "Pressure under the piston.", ge=0) = "1 bar"
     fmep: Q(U.PASCAL, "Friction mean effective pressure (subtracted as a mean torque).", ge=0) = 0.0
     full_load_imep: Q(U.PASCAL, "IMEP at full load; with operating_point.load_fraction the requested "
@@ -97,7 +95,7 @@ class Engine(StrictModel):
         "variable inertia J_rec(theta) on the crank (always used by drivenvh runup).")
 
     @model_validator(mode="after")
-    def _check_cylinder_lists(self) -> Engine:
+    def _check_cylinder_lists(self) -> Self:
         n = self.cylinders
         if self.firing_order is not None and sorted(self.firing_order) != list(range(1, n + 1)):
             raise ValueError(f"firing_order must be a permutation of 1..{n}, got {self.firing_order}")
@@ -126,6 +124,6 @@ class OperatingPoint(StrictModel):
     firing_imep: list[Annotated[float, Field(ge=0)]] | None = Field(
         None, description="Per-firing IMEP multipliers applied in firing sequence, cycled (0 = misfire); "
         "used by the crank-angle coupling (engine.coupling crank_angle, drivenvh runup) [-]")
-    profile: SpeedProfile = Field(default_factory=ConstantProfile,
+    profile: SpeedProfile = Field(default_factory=default_of(ConstantProfile),
                                   description="Speed profile of drivenvh runup: constant, ramp (run-up / "
                                   "run-down) or start (cranking, first firing, idle; optional key-off).")

@@ -14,15 +14,13 @@ locking loops, a mesh on one body, an absorber on a grounded body) are in
 :func:`network_problems`; the loader turns each into one ``file:line: network...: message`` line.
 """
 
-from __future__ import annotations
-
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Literal, Self
 
 from pydantic import Field, model_validator
 
 from drivenvh import units as U
-from drivenvh.scenario.base import StrictModel
+from drivenvh.scenario.base import StrictModel, default_of
 from drivenvh.scenario.quantity import Q
 from drivenvh.scenario.transmission import ConstantViscousDrag, Drag, MeshGeometry, Oil, SpringStage
 
@@ -63,7 +61,7 @@ class SpringElement(StrictModel):
                                   gt=0) = "100 N*m/deg"
 
     @model_validator(mode="after")
-    def _stages(self) -> SpringElement:
+    def _stages(self) -> Self:
         _check_stage_angles(self.stages)
         return self
 
@@ -81,7 +79,7 @@ class ShaftElement(StrictModel):
                           "named '<element>_1' ... are added) [-]", json_schema_extra={"units": U.DIMENSIONLESS})
 
     @model_validator(mode="after")
-    def _inertia_for_segments(self) -> ShaftElement:
+    def _inertia_for_segments(self) -> Self:
         if self.segments > 1 and self.inertia <= 0:
             raise ValueError("segments > 1 needs the shaft's distributed inertia > 0 (inner nodes need mass)")
         return self
@@ -145,7 +143,7 @@ class PendulumAbsorber(StrictModel):
                ge=0) = 0.0
 
     @model_validator(mode="after")
-    def _length_or_order(self) -> PendulumAbsorber:
+    def _length_or_order(self) -> Self:
         if (self.length is None) == (self.order is None):
             raise ValueError("give either length or order (n = sqrt(R/l)), exactly one")
         return self
@@ -194,7 +192,7 @@ class DragElement(StrictModel):
 
     type: Literal["drag"] = "drag"
     body: BodyName = Field(description="Body the drag acts on.")
-    law: Drag = Field(default_factory=ConstantViscousDrag, description="Drag law, chosen by `type`.")
+    law: Drag = Field(default_factory=default_of(ConstantViscousDrag), description="Drag law, chosen by `type`.")
 
 
 class LoadElement(StrictModel):
@@ -209,7 +207,7 @@ class LoadElement(StrictModel):
     torque: Q(U.NEWTON_METRE, "Constant torque opposing rotation (law: constant).", ge=0) = 0.0
 
     @model_validator(mode="after")
-    def _law_value(self) -> LoadElement:
+    def _law_value(self) -> Self:
         if self.law == "viscous" and self.coefficient <= 0:
             raise ValueError("law viscous needs coefficient > 0")
         if self.law == "constant" and self.torque <= 0:
@@ -247,10 +245,10 @@ class Network(StrictModel):
     bodies: dict[BodyName, NetworkBody] = Field(min_length=1, description="Bodies by name.")
     elements: dict[BodyName, Element] = Field(default_factory=dict, description="Elements by name, "
                                               "each chosen by `type`.")
-    oil: Oil = Field(default_factory=Oil, description="Oil used by every drag with law type: oil.")
+    oil: Oil = Field(default_factory=default_of(Oil), description="Oil used by every drag with law type: oil.")
 
     @model_validator(mode="after")
-    def _ground_reserved(self) -> Network:
+    def _ground_reserved(self) -> Self:
         if GROUND in self.bodies:
             raise ValueError(f"'{GROUND}' is reserved for the fixed reference; rename that body")
         return self

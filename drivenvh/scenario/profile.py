@@ -1,8 +1,6 @@
 """Scenario section ``operating_point.profile``: how the engine speed evolves (``drivenvh runup``)."""
 
-from __future__ import annotations
-
-from typing import Annotated, Literal
+from typing import Annotated, Literal, Self
 
 from pydantic import Field, model_validator
 
@@ -40,7 +38,7 @@ class RampProfile(StrictModel):
         "the reaction torque the drive must supply (output crank_reaction_torque).")
 
     @model_validator(mode="after")
-    def _check_speeds(self) -> RampProfile:
+    def _check_speeds(self) -> Self:
         if self.speed_start == self.speed_end:
             raise ValueError("speed_end must differ from speed_start (use type: constant for a steady speed)")
         return self
@@ -63,7 +61,7 @@ class StartProfile(StrictModel):
     key_off: Q(U.SECOND, "Fuel cut and governor off (run-down); omit for none.", gt=0) | None = None
 
     @model_validator(mode="after")
-    def _check_times(self) -> StartProfile:
+    def _check_times(self) -> Self:
         if self.key_off is not None and self.key_off <= self.first_firing:
             raise ValueError("key_off must come after first_firing")
         return self

@@ -19,8 +19,8 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import BeforeValidator, Field
-from pydantic_core import PydanticCustomError
+from pydantic import Field, GetCoreSchemaHandler
+from pydantic_core import PydanticCustomError, core_schema
 
 from drivenvh import __version__
 from drivenvh import units as U
@@ -270,9 +270,30 @@ def _convert_with_pint(magnitude: float, unit_text: str, unit: str, value: str) 
     return converted
 
 
+class _ToSI:
+    """Annotation metadata of a float field stored in SI ``unit``: the input goes through
+    :func:`to_si` before the float validation and its constraints.
+
+    The core schema ``pydantic.BeforeValidator(lambda v: to_si(v, unit))`` builds, without the
+    signature inspection pydantic makes of a validator function for every field (~140 fields, at
+    every start of the program).
+    """
+
+    __slots__ = ("unit",)
+
+    def __init__(self, unit: str):
+        self.unit = unit
+
+    def __call__(self, value: Any) -> float:
+        return to_si(value, self.unit)
+
+    def __get_pydantic_core_schema__(self, source_type: Any, handler: GetCoreSchemaHandler) -> core_schema.CoreSchema:
+        return core_schema.no_info_before_validator_function(self, handler(source_type))
+
+
 def quantity(unit: str) -> Any:
     """Pydantic annotation metadata for a float field stored in SI ``unit``."""
-    return BeforeValidator(lambda v: to_si(v, unit))
+    return _ToSI(unit)
 
 
 _JSON_BOUNDS = {"gt": "exclusiveMinimum", "ge": "minimum", "lt": "exclusiveMaximum", "le": "maximum"}

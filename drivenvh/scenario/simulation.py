@@ -1,6 +1,6 @@
 """Scenario section ``simulation``: time span and output."""
 
-from __future__ import annotations
+from typing import Self
 
 from pydantic import model_validator
 
@@ -20,7 +20,7 @@ class Simulation(StrictModel):
                         le=0.2) = "0.5 deg"
 
     @model_validator(mode="after")
-    def _settle_before_end(self) -> Simulation:
+    def _settle_before_end(self) -> Self:
         if self.settle >= self.duration:
             raise ValueError(f"settle ({self.settle} s) must be shorter than duration ({self.duration} s)")
         return self

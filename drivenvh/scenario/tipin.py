@@ -5,10 +5,8 @@ G_p(s)) or ``physical`` (engine inertia, gearbox and final drive, driveshafts, w
 Equations and sign conventions: docs/tipin.md.
 """
 
-from __future__ import annotations
-
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Literal, Self
 
 from pydantic import Field, model_validator
 
@@ -77,7 +75,7 @@ class PhysicalPlant(StrictModel):
                         "drag).", ge=0) = "5 N*s/m"
 
     @model_validator(mode="after")
-    def _tyre_needs_wheel(self) -> PhysicalPlant:
+    def _tyre_needs_wheel(self) -> Self:
         if self.tyre_stiffness is not None and self.wheel_inertia <= 0:
             raise ValueError("tyre_stiffness needs wheel_inertia > 0 (the tyre spring sits between the "
                              "wheels and the vehicle mass)")
@@ -158,7 +156,7 @@ class LtiFilter(StrictModel):
         return ish.lti_filter(num, den, zeros, poles, gain, self.sample_time, self.dc_gain)
 
     @model_validator(mode="after")
-    def _check(self) -> LtiFilter:
+    def _check(self) -> Self:
         self.realisation()   # improper, unstable, wrong DC gain, both or neither form: one sentence
         return self
 
@@ -241,7 +239,7 @@ class Controller(StrictModel):
                                                  "feedback (physical driveline).")
 
     @model_validator(mode="after")
-    def _shaper_inputs(self) -> Controller:
+    def _shaper_inputs(self) -> Self:
         if self.shaper == "multimode" and self.second_mode_frequency is None:
             raise ValueError("shaper 'multimode' needs second_mode_frequency (the second mode to cancel)")
         if self.shaper == "lti" and self.lti is None:
@@ -283,7 +281,7 @@ class Driver(StrictModel):
                                     "in increasing time; before the first point its torque holds.")
 
     @model_validator(mode="after")
-    def _check_profile(self) -> Driver:
+    def _check_profile(self) -> Self:
         if self.profile == "ramp" and self.pedal_time <= 0:
             raise ValueError("profile 'ramp' needs pedal_time > 0")
         if self.profile == "table":

@@ -4,16 +4,14 @@ Angles of every gear are counted positive in its own running direction; a mesh's
 displacement is ``x = r_p*theta_p - r_w*theta_w`` along the line of action (docs/rattle.md).
 """
 
-from __future__ import annotations
-
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Literal, Self
 
 from pydantic import Field, model_validator
 
 from drivenvh import units as U
 from drivenvh.physics.laws import CONTACT_LAW_NAMES
-from drivenvh.scenario.base import StrictModel
+from drivenvh.scenario.base import StrictModel, default_of
 from drivenvh.scenario.quantity import Q
 
 
@@ -51,7 +49,7 @@ class SingleMass(StrictModel):
                                   "sticks (Jenkins element).", gt=0) = "200 N*m/deg"
 
     @model_validator(mode="after")
-    def _stages(self) -> SingleMass:
+    def _stages(self) -> Self:
         _check_stages(self.damper_stages, "damper_stages")
         return self
 
@@ -80,7 +78,7 @@ class DualMass(StrictModel):
                       ge=0) = "0.2 N*m*s/rad"
 
     @model_validator(mode="after")
-    def _stages(self) -> DualMass:
+    def _stages(self) -> Self:
         _check_stages(self.arc_spring_stages, "arc_spring_stages")
         return self
 
@@ -100,7 +98,7 @@ class Oil(StrictModel):
     temperature: Q(U.KELVIN, "Oil sump temperature.", gt=200, lt=500) = "60 degC"
 
     @model_validator(mode="after")
-    def _thinner_when_hot(self) -> Oil:
+    def _thinner_when_hot(self) -> Self:
         if self.viscosity_100 >= self.viscosity_40:
             raise ValueError(f"viscosity_100 ({self.viscosity_100:g} m^2/s) must be lower than "
                              f"viscosity_40 ({self.viscosity_40:g} m^2/s)")
@@ -178,7 +176,7 @@ class MeshGeometry(StrictModel):
         "(piecewise linear); non_pulling: the same, force clipped at zero.")
 
     @model_validator(mode="after")
-    def _one_geometry(self) -> MeshGeometry:
+    def _one_geometry(self) -> Self:
         teeth = (self.pinion_teeth, self.wheel_teeth)
         if (teeth[0] is None) != (teeth[1] is None):
             raise ValueError("give both pinion_teeth and wheel_teeth, or neither")
@@ -234,7 +232,7 @@ class GearPair(MeshGeometry):
                                                "output load; loose: idles, driven only by the mesh.")
     wheel_inertia: Q(U.KG_M2, "Inertia of the driven gear (engaged: with output shaft and what is "
                      "rigidly behind it).", gt=0) = "2e-4 kg*m^2"
-    drag: Drag = Field(default_factory=ConstantViscousDrag, description="Drag on the driven gear.")
+    drag: Drag = Field(default_factory=default_of(ConstantViscousDrag), description="Drag on the driven gear.")
 
 
 class Layshaft(MeshGeometry):
@@ -243,7 +241,7 @@ class Layshaft(MeshGeometry):
     name: str = Field("constant_mesh", min_length=1, description="Label of the constant-mesh pair.")
     inertia: Q(U.KG_M2, "Layshaft inertia with its fixed gears (the constant-mesh wheel included).",
                gt=0) = "1e-3 kg*m^2"
-    drag: Drag = Field(default_factory=ConstantViscousDrag, description="Drag on the layshaft.")
+    drag: Drag = Field(default_factory=default_of(ConstantViscousDrag), description="Drag on the layshaft.")
 
 
 class Load(StrictModel):
@@ -267,11 +265,11 @@ class Transmission(StrictModel):
     input_drag: ConstantViscousDrag | None = Field(None, description="Drag on the input shaft.")
     layshaft: Layshaft | None = Field(None, description="Optional layshaft between input and gears.")
     pairs: list[GearPair] = Field(default_factory=list, description="Gear pairs.")
-    oil: Oil = Field(default_factory=Oil, description="Oil used by every `type: oil` drag.")
-    load: Load = Field(default_factory=Load, description="Load absorbing the mean torque.")
+    oil: Oil = Field(default_factory=default_of(Oil), description="Oil used by every `type: oil` drag.")
+    load: Load = Field(default_factory=default_of(Load), description="Load absorbing the mean torque.")
 
     @model_validator(mode="after")
-    def _consistent(self) -> Transmission:
+    def _consistent(self) -> Self:
         names = [p.name for p in self.pairs] + ([self.layshaft.name] if self.layshaft else [])
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:

@@ -16,15 +16,16 @@ import drivenvh.cli as cli
 
 ROOT = Path(__file__).resolve().parents[2]
 
-# what no plain run command needs: plotting, cluster, process pools, masked arrays, terminal UI
+# what no plain run command needs: plotting, cluster, process pools, masked arrays, terminal UI,
+# package metadata (pydantic's plugin search, which the CLI skips: drivenvh/cli/_pydantic_plugins.py)
 NEVER = ("matplotlib", "dask", "distributed", "multiprocessing", "concurrent.futures", "numpy.ma", "rich",
-         "pandas", "xarray")
+         "pandas", "xarray", "importlib.metadata")
 COMMANDS = {
     "rattle": ("bench/r1.yaml", ("scipy",), ()),
     "tipin": ("bench/t1.yaml", ("scipy",), ()),
-    # the Wiebe closed-cycle pressure is solved by scipy's DOP853, whose package imports these two
+    # the Wiebe closed-cycle pressure is solved by scipy's DOP853, whose package imports these three
     "engine": ("scenarios/engine-i4-gasoline.yaml", ("scipy.interpolate", "scipy.signal", "scipy.stats"),
-               ("numpy.ma", "concurrent.futures")),
+               ("numpy.ma", "concurrent.futures", "importlib.metadata")),
 }
 """command -> (scenario, packages it must not import besides NEVER, packages of NEVER it may import)"""
 
@@ -39,13 +40,14 @@ def _aot_current() -> bool:
     return int(_aot.source_hash()) == compiled.source_hash()
 
 
-def loaded_modules(command, scenario, tmp_path):
+def loaded_modules(command, scenario, tmp_path, env=None):
     """Names in ``sys.modules`` after a whole ``drivenvh COMMAND SCENARIO -q`` run in a fresh process."""
     code = ("import sys\nfrom drivenvh.cli import main\n"
             f"sys.argv = ['drivenvh', {command!r}, {str(ROOT / scenario)!r}, '-q', '-o', {str(tmp_path / 'r.h5')!r}]\n"
             "try:\n    main()\nexcept SystemExit as exc:\n    assert not exc.code, exc.code\n"
             "print(' '.join(sorted(sys.modules)))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=tmp_path)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=tmp_path,
+                         env=env)
     return set(out.stdout.split())
 
 
@@ -102,3 +104,79 @@ def test_the_narrowed_app_prints_what_the_whole_app_prints(args):
     runner = CliRunner()
     whole, narrowed = runner.invoke(cli.app, args), runner.invoke(cli.app_for(args), args)
     assert (narrowed.exit_code, narrowed.stdout, narrowed.stderr) == (whole.exit_code, whole.stdout, whole.stderr)
+
+
+def test_the_cli_skips_the_plugin_search_unless_plugins_are_configured(tmp_path):
+    """Without ``PYDANTIC_DISABLE_PLUGINS`` the CLI runs pydantic with the no-plugin loader; with it
+    (any value, even empty) pydantic's own loader runs, reading the package metadata."""
+    import os
+
+    if not _aot_current():
+        pytest.skip("compiled kernels missing or stale: numba's JIT runs, and numba reads package metadata")
+    env = {k: v for k, v in os.environ.items() if k != "PYDANTIC_DISABLE_PLUGINS"}
+    assert "importlib.metadata" not in loaded_modules("rattle", "bench/r1.yaml", tmp_path, env)
+    assert "importlib.metadata" in loaded_modules("rattle", "bench/r1.yaml", tmp_path,
+                                                  {**env, "PYDANTIC_DISABLE_PLUGINS": ""})
+
+
+def test_the_no_plugin_loader_has_every_name_pydantic_takes_from_its_loader():
+    """pydantic imports names from its plugin loader module; the CLI's stand-in must define each."""
+    import re
+
+    import pydantic
+
+    from drivenvh.cli import _pydantic_plugins
+
+    names = set()
+    for source in Path(pydantic.__file__).parent.rglob("*.py"):
+        for match in re.finditer(r"from \.?_loader import ([\w, ]+)|_loader\.(\w+)", source.read_text()):
+            names.update(n.strip() for n in (match.group(1) or match.group(2)).split(","))
+    assert "get_plugins" in names
+    assert all(hasattr(_pydantic_plugins, name) for name in names), names
+    assert list(_pydantic_plugins.get_plugins()) == []
+
+
+def test_scenario_models_are_defined_the_cheap_way():
+    """Two measured costs of defining the schema at every start stay out: a default factory that is
+    a model class (pydantic then generates that class's signature from all its fields to inspect
+    it; :func:`drivenvh.scenario.base.default_of` wraps it) and string annotations (``from
+    __future__ import annotations``: pydantic compiles each one again)."""
+    import inspect
+
+    from pydantic import BaseModel
+
+    import drivenvh.scenario as package
+    from drivenvh.scenario.model import Scenario
+
+    seen, todo = set(), [Scenario]
+    while todo:
+        model = todo.pop()
+        if model in seen:
+            continue
+        seen.add(model)
+        for name, info in model.model_fields.items():
+            factory = info.default_factory
+            assert not (isinstance(factory, type) and issubclass(factory, BaseModel)), f"{model.__name__}.{name}"
+        todo += [m for m in _nested_models(model) if m not in seen]
+    assert len(seen) > 30
+    for path in Path(package.__file__).parent.glob("*.py"):
+        source = path.read_text()
+        if "(StrictModel)" in source:
+            assert "from __future__ import annotations" not in source, path.name
+    assert inspect.isfunction(Scenario.model_fields["engine"].default_factory)
+    assert issubclass(Scenario, BaseModel)
+
+
+def _nested_models(model):
+    """The model classes a model's fields refer to (through unions, lists, Annotated, Optional)."""
+    import typing
+
+    from pydantic import BaseModel
+
+    out, stack = [], [info.annotation for info in model.model_fields.values()]
+    while stack:
+        tp = stack.pop()
+        if isinstance(tp, type) and issubclass(tp, BaseModel):
+            out.append(tp)
+        stack += list(typing.get_args(tp))
+    return out
