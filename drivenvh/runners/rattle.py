@@ -50,8 +50,6 @@ def _simulate(system: TorsionalSystem, y0: np.ndarray, spec: Scenario, info: Cha
     crank-angle tables memoised in ``cache``). ``t_end`` (default ``simulation.duration``) [s] ends
     the run early: the steps, so the states and per-cycle values, are those of the full run up to
     it. ``dt`` [s] is :func:`_contact_dt` when the caller has it already."""
-    from drivenvh.solvers import simulate
-
     sim = spec.simulation
     out_step = sim.output_step if keep_series else None
     if dt is None:
@@ -77,8 +75,11 @@ def _simulate(system: TorsionalSystem, y0: np.ndarray, spec: Scenario, info: Cha
                                 t_record=sim.settle, dt=dt, output_step=out_step,
                                 cycle_period=info.excitation_period)
         return kr
-    return simulate(system, y0, t_end=end, t_record=sim.settle, dt=dt,
-                    output_step=out_step, cycle_period=info.excitation_period)
+    from drivenvh.solvers.lanes import Run, simulate_run
+
+    # alone, or in the lanes of the calling thread's LaneBatch (a sweep's batch of cases): same result
+    return simulate_run(Run(system, y0, t_end=end, t_record=sim.settle, dt=dt, output_step=out_step,
+                            cycle_period=info.excitation_period))
 
 
 def _contact_dt(system: TorsionalSystem, spec: Scenario) -> float:

@@ -46,6 +46,12 @@ EXPORTS: dict[str, tuple[str, str, list[str], str | None]] = {
         _F1, _F2,  # crank-angle forcing: parameters (ex_p[0] == 0: off) and table
         _F2,  # pendulum absorbers [host, m, R, l, c]
     ], None),
+    # many two-body, one-mesh rattle runs side by side (drivenvh.solvers._rk4_lanes; entry point lanes.py)
+    "rattle_lanes": ("drivenvh.solvers._rk4_lanes", "lanes_kernel", [
+        _F2, _F2, _I2, _F2, _F2, _F2, _F2, _F1,  # per-run constants, harmonics, start states, bounds
+        _F2, _F1, _F2, _F1, _F2, _F1, _F2, _I2,  # outputs
+        _F1, _F1, _I1,  # lane work arrays
+    ], None),
     # linear tip-in plants (drivenvh.solvers._lti, _cascade_generated; Python entry points in lti.py)
     "lti_expm": ("drivenvh.solvers._lti", "expm_into", [_F2, _F3, _F2], None),
     "lti_chain": ("drivenvh.solvers._lti", "chain_into", [
@@ -72,12 +78,12 @@ Argument types are numba type strings restricted to ``float64``/``int64`` scalar
 arrays of them; a kernel returns nothing, a float64 or an int64 (arrays are passed in, never
 allocated)."""
 
-INTERRUPTIBLE = frozenset({"rattle"})
+INTERRUPTIBLE = frozenset({"rattle", "rattle_lanes"})
 """Kernels whose one call may run for minutes (the rattle kernel: up to 5e7 steps); each call runs in a
 worker thread so that Ctrl-C and SIGTERM act at once (:mod:`drivenvh.solvers.interruptible`).  The
 others return in well under a second per call; a thread per call would only cost time."""
 
-COMPILE_ESTIMATE_S = {"rattle": 30, "lti_chain": 5, "cascade4": 5, "cascade6": 8}
+COMPILE_ESTIMATE_S = {"rattle": 30, "rattle_lanes": 30, "lti_chain": 5, "cascade4": 5, "cascade6": 8}
 """Rough cold-cache numba compile time of each kernel on a 2-core machine (for the notice). [s]"""
 
 _HERE = Path(__file__).resolve().parent

@@ -226,19 +226,8 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
     (error ``(omega dt)^4 / 384`` relative), with each new peak re-evaluated exactly.
     """
     _kernel = _kernel_function()
-    y0 = np.ascontiguousarray(y0, dtype=np.float64)
-    if y0.shape != (system.n_state,):
-        raise ValueError(f"`y0` must have shape ({system.n_state},), got {y0.shape}")
-    if not dt > 0.0:
-        raise ValueError(f"`dt` must be > 0, got {dt}")
-    if dt_free is None:
-        dt_free = free_flight_step(system, dt)
-    if not dt_free > 0.0:
-        raise ValueError(f"`dt_free` must be > 0, got {dt_free}")
-    bounds, rec_idx, n_cycles = segment_bounds(float(t_end), float(t_record), cycle_period)
-    n_out = n_outputs(t_end, t_record, output_step)
-    if max_steps is None:
-        max_steps = int(20.0 * t_end / dt + 1e5)
+    y0, dt_free, bounds, rec_idx, n_cycles, n_out, max_steps = run_setup(system, y0, t_end, t_record, dt, output_step,
+                                                                         cycle_period, dt_free, max_steps)
     nm, n = system.n_meshes, system.n_state
     stats = np.zeros((nm, 7))
     cycle_peak = np.zeros((n_cycles, nm))
@@ -269,12 +258,82 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
             float(output_step) if n_out and output_step else 1.0, int(max_steps),
             stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info, *pwl, *_work_arrays(system, pwl[0]),
             *_FORCING_OFF, system.absorber_table())
+    return kernel_result(system, "pwl_exact" if pwl[0] == 1 else "rk4_event", t_end, t_record, cycle_period,
+                         stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info)
+
+
+def run_setup(system: TorsionalSystem, y0: np.ndarray, t_end: float, t_record: float, dt: float,
+              output_step: float | None, cycle_period: float | None, dt_free: float | None,
+              max_steps: int | None) -> tuple[np.ndarray, float, np.ndarray, int, int, int, int]:
+    """The checked start state and the step, segment and output set-up of one :func:`simulate` run.
+
+    Parameters are those of :func:`simulate` (``y0`` [SI], ``t_end``, ``t_record``, ``dt``,
+    ``output_step``, ``cycle_period``, ``dt_free`` [s], ``max_steps`` [-]).
+
+    Returns
+    -------
+    tuple
+        ``(y0, dt_free, bounds, rec_idx, n_cycles, n_out, max_steps)``: contiguous float64 start
+        state [SI], free-flight step [s], segment bounds [s] (:func:`segment_bounds`), index of the
+        first recorded segment, whole cycles, output samples and step budget [-].
+    """
+    y0 = np.ascontiguousarray(y0, dtype=np.float64)
+    if y0.shape != (system.n_state,):
+        raise ValueError(f"`y0` must have shape ({system.n_state},), got {y0.shape}")
+    if not dt > 0.0:
+        raise ValueError(f"`dt` must be > 0, got {dt}")
+    if dt_free is None:
+        dt_free = free_flight_step(system, dt)
+    if not dt_free > 0.0:
+        raise ValueError(f"`dt_free` must be > 0, got {dt_free}")
+    bounds, rec_idx, n_cycles = segment_bounds(float(t_end), float(t_record), cycle_period)
+    n_out = n_outputs(t_end, t_record, output_step)
+    if max_steps is None:
+        max_steps = int(20.0 * t_end / dt + 1e5)
+    return y0, float(dt_free), bounds, int(rec_idx), int(n_cycles), int(n_out), int(max_steps)
+
+
+def kernel_result(system: TorsionalSystem, method: str, t_end: float, t_record: float, cycle_period: float | None,
+                  stats: np.ndarray, cycle_peak: np.ndarray, poincare: np.ndarray, t_out: np.ndarray,
+                  y_out: np.ndarray, f_out: np.ndarray, y_final: np.ndarray, info: np.ndarray) -> KernelResult:
+    """A :class:`KernelResult` from the rattle kernel's output arrays.
+
+    Parameters
+    ----------
+    system : TorsionalSystem
+        The model.
+    method : str
+        Registry name of the solver that ran. [-]
+    t_end, t_record : float
+        End and record-window start of the run. [s]
+    cycle_period : float or None
+        Cycle of the Poincare section (None: the window). [s]
+    stats : ndarray, shape (nm, 7)
+        Window sums: peak drive, peak coast [N], integral F^2 [N^2*s], impacts drive, coast [-],
+        contact time [s], impact energy [J].
+    cycle_peak : ndarray, shape (n_cycles, nm)
+        Peak force per cycle. [N]
+    poincare : ndarray, shape (n_cycles + 1, n_state)
+        States at the cycle boundaries. [SI]
+    t_out, y_out, f_out : ndarray
+        Output times [s], states [SI] and mesh forces [N] of the decimated series.
+    y_final : ndarray, shape (n_state,)
+        End state. [SI]
+    info : ndarray of int64, shape (4,)
+        Status, steps, events, output samples written. [-]
+
+    Returns
+    -------
+    KernelResult
+        The run's record.
+    """
     status = int(info[0])
     window = t_end - t_record
     off = system.mesh_offset
+    nm = system.n_meshes
     return KernelResult(
         success=status == 0, message=_STATUS_MESSAGES.get(status, f"status {status}"),
-        method="pwl_exact" if pwl[0] == 1 else "rk4_event",
+        method=method,
         t_record=float(t_record), t_end=float(t_end),
         cycle_period=float(cycle_period) if cycle_period else float(window),
         peak_force_drive=stats[:, 0].copy(), peak_force_coast=stats[:, 1].copy(),

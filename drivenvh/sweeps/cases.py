@@ -120,11 +120,12 @@ def _keep(name: str, patterns: tuple[str, ...] | None) -> bool:
 
 def run_case(runner: Runner, base: dict[str, Any], locs: tuple[Loc, ...], values: tuple[Any, ...],
              base_dir: Path, options: dict[str, Any], patterns: tuple[str, ...] | None,
-             store_full: bool) -> dict[str, Any]:
-    """Run one case; every failure becomes a record with ``success=False`` and the message."""
+             store_full: bool, cpu_clock: Callable[[], float] = time.process_time) -> dict[str, Any]:
+    """Run one case; every failure becomes a record with ``success=False`` and the message.
+    ``cpu_clock`` measures the case's CPU time [s] (a thread's own clock when cases run in threads)."""
     from drivenvh.scenario.model import Scenario
 
-    start, start_cpu = time.perf_counter(), time.process_time()
+    start, start_cpu = time.perf_counter(), cpu_clock()
     record: dict[str, Any] = {"success": False, "message": "", "metrics": {}, "warnings": []}
     try:
         spec = Scenario.model_validate(case_data(base, locs, values))
@@ -145,7 +146,7 @@ def run_case(runner: Runner, base: dict[str, Any], locs: tuple[Loc, ...], values
     if not record["success"] and not record["message"]:
         record["message"] = "runner reported failure without a message"
     record["elapsed"] = time.perf_counter() - start
-    record["cpu"] = time.process_time() - start_cpu
+    record["cpu"] = cpu_clock() - start_cpu
     return record
 
 
@@ -162,12 +163,54 @@ def run_batch(payload: dict[str, Any]) -> list[dict[str, Any]]:
     options = dict(payload["options"])
     if CACHE_OPTION not in options and _accepts(runner, CACHE_OPTION):
         options[CACHE_OPTION] = BoundedCache()     # the batch's memo of plant-level arrays, dropped with it
+    if payload["runner"] in LANE_RUNNERS and len(payload["cases"]) > 1:
+        return _run_batch_lanes(runner, payload, options)
     out = []
     for index, values in payload["cases"]:
         record = run_case(runner, payload["base"], payload["locs"], tuple(values), Path(payload["base_dir"]),
                           options, payload["metrics"], payload["store_full"])
         record["case"] = index
         out.append(record)
+    return out
+
+
+LANE_RUNNERS = frozenset({"drivenvh.runners.rattle:run_rattle"})
+"""Runners (by reference) whose kernel runs may share the lanes of one call
+(:mod:`drivenvh.solvers.lanes`): thread-safe, their simulations through ``simulate_run``.  The cases
+of a batch then run in one thread each, and their runs of one network shape meet in the lanes."""
+
+LANE_MAX_BATCH = 64
+"""Cases per task at most for a :data:`LANE_RUNNERS` runner: enough runs to fill the lanes again for
+the twin runs that only some cases need. [-]"""
+
+
+LANE_MIN_BATCH = 16
+"""Cases per task at least (while that many remain) for a :data:`LANE_RUNNERS` runner: the guided
+schedule's last, small batches would otherwise leave the lanes mostly empty. [-]"""
+
+
+def _run_batch_lanes(runner: Runner, payload: dict[str, Any], options: dict[str, Any]) -> list[dict[str, Any]]:
+    """:func:`run_batch` with every case in its own thread of one LaneBatch (records in case order)."""
+    import threading
+
+    from drivenvh.solvers.lanes import LaneBatch
+
+    cases = payload["cases"]
+    batch = LaneBatch(len(cases))
+    out: list[dict[str, Any]] = [{} for _ in cases]
+
+    def one(k: int, index: int, values: Any) -> None:
+        record = run_case(runner, payload["base"], payload["locs"], tuple(values), Path(payload["base_dir"]),
+                          options, payload["metrics"], payload["store_full"], cpu_clock=time.thread_time)
+        record["case"] = index
+        out[k] = record
+
+    threads = [threading.Thread(target=batch.run, args=(one, k, index, values), name=f"drivenvh-case-{index}",
+                                daemon=True) for k, (index, values) in enumerate(cases)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
     return out
 
 

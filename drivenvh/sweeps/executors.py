@@ -22,12 +22,14 @@ MAX_BATCH = 16              # cases per task at most: bounds the cases lost in f
 BATCHES_PER_WORKER = 4      # guided scheduling: a batch is at most remaining/(4*workers) cases
 
 
-def iter_batches(cases: "CaseIndices", workers: int, max_batch: int = MAX_BATCH) -> Iterator[list[int]]:
-    """Split case indices into batches: large first, shrinking to 1 at the end (guided scheduling)."""
+def iter_batches(cases: "CaseIndices", workers: int, max_batch: int = MAX_BATCH,
+                 min_batch: int = 1) -> Iterator[list[int]]:
+    """Split case indices into batches: large first, shrinking to ``min_batch`` (default 1) at the end
+    (guided scheduling)."""
     pos = 0
     while pos < len(cases):
         remaining = len(cases) - pos
-        size = max(1, min(max_batch, math.ceil(remaining / (BATCHES_PER_WORKER * max(workers, 1)))))
+        size = max(1, min_batch, min(max_batch, math.ceil(remaining / (BATCHES_PER_WORKER * max(workers, 1)))))
         yield [int(c) for c in cases[pos:pos + size]]
         pos += size
 

@@ -14,7 +14,7 @@ from typing import Any
 from drivenvh.errors import ScenarioError, SolverError
 from drivenvh.io.sweep_file import write_sweep_file
 from drivenvh.runners import COMMANDS
-from drivenvh.sweeps.cases import Runner, resolve_runner, validate_cases
+from drivenvh.sweeps.cases import LANE_MAX_BATCH, LANE_MIN_BATCH, LANE_RUNNERS, Runner, resolve_runner, validate_cases
 from drivenvh.sweeps.executors import (
     MAX_BATCH,
     WORKER_TIMEOUT_S,
@@ -103,7 +103,7 @@ def runner_options(plan: SweepPlan, runner_ref: str | Runner) -> dict[str, Any]:
 
 def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, scheduler: Any = None,
               resume: bool = False, csv: Path | None = None, progress: ProgressCallback | None = None,
-              runner: str | Runner | None = None, max_batch: int = MAX_BATCH,
+              runner: str | Runner | None = None, max_batch: int | None = None,
               validate: bool = True, worker_timeout: float = WORKER_TIMEOUT_S,
               csv_units: str = "display", keep_rows: bool | None = None) -> SweepOutcome:
     """Run every case of ``plan`` and write ``output`` (HDF5) and ``csv``.
@@ -127,8 +127,9 @@ def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, schedul
         ``progress(done, total, failed)`` after every finished batch (and once at start).
     runner : str or callable, optional
         Replace the command's runner (``"module:function"`` or a picklable function).
-    max_batch : int
-        Upper bound of cases per task.
+    max_batch : int, optional
+        Upper bound of cases per task (default MAX_BATCH; LANE_MAX_BATCH for a runner whose cases
+        share the lane kernel, :data:`drivenvh.sweeps.cases.LANE_RUNNERS`).
     validate : bool
         Validate every case before running (the CLI always does).
     worker_timeout : float
@@ -152,6 +153,10 @@ def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, schedul
     """
     start = time.perf_counter()
     runner_ref = check_runner(plan, runner)
+    lanes = runner_ref in LANE_RUNNERS
+    if max_batch is None:
+        max_batch = LANE_MAX_BATCH if lanes else MAX_BATCH
+    min_batch = min(LANE_MIN_BATCH, max_batch) if lanes else 1     # the last batches still fill the lanes
     if validate:
         validate_cases(plan)
     output = Path(output)
@@ -169,7 +174,7 @@ def run_sweep(plan: SweepPlan, output: Path, *, jobs: int | None = None, schedul
             "store_full": plan.store == "full",
         }
         payloads = ({**payload_base, "cases": [(int(i), plan.case_values(int(i))) for i in batch]}
-                    for batch in iter_batches(todo, workers, max_batch))
+                    for batch in iter_batches(todo, workers, max_batch, min_batch))
         if scheduler is not None:
             stream = _run_dask(payloads, scheduler, workers, plan.sha256[:12], worker_timeout)
         else:

@@ -99,8 +99,8 @@ def test_only_a_bounded_number_of_batches_is_built_ahead(write, tmp_path, monkey
     built = []
     original = sweep_run.iter_batches
 
-    def counting(cases, workers, max_batch):
-        for batch in original(cases, workers, max_batch):
+    def counting(cases, workers, max_batch, min_batch=1):
+        for batch in original(cases, workers, max_batch, min_batch):
             built.append(len(batch))
             yield batch
 
