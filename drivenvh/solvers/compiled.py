@@ -45,6 +45,7 @@ EXPORTS: dict[str, tuple[str, str, list[str], str | None]] = {
         _F1, _I1, _F3,  # work arrays
         _F1, _F2,  # crank-angle forcing: parameters (ex_p[0] == 0: off) and table
         _F2,  # pendulum absorbers [host, m, R, l, c]
+        _F2,  # open differentials: projection table (solvers/_constraint.py)
     ], None),
     # many two-body, one-mesh rattle runs side by side (drivenvh.solvers._rk4_lanes; entry point lanes.py)
     "rattle_lanes": ("drivenvh.solvers._rk4_lanes", "lanes_kernel", [

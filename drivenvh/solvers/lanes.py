@@ -94,7 +94,7 @@ def lane_ready(system: TorsionalSystem, method: str = "auto") -> bool:
     if method not in ("auto", "rk4_event"):
         return False
     if (system.n_bodies != 2 or system.n_springs != 0 or system.n_meshes != 1 or system.n_friction != 0
-            or system.n_absorbers != 0 or system.n_state != 3):
+            or system.n_absorbers != 0 or system.n_state != 3 or system.differential_bodies.shape[0] != 0):
         return False
     p, w = int(system.mesh_bodies[0, 0]), int(system.mesh_bodies[0, 1])
     return int(system.excitation_body) in (0, 1) and {p, w} == {0, 1}
