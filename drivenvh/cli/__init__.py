@@ -112,6 +112,15 @@ def _main() -> None:
     signal.signal(signal.SIGTERM, raise_terminated)       # like Ctrl-C: no temporary file left, exit 143
     try:
         app_for(sys.argv[1:])()
+    except SystemExit as exc:
+        # typer turns a signal that no command handler caught into a silent exit 130 (its Exit raised
+        # from the KeyboardInterrupt): say so, with SIGTERM's own code
+        caught = exc.__context__
+        cause = caught.__cause__ if caught is not None else None
+        if not isinstance(cause, KeyboardInterrupt):
+            raise
+        echo_err(f"drivenvh: {'terminated' if isinstance(cause, Terminated) else 'interrupted'}")
+        sys.exit(interrupt_exit_code(cause))
     except Exception as exc:
         cause = interrupt_in_chain(exc)                    # a signal that came back wrapped by a library
         if cause is None:

@@ -47,6 +47,8 @@ process holds a bounded number of case payloads whatever the number of cases. [-
 PR_SET_PDEATHSIG = 1        # linux/prctl.h
 WATCHDOG_PERIOD_S = 0.5
 """How often a worker's watchdog thread checks that its parent is alive. [s]"""
+POOL_STOP_S = 2.0
+"""How long an interrupted pool's manager thread is waited for before the process gives it up. [s]"""
 
 
 def die_with_parent(pdeathsig: bool = True, watchdog: bool = True) -> bool:
@@ -161,10 +163,23 @@ def _run_local(payloads: Iterable[dict[str, Any]], workers: int, runner_ref: str
     except BaseException:
         # interrupted, aborted by the caller or a dead worker: stop the in-flight batches now
         # (their cases are not in the journal and rerun on --resume)
-        for process in list((getattr(pool, "_processes", None) or {}).values()):
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        manager = getattr(pool, "_executor_manager_thread", None)
+        for process in processes:
             with contextlib.suppress(Exception):
                 process.terminate()
         pool.shutdown(wait=False, cancel_futures=True)
+        # the pool's manager thread closes its wake-up pipe once it sees the workers gone: wait for
+        # that, or the interpreter's exit hook may write to the pipe while it closes (an "Exception
+        # ignored" traceback after the message). A worker killed while it sent a result leaves the
+        # thread waiting for the rest of the message for ever: the process then ends without
+        # joining it (cli.main's os._exit for abandoned work).
+        if manager is not None:
+            manager.join(timeout=POOL_STOP_S)
+            if manager.is_alive():
+                from drivenvh.solvers.interruptible import abandon
+
+                abandon(manager.is_alive)
         raise
     pool.shutdown(wait=True)
 

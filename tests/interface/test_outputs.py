@@ -130,11 +130,49 @@ def test_sigterm_wrapped_by_a_library_callback_still_exits_143(write, tmp_path, 
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="POSIX signals")
+@pytest.mark.parametrize(("signal_class", "code", "word"), [("Terminated", 143, "terminated"),
+                                                            ("KeyboardInterrupt", 130, "interrupted")])
+def test_a_signal_outside_the_command_handlers_says_so_with_its_exit_code(monkeypatch, capsys, signal_class, code,
+                                                                          word):
+    """Typer turns a KeyboardInterrupt that no command handler caught into a silent exit 130; the
+    entry point names it and gives SIGTERM its 143."""
+    import drivenvh.cli.scenario as cli_scenario
+    from drivenvh import errors
+
+    def interrupted(*args, **kwargs):
+        raise getattr(errors, signal_class, KeyboardInterrupt)()
+
+    monkeypatch.setattr(cli_scenario, "_validate_one", interrupted)
+    monkeypatch.setattr(sys, "argv", ["drivenvh", "validate", "x.yaml"])
+    with pytest.raises(SystemExit) as exit_info:
+        cli._main()
+    assert exit_info.value.code == code
+    assert capsys.readouterr().err.strip() == f"drivenvh: {word}"
+
+
+def test_an_interrupted_worker_pool_has_closed_its_wakeup_pipe_before_the_exit_hook_runs():
+    """The interpreter's exit hook writes to each pool's wake-up pipe; a pool still closing it then
+    prints an 'Exception ignored' traceback after the one-line message. An interrupted pool is
+    therefore stopped before the exception leaves it."""
+    from concurrent.futures import process as pool_module
+
+    from drivenvh.sweeps.executors import _run_local
+
+    ref = "drivenvh.runners.engine:run_engine"
+    stream = _run_local(iter([{"runner": ref}] * 4), 2, ref)     # a payload without options: KeyError
+    next(stream)
+    with pytest.raises(KeyError):
+        list(stream)
+    wakeups = list(pool_module._threads_wakeups.items())
+    assert wakeups
+    assert all(wakeup._closed and not thread.is_alive() for thread, wakeup in wakeups)
+
+
 def test_sigterm_of_a_sweep_keeps_the_journal_and_exits_143(tmp_path):
     (tmp_path / "base.yaml").write_text(GOOD)
     sweep = tmp_path / "sw.yaml"
     sweep.write_text("schema_version: 1\ncommand: engine\nbase: base.yaml\nparameters:\n"
-                     "  operating_point.speed: {linspace: [1000 rpm, 4000 rpm, 30]}\n")
+                     "  operating_point.speed: {linspace: [1000 rpm, 4000 rpm, 3000]}\n")   # ~10 s of cases
     out = tmp_path / "out.h5"
     journal, _ = journal_paths(out)
     process = subprocess.Popen([sys.executable, "-m", "drivenvh", "sweep", str(sweep), "-j", "2", "-o", str(out),
