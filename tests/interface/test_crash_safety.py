@@ -45,6 +45,13 @@ def sweep_file(tmp_path):
     return path
 
 
+@pytest.fixture
+def long_sweep_file(sweep_file):
+    """200 cases (about 1 s of engine runs on 2 workers): long enough to be killed mid-sweep."""
+    sweep_file.write_text(SWEEP.replace('"90 mm", 4]', '"90 mm", 8]').replace('"4000 rpm", 5]', '"4000 rpm", 25]'))
+    return sweep_file
+
+
 def _children(pid):
     try:
         text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
@@ -71,7 +78,8 @@ def _wait_for(condition, limit=120.0):
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="parent-death signal and /proc are Linux")
-def test_sigkill_of_the_sweep_parent_then_resume_gives_the_uninterrupted_csv(sweep_file, tmp_path):
+def test_sigkill_of_the_sweep_parent_then_resume_gives_the_uninterrupted_csv(long_sweep_file, tmp_path):
+    sweep_file = long_sweep_file
     # the reference and the resume run in this process (warm: no interpreter start, the engine models
     # of the reference cached); only the sweep that is killed is a separate process
     from typer.testing import CliRunner
@@ -94,7 +102,7 @@ def test_sigkill_of_the_sweep_parent_then_resume_gives_the_uninterrupted_csv(swe
     _wait_for(lambda: not any(_alive(w) for w in workers), limit=10.0)    # died with their parent
     assert not out.exists() and journal.exists()
     finished = len(journal.read_bytes().splitlines()) - 1
-    assert 0 < finished < 20                       # killed mid-sweep: some cases journaled, not all
+    assert 0 < finished < 200                      # killed mid-sweep: some cases journaled, not all
 
     resumed = CliRunner().invoke(cli.app, [*args, "--resume"])
     assert resumed.exit_code == 0, resumed.stderr

@@ -89,6 +89,8 @@ def test_a_signal_ends_the_wait_for_a_kernel_call_while_it_still_runs(monkeypatc
 def test_a_kernel_call_still_running_at_the_deadline_raises_the_limit_error(monkeypatch):
     monkeypatch.setattr(interruptible, "_abandoned", [])
     release = threading.Event()
+    # a handled signal is what sends a call to the worker thread (whatever other tests left installed)
+    previous = signal.signal(signal.SIGTERM, raise_terminated)
     interruptible.set_deadline(time.monotonic() + 0.2, lambda: ScenarioError("over the limit"))
     try:
         with pytest.raises(ScenarioError, match="over the limit"):
@@ -98,6 +100,7 @@ def test_a_kernel_call_still_running_at_the_deadline_raises_the_limit_error(monk
             interruptible.call(lambda: None)
     finally:
         interruptible.set_deadline(None)
+        signal.signal(signal.SIGTERM, previous)
         release.set()
     assert interruptible.call(lambda: 3) == 3
 
