@@ -125,6 +125,8 @@ def _load(path: Path | None, sets: list[str] | None, command: str, quiet: bool) 
 def check_data_files(source: ScenarioSource, spec: Any) -> None:
     """Read and check the data files a valid scenario names (its pressure trace) before a run starts:
     one line naming the data file's line, or the scenario's line of the field naming the file."""
+    if getattr(getattr(getattr(spec, "engine", None), "pressure", None), "type", None) != "trace":
+        return          # no data file: the trace reader (and numpy) stay unimported
     from drivenvh.io.pressure_trace import check_scenario_trace
     from drivenvh.scenario.loader import where
 

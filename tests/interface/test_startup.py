@@ -21,8 +21,9 @@ ROOT = Path(__file__).resolve().parents[2]
 NEVER = ("matplotlib", "dask", "distributed", "multiprocessing", "concurrent.futures", "numpy.ma", "rich",
          "pandas", "xarray", "importlib.metadata")
 COMMANDS = {
-    "rattle": ("bench/r1.yaml", ("scipy",), ()),
-    "tipin": ("bench/t1.yaml", ("scipy",), ()),
+    # no pressure trace in the scenario: its reader is not imported
+    "rattle": ("bench/r1.yaml", ("scipy", "drivenvh.io.pressure_trace"), ()),
+    "tipin": ("bench/t1.yaml", ("scipy", "drivenvh.io.pressure_trace"), ()),
     # the Wiebe closed-cycle pressure is two numpy quadratures (physics/engine/closed_cycle.py), no scipy
     "engine": ("scenarios/engine-i4-gasoline.yaml", ("scipy",), ()),
     # a measured pressure trace: its periodic spline is numpy too (physics/engine/periodic_spline.py)
