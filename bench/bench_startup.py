@@ -19,7 +19,9 @@ made by ``pip install .``), in separate processes, median of ``--repeats``:
   itself) as whole-process CPU minus the import sum;
 * with ``--instructions`` (needs valgrind), the instructions each process executes (callgrind):
   independent of the machine's load, so a change of a few percent shows in one run even on a busy
-  machine.
+  machine. ``import drivenvh.cli`` (the import phase every command shares) is counted too: a
+  process that calls a compiled kernel gets no count when the kernel uses vector instructions
+  valgrind cannot execute (AOT kernels are built for the installing CPU).
 
 ``--env LABEL=PYTHON`` (repeatable) measures several environments in one run instead, e.g. each
 install path before and after a change: the processes are interleaved (round after round, every
@@ -113,6 +115,7 @@ def instructions(cmd: list[str]) -> int | None:
     """Instructions the process ``cmd`` executes (valgrind callgrind), None without valgrind. [-]"""
     import re
     import shutil
+    import signal
 
     if shutil.which("valgrind") is None:
         return None
@@ -121,6 +124,10 @@ def instructions(cmd: list[str]) -> int | None:
                           env={k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"},
                           text=True, check=False)
     found = re.search(r"Collected : (\d+)", proc.stderr)
+    if proc.returncode == -signal.SIGILL:
+        # kernels compiled for this CPU's vector extensions (AOT, or numba's JIT) use instructions
+        # valgrind cannot execute: no count for a process that runs one
+        return None
     if proc.returncode != 0 or found is None:
         raise RuntimeError(f"{' '.join(cmd)} under valgrind exited {proc.returncode}: {proc.stderr[-400:]}")
     return int(found.group(1))
@@ -155,7 +162,8 @@ def instruction_table(envs: dict[str, Path], tmp: str) -> dict[str, dict[str, in
     out: dict[str, dict[str, int | None]] = {}
     for env_label, py in envs.items():
         row: dict[str, int | None] = {"python -c pass": instructions([str(py), "-c", "pass"]),
-                                      "import deps only": instructions([str(py), "-c", DEPENDENCIES])}
+                                      "import deps only": instructions([str(py), "-c", DEPENDENCIES]),
+                                      "import drivenvh.cli": instructions([str(py), "-c", "import drivenvh.cli"])}
         for what, args in COMMANDS.items():
             row[what] = instructions([*drivenvh_exe(py), *args, "-o", str(Path(tmp) / f"{env_label}-ir-{args[0]}.h5")])
         out[env_label] = row
@@ -164,7 +172,10 @@ def instruction_table(envs: dict[str, Path], tmp: str) -> dict[str, dict[str, in
     width = max(len(k) for k in envs) + 2
     print(f"{'environment':<{width}}" + "".join(f"{w:>18}" for w in labels))
     for env_label, row in out.items():
-        print(f"{env_label:<{width}}" + "".join(f"{(v or 0) / 1e6:>18.0f}" for v in row.values()))
+        print(f"{env_label:<{width}}" + "".join(f"{v / 1e6:>18.0f}" if v is not None else f"{'n/a':>18}"
+                                               for v in row.values()))
+    print("  (n/a: the process runs a kernel compiled for this CPU's vector extensions, which valgrind "
+          "cannot execute)")
     return out
 
 

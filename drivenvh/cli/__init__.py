@@ -17,7 +17,7 @@ import sys
 
 import typer
 
-from drivenvh.cli import _pydantic_plugins  # noqa: F401, I001 - first: before any pydantic model is built
+from drivenvh.cli import _blas, _pydantic_plugins  # noqa: F401, I001 - first: before numpy or a model is loaded
 from drivenvh.cli._app import app
 from drivenvh.cli._common import default_scenario_path, echo_err
 from drivenvh.cli.plotting import plot

@@ -183,3 +183,22 @@ def _nested_models(model):
             out.append(tp)
         stack += list(typing.get_args(tp))
     return out
+
+
+@pytest.mark.parametrize(("env", "expected"), [({}, 1), ({"OMP_NUM_THREADS": "2"}, 2),
+                                               ({"OPENBLAS_NUM_THREADS": "2"}, 2)])
+def test_the_cli_starts_openblas_with_one_thread_unless_configured(env, expected):
+    """numpy's OpenBLAS starts one worker thread per core at import (~60 ms of CPU here); the CLI
+    starts it with one unless the environment sets a thread count. The machine's core count must
+    exceed 1 for the default to be visible."""
+    import os
+
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("one core: OpenBLAS starts one thread anyway")
+    base = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS",
+                                                              "OMP_NUM_THREADS")}
+    code = ("import drivenvh.cli, numpy\nfrom threadpoolctl import threadpool_info\n"
+            "print(max(i['num_threads'] for i in threadpool_info() if i['internal_api'] == 'openblas'))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={**base, **env})
+    assert int(out.stdout) == min(expected, os.cpu_count() or 1)
