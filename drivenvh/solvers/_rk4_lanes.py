@@ -30,145 +30,15 @@ import math
 from numba import njit
 
 from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit
+from drivenvh.solvers._lanes_packed import (  # noqa: F401 - the layout, re-exported for lanes.py
+    LANES, _Y0, _Y1, _Y2, _F0, _F1, _F2, _Z0, _Z1, _Z2, _G0, _G1, _G2, _H, _TM, _TE, _RF, _Q, _T, _TSEG,
+    _HFULL, _EVS, _DT, _DTF, _EXCM, _OSTEP, _MEQ, _TREC, _TLAST, _CYCMAX, _ST, _SIMPLE, N_FLOAT_ROWS, _CASE,
+    _SEG, _ATT, _REG, _SINCE, _NST, _NEV, _NZERO, _KOUT, _STAT, _EVM, _EVNEW, _EVKIND, _LAST, _NSEG, _RECI,
+    _NCYC, _MAXST, _BOFF, _COFF, _POFF, _OOFF, _NOUT, N_INT_ROWS, _ZC, _ZS, _ZCE, _ZSE, _RCV, _RSV, _RCDT,
+    _RSDT, _RCFR, _RSFR, _AMP, _OM, _PH, N_HARMONIC_GROUPS, _REANCHOR, _rhs_row, _stages, _fast_accept,
+)
 
-LANES = 16
-"""Runs integrated side by side (two AVX2 vectors of four doubles per quantity, twice). [-]"""
-
-_REANCHOR = 256          # as drivenvh.solvers._rk4._REANCHOR
 _MAX_ZERO_EVENTS = 8     # as drivenvh.solvers._rk4._MAX_ZERO_EVENTS
-
-# float rows of w
-_Y0, _Y1, _Y2, _F0, _F1, _F2, _Z0, _Z1, _Z2, _G0, _G1, _G2, _H, _TM, _TE, _RF = range(16)
-_Q = 16                  # 14 rows: the constants of drivenvh.solvers._rk4_pair.pair_constants
-_T, _TSEG, _HFULL, _EVS, _DT, _DTF, _EXCM, _OSTEP, _MEQ, _TREC, _TLAST, _CYCMAX = range(30, 42)
-N_FLOAT_ROWS = 42
-"""Float rows of a lane in ``w``. [-]"""
-
-# integer rows of wi
-(_CASE, _SEG, _ATT, _REG, _SINCE, _NST, _NEV, _NZERO, _KOUT, _STAT, _EVM, _EVNEW, _EVKIND, _LAST, _NSEG,
- _RECI, _NCYC, _MAXST, _BOFF, _COFF, _POFF, _OOFF, _NOUT) = range(23)
-N_INT_ROWS = 23
-"""Integer rows of a lane in ``wi``. [-]"""
-
-# per-harmonic row groups of wh (group g, harmonic k: row g * nh + k)
-_ZC, _ZS, _ZCE, _ZSE, _RCV, _RSV, _RCDT, _RSDT, _RCFR, _RSFR, _AMP, _OM, _PH = range(13)
-N_HARMONIC_GROUPS = 13
-"""Per-harmonic row groups of a lane in ``wh``. [-]"""
-
-CASE_FLOATS = 7
-"""Columns of the per-run float table ``cf``: exc_mean, dt, dt_free, out_step, m_eq, t_record, t_last. [-]"""
-CASE_INTS = 9
-"""Columns of the per-run integer table ``ci``: rec_idx, n_cycles, max_steps, n_seg and the offsets of
-the run's bounds, cycle peaks, Poincare rows and outputs, and its output count. [-]"""
-
-
-@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _rhs_lane(w0, w1, x, texc, r, dc0, dc1, dv0, dv1, ij0, ij1, exc1, p1, rp, rw, km, cm, hb, law):
-    """:func:`drivenvh.solvers._rk4_pair.rhs_pair` on unpacked constants (``r``: the regime as a float)."""
-    texc = texc + 0.0
-    a0 = -dc0 - dv0 * w0
-    a1 = -dc1 - dv1 * w1
-    if exc1 != 0.0:
-        a1 += texc
-    else:
-        a0 += texc
-    if p1 != 0.0:
-        v = rp * w1 - rw * w0
-    else:
-        v = rp * w0 - rw * w1
-    force = 0.0
-    if r == 1.0:
-        force = km * (x - hb) + cm * v
-        if law != 0.0 and force < 0.0:
-            force = 0.0
-    elif r == -1.0:
-        force = km * (x + hb) + cm * v
-        if law != 0.0 and force > 0.0:
-            force = 0.0
-    if p1 != 0.0:
-        a1 -= rp * force
-        a0 += rw * force
-    else:
-        a0 -= rp * force
-        a1 += rw * force
-    return a0 * ij0, a1 * ij1, v
-
-
-@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _rhs_row(w, l, y0, y1, y2, texc, r):
-    """:func:`_rhs_lane` with lane ``l``'s constants."""
-    L = LANES
-    q = _Q * L + l
-    return _rhs_lane(y0, y1, y2, texc, r, w[q], w[q + L], w[q + 2 * L], w[q + 3 * L], w[q + 4 * L], w[q + 5 * L],
-                     w[q + 6 * L], w[q + 7 * L], w[q + 8 * L], w[q + 9 * L], w[q + 10 * L], w[q + 11 * L],
-                     w[q + 12 * L], w[q + 13 * L])
-
-
-@njit(cache=True, _nrt=False, error_model="numpy")
-def _stages(w, wh, nh):
-    """Excitation at the half and full step by phasor rotation, then RK4 over ``h``, for every lane."""
-    L = LANES
-    for l in range(L):
-        w[_TM * L + l] = w[_EXCM * L + l]
-        w[_TE * L + l] = w[_EXCM * L + l]
-    for k in range(nh):
-        for l in range(L):
-            c0 = wh[(_ZC * nh + k) * L + l]
-            s0 = wh[(_ZS * nh + k) * L + l]
-            ca = wh[(_RCV * nh + k) * L + l]
-            sa = wh[(_RSV * nh + k) * L + l]
-            amp = wh[(_AMP * nh + k) * L + l]
-            c_mid = c0 * ca - s0 * sa
-            s_mid = s0 * ca + c0 * sa
-            c_end = c_mid * ca - s_mid * sa
-            wh[(_ZCE * nh + k) * L + l] = c_end
-            wh[(_ZSE * nh + k) * L + l] = s_mid * ca + c_mid * sa
-            w[_TM * L + l] += amp * c_mid
-            w[_TE * L + l] += amp * c_end
-    for l in range(L):
-        h = w[_H * L + l]
-        hh = 0.5 * h
-        y0 = w[_Y0 * L + l]
-        y1 = w[_Y1 * L + l]
-        y2 = w[_Y2 * L + l]
-        f0 = w[_F0 * L + l]
-        f1 = w[_F1 * L + l]
-        f2 = w[_F2 * L + l]
-        tm = w[_TM * L + l]
-        te = w[_TE * L + l]
-        r = w[_RF * L + l]
-        q = _Q * L + l
-        dc0 = w[q]
-        dc1 = w[q + L]
-        dv0 = w[q + 2 * L]
-        dv1 = w[q + 3 * L]
-        ij0 = w[q + 4 * L]
-        ij1 = w[q + 5 * L]
-        exc1 = w[q + 6 * L]
-        p1 = w[q + 7 * L]
-        rp = w[q + 8 * L]
-        rw = w[q + 9 * L]
-        km = w[q + 10 * L]
-        cm = w[q + 11 * L]
-        hb = w[q + 12 * L]
-        law = w[q + 13 * L]
-        a0, a1, a2 = _rhs_lane(y0 + hh * f0, y1 + hh * f1, y2 + hh * f2, tm, r,
-                               dc0, dc1, dv0, dv1, ij0, ij1, exc1, p1, rp, rw, km, cm, hb, law)
-        b0, b1, b2 = _rhs_lane(y0 + hh * a0, y1 + hh * a1, y2 + hh * a2, tm, r,
-                               dc0, dc1, dv0, dv1, ij0, ij1, exc1, p1, rp, rw, km, cm, hb, law)
-        c0, c1, c2 = _rhs_lane(y0 + h * b0, y1 + h * b1, y2 + h * b2, te, r,
-                               dc0, dc1, dv0, dv1, ij0, ij1, exc1, p1, rp, rw, km, cm, hb, law)
-        h6 = h / 6.0
-        z0 = y0 + h6 * (f0 + 2.0 * (a0 + b0) + c0)
-        z1 = y1 + h6 * (f1 + 2.0 * (a1 + b1) + c1)
-        z2 = y2 + h6 * (f2 + 2.0 * (a2 + b2) + c2)
-        d0, d1, d2 = _rhs_lane(z0, z1, z2, te, r, dc0, dc1, dv0, dv1, ij0, ij1, exc1, p1, rp, rw, km, cm, hb, law)
-        w[_Z0 * L + l] = z0
-        w[_Z1 * L + l] = z1
-        w[_Z2 * L + l] = z2
-        w[_G0 * L + l] = d0
-        w[_G1 * L + l] = d1
-        w[_G2 * L + l] = d2
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -269,6 +139,8 @@ def _load(w, wh, wi, nh, l, c, cq, cf, ci, c_om, c_amp, c_ph, c_y0, bounds, poin
         wh[(_ZS * nh + k) * L + l] = math.sin(c_om[c, k] * t + c_ph[c, k])
     _refresh_f(w, wh, nh, l, reg)
     w[_CYCMAX * L + l] = 0.0
+    for j in range(7):
+        w[(_ST + j) * L + l] = 0.0
     wi[_SINCE * L + l] = 0
     wi[_NST * L + l] = 0
     wi[_NEV * L + l] = 0
@@ -285,10 +157,12 @@ def _load(w, wh, wi, nh, l, c, cq, cf, ci, c_om, c_amp, c_ph, c_y0, bounds, poin
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
-def _finish(w, wi, l, y_final, info):
+def _finish(w, wi, l, stats, y_final, info):
     """The run of lane ``l`` has ended: final state and counters (the single-run kernel's epilogue)."""
     L = LANES
     c = wi[_CASE * L + l]
+    for j in range(7):
+        stats[c, j] = w[(_ST + j) * L + l]
     chk = 0.0
     for i in range(3):
         y_final[c, i] = w[(_Y0 + i) * L + l]
@@ -490,7 +364,7 @@ def _newton(w, wi, l):
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _metrics(w, wi, l, stats, t_out, y_out, f_out):
+def _metrics(w, wi, l, t_out, y_out, f_out):
     """Window metrics and decimated output of the accepted step ``[t, t + h]`` (before the swap)."""
     L = LANES
     c = wi[_CASE * L + l]
@@ -522,9 +396,9 @@ def _metrics(w, wi, l, stats, t_out, y_out, f_out):
         d1 = h * (km * v1 + cm * acc1)
         c2 = -3.0 * F0 - 2.0 * d0 + 3.0 * F1 - d1
         c3 = 2.0 * F0 + d0 - 2.0 * F1 + d1
-        stats[c, 5] += h
+        w[(_ST + 5) * L + l] += h
         if law == 0.0:
-            stats[c, 2] += h * (F0 * F0 + d0 * d0 / 3.0 + c2 * c2 / 5.0 + c3 * c3 / 7.0
+            w[(_ST + 2) * L + l] += h * (F0 * F0 + d0 * d0 / 3.0 + c2 * c2 / 5.0 + c3 * c3 / 7.0
                                 + F0 * d0 + 2.0 * F0 * c2 / 3.0 + 0.5 * F0 * c3
                                 + 0.5 * d0 * c2 + 0.4 * d0 * c3 + c2 * c3 / 3.0)
         else:
@@ -542,20 +416,21 @@ def _metrics(w, wi, l, stats, t_out, y_out, f_out):
                 if (r == 1 and fq < 0.0) or (r == -1 and fq > 0.0):
                     fq = 0.0
                 acc += wq * fq * fq
-            stats[c, 2] += h * acc
+            w[(_ST + 2) * L + l] += h * acc
         col = 0 if r == 1 else 1
         dF = F1 - F0
         bound = max(abs(F0), abs(F1)) + 0.25 * max(abs(d0 - dF), abs(d1 - dF))
         cyc_max = w[_CYCMAX * L + l]
-        if bound > cyc_max or bound > stats[c, col]:
+        st_col = w[(_ST + col) * L + l]
+        if bound > cyc_max or bound > st_col:
             pk = max(abs(F0), abs(F1)) if law == 0.0 else max(r * F0, r * F1, 0.0)
             s1, s2 = _critical_points(d0, c2, c3)
             for s in (s1, s2):
                 if s > 0.0:
                     val = _cubic_eval(F0, d0, c2, c3, s)
                     pk = max(pk, abs(val) if law == 0.0 else max(r * val, 0.0))
-            if pk > stats[c, col]:
-                stats[c, col] = pk
+            if pk > st_col:
+                w[(_ST + col) * L + l] = pk
             if pk > cyc_max:
                 w[_CYCMAX * L + l] = pk
     n_out = wi[_NOUT * L + l]
@@ -604,14 +479,14 @@ def _metrics(w, wi, l, stats, t_out, y_out, f_out):
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _accept(w, wh, wi, nh, l, stats, t_out, y_out, f_out):
+def _accept(w, wh, wi, nh, l, t_out, y_out, f_out):
     """Accept the lane's step (the single-run kernel's "accept the step" block)."""
     L = LANES
     wi[_NZERO * L + l] = 0
     seg = wi[_SEG * L + l]
     in_rec = seg >= wi[_RECI * L + l]
     if in_rec:
-        _metrics(w, wi, l, stats, t_out, y_out, f_out)
+        _metrics(w, wi, l, t_out, y_out, f_out)
     if wi[_LAST * L + l] != 0:
         t = w[_TSEG * L + l]
     else:
@@ -644,8 +519,8 @@ def _accept(w, wh, wi, nh, l, stats, t_out, y_out, f_out):
             else:
                 vv = rp * w[_Y0 * L + l] - rw * w[_Y1 * L + l]
             c = wi[_CASE * L + l]
-            stats[c, 3 if new_r == 1 else 4] += 1.0
-            stats[c, 6] += 0.5 * w[_MEQ * L + l] * vv * vv
+            w[(_ST + (3 if new_r == 1 else 4)) * L + l] += 1.0
+            w[(_ST + 6) * L + l] += 0.5 * w[_MEQ * L + l] * vv * vv
         wi[_REG * L + l] = new_r
         w[_RF * L + l] = float(new_r)
         wi[_NEV * L + l] += 1
@@ -661,7 +536,7 @@ def _accept(w, wh, wi, nh, l, stats, t_out, y_out, f_out):
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _after_stages(w, wh, wi, nh, l, bounds, stats, cycle_peak, poincare, t_out, y_out, f_out):
+def _after_stages(w, wh, wi, nh, l, bounds, cycle_peak, poincare, t_out, y_out, f_out):
     """Lane ``l``'s state machine after its RK4 evaluation. Returns False when its run has ended."""
     L = LANES
     att = wi[_ATT * L + l]
@@ -698,7 +573,7 @@ def _after_stages(w, wh, wi, nh, l, bounds, stats, cycle_peak, poincare, t_out, 
             _rotation(wh, nh, l, h)
             wi[_ATT * L + l] = 2
             return True
-    _accept(w, wh, wi, nh, l, stats, t_out, y_out, f_out)
+    _accept(w, wh, wi, nh, l, t_out, y_out, f_out)
     return _begin_step(w, wh, wi, nh, l, bounds, cycle_peak, poincare)
 
 
@@ -711,6 +586,18 @@ def _clear_lane(w, wh, wi, nh, l):
     for r in range(N_HARMONIC_GROUPS * nh):
         wh[r * L + l] = 0.0
     wi[_ATT * L + l] = -1
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _move_lane(w, wh, wi, nh, src, dst):
+    """Copy every row of lane ``src`` into lane ``dst``."""
+    L = LANES
+    for r in range(N_FLOAT_ROWS):
+        w[r * L + dst] = w[r * L + src]
+    for r in range(N_HARMONIC_GROUPS * nh):
+        wh[r * L + dst] = wh[r * L + src]
+    for r in range(N_INT_ROWS):
+        wi[r * L + dst] = wi[r * L + src]
 
 
 # nogil: a call can last minutes; the caller waits in another thread for signals (solvers/interruptible.py)
@@ -740,24 +627,31 @@ def lanes_kernel(cq, cf, ci, c_om, c_amp, c_ph, c_y0, bounds,
             if _begin_step(w, wh, wi, nh, l, bounds, cycle_peak, poincare):
                 active += 1
                 break
-            _finish(w, wi, l, y_final, info)
+            _finish(w, wi, l, stats, y_final, info)
             _clear_lane(w, wh, wi, nh, l)
     while active > 0:
-        _stages(w, wh, nh)
-        for l in range(L):
-            if wi[_ATT * L + l] < 0:
+        # the busy lanes are 0..active-1: a lane left without a run takes over the last busy lane
+        _stages(w, wh, nh, active)
+        _fast_accept(w, wh, wi, nh, active)
+        for l in range(active - 1, -1, -1):
+            if wi[_ATT * L + l] < 0 or w[_SIMPLE * L + l] != 0.0:
                 continue
-            if _after_stages(w, wh, wi, nh, l, bounds, stats, cycle_peak, poincare, t_out, y_out, f_out):
+            if _after_stages(w, wh, wi, nh, l, bounds, cycle_peak, poincare, t_out, y_out, f_out):
                 continue
-            _finish(w, wi, l, y_final, info)
+            _finish(w, wi, l, stats, y_final, info)
             _clear_lane(w, wh, wi, nh, l)
-            active -= 1
+            loaded = False
             while next_case < n_cases:
                 c = next_case
                 next_case += 1
                 _load(w, wh, wi, nh, l, c, cq, cf, ci, c_om, c_amp, c_ph, c_y0, bounds, poincare)
                 if _begin_step(w, wh, wi, nh, l, bounds, cycle_peak, poincare):
-                    active += 1
+                    loaded = True
                     break
-                _finish(w, wi, l, y_final, info)
+                _finish(w, wi, l, stats, y_final, info)
                 _clear_lane(w, wh, wi, nh, l)
+            if not loaded:
+                active -= 1
+                if l != active:
+                    _move_lane(w, wh, wi, nh, active, l)    # already handled in this pass (l descends)
+                    _clear_lane(w, wh, wi, nh, active)

@@ -23,7 +23,7 @@ from drivenvh.solvers.system import KernelResult, TorsionalSystem
 LANES = 16
 """Runs side by side in the lane kernel (:data:`drivenvh.solvers._rk4_lanes.LANES`). [-]"""
 
-N_FLOAT_ROWS, N_INT_ROWS, N_HARMONIC_GROUPS = 42, 23, 13
+N_FLOAT_ROWS, N_INT_ROWS, N_HARMONIC_GROUPS = 50, 23, 13
 """Rows of one lane in the kernel's work arrays (float, integer, per-harmonic groups); the kernel
 module's own constants, repeated here so that this module does not import numba. [-]"""
 
