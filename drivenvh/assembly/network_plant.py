@@ -60,7 +60,10 @@ def network_state_space(asm, lin, *, vehicle: str, wheel_radius: float, road_loa
     Notes
     -----
     ``q' = G omega``; ``M omega' = -G^T (k q + c G omega) - C_g omega + e_engine T_engine - T_const``
-    (``G`` rows are the element gains, ``C_g`` the damping to ground: drags, loads, road).
+    (``G`` rows are the element gains, ``C_g`` the damping to ground: drags, loads, road).  With open
+    differentials ``omega`` are the coordinates' speeds (every body but the carriers), ``M = T^T M T``,
+    ``G T`` and ``T^T T_const`` (:class:`drivenvh.analysis.modes.LinearNetwork`); the input body and
+    the vehicle may not be carriers.
     """
     sys_ = asm.system
     lashed = [n for n, b in zip(asm.mesh_names, sys_.mesh_backlash, strict=True) if b > 0]
@@ -70,10 +73,10 @@ def network_state_space(asm, lin, *, vehicle: str, wheel_radius: float, road_loa
     if asm.ground:
         raise ScenarioError(f"network: {asm.ground_names[0]} holds the driveline to ground; a tip-in plant "
                             "must be free")
-    if asm.differentials:
-        raise ScenarioError(f"network.elements.{asm.differentials[0][0]}: the tip-in plant does not take an open "
-                            "differential (its states are the drawn bodies' speeds); lock it (both half-shafts "
-                            "on one body)")
+    carriers = {asm.body_names[c]: name for name, c, _l, _r in asm.differentials}
+    if vehicle in carriers:
+        raise ScenarioError(f"driveline.vehicle: '{vehicle}' is the carrier of the differential "
+                            f"'{carriers[vehicle]}' (not a coordinate); name the body the tyres drive")
     if vehicle not in lin.dofs:
         raise ScenarioError(f"driveline.vehicle: unknown body '{vehicle}'; bodies are: {', '.join(lin.dofs)}")
     n = lin.M.shape[0]
@@ -89,9 +92,25 @@ def network_state_space(asm, lin, *, vehicle: str, wheel_radius: float, road_loa
         ie = int(sys_.excitation_body)
     else:
         raise ScenarioError("network.elements: a tip-in needs a torque input: an engine or a motor element")
+    if asm.body_names[ie] in carriers:
+        raise ScenarioError(f"network.elements.{carriers[asm.body_names[ie]]}: the tip-in torque acts on its "
+                            f"carrier '{asm.body_names[ie]}'; put the engine or motor on a body before the "
+                            "differential")
+    # open differentials: the coordinates q are the bodies but the carriers (theta = T q), body torques
+    # act on them as T^T f, nominal speeds are those of the kept bodies
+    T = lin.expansion
+    n_all = len(lin.all_dofs)
+    body_torque = np.zeros(n_all)
+    body_torque[: sys_.n_bodies] = sys_.drag_constant
+    nominal_all = np.zeros(n_all)
+    nominal_all[: sys_.n_bodies] = asm.nominal_speed
+    if T is not None:
+        ie = lin.dofs.index(asm.body_names[ie])
+        t_const = T.T @ body_torque
+        nominal = nominal_all[[lin.all_dofs.index(d) for d in lin.dofs]]
+    else:
+        t_const, nominal = body_torque, nominal_all
     road_c = road_load_linear * wheel_radius**2
-    t_const = np.zeros(n)
-    t_const[: sys_.n_bodies] = sys_.drag_constant
     t_const[iv] += road_load_constant * wheel_radius
     Minv = np.linalg.inv(lin.M)
 
@@ -117,8 +136,6 @@ def network_state_space(asm, lin, *, vehicle: str, wheel_radius: float, road_loa
         e = lin.element_names.index(shaft)
         sc[e] = k[e]
         sc[ne:] = c[e] * G[e]
-    nominal = np.zeros(n)
-    nominal[: sys_.n_bodies] = asm.nominal_speed
     ratio = nominal[ie] / nominal[iv]
     measure = np.zeros(ne + n)
     measure[ne + ie], measure[ne + iv] = 1.0, -ratio

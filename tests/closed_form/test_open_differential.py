@@ -165,8 +165,9 @@ def test_the_documented_open_differential_variant_runs_modes(tmp_path):
     assert "transmissibility.peak_frequency" in r.metrics
 
 
-def test_tipin_refuses_an_open_differential_in_one_line(tmp_path):
+def test_tipin_refuses_a_torque_input_on_the_carrier_in_one_line(tmp_path):
     text = (ROOT / "scenarios" / "network-hybrid-p2.yaml").read_text()
+    text = text.replace("motor: {type: motor, body: input,", "motor: {type: motor, body: differential,")
     text = text.replace("between: [differential, wheel_left]", "between: [side_left, wheel_left]")
     text = text.replace("between: [differential, wheel_right]", "between: [side_right, wheel_right]")
     text = text.replace('    differential: {inertia: "0.02 kg*m^2"}\n',
@@ -182,6 +183,6 @@ def test_tipin_refuses_an_open_differential_in_one_line(tmp_path):
     assert result.exit_code == 2, result.output
     lines = [ln for ln in result.output.splitlines() if ln.strip()]
     assert len(lines) == 1, lines
-    assert re.search(rf"bad\.yaml:{line}: network\.elements\.open_diff: the tip-in plant does not take", lines[0]), \
-        lines[0]
+    assert re.search(rf"bad\.yaml:{line}: network\.elements\.open_diff: the tip-in torque acts on its carrier "
+                     "'differential'", lines[0]), lines[0]
     assert not (tmp_path / "out.h5").exists()
