@@ -70,12 +70,15 @@ def linearise(system: TorsionalSystem, state: np.ndarray, period: float | None =
     t = np.arange(DF_SAMPLES) * (period / DF_SAMPLES)
     phase = np.outer(t, system.excitation_omega)
     fa, fb = system.friction_bodies[:, 0], system.friction_bodies[:, 1]
+    nb_free = int(np.sum(np.isfinite(system.inertia)))
     k_f = system.friction_stiffness.copy()          # start stuck
     c_f = np.zeros(nf)
     for _ in range(DF_ITERATIONS):
         M, C, K = build(k_f, c_f)
         h = constrained_response(M, C, K, differential_reduction(system, M.shape[0]), system.excitation_body,
                                  system.excitation_omega / (2 * np.pi))
+        # reference bodies (last, left out of the coordinates) do not move: a column of zeros each
+        h = np.concatenate([h[:, :nb_free], np.zeros((h.shape[0], nb - nb_free)), h[:, nb_free:]], axis=1)
         coef = (h[:, fa] - h[:, fb]) * (system.excitation_amplitude
                                         * np.exp(1j * system.excitation_phase))[:, None]
         rel = np.cos(phase) @ coef.real - np.sin(phase) @ coef.imag    # (samples, nf) twists

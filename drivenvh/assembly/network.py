@@ -199,7 +199,9 @@ class Assembled:
     (``for_simulation=True``) has them in the system instead: each is a spring from its body to a
     *reference body* of infinite inertia appended after the drawn bodies (``n_reference`` of them,
     named ``ground:<element>``), which keeps the body's nominal speed exactly; ``ground`` is then
-    empty.  ``absorbers`` are
+    empty.  A spring to ground with hysteresis friction adds its Jenkins element the same way: to the
+    same reference body in a simulation assembly, in ``ground_friction`` in a linear-analysis one.
+    ``absorbers`` are
     linearised by :mod:`drivenvh.analysis.modes`; the time-domain kernel integrates them on their
     exact circular paths (``system.absorber_body``, ``absorber_params``).
     """
@@ -225,6 +227,8 @@ class Assembled:
     element_scale: dict[str, float] = field(default_factory=dict)  # s of each element (torque = s x physical)
     n_reference: int = 0          # reference bodies of springs to ground (last in body order; inertia inf)
     differentials: list[tuple[str, int, int, int]] = field(default_factory=list)  # (name, carrier, left, right)
+    # Jenkins elements to ground of a linear-analysis assembly: (name, body, stick stiffness, slip torque)
+    ground_friction: list[tuple[str, int, float, float]] = field(default_factory=list)
 
     def coordinate(self, body: str) -> str:
         """Name of the coordinate carrying the drawn body ``body`` (itself unless a rigid mesh merged it). [-]"""
@@ -389,6 +393,7 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
     engine = None
     motor: tuple[str, int, MotorSource] | None = None
     grounded_elements = []
+    ground_friction: list[tuple[str, int, float, float]] = []   # (element, body, stick stiffness, slip torque)
     differentials: list[tuple[str, int, int, int]] = []
 
     def spring(name: str, a: str, b: str, angles: np.ndarray, stiff: np.ndarray, damping: float) -> None:
@@ -408,7 +413,9 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
             spring(name, el.between[0], el.between[1], a, k, el.damping)
             if el.hysteresis_torque > 0:
                 if GROUND in el.between:
-                    raise ScenarioError(f"{where(name)}: hysteresis friction to ground is not supported")
+                    body = index[el.between[1] if el.between[0] == GROUND else el.between[0]]
+                    ground_friction.append((name, body, el.hysteresis_stick_stiffness, el.hysteresis_torque))
+                    continue
                 friction.append((name, index[el.between[0]], index[el.between[1]],
                                  el.hysteresis_stick_stiffness, el.hysteresis_torque))
         elif isinstance(el, ShaftElement):
@@ -464,6 +471,9 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
             names.append(f"{GROUND}:{gname}")
             inertia.append(math.inf)
             springs.append((gname, body, index[f"{GROUND}:{gname}"], np.array([0.0]), np.array([k]), c))
+        # a Jenkins element in parallel with a spring to ground joins the same reference body
+        for fname, body, k_f, t_slip in ground_friction:
+            friction.append((fname, body, index[f"{GROUND}:{fname}"], k_f, t_slip))
     nb = len(names)
     ref = index[reference_body(network)]
     if for_simulation:
@@ -608,4 +618,4 @@ def assemble(network: Network, *, speed: float, excitation_mean: float = 0.0,
                      has_engine=engine is not None, motor=motor, warnings=warnings,
                      scale_of=body_scale, merged=dict(reduction.merged),
                      element_scale=dict(reduction.element_scale), n_reference=nb - n_drawn,
-                     differentials=differentials)
+                     differentials=differentials, ground_friction=[] if for_simulation else ground_friction)

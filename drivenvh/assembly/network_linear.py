@@ -175,6 +175,12 @@ def linearise_network(asm, state: np.ndarray | None = None, period: float | None
         g = np.zeros(n)
         g[a], g[b] = 1.0, -1.0
         element(f"{asm.friction_names[f]}.friction", g, float(sys_.friction_stiffness[f]), 0.0)
+    ground_friction = list(getattr(asm, "ground_friction", []))
+    for name, body, k_f, _t in ground_friction:       # Jenkins elements to ground: one body, gain +1
+        g = np.zeros(n)
+        g[body] = 1.0
+        element(f"{name}.friction", g, float(k_f), 0.0)
+    nf_all = nf + len(ground_friction)
     M0 = np.zeros((n, n))
     M0[np.arange(nb), np.arange(nb)] = sys_.inertia
     C0 = np.zeros((n, n))
@@ -215,23 +221,28 @@ def linearise_network(asm, state: np.ndarray | None = None, period: float | None
                             expansion=T, full_dofs=full_dofs)
         return lin.response(sys_.excitation_body, freq)
 
-    fr = slice(f_first, f_first + nf)
+    fr = slice(f_first, f_first + nf_all)
     omega = sys_.excitation_omega
-    if nf and period is not None and omega.size:
+    if nf_all and period is not None and omega.size:
         w1 = float(omega[np.argmax(sys_.excitation_amplitude)])
         t = np.arange(DF_SAMPLES) * (period / DF_SAMPLES)
         phase = np.outer(t, omega)
-        fa, fb = sys_.friction_bodies[:, 0], sys_.friction_bodies[:, 1]
-        k_f = sys_.friction_stiffness.copy()
-        c_f = np.zeros(nf)
+        # the ground side of a Jenkins element to ground: index -1, a column of zeros appended to h
+        fa = np.concatenate([sys_.friction_bodies[:, 0], [b for _n, b, _k, _t in ground_friction]]).astype(int)
+        fb = np.concatenate([sys_.friction_bodies[:, 1], [-1] * len(ground_friction)]).astype(int)
+        k_stick = np.concatenate([sys_.friction_stiffness, [k for _n, _b, k, _t in ground_friction]])
+        t_slip = np.concatenate([sys_.friction_torque, [t_ for _n, _b, _k, t_ in ground_friction]])
+        k_f = k_stick.copy()
+        c_f = np.zeros(nf_all)
         for _ in range(DF_ITERATIONS):
             kv[fr], cv[fr] = k_f, c_f
             C, K = build(kv, cv)
             h = response(C, K, omega / (2 * np.pi))
+            h = np.concatenate([h, np.zeros((h.shape[0], 1))], axis=1)
             coef = (h[:, fa] - h[:, fb]) * (sys_.excitation_amplitude * np.exp(1j * sys_.excitation_phase))[:, None]
             rel = np.cos(phase) @ coef.real - np.sin(phase) @ coef.imag
             amp = 0.5 * (rel.max(axis=0) - rel.min(axis=0))
-            k_eq, k_q = jenkins_describing_function(amp, sys_.friction_torque, sys_.friction_stiffness)
+            k_eq, k_q = jenkins_describing_function(amp, t_slip, k_stick)
             new_k, new_c = np.asarray(k_eq, float), np.asarray(k_q, float) / w1
             done = np.allclose(new_k, k_f, rtol=DF_RTOL, atol=1e-9) and np.allclose(new_c, c_f, rtol=DF_RTOL,
                                                                                      atol=1e-12)
