@@ -90,10 +90,10 @@ network:
 """
 
 RUN_CASES = {
-    "friction to ground": (
-        "    pair: {type: mesh, pinion: hub, wheel: gear, pinion_base_radius: 0.03, wheel_base_radius: 0.04}\n"
-        "    rig: {type: spring, between: [gear, ground], stiffness: 100, hysteresis_torque: 1}\n",
-        r"bad\.yaml:14: network\.elements\.rig: hysteresis friction to ground is not supported"),
+    "engine on a differential": (
+        "    pair: {type: mesh, pinion: hub, wheel: gear, pinion_base_radius: 0.03, wheel_base_radius: 0.03}\n"
+        "    diff: {type: differential, carrier: gear, left: crank, right: hub}\n",
+        r"bad\.yaml:14: network\.elements\.diff: the engine acts on its body 'crank'"),
     "mesh driven from its wheel": (
         "    pair: {type: mesh, pinion: gear, wheel: hub, pinion_base_radius: 0.03, wheel_base_radius: 0.04,\n"
         "           backlash: 1e-4}\n",
