@@ -191,28 +191,31 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
                              _filtered(r0, r1, filt, dt)[0])
     correction = None
     out_correction = None
-    if gain == 0.0 and not hold and Phi.shape[0] == 1 and shaper in EVENT_SHAPERS and not sampled:
+    exact = gain == 0.0 and not hold and Phi.shape[0] == 1 and shaper in EVENT_SHAPERS and not sampled
+    if exact:
         # exact events: shape the demand delayed by the exact transport delay (shaping, limits and delay
         # commute for an open loop) and correct the steps that hold a jump or kink of the request
         # (state corrections of the plant, solvers/substep.py) or of a filter's input (output corrections
         # of the filter -> plant cascade), while the request stays inside the limits; a request that
-        # reaches them is integrated with the saturation located in the flow instead
+        # reaches them is integrated with the saturation located in the flow instead. The fused kernel
+        # reports the request's range, so there it runs first and the check follows (`requested` below)
         if act.delay == 0.0:   # the request is that of the first _shape (no delay to move it by)
             e0, e1, efilt = r0, r1, filt
         else:
             e0, e1, efilt = _shape(shaper, t, tb + act.delay, vb, ctrl, w_model, z_model, None, plants)
-        f0, f1 = _filtered(e0, e1, efilt, dt)
-        if min(f0.min(), f1.min()) >= lo and max(f0.max(), f1.max()) <= hi:
-            r0, r1, filt, delay = e0, e1, efilt, 0
-            if shaper in FILTER_SHAPERS:
-                out_correction = _filter_correction(plant, tau, dt, n, shaper, tb, vb, ctrl, w_model, z_model,
-                                                    act.delay, C[0], D[0], plants)
-            else:
-                correction = _break_correction(plant, tau, dt, n, shaper, tb, vb, ctrl, w_model, z_model,
-                                               act.delay, plants)
+        if padded is None:
+            f0, f1 = _filtered(e0, e1, efilt, dt)
+            if not (min(f0.min(), f1.min()) >= lo and max(f0.max(), f1.max()) <= hi):
+                return _exact_events(spec, setup, plant, shaper, tau, False, tb, vb, ctrl, w_model, z_model, act,
+                                     _filtered(r0, r1, filt, dt)[0])
+        shaped = r0, r1, filt
+        r0, r1, filt, delay = e0, e1, efilt, 0
+        if shaper in FILTER_SHAPERS:
+            out_correction = _filter_correction(plant, tau, dt, n, shaper, tb, vb, ctrl, w_model, z_model,
+                                                act.delay, C[0], D[0], plants)
         else:
-            return _exact_events(spec, setup, plant, shaper, tau, False, tb, vb, ctrl, w_model, z_model, act,
-                                 _filtered(r0, r1, filt, dt)[0])
+            correction = _break_correction(plant, tau, dt, n, shaper, tb, vb, ctrl, w_model, z_model,
+                                           act.delay, plants)
     if gain == 0.0 and not hold and Phi.shape[0] == 1 and padded is not None:
         # open loop, no firing hold, no lash, small plant: filter, clip, delay and plant in one pass
         P6, G06, G16, C6 = padded
@@ -220,9 +223,13 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
         x6[:nx] = x0
         # the break corrections enter the plant state inside the kernel
         fP, fG0, fG1, fC, fD, fx0 = filt or IDENTITY_FILTER
+        requested_range = np.empty(2)
         fast, slow, requested = lti.cascade_outputs(P6, G06, G16, C6, D[0], x6, r0, r1, dt, setup.every, fP, fG0,
                                                     fG1, fC, fD, fx0, lo, hi, delay, plant.base_torque,
-                                                    corrections=correction)
+                                                    corrections=correction, request_range=requested_range)
+        if exact and not (requested_range[0] >= lo and requested_range[1] <= hi):
+            return _exact_events(spec, setup, plant, shaper, tau, False, tb, vb, ctrl, w_model, z_model, act,
+                                 _filtered(*shaped, dt)[0])
         if out_correction is not None:   # rows of the outputs: contiguous adds
             fast, slow = fast + out_correction[:2], slow + out_correction[2:, ::setup.every]
         return _run(plant, setup, fast.T, slow.T, requested, w_model, z_model, hold)
@@ -298,14 +305,16 @@ def _exact_events(spec: Scenario, setup: Setup, plant: Plant, shaper: str, tau: 
 
 def _filter_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str, tb: np.ndarray, vb: np.ndarray,
                        ctrl, w_model: float, z_model: float, delay: float, C: np.ndarray, D: np.ndarray,
-                       plants: BoundedCache | None = None) -> np.ndarray:
+                       plants: BoundedCache | None = None) -> np.ndarray | None:
     """Output corrections (ny, n), one contiguous row per output, for the demand's jumps and kinks inside
-    steps through a shaping filter.
+    steps through a shaping filter; None if every break is on a grid point (nothing to correct).
 
     The breaks are those of the filter's input, the demand; the corrected system is the cascade
     filter -> (lag ->) plant, state [filter, plant], output rows [D_u C_f, C] (the request enters the
     outputs through D only when there is no lag). Memoised in ``plants`` on the plant, the filter's
     realisation, the output rows and the demand's breaks (callers do not modify the array)."""
+    if not ss.inside_steps(ss.pwl_breaks(tb + delay, vb)[0], dt, n - 1).any():
+        return None
     Af, Bf, Cf, Df = (np.atleast_2d(np.asarray(a, float)) for a in _filter_realisation(shaper, ctrl, w_model,
                                                                                        z_model))
 
@@ -338,9 +347,9 @@ def _filter_correction_outputs(plant: Plant, tau: float, dt: float, n: int, tb: 
 
 def _break_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str, tb: np.ndarray, vb: np.ndarray,
                       ctrl, w_model: float, z_model: float, delay: float,
-                      plants: BoundedCache | None) -> tuple[np.ndarray, np.ndarray]:
+                      plants: BoundedCache | None) -> tuple[np.ndarray, np.ndarray] | None:
     """State corrections ``(steps, deltas)`` for the request's jumps and kinks inside steps (docs/tipin.md §3),
-    memoised in ``plants`` on the plant and the break times and sizes."""
+    memoised in ``plants`` on the plant and the break times and sizes; None if every break is on a grid point."""
     amps, delays, length, kind = np.ones(1), np.zeros(1), 0.0, shaper
     w = w_model * (1.0 + ctrl.shaper_detuning)
     if shaper in ts.IMPULSE_SHAPERS:
@@ -349,6 +358,8 @@ def _break_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str, 
     elif shaper == "ramp":
         length = sh.ramp_shaper_duration(w, z_model)
     bt, bj, bs = ss.shaped_breaks(tb, vb, kind, delays, amps, length, delay)
+    if not ss.inside_steps(bt, dt, n - 1).any():
+        return None
 
     def build() -> tuple[np.ndarray, np.ndarray]:
         A, B = plant.A[0], plant.B[0]

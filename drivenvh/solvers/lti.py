@@ -18,6 +18,9 @@ import numpy as np
 
 from drivenvh.solvers.compiled import kernel
 
+CASCADE_BLOCK = 2048
+"""Steps per block of the cascade kernels' work trace (its (p + 1) x 2048 doubles stay in cache). [-]"""
+
 
 def discretise_foh(A, B, step):
     """Exact discretisation of x' = A x + B u for u linear within each step.
@@ -253,7 +256,7 @@ def lti_response2(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step):
 
 def cascade_outputs(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, every, filter_Phi, filter_Gamma0,
                     filter_Gamma1, filter_C, filter_D, filter_x0, lower, upper, delay_steps, u_before,
-                    corrections=None):
+                    corrections=None, request_range=None):
     """Shaping filter -> clip -> transport delay -> plant of 4 or 6 (zero-padded) states, in one pass.
 
     Parameters
@@ -282,6 +285,9 @@ def cascade_outputs(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, every, 
         ``(steps, deltas)`` of :func:`drivenvh.solvers.substep.step_corrections`: ``deltas[q]`` (shape
         (q, nx), nx <= p) is added to the plant state after step ``steps[q]`` (exact input breaks inside
         steps; the plant is linear, so this equals adding their free response to the outputs). [-]
+    request_range : ndarray, shape (2,), optional
+        Written if given: the smallest and largest filtered request before clipping, over the start
+        and end of every step (whether the limits were reached). [N*m]
 
     Returns
     -------
@@ -313,9 +319,10 @@ def cascade_outputs(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, every, 
     fast = np.empty((2, m + 1))   # one contiguous row per output: fast reductions downstream
     slow = np.empty((3, m // every + 1))
     requested = np.empty(m // every + 1)
+    extremes = np.empty(2) if request_range is None else request_range
     kernel(f"cascade{p}")(Phi, _f(Gamma0), _f(Gamma1), _f(C), _f(D), _f(x0), u_start, _f(u_end), float(step),
                           every, _f(filter_Phi), _f(filter_Gamma0), _f(filter_Gamma1), _f(filter_C),
                           float(filter_D), _f(filter_x0), float(lower), float(upper), delay_steps,
-                          float(u_before), steps, deltas, fast, slow, requested, np.empty((p + 1, m + 1)),
-                          np.empty((2, delay_steps + 1)))
+                          float(u_before), steps, deltas, fast, slow, requested,
+                          np.empty((p + 1, min(m + 1, CASCADE_BLOCK))), np.empty((2, delay_steps + 1)), extremes)
     return fast, slow, requested

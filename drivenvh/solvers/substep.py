@@ -16,8 +16,9 @@ are exact already (right and left limits are sampled there).
 Functions
 ---------
 :func:`pwl_breaks` (jumps and slope changes of a breakpoint list), :func:`shaped_breaks` (breaks of
-the delayed output of the finite shapers none / twostep / ramp), :func:`step_corrections`
-(``delta`` per step) and :func:`correction_outputs` (``C x_c`` on the grid).
+the delayed output of the finite shapers none / twostep / ramp), :func:`inside_steps` (the breaks
+that need a correction), :func:`step_corrections` (``delta`` per step) and :func:`correction_outputs`
+(``C x_c`` on the grid).
 """
 
 from __future__ import annotations
@@ -110,6 +111,32 @@ def shaped_breaks(times, values, shaper, delays=(0.0,), amplitudes=(1.0,), durat
     return tt[order], np.concatenate([p[1] for p in parts])[order], np.concatenate([p[2] for p in parts])[order]
 
 
+def inside_steps(break_time, step, n_steps, start_time=0.0):
+    """Which breaks fall strictly inside a step of the grid (those :func:`step_corrections` corrects).
+
+    Parameters
+    ----------
+    break_time : array_like
+        (q,) break times. [s]
+    step : float
+        Grid step h. [s]
+    n_steps : int
+        Number of steps (grid points minus one). [-]
+    start_time : float
+        Time of grid point 0. [s]
+
+    Returns
+    -------
+    ndarray of bool
+        (q,) True for a break inside the run and more than ``ON_GRID * h`` from a grid point. [-]
+    """
+    h = float(step)
+    u = (np.atleast_1d(np.asarray(break_time, dtype=float)) - start_time) / h
+    k = np.floor(u + ON_GRID)
+    tau = (u - k) * h
+    return (k >= 0) & (k < n_steps) & (tau > ON_GRID * h) & (tau < (1.0 - ON_GRID) * h)
+
+
 def step_corrections(A, b, step, n_steps, break_time, jump, slope_change, start_time=0.0):
     """Per-step state corrections ``delta`` for breaks strictly inside steps of the grid.
 
@@ -140,21 +167,23 @@ def step_corrections(A, b, step, n_steps, break_time, jump, slope_change, start_
     A = np.asarray(A, dtype=float)
     B = np.asarray(b, dtype=float).reshape(-1, 1)
     h = float(step)
+    inside = inside_steps(break_time, h, n_steps, start_time)
+    if not inside.any():   # every break outside the run or on a grid point (sampled exactly there)
+        return np.zeros(0, dtype=np.int64), np.zeros((0, A.shape[0]))
     _, _, g1_full = discretise_foh(A, B, h)
     ks, ds = [], []
-    for tb, J, s in zip(np.atleast_1d(break_time), np.atleast_1d(jump), np.atleast_1d(slope_change), strict=True):
+    for tb, J, s, keep in zip(np.atleast_1d(break_time), np.atleast_1d(jump), np.atleast_1d(slope_change), inside,
+                              strict=True):
+        if not keep:
+            continue
         u = (tb - start_time) / h
         k = int(np.floor(u + ON_GRID))
         tau = (u - k) * h
-        if k < 0 or k >= n_steps or tau <= ON_GRID * h or tau >= (1.0 - ON_GRID) * h:
-            continue   # outside the run, or on a grid point (sampled exactly there)
         rest = h - tau
         _, g0, g1 = discretise_foh(A, B, rest)
         delta = g0[:, 0] * J + g1[:, 0] * s - g1_full[:, 0] * (J + s * rest) / h
         ks.append(k)
         ds.append(delta)
-    if not ks:
-        return np.zeros(0, dtype=np.int64), np.zeros((0, A.shape[0]))
     return np.array(ks, dtype=np.int64), np.array(ds)
 
 

@@ -92,8 +92,11 @@ def test_kernel_reproduces_the_continuous_undamped_step_response():
 
 
 @pytest.mark.parametrize("size", [4, 6])
-def test_fused_cascade_equals_filter_clip_delay_then_plant(size):
-    """cascade_outputs* (one compiled pass) against the same chain computed stage by stage."""
+@pytest.mark.parametrize("block", [lti.CASCADE_BLOCK, 7])
+def test_fused_cascade_equals_filter_clip_delay_then_plant(size, block, monkeypatch):
+    """cascade_outputs* (one compiled pass) against the same chain computed stage by stage, with its work trace
+    in one block (1501 steps) or in blocks of 7 steps (the last one partial)."""
+    monkeypatch.setattr(lti, "CASCADE_BLOCK", block)
     w, K, h, n = 2 * np.pi * 4.0, 0.02, 1e-3, 1501
     A, B = dl.reduced_state_space(w, 0.1, K, 0.0)
     phi, g0, g1 = lti.discretise_foh(A, B, h)
@@ -118,8 +121,12 @@ def test_fused_cascade_equals_filter_clip_delay_then_plant(size):
     g0p, g1p, Cp, Dp = np.zeros((size, 2)), np.zeros((size, 2)), np.zeros((5, size)), np.zeros((5, 2))
     g0p[:2], g1p[:2], Cp[:2, :2] = g0, g1, C
     Cp[4, 0] = 1.0                                    # a decimated copy of output 0
+    extremes = np.empty(2)
     fast, slow, requested = lti.cascade_outputs(pad, g0p, g1p, Cp, Dp, np.zeros(size), u0, u1, h, 5, fphi, fg0, fg1, fC, 0.0,
-                                                fx0, lower, upper, delay, 0.0)
+                                                fx0, lower, upper, delay, 0.0, request_range=extremes)
+    # the filtered request before clipping reaches the upper limit: its range is reported
+    assert_allclose(extremes, [min(f0.min(), f1.min()), max(f0.max(), f1.max())], rtol=1e-12)
+    assert extremes[1] > upper
     scale = np.abs(Y).max(axis=0)
     # the fused kernel uses multiply-adds: agreement to round-off, not bit for bit
     assert_allclose(fast.T, Y, rtol=0, atol=1e-10 * scale.max())

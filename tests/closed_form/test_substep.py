@@ -84,3 +84,17 @@ def test_breaks_of_the_ramp_shaper_and_a_delay():
     assert_allclose(t, [0.2, 0.4])
     assert_allclose(s, [40.0, -40.0])
     assert_allclose(j, [0.0, 0.0], atol=0)
+
+
+def test_breaks_inside_steps_are_those_off_the_grid_and_inside_the_run():
+    h, n_steps = 1e-3, 100                              # grid 0 .. 0.1 s
+    times = [0.0, 0.05, 0.05 + 1e-13, 0.0505, -0.0005, 0.0995, 0.1005, 0.1]
+    # on grid points (0, 0.05, within 1e-9 h of 0.05, the end), before the start or after the end: no correction
+    assert ss.inside_steps(times, h, n_steps).tolist() == [False, False, False, True, False, True, False, False]
+    assert ss.inside_steps([0.2505], h, n_steps, start_time=0.2).tolist() == [True]
+    # step_corrections corrects exactly these
+    A, B = dl.reduced_state_space(W, Z, K, 0.0)
+    steps, deltas = ss.step_corrections(A, B[:, 0], h, n_steps, times, np.ones(len(times)), np.zeros(len(times)))
+    assert steps.tolist() == [50, 99] and deltas.shape == (2, 2)
+    steps, deltas = ss.step_corrections(A, B[:, 0], h, n_steps, [0.05], [1.0], [0.0])
+    assert steps.size == 0 and deltas.shape == (0, 2)
