@@ -75,14 +75,12 @@ def _projection(time, start, end, omega, damping_ratio, drift, max_samples):
     stride = max(1, -(-(i1 - i0) // max_samples))
     s = t[i0:i1:stride] - start
     wd = omega * np.sqrt(1.0 - damping_ratio**2)
-    env = np.exp(-damping_ratio * omega * s)
     # the basis as rows (one contiguous row per column of G): [1, (s,) env cos, env sin]
     rows = np.empty((4 if drift else 3, s.size))
     rows[0] = 1.0
     if drift:
         rows[1] = s
-    np.multiply(env, np.cos(wd * s), out=rows[-2])
-    np.multiply(env, np.sin(wd * s), out=rows[-1])
+    rows[-2:] = _mode_rows(s, complex(-damping_ratio * omega, wd))
     scale = np.abs(rows).max(axis=1)
     # least squares x ~ G coef with the columns scaled to 1 (Gs = G / scale): coef = (Gs^T Gs)^-1 Gs^T x / scale,
     # the normal equations of a basis this well conditioned (cond(Gs) ~ 5, squared ~ 25) lose ~1 digit;
@@ -90,8 +88,50 @@ def _projection(time, start, end, omega, damping_ratio, drift, max_samples):
     # two rows are kept. einsum on the contiguous rows: no BLAS threads for these few thousand multiply-adds.
     rows /= scale[:, None]
     M = np.einsum("ik,jk->ij", rows, rows)
-    if np.linalg.cond(M) < 1e8:
+    eig = np.linalg.eigvalsh(M)   # symmetric, positive semi-definite: its condition is eig[-1] / eig[0]
+    if eig[0] > 0.0 and eig[-1] < 1e8 * eig[0]:
         proj = np.einsum("ij,jk->ik", np.linalg.inv(M)[-2:], rows) / scale[-2:, None]
     else:
         proj = np.linalg.pinv(rows.T)[-2:] / scale[-2:, None]
     return i0, i1, stride, np.ascontiguousarray(proj)
+
+
+MODE_BLOCK = 64
+"""Samples per block of :func:`_mode_rows` (an exponential per block and per offset in a block). [-]"""
+
+
+def _mode_rows(s, pole):
+    """``Re`` and ``Im`` of ``e^{pole s}`` on the samples ``s``, as a (2, n) array.
+
+    On evenly spaced samples (spacing d, the usual time grid)
+    ``e^{pole (s_0 + (a B + b) d)} = e^{pole (s_0 + a B d)} e^{pole b d}`` (B = MODE_BLOCK): n / B + B
+    complex exponentials and one complex product per sample instead of an exponential, a cosine and
+    a sine per sample; the samples' own rounding (``s`` is computed, not exact) moves the result by
+    about 1e-15 relative. Other samples take the exponential, cosine and sine of each.
+
+    Parameters
+    ----------
+    s : ndarray, shape (n,)
+        Sample offsets, increasing. [s]
+    pole : complex
+        The mode's pole. [1/s]
+
+    Returns
+    -------
+    ndarray, shape (2, n)
+        ``e^{Re(pole) s} cos(Im(pole) s)`` and ``e^{Re(pole) s} sin(Im(pole) s)``. [-]
+    """
+    n = s.size
+    out = np.empty((2, n))
+    gaps = np.diff(s)
+    if n < 2 * MODE_BLOCK or gaps.max() - gaps.min() > 1e-9 * gaps.max():
+        env = np.exp(pole.real * s)
+        np.multiply(env, np.cos(pole.imag * s), out=out[0])
+        np.multiply(env, np.sin(pole.imag * s), out=out[1])
+        return out
+    spacing = (s[-1] - s[0]) / (n - 1)
+    outer = np.exp(pole * s[::MODE_BLOCK])
+    inner = np.exp(pole * (np.arange(MODE_BLOCK) * spacing))
+    z = np.multiply.outer(outer, inner).ravel()[:n]
+    out[0], out[1] = z.real, z.imag
+    return out

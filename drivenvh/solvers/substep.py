@@ -47,20 +47,25 @@ def pwl_breaks(times, values):
         (q,) break times [s], ``f(t+) - f(t-)`` [unit] and ``f'(t+) - f'(t-)`` [unit/s]; the signal is
         constant before the first and after the last breakpoint.
     """
-    tp = np.asarray(times, dtype=float)
-    vp = np.asarray(values, dtype=float)
-    ut, first = np.unique(tp, return_index=True)
-    last = np.concatenate([first[1:], [tp.size]]) - 1
+    # a handful of breakpoints: plain floats (no array operations, whose call costs dominate here)
+    tp = np.asarray(times, dtype=float).ravel().tolist()
+    vp = np.asarray(values, dtype=float).ravel().tolist()
     out_t, out_j, out_s = [], [], []
-    for t, a, b in zip(ut, first, last, strict=True):
+    p = len(tp)
+    a = 0
+    while a < p:
+        b = a   # tp[a..b]: the breakpoints at one time (a jump if b > a)
+        while b + 1 < p and tp[b + 1] == tp[a]:
+            b += 1
         left_slope = (vp[a] - vp[a - 1]) / (tp[a] - tp[a - 1]) if a > 0 else 0.0
-        right_slope = (vp[b + 1] - vp[b]) / (tp[b + 1] - tp[b]) if b + 1 < tp.size else 0.0
+        right_slope = (vp[b + 1] - vp[b]) / (tp[b + 1] - tp[b]) if b + 1 < p else 0.0
         jump = vp[b] - vp[a]
         ds = right_slope - left_slope
         if jump != 0.0 or ds != 0.0:
-            out_t.append(t)
+            out_t.append(tp[a])
             out_j.append(jump)
             out_s.append(ds)
+        a = b + 1
     return np.array(out_t), np.array(out_j), np.array(out_s)
 
 

@@ -69,3 +69,19 @@ def test_ill_conditioned_short_window_matches_lstsq():
     x = 1.0 + mode(t, 0.3, 0.2, 0.4) + 1e-6 * np.sin(7e3 * t)
     got = modal_residual_amplitude(t, x, 0.3, 0.3011, W, Z)
     assert got == pytest.approx(_lstsq_amplitude(t, x, 0.3, 0.3011), rel=1e-4)
+
+
+def test_mode_rows_on_an_even_grid_by_angle_addition_and_on_any_grid_directly():
+    from drivenvh.metrics.modal_fit import MODE_BLOCK, _mode_rows
+
+    pole = complex(-Z * W, W * np.sqrt(1 - Z**2))
+    s = np.arange(3201) * 5e-4 + 0.0123          # even, not a whole number of blocks
+    direct = np.exp(pole.real * s) * np.array([np.cos(pole.imag * s), np.sin(pole.imag * s)])
+    np.testing.assert_allclose(_mode_rows(s, pole), direct, rtol=0, atol=1e-14)
+    uneven = np.sort(np.random.default_rng(3).uniform(0.0, 1.6, 4 * MODE_BLOCK))
+    expected = np.exp(pole.real * uneven) * np.array([np.cos(pole.imag * uneven), np.sin(pole.imag * uneven)])
+    np.testing.assert_array_equal(_mode_rows(uneven, pole), expected)
+    # the fit on an uneven grid is exact as well
+    t = np.concatenate([np.arange(0.0, 1.0, 1e-4), np.arange(1.0, 2.0, 3e-4)])
+    x = 1.5 + 0.02 * (t - 0.4) + mode(t, 0.4, 0.37, 1.1)
+    assert modal_residual_amplitude(t, x, 0.4, 2.0, W, Z) == pytest.approx(0.37, rel=1e-9)
