@@ -41,6 +41,41 @@ def _critical_points(c1, c2, c3):
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
+def _bisect(c0, c1, c2, c3, lo, hi):
+    """``hi`` after _BISECT_ITER halvings of [lo, hi] (``mid = (lo + hi) / 2``, ``lo = mid`` while
+    g(mid) > 0, else ``hi = mid``), with g(lo) > 0 >= g(hi).
+
+    Three halvings per pass: the seven midpoints the next three halvings can visit are evaluated
+    independently of each other (so the floating-point units overlap them instead of waiting for each
+    decision), then the three decisions select the new bracket.  Every midpoint is computed from the
+    same two ends as in one halving at a time, so the result is bit for bit that of the plain loop.
+    """
+    for _ in range(_BISECT_ITER // 3):
+        m = 0.5 * (lo + hi)
+        ml = 0.5 * (lo + m)         # the second midpoint if g(m) <= 0 (hi = m)
+        mr = 0.5 * (m + hi)         # ... if g(m) > 0 (lo = m)
+        mll = 0.5 * (lo + ml)
+        mlr = 0.5 * (ml + m)
+        mrl = 0.5 * (m + mr)
+        mrr = 0.5 * (mr + hi)
+        g = _cubic_eval(c0, c1, c2, c3, m) > 0.0
+        gl = _cubic_eval(c0, c1, c2, c3, ml) > 0.0
+        gr = _cubic_eval(c0, c1, c2, c3, mr) > 0.0
+        gll = _cubic_eval(c0, c1, c2, c3, mll) > 0.0
+        glr = _cubic_eval(c0, c1, c2, c3, mlr) > 0.0
+        grl = _cubic_eval(c0, c1, c2, c3, mrl) > 0.0
+        grr = _cubic_eval(c0, c1, c2, c3, mrr) > 0.0
+        # after the first two halvings: [a, b] and the third midpoint c with its test gc
+        a = mr if (g and gr) else (m if g else (ml if gl else lo))
+        b = hi if (g and gr) else (mr if g else (m if gl else ml))
+        c = (mrr if gr else mrl) if g else (mlr if gl else mll)
+        gc = (grr if gr else grl) if g else (glr if gl else gll)
+        lo = c if gc else a
+        hi = b if gc else c
+    return hi
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _first_exit(c0, c1, c2, c3, tol):
     """First s in [0, 1] where g(s) = c0 + c1 s + c2 s^2 + c3 s^3 drops below -tol; 2.0 if none."""
     if c0 < -tol:
@@ -60,12 +95,6 @@ def _first_exit(c0, c1, c2, c3, tol):
             hi = s
             if _cubic_eval(c0, c1, c2, c3, lo) <= 0.0:
                 return lo
-            for _ in range(_BISECT_ITER):
-                mid = 0.5 * (lo + hi)
-                if _cubic_eval(c0, c1, c2, c3, mid) > 0.0:
-                    lo = mid
-                else:
-                    hi = mid
-            return hi
+            return _bisect(c0, c1, c2, c3, lo, hi)
         lo = s
     return 2.0
