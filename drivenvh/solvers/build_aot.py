@@ -35,6 +35,7 @@ features, as numba's JIT does) or an LLVM CPU name such as ``x86-64-v3`` for a p
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import subprocess
@@ -46,6 +47,14 @@ from pathlib import Path
 from drivenvh.solvers.compiled import EXPORTS, MODULE, parse_type, source_hash
 
 HERE = Path(__file__).resolve().parent
+
+SCALAR_LOOPS = frozenset({"rattle"})
+"""Kernels compiled without LLVM's loop vectorizer (``NUMBA_LOOP_VECTORIZE=0``, in a subprocess with a
+fresh numba cache, so that no vectorized cache entry is linked in).  The rattle kernel's loops run over a
+network's few bodies and states, and a vectorized loop there reads as one vector what the loop before
+wrote element by element (a mesh force added to its two bodies), which the store-to-load forwarding of
+the CPU cannot serve: R2 (four bodies) took 1.27x the CPU time vectorized, R1 1.04x, with bit-identical
+results (vectorizing elementwise loops reorders no arithmetic).  The JIT fallback keeps numba's default."""
 
 _C_TYPES = {"float64": "double", "int64": "long long"}
 _TRAP_PREFIXES = ("numba_", "NRT_")
@@ -234,22 +243,46 @@ def generate(build_dir: Path) -> tuple[Path, list[Path]]:
     tm = _target_machine()
     entries, objects, traps = [], [], set()
     for name, (module, func_name, arg_types, returns) in EXPORTS.items():
-        func = getattr(importlib.import_module(module), func_name)
-        cf, c_params = _cfunc(name, func, arg_types, returns)
+        if name in SCALAR_LOOPS:
+            ir, native_name, c_params = _scalar_ir(name, build_dir)
+        else:
+            func = getattr(importlib.import_module(module), func_name)
+            cf, c_params = _cfunc(name, func, arg_types, returns)
+            ir, native_name = cf.inspect_llvm(), cf.native_name
         symbol = f"drivenvh_aot_{name}"
         obj = build_dir / f"{name}.o"
-        ir = cf.inspect_llvm()
         helpers = {s for s in _symbols_declared(ir) if s.startswith(_TRAP_PREFIXES)}
         if helpers - _UNREACHABLE:
             raise RuntimeError(f"kernel {name} calls numba runtime helpers {sorted(helpers - _UNREACHABLE)}, "
                                "which the extension cannot provide; avoid them in the kernel")
         traps.update(helpers)
-        obj.write_bytes(_object(ir, cf.native_name, symbol, tm))
+        obj.write_bytes(_object(ir, native_name, symbol, tm))
         objects.append(obj)
         entries.append((name, arg_types, c_params, returns, symbol))
     c_file = build_dir / f"{MODULE}.c"
     c_file.write_text(_c_source(entries, source_hash(), sorted(traps)))
     return c_file, objects
+
+
+def _kernel_ir(name: str) -> tuple[str, str, list[str]]:
+    """Optimised LLVM IR, entry-point name and C parameters of kernel ``name``'s cfunc wrapper."""
+    import importlib
+
+    module, func_name, arg_types, returns = EXPORTS[name]
+    cf, c_params = _cfunc(name, getattr(importlib.import_module(module), func_name), arg_types, returns)
+    return cf.inspect_llvm(), cf.native_name, c_params
+
+
+def _scalar_ir(name: str, build_dir: Path) -> tuple[str, str, list[str]]:
+    """:func:`_kernel_ir` compiled in a subprocess without loop vectorization (:data:`SCALAR_LOOPS`)."""
+    out = build_dir / f"{name}.json"
+    with tempfile.TemporaryDirectory(prefix="drivenvh-numba-") as cache:
+        env = {**os.environ, "NUMBA_LOOP_VECTORIZE": "0", "NUMBA_CACHE_DIR": cache,
+               "PYTHONPATH": os.pathsep.join([str(HERE.parent.parent), os.environ.get("PYTHONPATH", "")])}
+        subprocess.run([sys.executable, "-m", "drivenvh.solvers.build_aot", "--ir", name, str(out)], env=env,
+                       check=True)
+    ir, native_name, c_params = json.loads(out.read_text(encoding="utf-8"))
+    return ir, native_name, c_params
 
 
 def build(output_dir: Path | None = None) -> Path:
@@ -277,4 +310,7 @@ def _symbols_declared(ir: str) -> list[str]:
 
 
 if __name__ == "__main__":
-    print(f"built {build(Path(sys.argv[1]) if len(sys.argv) > 1 else None)}")
+    if len(sys.argv) == 4 and sys.argv[1] == "--ir":   # one kernel's IR for _scalar_ir (internal)
+        Path(sys.argv[3]).write_text(json.dumps(_kernel_ir(sys.argv[2])), encoding="utf-8")
+    else:
+        print(f"built {build(Path(sys.argv[1]) if len(sys.argv) > 1 else None)}")
