@@ -49,6 +49,7 @@ from drivenvh.solvers._forcing import engine_torque as _engine_torque
 from drivenvh.solvers._forcing import prescribed_motion as _prescribed_motion
 from drivenvh.solvers._pwl import _pwl_advance, _pwl_apply, _pwl_build
 from drivenvh.solvers._rk4_pair import pair_constants, pair_network, rk4_pair
+from drivenvh.solvers._rk4_star import STAR_NONE, rk4_star2, rk4_star3, rk4_star4, star_constants, star_network
 
 _REANCHOR = 256  # steps between exact cos/sin re-evaluations of the excitation phasors
 _MAX_ZERO_EVENTS = 8  # consecutive zero-length regime switches tolerated before giving up
@@ -366,6 +367,11 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
     q_pair = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     if pair:
         q_pair = pair_constants(inv_j, drag_c, drag_v, exc_body, mb, mp)
+    # body 0 driving 2..4 bodies and nothing else: the same on scalars (solvers/_rk4_star.py)
+    star = star_network(nb, ns, nm, nf, ab.shape[0], dif.shape[0], ex_p[_FORCING_MODE] != 0.0, n, exc_body, mb)
+    q_star = STAR_NONE
+    if star:
+        q_star = star_constants(inv_j, drag_c, drag_v, mp)
 
     t = bounds[0]
     texc = exc_mean
@@ -460,6 +466,12 @@ def _kernel_forced(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp, e
                            ft, mb, mp, ex_p, ex_tab, ab, dif, f1)
                 elif pair:
                     rk4_pair(y, f, h, t_mid, t_end, regime[0], q_pair, y1, f1)
+                elif star == 3:
+                    rk4_star3(y, f, h, t_mid, t_end, regime, q_star, y1, f1)
+                elif star == 2:
+                    rk4_star2(y, f, h, t_mid, t_end, regime, q_star, y1, f1)
+                elif star == 4:
+                    rk4_star4(y, f, h, t_mid, t_end, regime, q_star, y1, f1)
                 else:
                     _rk4_stages(y, f, h, t_mid, t_end, regime, inv_j, drag_c, drag_v, exc_body, sb, sang, sk, sc,
                                 fb, fk, ft, mb, mp, ytmp, k2, k3, k4, y1, f1, t, ex_p, ex_tab, ab, dif)
