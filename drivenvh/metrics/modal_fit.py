@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from drivenvh.solvers.tipin import mode_basis
 
 
 def modal_residual_amplitude(time, signal, start, end, omega, damping_ratio, drift=True, max_samples=4000,
@@ -50,19 +54,48 @@ def modal_residual_amplitude(time, signal, start, end, omega, damping_ratio, dri
     it from the other, faster or non-oscillatory modes (the lag, a shaping filter's own poles), which
     a peak-to-peak measure lumps in.
     """
+    return residual_window(time, signal, start, end, omega, damping_ratio, drift, max_samples, memo, grid)[1]
+
+
+def residual_window(time, signal, start, end, omega, damping_ratio, drift=True, max_samples=4000, memo=None,
+                    grid=None):
+    """Peak-to-peak of a signal over ``[start, end]`` and the amplitude of :func:`modal_residual_amplitude`.
+
+    Parameters
+    ----------
+    time, signal, start, end, omega, damping_ratio, drift, max_samples, memo, grid
+        As :func:`modal_residual_amplitude`: sample times [s], samples [any unit], window [s], the
+        mode [rad/s] and [-], drift [-], thinning [-], the caller's memo of the fit's projection [-]
+        and the memo key of ``time`` [-].
+
+    Returns
+    -------
+    tuple of float
+        ``max - min`` of the samples in the window (nan if it holds none) and the mode's amplitude
+        (nan with fewer than 8 samples). [unit of the signal]
+    """
+    t = np.asarray(time, dtype=float)
+
     def build():
-        return _projection(time, start, end, omega, damping_ratio, drift, max_samples)
+        return _projection(t, start, end, omega, damping_ratio, drift, max_samples)
 
     if memo is None:
         i0, i1, stride, proj = build()
     else:
-        where = grid if grid is not None else np.asarray(time, dtype=float).tobytes()
+        where = grid if grid is not None else t.tobytes()
         i0, i1, stride, proj = memo.get(("modal_fit", where, float(start), float(end), float(omega),
                                          float(damping_ratio), bool(drift), int(max_samples)), build)
+    x = np.asarray(signal, dtype=float)
+    if i1 <= i0:
+        return float("nan"), float("nan")
+    window = x[i0:i1]
+    p2p = float(window.max() - window.min())
     if proj is None:
-        return float("nan")
-    coef = proj @ np.asarray(signal, dtype=float)[i0:i1:stride]
-    return float(np.hypot(coef[0], coef[1]))
+        return p2p, float("nan")
+    # the basis holds the constant, so the mode's coefficients of x and of x - x[i0] are the same; the
+    # latter's products do not cancel the signal's mean (about 100x less round-off on a small residual)
+    coef = proj @ (window[::stride] - window[0])
+    return p2p, float(np.hypot(coef[0], coef[1]))
 
 
 def _projection(time, start, end, omega, damping_ratio, drift, max_samples):
@@ -73,21 +106,16 @@ def _projection(time, start, end, omega, damping_ratio, drift, max_samples):
     if i1 - i0 < 8:
         return i0, i1, 1, None
     stride = max(1, -(-(i1 - i0) // max_samples))
-    s = t[i0:i1:stride] - start
-    wd = omega * np.sqrt(1.0 - damping_ratio**2)
-    # the basis as rows (one contiguous row per column of G): [1, (s,) env cos, env sin]
-    rows = np.empty((4 if drift else 3, s.size))
-    rows[0] = 1.0
-    if drift:
-        rows[1] = s
-    rows[-2:] = _mode_rows(s, complex(-damping_ratio * omega, wd))
-    scale = np.abs(rows).max(axis=1)
+    wd = omega * math.sqrt(1.0 - damping_ratio**2)
+    # the basis [1, (s,) env cos, env sin] as contiguous rows, each scaled to a largest |value| of 1, and
+    # their normal matrix (compiled: one pass, no temporaries)
+    rows, scale, M = mode_basis(t, i0, i1, stride, start, complex(-damping_ratio * omega, wd), MODE_BLOCK)
+    if not drift:
+        rows, scale, M = rows[[0, 2, 3]], scale[[0, 2, 3]], M[np.ix_([0, 2, 3], [0, 2, 3])]
     # least squares x ~ G coef with the columns scaled to 1 (Gs = G / scale): coef = (Gs^T Gs)^-1 Gs^T x / scale,
     # the normal equations of a basis this well conditioned (cond(Gs) ~ 5, squared ~ 25) lose ~1 digit;
     # an ill-conditioned window (too short for the mode) takes the pseudo-inverse instead. Only the mode's
     # two rows are kept. einsum on the contiguous rows: no BLAS threads for these few thousand multiply-adds.
-    rows /= scale[:, None]
-    M = np.einsum("ik,jk->ij", rows, rows)
     eig = np.linalg.eigvalsh(M)   # symmetric, positive semi-definite: its condition is eig[-1] / eig[0]
     if eig[0] > 0.0 and eig[-1] < 1e8 * eig[0]:
         proj = np.einsum("ij,jk->ik", np.linalg.inv(M)[-2:], rows) / scale[-2:, None]
@@ -97,41 +125,4 @@ def _projection(time, start, end, omega, damping_ratio, drift, max_samples):
 
 
 MODE_BLOCK = 64
-"""Samples per block of :func:`_mode_rows` (an exponential per block and per offset in a block). [-]"""
-
-
-def _mode_rows(s, pole):
-    """``Re`` and ``Im`` of ``e^{pole s}`` on the samples ``s``, as a (2, n) array.
-
-    On evenly spaced samples (spacing d, the usual time grid)
-    ``e^{pole (s_0 + (a B + b) d)} = e^{pole (s_0 + a B d)} e^{pole b d}`` (B = MODE_BLOCK): n / B + B
-    complex exponentials and one complex product per sample instead of an exponential, a cosine and
-    a sine per sample; the samples' own rounding (``s`` is computed, not exact) moves the result by
-    about 1e-15 relative. Other samples take the exponential, cosine and sine of each.
-
-    Parameters
-    ----------
-    s : ndarray, shape (n,)
-        Sample offsets, increasing. [s]
-    pole : complex
-        The mode's pole. [1/s]
-
-    Returns
-    -------
-    ndarray, shape (2, n)
-        ``e^{Re(pole) s} cos(Im(pole) s)`` and ``e^{Re(pole) s} sin(Im(pole) s)``. [-]
-    """
-    n = s.size
-    out = np.empty((2, n))
-    gaps = np.diff(s)
-    if n < 2 * MODE_BLOCK or gaps.max() - gaps.min() > 1e-9 * gaps.max():
-        env = np.exp(pole.real * s)
-        np.multiply(env, np.cos(pole.imag * s), out=out[0])
-        np.multiply(env, np.sin(pole.imag * s), out=out[1])
-        return out
-    spacing = (s[-1] - s[0]) / (n - 1)
-    outer = np.exp(pole * s[::MODE_BLOCK])
-    inner = np.exp(pole * (np.arange(MODE_BLOCK) * spacing))
-    z = np.multiply.outer(outer, inner).ravel()[:n]
-    out[0], out[1] = z.real, z.imag
-    return out
+"""Samples per exponential of the fit's basis on an even grid (:func:`drivenvh.solvers.tipin.mode_basis`). [-]"""

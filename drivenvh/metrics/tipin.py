@@ -8,7 +8,7 @@ import numpy as np
 
 from drivenvh import units as U
 from drivenvh.assembly.tipin import Plant, Run
-from drivenvh.metrics.modal_fit import modal_residual_amplitude
+from drivenvh.metrics.modal_fit import modal_residual_amplitude, residual_window
 from drivenvh.solvers.tipin import first_reaching
 
 RIPPLE_CUTOFF_FACTOR = 3.0  # pulses: the residual shuffle is measured below 3 f_p (firing ripple removed)
@@ -89,6 +89,13 @@ def modal_residual(time, acceleration, start, end, plant, memo=None, grid=None):
     BoundedCache of the fit's projection and the plain-value key of ``time``). [m/s^2]"""
     return modal_residual_amplitude(time, acceleration, start, end, plant.omega, plant.zeta,
                                     drift=plant.kind == "physical", memo=memo, grid=grid)
+
+
+def residual_measures(time, acceleration, start, end, plant, memo=None, grid=None):
+    """:func:`residual_amplitude` and :func:`modal_residual` of one window from one compiled pass
+    (:func:`drivenvh.metrics.modal_fit.residual_window`; arguments as theirs). [m/s^2], [m/s^2]"""
+    return residual_window(time, acceleration, start, end, plant.omega, plant.zeta, drift=plant.kind == "physical",
+                           memo=memo, grid=grid)
 
 
 METRIC_UNITS = {"p2p_acceleration": (U.M_PER_S2, "Peak-to-peak acceleration after the first peak (shuffle)"),

@@ -27,7 +27,7 @@ from drivenvh.assembly.tipin import (
 )
 from drivenvh.cache import BoundedCache
 from drivenvh.errors import ScenarioError
-from drivenvh.metrics.tipin import METRIC_UNITS, _shuffle_band, modal_residual, residual_amplitude, tipin_metrics
+from drivenvh.metrics.tipin import METRIC_UNITS, _shuffle_band, residual_measures, tipin_metrics
 from drivenvh.physics import driveline as dl
 from drivenvh.physics import input_shapers as ish
 from drivenvh.physics import shaping as sh
@@ -161,15 +161,13 @@ def run_tipin(spec: Scenario, *, base_dir: Path, shaper: str | None = None, mode
         key = (id(none_run), start, end)   # the unshaped residual, once per window (run kept: id stays unique)
         if key not in plain_residual or plain_residual[key][0] is not none_run:
             band = _shuffle_band(none_run, plant)
-            plain_residual[key] = (none_run, residual_amplitude(t, band, start, end),
-                                   modal_residual(t, band, start, end, plant, plants, grid))
+            plain_residual[key] = (none_run, *residual_measures(t, band, start, end, plant, plants, grid))
         _, plain_p2p, plain = plain_residual[key]
         if run is none_run:
             shaped_p2p, shaped = plain_p2p, plain
         else:
             band = _shuffle_band(run, plant)
-            shaped_p2p = residual_amplitude(t, band, start, end)
-            shaped = modal_residual(t, band, start, end, plant, plants, grid)
+            shaped_p2p, shaped = residual_measures(t, band, start, end, plant, plants, grid)
         # the shuffle mode's amplitude once the input has settled (fitted on the true pole), and the
         # older peak-to-peak ratio over the same window (it also counts the lag tail and other modes)
         res["residual_ratio"] = shaped / plain if plain > 0 else float("nan")

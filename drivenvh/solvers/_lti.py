@@ -11,6 +11,8 @@ fallback and the AOT build.
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 EXPM_TAYLOR_TERMS = 24  # after scaling to norm <= 1/2 the Taylor remainder is < 2^-25 / 25! ~ 2e-33
@@ -367,3 +369,70 @@ def first_reaching(values, start, change, fraction):  # pragma: no cover - numba
         if (values[i] - start) / change >= fraction:
             return i
     return -1
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def mode_basis_into(t, i0, i1, stride, start, pole_re, pole_im, block, inner, rows, out):  # pragma: no cover - numba
+    """The basis of the residual-mode fit on the samples ``t[i0:i1:stride]`` (i1 > i0) and its normal matrix.
+
+    With s = t - start, ``rows`` (shape (4, m), m = len(range(i0, i1, stride))) receives
+    [1, s, Re e^{pole s}, Im e^{pole s}], each row divided by its largest |value|; ``out`` (20 values)
+    those four largest values and the 4 x 4 matrix ``rows rows^T`` (row-major). ``inner`` (shape
+    (2, block)) is work. e^{pole s} is that of :func:`drivenvh.metrics.modal_fit.mode_rows`: on an even
+    grid of at least 2 ``block`` samples one exponential per ``block`` samples times one per offset
+    in a block (``e^{pole (s_a + b d)} = e^{pole s_a} e^{pole b d}``, d the mean spacing), else
+    e^{Re(pole) s} times the cosine and sine of Im(pole) s.
+    """
+    n = rows.shape[1]
+    gmin = math.inf
+    gmax = -math.inf
+    for j in range(n):
+        rows[1, j] = t[i0 + j * stride] - start
+    for j in range(1, n):
+        g = rows[1, j] - rows[1, j - 1]
+        gmin = min(gmin, g)
+        gmax = max(gmax, g)
+    even = n >= 2 * block and not gmax - gmin > 1e-9 * gmax
+    if even:
+        spacing = (rows[1, n - 1] - rows[1, 0]) / (n - 1)
+        for b in range(block):
+            env = math.exp(pole_re * (b * spacing))
+            inner[0, b] = env * math.cos(pole_im * (b * spacing))
+            inner[1, b] = env * math.sin(pole_im * (b * spacing))
+    s1 = s2 = s3 = 0.0
+    for a in range(0, n, block):
+        sa = rows[1, a]
+        env = math.exp(pole_re * sa)
+        oc, od = env * math.cos(pole_im * sa), env * math.sin(pole_im * sa)
+        for j in range(a, min(a + block, n)):
+            s = rows[1, j]
+            if even:
+                ic, id_ = inner[0, j - a], inner[1, j - a]
+                c, d = oc * ic - od * id_, oc * id_ + od * ic   # the complex product, as numpy forms it
+            else:
+                env = math.exp(pole_re * s)
+                c, d = env * math.cos(pole_im * s), env * math.sin(pole_im * s)
+            rows[0, j] = 1.0
+            rows[2, j] = c
+            rows[3, j] = d
+            s1 = max(s1, abs(s))
+            s2 = max(s2, abs(c))
+            s3 = max(s3, abs(d))
+    m01 = m02 = m03 = m11 = m12 = m13 = m22 = m23 = m33 = 0.0
+    for j in range(n):
+        r1, r2, r3 = rows[1, j] / s1, rows[2, j] / s2, rows[3, j] / s3
+        rows[1, j], rows[2, j], rows[3, j] = r1, r2, r3
+        m01 += r1
+        m02 += r2
+        m03 += r3
+        m11 += r1 * r1
+        m12 += r1 * r2
+        m13 += r1 * r3
+        m22 += r2 * r2
+        m23 += r2 * r3
+        m33 += r3 * r3
+    out[0], out[1], out[2], out[3] = 1.0, s1, s2, s3
+    out[4], out[5], out[6], out[7] = float(n), m01, m02, m03
+    out[8], out[9], out[10], out[11] = m01, m11, m12, m13
+    out[12], out[13], out[14], out[15] = m02, m12, m22, m23
+    out[16], out[17], out[18], out[19] = m03, m13, m23, m33

@@ -71,16 +71,23 @@ def test_ill_conditioned_short_window_matches_lstsq():
     assert got == pytest.approx(_lstsq_amplitude(t, x, 0.3, 0.3011), rel=1e-4)
 
 
-def test_mode_rows_on_an_even_grid_by_angle_addition_and_on_any_grid_directly():
-    from drivenvh.metrics.modal_fit import MODE_BLOCK, _mode_rows
+def test_mode_basis_on_an_even_grid_by_angle_addition_and_on_any_grid_directly():
+    from drivenvh.metrics.modal_fit import MODE_BLOCK
+    from drivenvh.solvers.tipin import mode_basis
 
     pole = complex(-Z * W, W * np.sqrt(1 - Z**2))
-    s = np.arange(3201) * 5e-4 + 0.0123          # even, not a whole number of blocks
-    direct = np.exp(pole.real * s) * np.array([np.cos(pole.imag * s), np.sin(pole.imag * s)])
-    np.testing.assert_allclose(_mode_rows(s, pole), direct, rtol=0, atol=1e-14)
-    uneven = np.sort(np.random.default_rng(3).uniform(0.0, 1.6, 4 * MODE_BLOCK))
-    expected = np.exp(pole.real * uneven) * np.array([np.cos(pole.imag * uneven), np.sin(pole.imag * uneven)])
-    np.testing.assert_array_equal(_mode_rows(uneven, pole), expected)
+
+    def direct(s):
+        return np.exp(pole.real * s) * np.array([np.cos(pole.imag * s), np.sin(pole.imag * s)])
+
+    for t, stride, start in ((np.arange(6403) * 2.5e-4 + 0.0123, 2, 0.0123),   # even, not a whole number of blocks
+                             (np.sort(np.random.default_rng(3).uniform(0.0, 1.6, 4 * MODE_BLOCK)), 1, 0.0)):
+        s = t[::stride] - start
+        rows, scale, normal = mode_basis(t, 0, t.size, stride, start, pole, MODE_BLOCK)
+        np.testing.assert_allclose(rows[2:] * scale[2:, None], direct(s), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(rows[:2] * scale[:2, None], [np.ones_like(s), s], rtol=1e-15, atol=0)
+        np.testing.assert_allclose(np.abs(rows).max(axis=1), 1.0, rtol=1e-15)
+        np.testing.assert_allclose(normal, rows @ rows.T, rtol=1e-12, atol=1e-12 * s.size)
     # the fit on an uneven grid is exact as well
     t = np.concatenate([np.arange(0.0, 1.0, 1e-4), np.arange(1.0, 2.0, 3e-4)])
     x = 1.5 + 0.02 * (t - 0.4) + mode(t, 0.4, 0.37, 1.1)

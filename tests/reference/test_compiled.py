@@ -107,7 +107,7 @@ def test_aot_tipin_kernels_equal_jit_kernels(monkeypatch):
     """The linear-plant kernels (expm, pwl limits, lti loops, cascade, corrections) through both backends."""
     _aot_or_skip()
     from drivenvh.solvers import lti, signals, substep
-    from drivenvh.solvers.tipin import first_reaching
+    from drivenvh.solvers.tipin import first_reaching, mode_basis
 
     rng = np.random.default_rng(7)
     A = rng.normal(size=(4, 4)) - 3.0 * np.eye(4)
@@ -132,7 +132,8 @@ def test_aot_tipin_kernels_equal_jit_kernels(monkeypatch):
                                          C[None], D[None], np.ones(4), 0.5),
                      substep.correction_outputs(phi, C, steps, deltas, 80), fast, slow, req,
                      signals.pwl_evaluate(tp, vp, t, "right"), signals.pwl_evaluate(tp, vp, t[::-1], "left"),
-                     np.array([first_reaching(u, 0.0, u.max(), 0.9)])]
+                     np.array([first_reaching(u, 0.0, u.max(), 0.9)]),
+                     *mode_basis(np.arange(400) * 1e-3, 10, 390, 2, 0.01, complex(-3.0, 40.0), 16)]
     compiled.reset()
     for a, j in zip(out["aot"], out["jit"], strict=True):
         assert_allclose(a, j, rtol=1e-12, atol=1e-12 * max(1.0, float(np.abs(j).max())))
