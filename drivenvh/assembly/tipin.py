@@ -254,7 +254,8 @@ def system_arrays(plant: Plant, tau: float, hold: bool, dt: float) -> tuple[np.n
             As, Bs = dl.add_first_order_lag(A, B, tau)
             ca_s, da_s = np.append(ca, da[0]), np.array([0.0, da[1]])
             sc_s, sd_s = np.append(sc, sd[0]), np.array([0.0, sd[1]])
-            tq_c, tq_d = np.eye(n + 1)[n], np.zeros(2)
+            tq_c, tq_d = np.zeros(n + 1), np.zeros(2)
+            tq_c[n] = 1.0
         else:
             As, Bs, ca_s, da_s, sc_s, sd_s = A, B, ca, da, sc, sd
             tq_c, tq_d = np.zeros(n), np.array([1.0, 0.0])
@@ -354,6 +355,26 @@ class Run:
     firing_time: np.ndarray | None = None   # realisation pulses: firing TDC times [s]
     firing_imep: np.ndarray | None = None   # realisation pulses: IMEP of each firing [Pa]
     pulse_error: float = float("nan")       # realisation pulses: RMS lowpass torque error [N*m]
+
+
+def time_grid(n: int, dt: float) -> np.ndarray:
+    """The simulation grid ``arange(n) * dt``, the same values from one array (no integer temporary).
+
+    Parameters
+    ----------
+    n : int
+        Grid points. [-]
+    dt : float
+        Step. [s]
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``i * dt``. [s]
+    """
+    t = np.arange(n, dtype=np.float64)   # exact integers
+    t *= dt
+    return t
 
 
 def _padded(arrays: tuple) -> tuple | None:

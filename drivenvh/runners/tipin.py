@@ -24,6 +24,7 @@ from drivenvh.assembly.tipin import (
     physical_driveline,
     physical_mode,
     pulse_table,
+    time_grid,
 )
 from drivenvh.cache import BoundedCache
 from drivenvh.errors import ScenarioError
@@ -101,7 +102,7 @@ def run_tipin(spec: Scenario, *, base_dir: Path, shaper: str | None = None, mode
     every = max(1, int(round(spec.simulation.output_step / dt)))
     setup = Setup(dt, n, (n - 1) * dt, spec.engine.cylinders, spec.engine.strokes, every)
     plants = BoundedCache() if cache is None else cache
-    t = plants.last(("time", n, dt), lambda: np.arange(n) * dt)   # up to MAX_STEPS samples: the last grid only
+    t = plants.last(("time", n, dt), lambda: time_grid(n, dt))   # up to MAX_STEPS samples: the last grid only
     run_cache: dict = {("time", n, dt): t}
     warnings: list[str] = list(motor_notes)
     datasets: dict[str, Dataset] = {}

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from drivenvh.assembly.tipin import Plant, Run, Setup, _cached, _system
+from drivenvh.assembly.tipin import Plant, Run, Setup, _cached, _system, time_grid
 from drivenvh.cache import BoundedCache
 from drivenvh.errors import ScenarioError
 from drivenvh.physics import driveline as dl
@@ -149,7 +149,7 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
     ctrl = spec.controller
     dt, n = setup.dt, setup.n
     if ("time", n, dt) not in cache:
-        cache[("time", n, dt)] = np.arange(n) * dt
+        cache[("time", n, dt)] = time_grid(n, dt)
     t = cache[("time", n, dt)]
     w_model = plant.model_omega * (1.0 + model_error)
     z_model = plant.model_zeta
@@ -462,7 +462,7 @@ def _simulate_pulses(spec: Scenario, setup: Setup, plant: Plant, shaper: str, r0
 
 def _run(plant: Plant, setup: Setup, fast: np.ndarray, slow: np.ndarray, requested: np.ndarray, w_model: float,
          z_model: float, hold: bool) -> Run:
-    if not (np.all(np.isfinite(fast[-1])) and np.all(np.isfinite(slow[-1]))):
+    if not all(map(math.isfinite, fast[-1].tolist() + slow[-1].tolist())):
         raise FloatingPointError("non-finite state (unstable feedback loop?)")
     physical = plant.kind == "physical"
     return Run(requested, slow[:, 2], fast[:, 0], fast[:, 1], slow[:, 0] if physical else None,

@@ -48,7 +48,8 @@ def discretise_foh(A, B, step):
     M = np.zeros((n + 2 * m, n + 2 * m))
     M[:n, :n] = A
     M[:n, n:n + m] = B
-    M[n:n + m, n + m:] = np.eye(m)
+    for i in range(m):   # the identity block (np.eye costs more than the few stores)
+        M[n + i, n + m + i] = 1.0
     E = expm_small(M * step)
     return E[:n, :n].copy(), E[:n, n:n + m].copy(), E[:n, n + m:].copy()
 

@@ -23,12 +23,17 @@ that need a correction), :func:`step_corrections` (``delta`` per step) and :func
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from drivenvh.solvers.compiled import kernel
 
 ON_GRID = 1e-9
 """A break within ``ON_GRID * h`` of a grid point is on it (sampled there, no correction)."""
+
+SMALL = 64
+"""Up to this many breaks, :func:`inside_steps` works on plain floats (array calls would cost more). [-]"""
 
 
 def pwl_breaks(times, values):
@@ -136,7 +141,16 @@ def inside_steps(break_time, step, n_steps, start_time=0.0):
         (q,) True for a break inside the run and more than ``ON_GRID * h`` from a grid point. [-]
     """
     h = float(step)
-    u = (np.atleast_1d(np.asarray(break_time, dtype=float)) - start_time) / h
+    times = np.atleast_1d(np.asarray(break_time, dtype=float))
+    if times.size <= SMALL:   # a pedal profile's few breaks: the same operations on plain floats
+        inside = []
+        for b in times.ravel().tolist():
+            u = (b - start_time) / h
+            k = math.floor(u + ON_GRID)
+            tau = (u - k) * h
+            inside.append(0 <= k < n_steps and ON_GRID * h < tau < (1.0 - ON_GRID) * h)
+        return np.array(inside, dtype=bool).reshape(times.shape)
+    u = (times - start_time) / h
     k = np.floor(u + ON_GRID)
     tau = (u - k) * h
     return (k >= 0) & (k < n_steps) & (tau > ON_GRID * h) & (tau < (1.0 - ON_GRID) * h)
