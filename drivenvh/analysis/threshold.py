@@ -3,6 +3,7 @@ that meets it."""
 
 from __future__ import annotations
 
+import functools
 from dataclasses import replace
 
 import numpy as np
@@ -18,6 +19,18 @@ from drivenvh.scenario.transmission import (
 from drivenvh.solvers.system import TorsionalSystem
 
 THRESHOLD_T_RANGE = (233.15, 423.15)       # oil temperatures searched by `threshold`: -40..150 degC [K]
+ONSET_SAMPLES = 4096                       # samples per excitation period of the on-set analysis [-]
+
+
+@functools.lru_cache(maxsize=4)
+def _sample_tables(omega: tuple[float, ...], period: float, n_samples: int
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`drivenvh.physics.torsional.harmonic_sample_tables`, kept per process (read-only): the
+    cases of a sweep or the speeds of a map at one excitation share them."""
+    tables = torsional.harmonic_sample_tables(np.array(omega, dtype=float), period, n_samples)
+    for a in tables:
+        a.flags.writeable = False
+    return tables
 
 
 def _subtree(system: TorsionalSystem, root: int, start: int) -> list[int]:
@@ -78,18 +91,22 @@ def onset_analysis(system: TorsionalSystem, info: ChainInfo, M: np.ndarray, C: n
     args = (system.excitation_omega, system.excitation_amplitude, system.excitation_phase,
             info.excitation_period)
 
-    requests = [(int(b), d) for m in range(nm) for b in system.mesh_bodies[m] for d in (0, 1, 2)]
+    # angle and speed of both bodies of a mesh, the pinion's acceleration (dict: each once)
+    requests = list(dict.fromkeys((int(b), d) for m in range(nm) for b, ds in
+                                  zip(system.mesh_bodies[m], ((0, 1, 2), (0, 1)), strict=True) for d in ds))
+    tables = _sample_tables(tuple(float(w) for w in system.excitation_omega), float(info.excitation_period),
+                            ONSET_SAMPLES)
     T = differential_reduction(system, M.shape[0])
     if T is None:
         _, signals = torsional.steady_harmonic_signals(M, C, K, system.excitation_body, requests, *args,
-                                                       n_samples=4096)
+                                                       n_samples=ONSET_SAMPLES, tables=tables)
         signal = dict(zip(requests, signals, strict=True))
     else:
         # open differentials: the coordinates q (theta = T q) respond to the generalised force T^T e
         exc_q = int(np.flatnonzero(T[system.excitation_body])[0])   # the engine body is a kept coordinate
         q_req = [(j, d) for j in range(T.shape[1]) for d in (0, 1, 2)]
         _, q_sig = torsional.steady_harmonic_signals(T.T @ M @ T, T.T @ C @ T, T.T @ K @ T, exc_q, q_req, *args,
-                                                     n_samples=4096)
+                                                     n_samples=ONSET_SAMPLES, tables=tables)
         by_q = dict(zip(q_req, q_sig, strict=True))
         signal = {(b, d): sum(T[b, j] * by_q[int(j), d] for j in np.flatnonzero(T[b])) for b, d in requests}
 
@@ -97,8 +114,6 @@ def onset_analysis(system: TorsionalSystem, info: ChainInfo, M: np.ndarray, C: n
         p, w = (int(v) for v in system.mesh_bodies[m])
         rp, rw = system.mesh_radii[m]
         x_dyn = rp * signal[p, 0] - rw * signal[w, 0]
-        v_dyn = rp * signal[p, 1] - rw * signal[w, 1]
-        f_dyn = system.mesh_stiffness[m] * x_dyn + system.mesh_damping[m] * v_dyn
         acc = signal[p, 2]
         sub = _subtree(system, p, w)
         ratio = info.nominal_speed[sub] / info.nominal_speed[w]
@@ -111,6 +126,8 @@ def onset_analysis(system: TorsionalSystem, info: ChainInfo, M: np.ndarray, C: n
             thr = max(0.0, float(rw * system.mesh_stiffness[m] * np.max(-x_dyn)))
         else:
             # non_pulling: the force is clipped at zero, contact is lost when F = k x + c v < 0
+            v_dyn = rp * signal[p, 1] - rw * signal[w, 1]
+            f_dyn = system.mesh_stiffness[m] * x_dyn + system.mesh_damping[m] * v_dyn
             thr = max(0.0, float(rw * np.max(-f_dyn)))
         out["pinion_deceleration"][m] = decel
         out["inertia"][m] = j_eff

@@ -8,6 +8,7 @@ reports with.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -52,7 +53,13 @@ class ChainInfo:
 
 def _fundamental_order(orders: np.ndarray) -> float:
     """Greatest common divisor of the engine orders (rationals with denominator <= 24). [-]"""
-    fr = [Fraction(float(o)).limit_denominator(24) for o in orders]
+    return _fundamental_order_of(tuple(float(o) for o in orders))
+
+
+@functools.lru_cache(maxsize=256)
+def _fundamental_order_of(orders: tuple[float, ...]) -> float:
+    """:func:`_fundamental_order` of a tuple (kept per process: the cases of a sweep share it). [-]"""
+    fr = [Fraction(o).limit_denominator(24) for o in orders]
     num = 0
     den = 1
     for f in fr:

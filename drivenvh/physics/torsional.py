@@ -244,7 +244,8 @@ def steady_harmonic_signal(M, C, K, force_dof, dof, omega, amplitude, phase, per
     return t, sig
 
 
-def steady_harmonic_signals(M, C, K, force_dof, requests, omega, amplitude, phase, period, n_samples=2048):
+def steady_harmonic_signals(M, C, K, force_dof, requests, omega, amplitude, phase, period, n_samples=2048,
+                            tables=None):
     """Several outputs of :func:`steady_harmonic_signal` for one excitation, sharing its work.
 
     Parameters
@@ -261,6 +262,9 @@ def steady_harmonic_signals(M, C, K, force_dof, requests, omega, amplitude, phas
         Samples over one period. [-]
     requests : sequence of (int, int)
         ``(dof, derivative)`` of each signal wanted. [-]
+    tables : tuple of ndarray, optional
+        ``(t, cos_arg, sin_arg)`` of :func:`harmonic_sample_tables` for these ``omega``, ``period``
+        and ``n_samples``, when the caller keeps them (default None: built here). [s], [-], [-]
 
     Returns
     -------
@@ -275,18 +279,43 @@ def steady_harmonic_signals(M, C, K, force_dof, requests, omega, amplitude, phas
     sample times are built once; each signal is then the same two products as alone.
     """
     omega = np.asarray(omega, dtype=float)
-    t = np.arange(n_samples) * (period / n_samples)
+    if tables is None:
+        tables = harmonic_sample_tables(omega, period, n_samples)
+    t, cos_arg, sin_arg = tables
     if omega.size == 0:
         return t, [np.zeros(n_samples) for _ in requests]
     h_all = frequency_response(M, C, K, force_dof, omega / (2 * np.pi))
-    arg = np.outer(t, omega)
-    cos_arg, sin_arg = np.cos(arg), np.sin(arg)
     amp, rotation = np.asarray(amplitude), np.exp(1j * np.asarray(phase))
     out = []
     for dof, derivative in requests:
         coef = h_all[:, dof] * (1j * omega) ** derivative * amp * rotation
         out.append(cos_arg @ coef.real - sin_arg @ coef.imag)
     return t, out
+
+
+def harmonic_sample_tables(omega, period, n_samples):
+    """Sample times over one period and the ``cos``/``sin`` of every harmonic's phase at them.
+
+    Parameters
+    ----------
+    omega : array_like
+        (nh,) harmonic angular frequencies. [rad/s]
+    period : float
+        Common period of the harmonics. [s]
+    n_samples : int
+        Samples over the period. [-]
+
+    Returns
+    -------
+    t : ndarray
+        (n_samples,) times ``k period / n_samples``. [s]
+    cos_arg, sin_arg : ndarray
+        (n_samples, nh) ``cos(omega_j t_k)`` and ``sin(omega_j t_k)``. [-]
+    """
+    omega = np.asarray(omega, dtype=float)
+    t = np.arange(n_samples) * (period / n_samples)
+    arg = np.outer(t, omega)
+    return t, np.cos(arg), np.sin(arg)
 
 
 def campbell_table(natural_frequency_hz, orders, speeds):

@@ -6,6 +6,7 @@ Runs in worker processes; the runner is named by ``"package.module:function"`` a
 from __future__ import annotations
 
 import fnmatch
+import functools
 import inspect
 import time
 from collections.abc import Callable
@@ -114,7 +115,10 @@ def _plain(value: Any) -> Any:
     return item() if callable(item) and not isinstance(value, str | bytes) else value
 
 
+@functools.lru_cache(maxsize=4096)
 def _keep(name: str, patterns: tuple[str, ...] | None) -> bool:
+    """Whether ``name`` matches a pattern (None: keep all); kept per process, as the cases of a
+    sweep ask the same names."""
     return patterns is None or any(fnmatch.fnmatchcase(name, p) for p in patterns)
 
 
@@ -133,8 +137,9 @@ def run_case(runner: Runner, base: dict[str, Any], locs: tuple[Loc, ...], values
         record["success"] = bool(result.success)
         record["message"] = str(result.message)
         record["warnings"] = [str(w) for w in result.warnings]
+        keep = None if patterns is None else tuple(patterns)
         record["metrics"] = {name: [_plain(m.value), m.unit] for name, m in result.metrics.items()
-                             if _keep(name, patterns)}
+                             if _keep(name, keep)}
         if store_full:
             record["datasets"] = dict(result.datasets)
     except ScenarioError as exc:

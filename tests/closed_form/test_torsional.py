@@ -118,6 +118,24 @@ def test_steady_acceleration_of_damped_inertia():
     assert_allclose(acc.max(), amp * w / np.hypot(w * j, d), rtol=1e-5)
 
 
+def test_steady_signals_with_kept_sample_tables():
+    # J a = T - d w, T = sum A_k cos(w_k t + phi_k): the acceleration is sum A_k w_k / |i w_k J + d| cos(...),
+    # and passing the sample tables (as the on-set analysis keeps them) gives the same samples
+    j, d = 0.02, 0.5
+    w, amp, ph = np.array([104.72, 209.44]), np.array([15.0, 5.0]), np.array([0.3, 1.1])
+    period = 2 * np.pi / w[0]
+    t_ref = np.arange(1024) * period / 1024
+    expected = sum(a * wk / np.hypot(wk * j, d) * np.cos(wk * t_ref + p + np.arctan2(d, wk * j))
+                   for wk, a, p in zip(w, amp, ph, strict=True))
+    tables = tor.harmonic_sample_tables(w, period, 1024)
+    assert_allclose(tables[1], np.cos(np.outer(t_ref, w)), rtol=0, atol=1e-15)
+    plain = tor.steady_harmonic_signals([[j]], [[d]], [[0.0]], 0, [(0, 2)], w, amp, ph, period, n_samples=1024)
+    kept = tor.steady_harmonic_signals([[j]], [[d]], [[0.0]], 0, [(0, 2)], w, amp, ph, period, n_samples=1024,
+                                       tables=tables)
+    assert_allclose(plain[1][0], expected, rtol=1e-10, atol=1e-9)
+    assert np.array_equal(plain[1][0], kept[1][0])
+
+
 def test_campbell_crossing():
     # order line crosses f_n where order*speed/2pi = f_n
     lines, crit = tor.campbell_table([30.0, 150.0], [2.0, 4.0], [50.0, 100.0])
