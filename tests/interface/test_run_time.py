@@ -3,8 +3,8 @@
 The step counts are checked against arithmetic and the kernel's own count: a rattle run takes
 between duration / free-flight step and duration / contact step steps, plus one per located event
 and per segment boundary; the multipliers (speeds, twin and check runs, shapers, model errors,
-cases over workers) multiply.  No assertion on a measured time, except that a run sent SIGTERM
-ends within a bound far below what its kernel call still had to compute.
+cases over workers) multiply.  No assertion on a measured time: that SIGTERM does not wait for a
+running kernel call is shown with kernel calls that never return.
 """
 
 import os
@@ -135,44 +135,66 @@ def test_the_rattle_kernel_runs_in_a_worker_thread_without_the_gil():
     assert source.index("Py_BEGIN_ALLOW_THREADS") < source.index("sym(a0);") < source.index("Py_END_ALLOW_THREADS")
 
 
+# The child process runs the CLI with every interruptible kernel replaced by a call that never returns
+# (wrapped exactly as the compiled kernels are): a process that exits after SIGTERM has not waited for
+# its kernel call, whatever the machine's speed or load. Each entered call prints one line.
+_NEVER_RETURNING_KERNEL = """
+import runpy, sys, threading
+from drivenvh.solvers import compiled
+
+def never_returns(*args):
+    sys.stderr.write("kernel call entered\\n")
+    sys.stderr.flush()
+    threading.Event().wait()
+
+for name in compiled.INTERRUPTIBLE:
+    compiled._LOADED[name] = compiled._interruptible(name, never_returns)
+runpy.run_module("drivenvh", run_name="__main__")
+"""
+
+
+def _terminate_inside_kernel_calls(tmp_path, cli_args: list[str], calls: int) -> tuple[int, str, list[str]]:
+    """Start the CLI with never-returning kernels, SIGTERM it once ``calls`` kernel calls run.
+
+    Returns the exit code, the stderr after the signal and the lines before it.
+    """
+    process = subprocess.Popen([sys.executable, "-c", _NEVER_RETURNING_KERNEL, *cli_args], cwd=tmp_path,
+                               stderr=subprocess.PIPE, text=True)
+    try:
+        before = []
+        while before.count("kernel call entered") < calls:
+            line = process.stderr.readline()
+            assert line, f"exited before {calls} kernel calls: {before}"
+            before.append(line.strip())
+        process.send_signal(signal.SIGTERM)
+        _, rest = process.communicate(timeout=120)   # a process waiting for its kernel never ends
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    return process.returncode, rest, before
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="POSIX signals")
-def test_sigterm_during_a_long_kernel_run_exits_143_at_once_without_a_file(tmp_path):
-    # 245 s at the 5 us step: 4.9e7 steps per kernel call (just under the runner's 5e7 guard), tens of
-    # seconds of computing on any machine; the estimate (~1 min) is printed just before the run starts
+def test_sigterm_during_a_kernel_call_exits_143_without_waiting_for_it_or_writing_a_file(tmp_path):
     (tmp_path / "dct.yaml").write_text(DCT.read_text())
-    args = [sys.executable, "-m", "drivenvh", "rattle", "dct.yaml", "-o", "r.h5", "--set",
-            "simulation.duration=245 s", "--set", "simulation.settle=1 s", "--set", "simulation.output_step=0.1 s"]
-    process = subprocess.Popen(args, cwd=tmp_path, stderr=subprocess.PIPE, text=True)
-    first = process.stderr.readline()
-    assert first.startswith("rattle: estimated "), first
-    time.sleep(3.0)                            # assembly and linear analyses done: inside the kernel call
-    sent = time.monotonic()
-    process.send_signal(signal.SIGTERM)
-    _, rest = process.communicate(timeout=120)
-    waited = time.monotonic() - sent
-    assert process.returncode == 143, rest
+    code, rest, before = _terminate_inside_kernel_calls(
+        tmp_path, ["rattle", "dct.yaml", "-o", "r.h5", "--set", "simulation.duration=245 s", "--set",
+                   "simulation.settle=1 s", "--set", "simulation.output_step=0.1 s"], calls=1)
+    assert before[0].startswith("rattle: estimated "), before
+    assert code == 143, rest
     assert rest.strip().splitlines()[-1] == "drivenvh rattle: terminated; no result file written"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dct.yaml"]       # no result, no temporary file
-    assert waited < 5.0, f"{waited:.1f} s from SIGTERM to exit"            # the kernel call had >10 s to go
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="POSIX signals")
 def test_sigterm_of_a_speed_map_does_not_wait_for_its_running_speeds(tmp_path):
-    # the speeds run in threads, each in a kernel call of 4e7 steps: SIGTERM leaves them, at once
+    # the speeds run in threads, two kernel calls at once with -j 2: SIGTERM leaves both
     (tmp_path / "dct.yaml").write_text(DCT.read_text())
-    args = [sys.executable, "-m", "drivenvh", "rattle", "dct.yaml", "-o", "r.h5", "-j", "2", "--rpm", "1000,1100,1200",
-            "--set", "simulation.duration=200 s", "--set", "simulation.settle=1 s",
-            "--set", "simulation.output_step=0.1 s"]
-    process = subprocess.Popen(args, cwd=tmp_path, stderr=subprocess.PIPE, text=True)
-    assert process.stderr.readline().startswith("rattle: estimated ")
-    time.sleep(4.0)                            # the speeds' kernel calls are running
-    sent = time.monotonic()
-    process.send_signal(signal.SIGTERM)
-    _, rest = process.communicate(timeout=120)
-    waited = time.monotonic() - sent
-    assert process.returncode == 143, rest
+    code, rest, _ = _terminate_inside_kernel_calls(
+        tmp_path, ["rattle", "dct.yaml", "-o", "r.h5", "-j", "2", "--rpm", "1000,1100,1200"], calls=2)
+    assert code == 143, rest
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dct.yaml"]
-    assert waited < 5.0, f"{waited:.1f} s from SIGTERM to exit"            # each call had >10 s to go
 
 
 def test_a_run_longer_than_its_estimate_stops_at_the_limit(tmp_path):
