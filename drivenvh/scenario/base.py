@@ -5,6 +5,8 @@ from typing import Any, TypeVar
 
 from pydantic import BaseModel, ConfigDict
 
+from drivenvh.scenario import schema_cache
+
 M = TypeVar("M", bound=BaseModel)
 
 
@@ -35,6 +37,14 @@ class StrictModel(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True, allow_inf_nan=False,
                               json_schema_extra=_describe_properties)
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Give a scenario model its core schema from the on-disk cache (:mod:`.schema_cache`),
+        before pydantic would generate it from the fields; pydantic reuses it as it is."""
+        super().__init_subclass__(**kwargs)
+        schema = schema_cache.cached_schema(cls)
+        if schema is not None:
+            cls.__pydantic_core_schema__ = schema
+
 
 def default_of(model: type[M]) -> Callable[[], M]:
     """``default_factory`` of a section or sub-model field: builds ``model()`` with its defaults.
@@ -48,7 +58,16 @@ def default_of(model: type[M]) -> Callable[[], M]:
     model : type
         The pydantic model whose default instance the field gets. [-]
     """
-    def build() -> M:
-        return model()
+    return _DefaultOf(model)
 
-    return build
+
+class _DefaultOf:
+    """``model()`` as a callable that pickles (by the class's name) into the cached core schema."""
+
+    __slots__ = ("model",)
+
+    def __init__(self, model: type[BaseModel]):
+        self.model = model
+
+    def __call__(self) -> Any:
+        return self.model()

@@ -4,6 +4,7 @@ from typing import Literal
 
 from pydantic import Field
 
+from drivenvh.scenario import schema_cache
 from drivenvh.scenario.base import StrictModel, default_of
 from drivenvh.scenario.engine import Engine, OperatingPoint
 from drivenvh.scenario.network import Network
@@ -41,3 +42,7 @@ class Scenario(StrictModel):
     network: Network | None = Field(None, description="User-drawn torsional network (bodies and elements); "
                                     "when given, rattle, threshold and modes use it instead of isolation "
                                     "and transmission (docs/network.md).")
+
+
+# every scenario model is defined now: keep their core schemas for the next process if they were built here
+schema_cache.save(schema_cache.all_models(StrictModel))

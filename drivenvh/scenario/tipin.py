@@ -38,6 +38,12 @@ class ReducedPlant(StrictModel):
             gt=0) = "0.0158 m/s^2/(N*m)"
 
 
+def _default_gear_ratios() -> list[float]:
+    """The default gearbox ratios of a physical plant (a module-level function: it pickles into the
+    cached core schema, :mod:`drivenvh.scenario.schema_cache`)."""
+    return [3.5, 2.0, 1.4, 1.0, 0.8]
+
+
 class PhysicalPlant(StrictModel):
     """Lumped driveline: engine + flywheel, gearbox and final drive, driveshafts, (wheels, tyres), vehicle.
 
@@ -49,7 +55,7 @@ class PhysicalPlant(StrictModel):
     engine_inertia: Q(U.KG_M2, "Engine, flywheel and clutch inertia (everything turning at engine "
                       "speed).", gt=0) = "0.2 kg*m^2"
     gear_ratios: list[Annotated[float, Field(gt=0)]] = Field(
-        default_factory=lambda: [3.5, 2.0, 1.4, 1.0, 0.8],
+        default_factory=_default_gear_ratios,
         description="Gearbox ratio (input/output speed) of gear 1, 2, ...; operating_point.gear "
         "selects one [-]", min_length=1, json_schema_extra={"units": U.DIMENSIONLESS})
     final_drive: float = Field(4.0, gt=0, description="Final-drive (axle) ratio [-]",

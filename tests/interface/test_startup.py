@@ -166,7 +166,8 @@ def test_scenario_models_are_defined_the_cheap_way():
         source = path.read_text()
         if "(StrictModel)" in source:
             assert "from __future__ import annotations" not in source, path.name
-    assert inspect.isfunction(Scenario.model_fields["engine"].default_factory)
+    factory = Scenario.model_fields["engine"].default_factory
+    assert not isinstance(factory, type) and inspect.signature(factory).parameters == {}
     assert issubclass(Scenario, BaseModel)
 
 
