@@ -18,8 +18,8 @@ from numba import njit
 @njit(cache=True, fastmath={'contract'}, _nrt=False, error_model="numpy")   # contract: fused multiply-add
 def cascade_outputs4(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, every, filter_Phi, filter_Gamma0,
                       filter_Gamma1, filter_C, filter_D, filter_x0, lower, upper, delay_steps,
-                      u_before, corr_steps, corr_deltas, fast, slow, requested, trace,
-                      buf, extremes):  # pragma: no cover - numba
+                      u_before, corr_steps, corr_deltas, fast, slow, requested, buf,
+                      extremes):  # pragma: no cover - numba
     """Shaping filter -> clip -> transport delay -> plant of at most 4 states, in one pass.
 
     Parameters
@@ -64,8 +64,6 @@ def cascade_outputs4(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, every,
     requested : ndarray, shape ((n-1)//every + 1,)
         Clipped request at the start of the step at every ``every``-th grid point (the last grid
         point repeats the last step's); written. [N*m]
-    trace : ndarray, shape (5, b)
-        Work array: plant input and state on a block of b steps (any b >= 1). [mixed]
     buf : ndarray, shape (2, delay_steps + 1)
         Work array: the delay line (start and end values). [N*m]
     extremes : ndarray, shape (2,)
@@ -76,9 +74,10 @@ def cascade_outputs4(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, every,
     -----
     The steps are those of lti_response2 (filter), np.clip, the delay line of simulate_chain and
     lti_outputs (plant), fused so that no intermediate request series is stored; every matrix
-    entry is held in a local scalar, so the recursions stay in registers, and the per-step outputs
-    are computed after each block of the recursion from its stored input and state (a block of
-    a few thousand steps stays in the first-level caches). Compiled with contraction
+    entry is held in a local scalar, so the recursions stay in registers, and every output is
+    written in the step that computes it (an earlier version stored the plant input and state of
+    a block of steps and computed outputs 0 and 1 from that trace in a second loop: the same
+    values, 4 % slower at best and 15 % at the median on a busy machine). Compiled with contraction
     to fused multiply-adds, the sums agree with those kernels to round-off (about 1e-11 relative
     after 21 000 lightly damped steps), not bit for bit.
     Generated text (the 4- and 6-state versions differ only in size).
@@ -116,64 +115,51 @@ def cascade_outputs4(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, every,
     q = 0
     count = 0
     row = 0
-    block = trace.shape[1]
     lowest, highest = math.inf, -math.inf
-    for base in range(0, m + 1, block):
-        stop = min(base + block, m + 1)
-        for k in range(base, stop):
-            if k < m:
-                # the request at the start and the end of the step: filtered, clipped, delayed
-                v, ve = u_start[k], u_end[k]
-                if filtered:   # loop-invariant branches: the compiler hoists them out of the loop
-                    y = hd * v + h0 * w0 + h1 * w1
-                    dv = ve - v
-                    w0, w1 = (q00 * w0 + q01 * w1 + f0 * v + g0 * dv,
-                              q10 * w0 + q11 * w1 + f1 * v + g1 * dv)
-                    v, ve = y, hd * ve + h0 * w0 + h1 * w1
-                lowest, highest = min(lowest, v, ve), max(highest, v, ve)
-                r, re = min(max(v, lower), upper), min(max(ve, lower), upper)
-                if delay_steps > 0:
-                    buf_start[slot], buf_end[slot] = r, re
-                    slot = slot + 1 if slot + 1 < nbuf else 0   # next slot: written delay_steps steps ago
-                    u, ue = buf_start[slot], buf_end[slot]
-                else:
-                    u, ue = r, re
-            trace[0, k - base] = u
-            trace[1, k - base] = z0
-            trace[2, k - base] = z1
-            trace[3, k - base] = z2
-            trace[4, k - base] = z3
-            if count == 0:
-                slow[0, row] = d2 * u + e2 + o20 * z0 + o21 * z1 + o22 * z2 + o23 * z3
-                slow[1, row] = d3 * u + e3 + o30 * z0 + o31 * z1 + o32 * z2 + o33 * z3
-                slow[2, row] = d4 * u + e4 + o40 * z0 + o41 * z1 + o42 * z2 + o43 * z3
-                requested[row] = r
-                row += 1
-            count += 1
-            if count == every:
-                count = 0
-            if k == m:
-                break
-            ds = ue - u
-            z0, z1, z2, z3 = (
-                b0 * u + c0 + s0 * ds + p00 * z0 + p01 * z1 + p02 * z2 + p03 * z3,
-                b1 * u + c1 + s1 * ds + p10 * z0 + p11 * z1 + p12 * z2 + p13 * z3,
-                b2 * u + c2 + s2 * ds + p20 * z0 + p21 * z1 + p22 * z2 + p23 * z3,
-                b3 * u + c3 + s3 * ds + p30 * z0 + p31 * z1 + p32 * z2 + p33 * z3,
-            )
-            while q < nq and corr_steps[q] == k:   # exact sub-step input breaks (linear: superposed)
-                z0 += corr_deltas[q, 0]
-                z1 += corr_deltas[q, 1]
-                z2 += corr_deltas[q, 2]
-                z3 += corr_deltas[q, 3]
-                q += 1
-        # outputs 0 and 1 of the block from its stored trace: independent per sample, so this loop
-        # vectorises
-        for j in range(stop - base):   # own names: u and z carry on into the next block
-            ut = trace[0, j]
-            t0, t1, t2, t3 = trace[1, j], trace[2, j], trace[3, j], trace[4, j]
-            fast[0, base + j] = d0 * ut + e0 + o00 * t0 + o01 * t1 + o02 * t2 + o03 * t3
-            fast[1, base + j] = d1 * ut + e1 + o10 * t0 + o11 * t1 + o12 * t2 + o13 * t3
+    for k in range(m + 1):
+        if k < m:
+            # the request at the start and the end of the step: filtered, clipped, delayed
+            v, ve = u_start[k], u_end[k]
+            if filtered:   # loop-invariant branches: the compiler hoists them out of the loop
+                y = hd * v + h0 * w0 + h1 * w1
+                dv = ve - v
+                w0, w1 = (q00 * w0 + q01 * w1 + f0 * v + g0 * dv,
+                          q10 * w0 + q11 * w1 + f1 * v + g1 * dv)
+                v, ve = y, hd * ve + h0 * w0 + h1 * w1
+            lowest, highest = min(lowest, v, ve), max(highest, v, ve)
+            r, re = min(max(v, lower), upper), min(max(ve, lower), upper)
+            if delay_steps > 0:
+                buf_start[slot], buf_end[slot] = r, re
+                slot = slot + 1 if slot + 1 < nbuf else 0   # next slot: written delay_steps steps ago
+                u, ue = buf_start[slot], buf_end[slot]
+            else:
+                u, ue = r, re
+        fast[0, k] = d0 * u + e0 + o00 * z0 + o01 * z1 + o02 * z2 + o03 * z3
+        fast[1, k] = d1 * u + e1 + o10 * z0 + o11 * z1 + o12 * z2 + o13 * z3
+        if count == 0:
+            slow[0, row] = d2 * u + e2 + o20 * z0 + o21 * z1 + o22 * z2 + o23 * z3
+            slow[1, row] = d3 * u + e3 + o30 * z0 + o31 * z1 + o32 * z2 + o33 * z3
+            slow[2, row] = d4 * u + e4 + o40 * z0 + o41 * z1 + o42 * z2 + o43 * z3
+            requested[row] = r
+            row += 1
+        count += 1
+        if count == every:
+            count = 0
+        if k == m:
+            break
+        ds = ue - u
+        z0, z1, z2, z3 = (
+            b0 * u + c0 + s0 * ds + p00 * z0 + p01 * z1 + p02 * z2 + p03 * z3,
+            b1 * u + c1 + s1 * ds + p10 * z0 + p11 * z1 + p12 * z2 + p13 * z3,
+            b2 * u + c2 + s2 * ds + p20 * z0 + p21 * z1 + p22 * z2 + p23 * z3,
+            b3 * u + c3 + s3 * ds + p30 * z0 + p31 * z1 + p32 * z2 + p33 * z3,
+        )
+        while q < nq and corr_steps[q] == k:   # exact sub-step input breaks (linear: superposed)
+            z0 += corr_deltas[q, 0]
+            z1 += corr_deltas[q, 1]
+            z2 += corr_deltas[q, 2]
+            z3 += corr_deltas[q, 3]
+            q += 1
     extremes[0] = lowest
     extremes[1] = highest
 
@@ -181,8 +167,8 @@ def cascade_outputs4(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, every,
 @njit(cache=True, fastmath={'contract'}, _nrt=False, error_model="numpy")   # contract: fused multiply-add
 def cascade_outputs6(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, every, filter_Phi, filter_Gamma0,
                       filter_Gamma1, filter_C, filter_D, filter_x0, lower, upper, delay_steps,
-                      u_before, corr_steps, corr_deltas, fast, slow, requested, trace,
-                      buf, extremes):  # pragma: no cover - numba
+                      u_before, corr_steps, corr_deltas, fast, slow, requested, buf,
+                      extremes):  # pragma: no cover - numba
     """Shaping filter -> clip -> transport delay -> plant of at most 6 states, in one pass.
 
     Parameters
@@ -227,8 +213,6 @@ def cascade_outputs6(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, every,
     requested : ndarray, shape ((n-1)//every + 1,)
         Clipped request at the start of the step at every ``every``-th grid point (the last grid
         point repeats the last step's); written. [N*m]
-    trace : ndarray, shape (7, b)
-        Work array: plant input and state on a block of b steps (any b >= 1). [mixed]
     buf : ndarray, shape (2, delay_steps + 1)
         Work array: the delay line (start and end values). [N*m]
     extremes : ndarray, shape (2,)
@@ -239,9 +223,10 @@ def cascade_outputs6(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, every,
     -----
     The steps are those of lti_response2 (filter), np.clip, the delay line of simulate_chain and
     lti_outputs (plant), fused so that no intermediate request series is stored; every matrix
-    entry is held in a local scalar, so the recursions stay in registers, and the per-step outputs
-    are computed after each block of the recursion from its stored input and state (a block of
-    a few thousand steps stays in the first-level caches). Compiled with contraction
+    entry is held in a local scalar, so the recursions stay in registers, and every output is
+    written in the step that computes it (an earlier version stored the plant input and state of
+    a block of steps and computed outputs 0 and 1 from that trace in a second loop: the same
+    values, 4 % slower at best and 15 % at the median on a busy machine). Compiled with contraction
     to fused multiply-adds, the sums agree with those kernels to round-off (about 1e-11 relative
     after 21 000 lightly damped steps), not bit for bit.
     Generated text (the 4- and 6-state versions differ only in size).
@@ -281,69 +266,54 @@ def cascade_outputs6(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, every,
     q = 0
     count = 0
     row = 0
-    block = trace.shape[1]
     lowest, highest = math.inf, -math.inf
-    for base in range(0, m + 1, block):
-        stop = min(base + block, m + 1)
-        for k in range(base, stop):
-            if k < m:
-                # the request at the start and the end of the step: filtered, clipped, delayed
-                v, ve = u_start[k], u_end[k]
-                if filtered:   # loop-invariant branches: the compiler hoists them out of the loop
-                    y = hd * v + h0 * w0 + h1 * w1
-                    dv = ve - v
-                    w0, w1 = (q00 * w0 + q01 * w1 + f0 * v + g0 * dv,
-                              q10 * w0 + q11 * w1 + f1 * v + g1 * dv)
-                    v, ve = y, hd * ve + h0 * w0 + h1 * w1
-                lowest, highest = min(lowest, v, ve), max(highest, v, ve)
-                r, re = min(max(v, lower), upper), min(max(ve, lower), upper)
-                if delay_steps > 0:
-                    buf_start[slot], buf_end[slot] = r, re
-                    slot = slot + 1 if slot + 1 < nbuf else 0   # next slot: written delay_steps steps ago
-                    u, ue = buf_start[slot], buf_end[slot]
-                else:
-                    u, ue = r, re
-            trace[0, k - base] = u
-            trace[1, k - base] = z0
-            trace[2, k - base] = z1
-            trace[3, k - base] = z2
-            trace[4, k - base] = z3
-            trace[5, k - base] = z4
-            trace[6, k - base] = z5
-            if count == 0:
-                slow[0, row] = d2 * u + e2 + o20 * z0 + o21 * z1 + o22 * z2 + o23 * z3 + o24 * z4 + o25 * z5
-                slow[1, row] = d3 * u + e3 + o30 * z0 + o31 * z1 + o32 * z2 + o33 * z3 + o34 * z4 + o35 * z5
-                slow[2, row] = d4 * u + e4 + o40 * z0 + o41 * z1 + o42 * z2 + o43 * z3 + o44 * z4 + o45 * z5
-                requested[row] = r
-                row += 1
-            count += 1
-            if count == every:
-                count = 0
-            if k == m:
-                break
-            ds = ue - u
-            z0, z1, z2, z3, z4, z5 = (
-                b0 * u + c0 + s0 * ds + p00 * z0 + p01 * z1 + p02 * z2 + p03 * z3 + p04 * z4 + p05 * z5,
-                b1 * u + c1 + s1 * ds + p10 * z0 + p11 * z1 + p12 * z2 + p13 * z3 + p14 * z4 + p15 * z5,
-                b2 * u + c2 + s2 * ds + p20 * z0 + p21 * z1 + p22 * z2 + p23 * z3 + p24 * z4 + p25 * z5,
-                b3 * u + c3 + s3 * ds + p30 * z0 + p31 * z1 + p32 * z2 + p33 * z3 + p34 * z4 + p35 * z5,
-                b4 * u + c4 + s4 * ds + p40 * z0 + p41 * z1 + p42 * z2 + p43 * z3 + p44 * z4 + p45 * z5,
-                b5 * u + c5 + s5 * ds + p50 * z0 + p51 * z1 + p52 * z2 + p53 * z3 + p54 * z4 + p55 * z5,
-            )
-            while q < nq and corr_steps[q] == k:   # exact sub-step input breaks (linear: superposed)
-                z0 += corr_deltas[q, 0]
-                z1 += corr_deltas[q, 1]
-                z2 += corr_deltas[q, 2]
-                z3 += corr_deltas[q, 3]
-                z4 += corr_deltas[q, 4]
-                z5 += corr_deltas[q, 5]
-                q += 1
-        # outputs 0 and 1 of the block from its stored trace: independent per sample, so this loop
-        # vectorises
-        for j in range(stop - base):   # own names: u and z carry on into the next block
-            ut = trace[0, j]
-            t0, t1, t2, t3, t4, t5 = trace[1, j], trace[2, j], trace[3, j], trace[4, j], trace[5, j], trace[6, j]
-            fast[0, base + j] = d0 * ut + e0 + o00 * t0 + o01 * t1 + o02 * t2 + o03 * t3 + o04 * t4 + o05 * t5
-            fast[1, base + j] = d1 * ut + e1 + o10 * t0 + o11 * t1 + o12 * t2 + o13 * t3 + o14 * t4 + o15 * t5
+    for k in range(m + 1):
+        if k < m:
+            # the request at the start and the end of the step: filtered, clipped, delayed
+            v, ve = u_start[k], u_end[k]
+            if filtered:   # loop-invariant branches: the compiler hoists them out of the loop
+                y = hd * v + h0 * w0 + h1 * w1
+                dv = ve - v
+                w0, w1 = (q00 * w0 + q01 * w1 + f0 * v + g0 * dv,
+                          q10 * w0 + q11 * w1 + f1 * v + g1 * dv)
+                v, ve = y, hd * ve + h0 * w0 + h1 * w1
+            lowest, highest = min(lowest, v, ve), max(highest, v, ve)
+            r, re = min(max(v, lower), upper), min(max(ve, lower), upper)
+            if delay_steps > 0:
+                buf_start[slot], buf_end[slot] = r, re
+                slot = slot + 1 if slot + 1 < nbuf else 0   # next slot: written delay_steps steps ago
+                u, ue = buf_start[slot], buf_end[slot]
+            else:
+                u, ue = r, re
+        fast[0, k] = d0 * u + e0 + o00 * z0 + o01 * z1 + o02 * z2 + o03 * z3 + o04 * z4 + o05 * z5
+        fast[1, k] = d1 * u + e1 + o10 * z0 + o11 * z1 + o12 * z2 + o13 * z3 + o14 * z4 + o15 * z5
+        if count == 0:
+            slow[0, row] = d2 * u + e2 + o20 * z0 + o21 * z1 + o22 * z2 + o23 * z3 + o24 * z4 + o25 * z5
+            slow[1, row] = d3 * u + e3 + o30 * z0 + o31 * z1 + o32 * z2 + o33 * z3 + o34 * z4 + o35 * z5
+            slow[2, row] = d4 * u + e4 + o40 * z0 + o41 * z1 + o42 * z2 + o43 * z3 + o44 * z4 + o45 * z5
+            requested[row] = r
+            row += 1
+        count += 1
+        if count == every:
+            count = 0
+        if k == m:
+            break
+        ds = ue - u
+        z0, z1, z2, z3, z4, z5 = (
+            b0 * u + c0 + s0 * ds + p00 * z0 + p01 * z1 + p02 * z2 + p03 * z3 + p04 * z4 + p05 * z5,
+            b1 * u + c1 + s1 * ds + p10 * z0 + p11 * z1 + p12 * z2 + p13 * z3 + p14 * z4 + p15 * z5,
+            b2 * u + c2 + s2 * ds + p20 * z0 + p21 * z1 + p22 * z2 + p23 * z3 + p24 * z4 + p25 * z5,
+            b3 * u + c3 + s3 * ds + p30 * z0 + p31 * z1 + p32 * z2 + p33 * z3 + p34 * z4 + p35 * z5,
+            b4 * u + c4 + s4 * ds + p40 * z0 + p41 * z1 + p42 * z2 + p43 * z3 + p44 * z4 + p45 * z5,
+            b5 * u + c5 + s5 * ds + p50 * z0 + p51 * z1 + p52 * z2 + p53 * z3 + p54 * z4 + p55 * z5,
+        )
+        while q < nq and corr_steps[q] == k:   # exact sub-step input breaks (linear: superposed)
+            z0 += corr_deltas[q, 0]
+            z1 += corr_deltas[q, 1]
+            z2 += corr_deltas[q, 2]
+            z3 += corr_deltas[q, 3]
+            z4 += corr_deltas[q, 4]
+            z5 += corr_deltas[q, 5]
+            q += 1
     extremes[0] = lowest
     extremes[1] = highest

@@ -31,7 +31,7 @@ _CASCADE = [
     _F2, _F2, _F2, _F2, _F2, _F1, _F1, _F1, "float64", "int64",  # plant, demand, step, decimation
     _F2, _F2, _F2, _F1, "float64", _F1, "float64", "float64", "int64", "float64",  # filter, clip, delay
     _I1, _F2,  # sub-step break corrections of the plant state
-    _F2, _F2, _F1, _F2, _F2, _F1,  # outputs fast, slow, requested; work trace, delay line; request range
+    _F2, _F2, _F1, _F2, _F1,  # outputs fast, slow, requested; delay line; request range
 ]
 """Argument types of the cascade kernels (4 and 6 states)."""
 

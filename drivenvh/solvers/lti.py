@@ -18,9 +18,6 @@ import numpy as np
 
 from drivenvh.solvers.compiled import kernel
 
-CASCADE_BLOCK = 2048
-"""Steps per block of the cascade kernels' work trace (its (p + 1) x 2048 doubles stay in cache). [-]"""
-
 
 def discretise_foh(A, B, step):
     """Exact discretisation of x' = A x + B u for u linear within each step.
@@ -325,5 +322,5 @@ def cascade_outputs(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, every, 
                           every, _f(filter_Phi), _f(filter_Gamma0), _f(filter_Gamma1), _f(filter_C),
                           float(filter_D), _f(filter_x0), float(lower), float(upper), delay_steps,
                           float(u_before), steps, deltas, fast, slow, requested,
-                          np.empty((p + 1, min(m + 1, CASCADE_BLOCK))), np.empty((2, delay_steps + 1)), extremes)
+                          np.empty((2, delay_steps + 1)), extremes)
     return fast, slow, requested

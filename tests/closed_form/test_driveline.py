@@ -92,11 +92,8 @@ def test_kernel_reproduces_the_continuous_undamped_step_response():
 
 
 @pytest.mark.parametrize("size", [4, 6])
-@pytest.mark.parametrize("block", [lti.CASCADE_BLOCK, 7])
-def test_fused_cascade_equals_filter_clip_delay_then_plant(size, block, monkeypatch):
-    """cascade_outputs* (one compiled pass) against the same chain computed stage by stage, with its work trace
-    in one block (1501 steps) or in blocks of 7 steps (the last one partial)."""
-    monkeypatch.setattr(lti, "CASCADE_BLOCK", block)
+def test_fused_cascade_equals_filter_clip_delay_then_plant(size):
+    """cascade_outputs* (one compiled pass) against the same chain computed stage by stage."""
     w, K, h, n = 2 * np.pi * 4.0, 0.02, 1e-3, 1501
     A, B = dl.reduced_state_space(w, 0.1, K, 0.0)
     phi, g0, g1 = lti.discretise_foh(A, B, h)
