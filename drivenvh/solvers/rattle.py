@@ -225,7 +225,6 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
     ``u``.  The states have no truncation error; the window metrics use the Hermite interpolant
     (error ``(omega dt)^4 / 384`` relative), with each new peak re-evaluated exactly.
     """
-    _kernel = _kernel_function()
     y0, dt_free, bounds, rec_idx, n_cycles, n_out, max_steps = run_setup(system, y0, t_end, t_record, dt, output_step,
                                                                          cycle_period, dt_free, max_steps)
     nm, n = system.n_meshes, system.n_state
@@ -237,8 +236,15 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
     f_out = np.zeros((n_out, nm))
     y_final = np.zeros(n)
     info = np.zeros(4, dtype=np.int64)
-    if method not in ("auto", "rk4_event", "pwl_exact"):
-        raise ValueError(f"`method` must be 'auto', 'rk4_event' or 'pwl_exact', got {method!r}")
+    if method not in ("auto", "rk4_event", "pwl_exact", "pair_exact"):
+        raise ValueError(f"`method` must be 'auto', 'rk4_event', 'pwl_exact' or 'pair_exact', got {method!r}")
+    if method == "pair_exact":
+        if not pair_exact_applies(system):
+            raise ValueError("`pair_exact` needs two bodies joined by one kelvin_voigt mesh and nothing else")
+        return _simulate_pair_exact(system, y0, t_end, t_record, cycle_period, dt, dt_free, n_out, output_step,
+                                    bounds, rec_idx, n_cycles, max_steps, stats, cycle_peak, poincare, t_out, y_out,
+                                    f_out, y_final, info)
+    _kernel = _kernel_function()
     pwl = _pwl_tables(system, float(dt), float(dt_free)) if method == "pwl_exact" else None
     if method == "pwl_exact" and pwl is None:
         raise ValueError("`pwl_exact` needs a piecewise-linear system (no friction, single-stage springs, "
@@ -260,6 +266,57 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
             *_FORCING_OFF, system.absorber_table(), system.differential_table())
     return kernel_result(system, "pwl_exact" if pwl[0] == 1 else "rk4_event", t_end, t_record, cycle_period,
                          stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info)
+
+
+def pair_exact_applies(system: TorsionalSystem) -> bool:
+    """True for the network the exact two-body kernel steps (``method="pair_exact"``).
+
+    Parameters
+    ----------
+    system : TorsionalSystem
+        The model.
+
+    Returns
+    -------
+    bool
+        Two bodies joined by one Kelvin-Voigt mesh, no springs, friction elements, absorbers or
+        differentials (:mod:`drivenvh.solvers._pwl_pair`). [-]
+    """
+    if system.n_bodies != 2 or system.n_meshes != 1 or system.n_state != 3 or not system.is_piecewise_linear:
+        return False
+    if system.spring_bodies.shape[0] != 0 or int(system.excitation_body) not in (0, 1):
+        return False
+    p, w = (int(i) for i in system.mesh_bodies[0])
+    return (p, w) in ((0, 1), (1, 0))
+
+
+def _simulate_pair_exact(system: TorsionalSystem, y0: np.ndarray, t_end: float, t_record: float,
+                         cycle_period: float | None, dt: float, dt_free: float, n_out: int,
+                         output_step: float | None, bounds: np.ndarray, rec_idx: int, n_cycles: int,
+                         max_steps: int, stats: np.ndarray, cycle_peak: np.ndarray, poincare: np.ndarray,
+                         t_out: np.ndarray, y_out: np.ndarray, f_out: np.ndarray, y_final: np.ndarray,
+                         info: np.ndarray) -> KernelResult:
+    """:func:`simulate` with the exact two-body kernel (arguments as prepared there, SI units)."""
+    from drivenvh.solvers.compiled import kernel
+
+    tables = _pwl_tables(system, float(dt), float(dt_free))
+    if tables is None:
+        raise ValueError("`pair_exact` needs a piecewise-linear system")
+    _, lev_dt, lev_free, u, e_tab, _a_tab, _built, _rot_c, _rot_s, dt_free = tables
+    nh = system.excitation_omega.size
+    big = 4 + 2 * nh
+    kernel("rattle_pair_exact")(
+        np.ascontiguousarray(1.0 / system.inertia), system.drag_constant, system.drag_viscous,
+        int(system.excitation_body), float(system.excitation_mean), system.excitation_omega,
+        system.excitation_amplitude, system.excitation_phase, system.spring_bodies,
+        np.ascontiguousarray(system.spring_stage_stiffness), system.spring_damping, system.mesh_bodies,
+        _mesh_params(system), y0, bounds, int(rec_idx), int(n_cycles), float(dt), float(dt_free),
+        float(output_step) if n_out and output_step else 1.0, int(max_steps),
+        stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info,
+        int(lev_dt), int(lev_free), float(u), e_tab, np.zeros((3, big, big)), np.zeros(12 * max(nh, 1)),
+        np.zeros(1, dtype=np.int64), np.zeros((3, big, big)))
+    return kernel_result(system, "pair_exact", t_end, t_record, cycle_period, stats, cycle_peak, poincare, t_out,
+                         y_out, f_out, y_final, info)
 
 
 def run_setup(system: TorsionalSystem, y0: np.ndarray, t_end: float, t_record: float, dt: float,
@@ -364,6 +421,7 @@ METHODS: dict[str, Callable[..., KernelResult]] = {
     "auto": simulate,
     "rk4_event": partial(simulate, method="rk4_event"),
     "pwl_exact": partial(simulate, method="pwl_exact"),
+    "pair_exact": partial(simulate, method="pair_exact"),
     "reference": simulate_reference,
 }
 """Solver registry: name -> function ``(system, y0, *, t_end, t_record, ...) -> KernelResult``."""
