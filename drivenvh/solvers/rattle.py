@@ -200,8 +200,10 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
         Step budget (default ``20 t_end / dt + 1e5``). [-]
     method : str, optional
         ``"auto"`` (default, currently ``"rk4_event"``: measured fastest at equal accuracy on R1
-        and R2), ``"rk4_event"`` or ``"pwl_exact"`` (piecewise-linear systems only: no friction,
-        single-stage springs, Kelvin-Voigt meshes; exact states, for validation). [-]
+        and R2), ``"rk4_event"``, ``"pwl_exact"`` (piecewise-linear systems only: no friction,
+        single-stage springs, Kelvin-Voigt meshes; exact states, for validation) or
+        ``"pair_exact"`` (two bodies and one Kelvin-Voigt mesh, :func:`pair_exact_applies`: the
+        exact states of :mod:`drivenvh.solvers._pwl_pair`, a specialised kernel). [-]
 
     Returns
     -------
@@ -217,6 +219,11 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
     ``rk4_event``: classical RK4, global error ``O(dt^4)``.  Multi-stage spring kinks and
     friction stick/slip switches are not located (first-order local error at the switch;
     refine ``dt`` to converge).
+
+    ``pair_exact``: the exact transition of ``pwl_exact`` for two bodies and one mesh with the
+    state in scalars; event steps by the Taylor series of the augmented system, the peak
+    re-evaluated exactly with one Newton step on ``F' = 0``, ``integral F^2`` by a rule exact for
+    quintics with the exact midpoint (see :mod:`drivenvh.solvers._pwl_pair`).
 
     ``pwl_exact``: exact state transition of each linear regime, the excitation harmonics and
     the constants carried as augmented states.  ``exp(A u 2^j) - I`` is tabulated per visited

@@ -59,6 +59,23 @@ def test_aot_rattle_kernel_equals_jit_kernel(monkeypatch):
     assert RM.impacts(out["aot"])[0] == RM.impacts(out["jit"])[0] > 0
 
 
+def test_aot_pair_exact_kernel_equals_jit_kernel(monkeypatch):
+    _aot_or_skip()
+    s = r1()
+    y0 = static_state(s, OMEGA0)
+    out = {}
+    for name in ("aot", "jit"):
+        monkeypatch.setenv("DRIVENVH_KERNEL", name)
+        compiled.reset()
+        assert compiled.backend("rattle_pair_exact") == name
+        out[name] = simulate(s, y0, t_end=0.2, t_record=0.05, dt=contact_step(s), output_step=1e-4,
+                             cycle_period=FIRING, method="pair_exact")
+    compiled.reset()
+    assert_allclose(out["aot"].final_state, out["jit"].final_state, rtol=1e-13)
+    assert_allclose(out["aot"].mesh_force, out["jit"].mesh_force, rtol=0, atol=1e-9)
+    assert RM.impacts(out["aot"])[0] == RM.impacts(out["jit"])[0] > 0
+
+
 def test_aot_wrapper_checks_dtype_and_dimensions():
     aot = _aot_or_skip()
     args = [np.zeros(1)] * len(compiled.EXPORTS["rattle"][2])

@@ -77,11 +77,11 @@ def energy(system, y):
 
 
 def test_registry_names_and_callables():
-    assert set(METHODS) == {"auto", "rk4_event", "pwl_exact", "reference"}
+    assert set(METHODS) == {"auto", "rk4_event", "pwl_exact", "pair_exact", "reference"}
     assert METHODS["auto"] is simulate and METHODS["reference"] is simulate_reference
     s = r1()
     y0 = static_state(s, OMEGA0)
-    for name in ("auto", "rk4_event", "pwl_exact"):
+    for name in ("auto", "rk4_event", "pwl_exact", "pair_exact"):
         r = METHODS[name](s, y0, t_end=0.01, t_record=0.0, dt=contact_step(s), output_step=None,
                           cycle_period=None)
         assert r.success and r.method == ("rk4_event" if name == "auto" else name)
