@@ -174,7 +174,7 @@ def _in_process(a) -> dict:
         table[case] = {"kernel": med, "kernel_cpu": statistics.median(cpus), "accuracy": accuracy(case, m),
                        "peak": m["peak"]}
         dt = contact_step(system)
-        print(f"{case} drivenvh rk4_event [{kernel_backend()}] dt {dt:.3g} s in contact, "
+        print(f"{case} drivenvh {r.method} [{kernel_backend()}] dt {dt:.3g} s in contact, "
               f"{free_flight_step(system, dt):.3g} s in free flight ({r.n_steps} steps, {r.n_events} events): "
               f"median {1e3 * med:.2f} ms (min {1e3 * min(walls):.2f}, max {1e3 * max(walls):.2f}, "
               f"n={len(walls)}); {accuracy(case, m)}")

@@ -49,7 +49,8 @@ class Run:
     max_steps : int or None
         Step budget (None: as :func:`simulate`). [-]
     method : str
-        Solver method of :func:`simulate`; only ``"auto"`` and ``"rk4_event"`` use the lanes. [-]
+        Solver method of :func:`simulate`; only ``"rk4_event"`` and ``"auto"`` (where it means
+        RK4: not for :func:`drivenvh.solvers.rattle.pair_exact_applies` systems) use the lanes. [-]
     """
 
     system: TorsionalSystem
@@ -93,6 +94,11 @@ def lane_ready(system: TorsionalSystem, method: str = "auto") -> bool:
     """
     if method not in ("auto", "rk4_event"):
         return False
+    if method == "auto":
+        from drivenvh.solvers.rattle import pair_exact_applies
+
+        if pair_exact_applies(system):   # "auto" runs the exact kernel there (solvers/_pwl_pair.py)
+            return False
     if (system.n_bodies != 2 or system.n_springs != 0 or system.n_meshes != 1 or system.n_friction != 0
             or system.n_absorbers != 0 or system.n_state != 3 or system.differential_bodies.shape[0] != 0):
         return False

@@ -199,8 +199,8 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
     max_steps : int, optional
         Step budget (default ``20 t_end / dt + 1e5``). [-]
     method : str, optional
-        ``"auto"`` (default, currently ``"rk4_event"``: measured fastest at equal accuracy on R1
-        and R2), ``"rk4_event"``, ``"pwl_exact"`` (piecewise-linear systems only: no friction,
+        ``"auto"`` (default: ``"pair_exact"`` where :func:`pair_exact_applies`, exact and faster
+        than RK4 there; else ``"rk4_event"``), ``"rk4_event"``, ``"pwl_exact"`` (piecewise-linear systems only: no friction,
         single-stage springs, Kelvin-Voigt meshes; exact states, for validation) or
         ``"pair_exact"`` (two bodies and one Kelvin-Voigt mesh, :func:`pair_exact_applies`: the
         exact states of :mod:`drivenvh.solvers._pwl_pair`, a specialised kernel). [-]
@@ -245,6 +245,8 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
     info = np.zeros(4, dtype=np.int64)
     if method not in ("auto", "rk4_event", "pwl_exact", "pair_exact"):
         raise ValueError(f"`method` must be 'auto', 'rk4_event', 'pwl_exact' or 'pair_exact', got {method!r}")
+    if method == "auto" and pair_exact_applies(system):
+        method = "pair_exact"
     if method == "pair_exact":
         if not pair_exact_applies(system):
             raise ValueError("`pair_exact` needs two bodies joined by one kelvin_voigt mesh and nothing else")

@@ -50,7 +50,7 @@ def _runs(n: int, seed: int = 3) -> list[LN.Run]:
             y0[2] += 1e-9                        # a twin's perturbed start
         t_end = 0.25 if i % 3 else 0.05 + 2 * FIRING
         runs.append(LN.Run(s, y0, t_end=t_end, t_record=0.05, dt=1.1e-5 * rng.uniform(0.5, 1.0),
-                           output_step=1e-4 if i % 6 == 0 else None, cycle_period=FIRING))
+                           output_step=1e-4 if i % 6 == 0 else None, cycle_period=FIRING, method="rk4_event"))
     return runs
 
 
@@ -67,7 +67,8 @@ def test_lane_runs_equal_single_runs_bit_for_bit():
 
 def test_lane_ready_only_for_two_bodies_and_one_mesh():
     s = r1()
-    assert LN.lane_ready(s) and LN.lane_ready(_swapped(s))
+    assert LN.lane_ready(s, "rk4_event") and LN.lane_ready(_swapped(s), "rk4_event")
+    assert not LN.lane_ready(s)     # "auto": the exact two-body kernel runs Kelvin-Voigt pairs
     assert not LN.lane_ready(s, "pwl_exact")
     three = make_system(3, meshes=[(0, 1, 0.03, 0.045, 1e8, 300.0, 5e-5, 0), (0, 2, 0.03, 0.045, 1e8, 300.0, 5e-5, 0)],
                         inertia=[0.02, 2e-4, 2e-4])
@@ -125,7 +126,8 @@ def test_lane_batch_threads_meet_in_one_call_and_get_their_own_results():
     assert seen == [12, 6]          # every main run in one call, then the second runs of half the members
     for i, (first, second) in out.items():
         assert _same(simulate(runs[i].system, runs[i].y0, t_end=runs[i].t_end, t_record=runs[i].t_record,
-                              dt=runs[i].dt, output_step=runs[i].output_step, cycle_period=runs[i].cycle_period),
+                              dt=runs[i].dt, output_step=runs[i].output_step, cycle_period=runs[i].cycle_period,
+                              method=runs[i].method),
                      first) == []
         if second is not None:
             assert _same(runs[(i + 1) % len(runs)].simulate(), second) == []

@@ -84,7 +84,7 @@ def test_registry_names_and_callables():
     for name in ("auto", "rk4_event", "pwl_exact", "pair_exact"):
         r = METHODS[name](s, y0, t_end=0.01, t_record=0.0, dt=contact_step(s), output_step=None,
                           cycle_period=None)
-        assert r.success and r.method == ("rk4_event" if name == "auto" else name)
+        assert r.success and r.method == ("pair_exact" if name == "auto" else name)
 
 
 def test_pwl_exact_refuses_nonlinear_systems():
