@@ -15,7 +15,9 @@ S1 = Path(__file__).resolve().parents[2] / "bench" / "s1.yaml"
 def test_lane_batches_give_the_table_of_single_cases(tmp_path, monkeypatch):
     import drivenvh.solvers.lanes as LN
 
-    plan = load_sweep(S1, sets=["simulation.duration=0.4 s", "simulation.settle=0.1 s"],
+    # non-pulling contact: the lanes' RK4 (Kelvin-Voigt pairs take the exact kernel, not the lanes)
+    plan = load_sweep(S1, sets=["simulation.duration=0.4 s", "simulation.settle=0.1 s",
+                                "transmission.pairs[0].contact_law=non_pulling"],
                       extra_params=["transmission.pairs[0].backlash=20 um,60 um,150 um,300 um",
                                     "transmission.pairs[0].drag.viscous_coefficient=1e-4,4e-4,1e-3,2.5e-3"])
     plan = dataclasses.replace(plan, metrics=(*plan.metrics, "twin_divergence"))
