@@ -19,6 +19,7 @@ import h5py
 import numpy as np
 
 from drivenvh import __version__
+from drivenvh.io.chunks import PARALLEL_ABOVE, ChunkPacker, chunk_shape
 from drivenvh.io.dims import DIM_MARK, VIEW_MARK, attach_scales, plan_dimensions
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 
@@ -59,17 +60,41 @@ def _to_attr(value: Any) -> Any:
     return value
 
 
-def write_dataset(group: h5py.Group, name: str, dataset: Dataset) -> None:
-    """Write one Dataset with its ``units`` and ``description`` attributes."""
+def _stored(dataset: Dataset) -> np.ndarray:
+    """The array as it is stored: strings as HDF5 strings, floats other than float32 as float64."""
     data = np.asarray(dataset.data)
     if data.dtype.kind in "US":
         data = data.astype(h5py.string_dtype())
     elif data.dtype.kind == "f" and data.dtype != np.float32:
         data = data.astype(np.float64)
-    kwargs: dict[str, Any] = {}
-    if data.size > COMPRESS_ABOVE and data.dtype.kind in "fiub":
-        kwargs = {"compression": "gzip", "compression_opts": GZIP_LEVEL, "shuffle": True}
-    ds = group.create_dataset(name, data=data, **kwargs)
+    return data
+
+
+def _compressed(data: np.ndarray) -> bool:
+    return data.size > COMPRESS_ABOVE and data.dtype.kind in "fiub"
+
+
+def _prepackable(data: np.ndarray) -> bool:
+    """Whether :mod:`drivenvh.io.chunks` can filter the chunks of ``data`` (plain native numbers)."""
+    return (_compressed(data) and data.dtype.kind in "fiu" and data.dtype.isnative and data.dtype.names is None
+            and data.ndim >= 1)
+
+
+def write_dataset(group: h5py.Group, name: str, dataset: Dataset, packer: ChunkPacker | None = None) -> None:
+    """Write one Dataset with its ``units`` and ``description`` attributes; with its chunks from
+    ``packer`` (already shuffled and deflated, under the key ``name``) when it has them."""
+    if packer is not None and name in packer:
+        shape, dtype, chunks = packer.layout(name)
+        ds = group.create_dataset(name, shape=shape, dtype=dtype, chunks=chunks, compression="gzip",
+                                  compression_opts=GZIP_LEVEL, shuffle=True)
+        for offset, chunk in packer.take(name):
+            ds.id.write_direct_chunk(offset, chunk)
+    else:
+        data = _stored(dataset)
+        kwargs: dict[str, Any] = {}
+        if _compressed(data):
+            kwargs = {"compression": "gzip", "compression_opts": GZIP_LEVEL, "shuffle": True}
+        ds = group.create_dataset(name, data=data, **kwargs)
     ds.attrs["units"] = dataset.units
     ds.attrs["description"] = dataset.description
     for key, value in dataset.attrs.items():
@@ -104,6 +129,23 @@ INPUTS_GROUP = "inputs"
 """Group holding the data files a run read: one string dataset per file, attrs ``file`` and ``sha256``."""
 
 
+def _packer(result: RunResult) -> ChunkPacker | None:
+    """Worker threads that filter the chunks of the large datasets of ``result`` ahead of the
+    writer (:mod:`drivenvh.io.chunks`), or None when the file is small or one core is available."""
+    stored = {name: _stored(d) for name, d in result.datasets.items()}
+    todo = [(name, np.ascontiguousarray(a), chunk_shape(a.shape, a.dtype.itemsize)) for name, a in stored.items()
+            if _prepackable(a)]
+    if sum(a.nbytes for _, a, _ in todo) < PARALLEL_ABOVE:
+        return None
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:
+        cores = os.cpu_count() or 1
+    if cores < 2:
+        return None
+    return ChunkPacker(todo, GZIP_LEVEL, cores)
+
+
 def write_result(path: str | os.PathLike[str], result: RunResult, *, scenario_yaml: str,
                  schema_version: int = 1, extra_attrs: dict[str, Any] | None = None,
                  inputs: dict[str, str] | None = None) -> Path:
@@ -127,8 +169,13 @@ def write_result(path: str | os.PathLike[str], result: RunResult, *, scenario_ya
         handle.attrs["message"] = result.message
         handle.attrs["warnings"] = json.dumps(result.warnings)
         group = handle.create_group(result.command)
-        for name, dataset in result.datasets.items():
-            write_dataset(group, name, dataset)
+        packer = _packer(result)
+        try:
+            for name, dataset in result.datasets.items():
+                write_dataset(group, name, dataset, packer)
+        finally:
+            if packer is not None:
+                packer.close()
         for group_path, attrs in result.group_attrs.items():
             target = group.require_group(group_path) if group_path else group
             for key, value in attrs.items():

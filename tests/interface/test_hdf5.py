@@ -61,7 +61,7 @@ def test_failure_in_the_middle_leaves_no_file(tmp_path, monkeypatch):
 
     calls = []
 
-    def failing(group, name, dataset):
+    def failing(group, name, dataset, packer=None):
         calls.append(name)
         if len(calls) == 2:
             raise Boom("disk full")
@@ -82,3 +82,58 @@ def test_failed_rewrite_keeps_previous_complete_file(tmp_path, monkeypatch):
         write_result(path, sample_result(), scenario_yaml="second\n")
     assert read_result(path)[1]["scenario"] == "first\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.h5"]
+
+
+def _series_result():
+    rng = np.random.default_rng(7)
+    return RunResult(
+        command="rattle",
+        datasets={"speed_0/time": Dataset(np.linspace(1.0, 2.0, 50001), "s", "Times."),
+                  "speed_0/omega": Dataset(rng.standard_normal((7001, 5)).astype(np.float32), "rad/s", "Speeds."),
+                  "speed_0/count": Dataset(np.arange(3001, dtype=np.int64), "-", "Counts."),
+                  "speed_0/code": Dataset((np.arange(5000) % 7).astype(np.uint8), "-", "Codes."),
+                  "speed_0/cube": Dataset(rng.standard_normal((30, 41, 7)), "m", "A 3-d block.", {"dims": ["a", "b", "c"]}),
+                  "speed_0/flags": Dataset(np.arange(2000) % 3 == 0, "-", "Flags."),
+                  "speed_0/nan": Dataset(np.full(4000, np.nan), "N", "Missing.")},
+        metrics={"peak": Metric(1.0, "N")})
+
+
+def test_chunks_deflated_in_threads_are_the_bytes_hdf5_writes(tmp_path, monkeypatch):
+    """The worker-thread path (drivenvh.io.chunks) stores every chunk exactly as HDF5's own shuffle +
+    deflate filters do: same chunk shapes and filters, same raw chunk bytes, same values read back."""
+    import drivenvh.io.hdf5 as hdf5
+
+    original = _series_result()
+    monkeypatch.setattr(hdf5, "PARALLEL_ABOVE", 0.0)
+    packer = hdf5._packer(original)
+    assert packer is not None and "speed_0/omega" in packer and "speed_0/flags" not in packer
+    packer.close()
+    fast = write_result(tmp_path / "fast.h5", original, scenario_yaml="")
+    monkeypatch.setattr(hdf5, "_packer", lambda result: None)
+    plain = write_result(tmp_path / "plain.h5", original, scenario_yaml="")
+    with h5py.File(fast) as f, h5py.File(plain) as g:
+        for name, ds in original.datasets.items():
+            a, b = f["rattle"][name], g["rattle"][name]
+            assert (a.shape, a.dtype, a.chunks, a.compression, a.compression_opts, a.shuffle) == \
+                   (b.shape, b.dtype, b.chunks, b.compression, b.compression_opts, b.shuffle), name
+            assert_array_equal(a[()], np.asarray(ds.data), err_msg=name)
+            if a.chunks is not None:
+                grid = [range(0, n, c) for n, c in zip(a.shape, a.chunks, strict=True)]
+                for corner in np.array(np.meshgrid(*grid, indexing="ij")).reshape(a.ndim, -1).T:
+                    assert a.id.read_direct_chunk(tuple(corner)) == b.id.read_direct_chunk(tuple(corner)), name
+    back, _ = read_result(fast)
+    assert list(back.datasets["speed_0/cube"].attrs["dims"]) == ["a", "b", "c"]
+
+
+def test_a_failing_chunk_job_fails_the_write_and_leaves_no_file(tmp_path, monkeypatch):
+    import drivenvh.io.chunks as chunks
+    import drivenvh.io.hdf5 as hdf5
+
+    def boom(data, shape, level):
+        raise Boom("no memory")
+
+    monkeypatch.setattr(hdf5, "PARALLEL_ABOVE", 0.0)
+    monkeypatch.setattr(chunks, "pack_chunks", boom)
+    with pytest.raises(Boom):
+        write_result(tmp_path / "r.h5", _series_result(), scenario_yaml="")
+    assert list(tmp_path.iterdir()) == []
