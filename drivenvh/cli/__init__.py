@@ -9,11 +9,13 @@ One module per command family, each registering on :data:`drivenvh.cli._app.app`
 threshold, tipin), :mod:`.sweeps` (sweep), :mod:`.plotting` (plot).
 """
 
-from __future__ import annotations
+from __future__ import annotations  # noqa: I001 - _gc before typer: the collector is paused while the CLI is imported
 
 import copy
 import importlib
 import sys
+
+from drivenvh.cli import _gc
 
 import typer
 
@@ -30,6 +32,7 @@ for _module in ("scenario", "runs", "shaping"):
     importlib.import_module(f"drivenvh.cli.{_module}")
 app.command()(sweep)
 app.command()(plot)
+_gc.resume()               # everything is imported: frozen out of the collector's way, which runs again
 
 __all__ = ["RUNNERS", "app", "app_for", "default_scenario_path", "main", "scenario_json_schema"]
 

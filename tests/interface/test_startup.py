@@ -203,3 +203,26 @@ def test_the_cli_starts_openblas_with_one_thread_unless_configured(env, expected
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          env={**base, **env})
     assert int(out.stdout) == min(expected, os.cpu_count() or 1)
+
+
+@pytest.mark.parametrize(("before", "enabled", "frozen"), [("", True, True), ("gc.disable()", False, False)])
+def test_the_cli_imports_with_the_collector_paused_then_frozen_and_on_again(before, enabled, frozen):
+    """drivenvh/cli/_gc.py: the collector is off while the CLI imports, the objects imported are then
+    frozen out of its way and it runs again; a collector switched off before stays off, untouched."""
+    code = ("import gc, sys\n" + before + "\n"
+            "seen = []\n"
+            "class Spy:\n"                       # records the collector's state when typer is imported
+            "    def find_spec(self, name, path=None, target=None):\n"
+            "        if name == 'typer':\n"
+            "            seen.append(gc.isenabled())\n"
+            "sys.meta_path.insert(0, Spy())\n"
+            "import drivenvh.cli\n"
+            "print(seen[0], gc.isenabled(), gc.get_freeze_count() > 1000)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["False", str(enabled), str(frozen)]
+
+
+def test_the_python_api_leaves_the_collector_alone():
+    code = "import gc, drivenvh\nfrom drivenvh.scenario import load_scenario\nprint(gc.isenabled(), gc.get_freeze_count())"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["True", "0"]
