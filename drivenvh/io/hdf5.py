@@ -101,14 +101,53 @@ def write_dataset(group: h5py.Group, name: str, dataset: Dataset, packer: ChunkP
         ds.attrs[key] = _to_attr(value)
 
 
+SCALAR_ATTR_TYPES = (float, int, str, np.bool_)
+"""Attribute values :func:`set_scalar_attrs` writes with its cached HDF5 types (others: h5py's ``attrs``)."""
+
+
+def set_scalar_attrs(obj: h5py.Group | h5py.Dataset, items: list[tuple[str, Any]]) -> None:
+    """``obj.attrs[name] = value`` for every item, in order, with the types h5py would store.
+
+    A map's ``/summary`` has thousands of attributes (``rattle --rpm 700:6000:27``: 5932), and
+    h5py's ``attrs[name] = value`` works out the HDF5 type and dataspace of every one anew (0.41 s
+    for those). Scalar numbers, strings and booleans here share one scalar dataspace and one HDF5
+    type per Python type, made by the calls h5py makes (0.21 s); any other value, or a name that
+    exists already, goes through ``attrs``.
+    """
+    from h5py import h5a, h5s, h5t
+    from h5py._hl.base import array_for_new_object
+
+    space = h5s.create_simple(())
+    types: dict[type, tuple[Any, Any]] = {}
+    oid = obj.id
+    for name, value in items:
+        kind = type(value)
+        key = name.encode("utf-8")
+        if kind not in SCALAR_ATTR_TYPES or h5a.exists(oid, key):
+            obj.attrs[name] = value
+            continue
+        data = np.asarray(array_for_new_object(value))
+        if kind not in types:
+            # as h5py's AttributeManager.create: the logical type for the file, the bit-for-bit one for memory
+            types[kind] = (h5t.py_create(data.dtype, logical=True), h5t.py_create(data.dtype))
+        file_type, memory_type = types[kind]
+        attr = h5a.create(oid, key, file_type, space)
+        try:
+            attr.write(data, mtype=memory_type)
+        finally:
+            attr.close()
+
+
 def write_summary(handle: h5py.File, result: RunResult) -> None:
     """``/summary``: one attribute per metric plus ``<name>.unit``; tables as JSON for reprinting."""
     summary = handle.create_group("summary")
+    items: list[tuple[str, Any]] = []
     for name, metric in result.metrics.items():
-        summary.attrs[name] = _to_attr(metric.value)
-        summary.attrs[f"{name}.unit"] = metric.unit
+        items.append((name, _to_attr(metric.value)))
+        items.append((f"{name}.unit", metric.unit))
         if metric.description:
-            summary.attrs[f"{name}.description"] = metric.description
+            items.append((f"{name}.description", metric.description))
+    set_scalar_attrs(summary, items)
     summary.attrs["tables_json"] = json.dumps(
         [{"title": t.title, "columns": t.columns, "rows": t.rows} for t in result.tables], default=_json_default)
 

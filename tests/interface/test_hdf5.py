@@ -137,3 +137,23 @@ def test_a_failing_chunk_job_fails_the_write_and_leaves_no_file(tmp_path, monkey
     with pytest.raises(Boom):
         write_result(tmp_path / "r.h5", _series_result(), scenario_yaml="")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_scalar_attrs_are_stored_as_h5py_stores_them(tmp_path):
+    """set_scalar_attrs gives every attribute the HDF5 type, shape and value of ``attrs[name] = value``."""
+    from drivenvh.io.hdf5 import set_scalar_attrs
+
+    items = [("x", 1.5), ("x.unit", "N*m"), ("nan", float("nan")), ("n", 871), ("big", 2**40), ("flag", np.bool_(True)),
+             ("py_bool", False), ("f32", np.float32(0.25)), ("label", "double_sided"), ("utf", "°C"),
+             ("list", [1.0, 2.0]), ("x", 2.5)]
+    with h5py.File(tmp_path / "a.h5", "w") as f:
+        for name, value in items:
+            f.attrs[name] = value
+        set_scalar_attrs(f.create_group("g"), items)
+    with h5py.File(tmp_path / "a.h5") as f:
+        a, b = f.attrs, f["g"].attrs
+        assert list(a) == list(b) and len(a) == len(items) - 1
+        for name in a:
+            assert a.get_id(name).get_type() == b.get_id(name).get_type() and a.get_id(name).shape == b.get_id(name).shape
+            assert_array_equal(a[name], b[name], err_msg=name)
+        assert b["x"] == 2.5 and b["utf"] == "°C" and b["n"] == 871
