@@ -243,6 +243,10 @@ class LaneBatch:
     def simulate(self, run: Run) -> KernelResult:
         """``run``'s result, integrated together with the group's other waiting runs.
 
+        A run the lane kernel cannot take (not :func:`lane_ready`) runs at once in the calling
+        thread, without waiting for the group (its kernel releases the GIL, so the other members
+        go on meanwhile).
+
         Parameters
         ----------
         run : Run
@@ -253,6 +257,8 @@ class LaneBatch:
         KernelResult
             Bit for bit ``run.simulate()``.
         """
+        if not lane_ready(run.system, run.method):
+            return run.simulate()      # no lane for it: nothing to wait for (the same result)
         slot: list[object] = []
         with self._cond:
             self._pending.append((run, slot))

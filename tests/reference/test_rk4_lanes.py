@@ -131,6 +131,17 @@ def test_lane_batch_threads_meet_in_one_call_and_get_their_own_results():
             assert _same(runs[(i + 1) % len(runs)].simulate(), second) == []
 
 
+def test_a_run_without_a_lane_runs_at_once_in_its_thread():
+    three = make_system(3, meshes=[(0, 1, 0.03, 0.045, 1e8, 300.0, 5e-5, 0), (0, 2, 0.03, 0.045, 1e8, 300.0, 5e-5, 0)],
+                        inertia=[0.02, 2e-4, 2e-4], mean=50.0, drag_viscous=[0.4, 5e-4, 5e-4],
+                        harmonics=[(2 * OMEGA0, 15.0, 0.0)])
+    run = LN.Run(three, static_state(three, OMEGA0), t_end=0.1, t_record=0.05, dt=1e-5, cycle_period=FIRING)
+    assert not LN.lane_ready(three)
+    batch = LN.LaneBatch(2)         # the other member never asks for a run
+    batch._cond = None              # waiting for it would need the group's lock
+    assert _same(run.simulate(), batch.simulate(run)) == []
+
+
 def test_a_failing_member_does_not_block_the_others():
     runs = _runs(8, seed=9)
     batch = LN.LaneBatch(len(runs) + 1)
