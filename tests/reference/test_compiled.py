@@ -59,6 +59,23 @@ def test_aot_rattle_kernel_equals_jit_kernel(monkeypatch):
     assert RM.impacts(out["aot"])[0] == RM.impacts(out["jit"])[0] > 0
 
 
+def test_aot_pair_exact_kernel_equals_jit_kernel(monkeypatch):
+    _aot_or_skip()
+    s = r1()
+    y0 = static_state(s, OMEGA0)
+    out = {}
+    for name in ("aot", "jit"):
+        monkeypatch.setenv("DRIVENVH_KERNEL", name)
+        compiled.reset()
+        assert compiled.backend("rattle_pair_exact") == name
+        out[name] = simulate(s, y0, t_end=0.2, t_record=0.05, dt=contact_step(s), output_step=1e-4,
+                             cycle_period=FIRING, method="pair_exact")
+    compiled.reset()
+    assert_allclose(out["aot"].final_state, out["jit"].final_state, rtol=1e-13)
+    assert_allclose(out["aot"].mesh_force, out["jit"].mesh_force, rtol=0, atol=1e-9)
+    assert RM.impacts(out["aot"])[0] == RM.impacts(out["jit"])[0] > 0
+
+
 def test_aot_wrapper_checks_dtype_and_dimensions():
     aot = _aot_or_skip()
     args = [np.zeros(1)] * len(compiled.EXPORTS["rattle"][2])
@@ -107,7 +124,7 @@ def test_aot_tipin_kernels_equal_jit_kernels(monkeypatch):
     """The linear-plant kernels (expm, pwl limits, lti loops, cascade, corrections) through both backends."""
     _aot_or_skip()
     from drivenvh.solvers import lti, signals, substep
-    from drivenvh.solvers.tipin import first_reaching
+    from drivenvh.solvers.tipin import first_reaching, mode_basis
 
     rng = np.random.default_rng(7)
     A = rng.normal(size=(4, 4)) - 3.0 * np.eye(4)
@@ -132,7 +149,8 @@ def test_aot_tipin_kernels_equal_jit_kernels(monkeypatch):
                                          C[None], D[None], np.ones(4), 0.5),
                      substep.correction_outputs(phi, C, steps, deltas, 80), fast, slow, req,
                      signals.pwl_evaluate(tp, vp, t, "right"), signals.pwl_evaluate(tp, vp, t[::-1], "left"),
-                     np.array([first_reaching(u, 0.0, u.max(), 0.9)])]
+                     np.array([first_reaching(u, 0.0, u.max(), 0.9)]),
+                     *mode_basis(np.arange(400) * 1e-3, 10, 390, 2, 0.01, complex(-3.0, 40.0), 16)]
     compiled.reset()
     for a, j in zip(out["aot"], out["jit"], strict=True):
         assert_allclose(a, j, rtol=1e-12, atol=1e-12 * max(1.0, float(np.abs(j).max())))
