@@ -110,7 +110,8 @@ def main(argv: list[str] | None = None) -> dict:
         s1_base = 1000 * rattle["R1"]["baseline"] / cores
         rows.append((f"S1 sweep, 1000 cases, {cores} cores", f"{s1_wall:.1f} s",
                      f"{s1_base:.0f} s (1000 x R1 / {cores})",
-                     f"{s1_base / s1_wall:.0f}x", f"{s1.get('n_failed', '?')} failed; two-body cases in the lane kernel"))
+                     f"{s1_base / s1_wall:.0f}x",
+                     f"{s1.get('n_failed', '?')} failed; each case one exact two-body kernel run (pair_exact)"))
         before_py = py
         for label, args in MAPS.items():
             # the speeds in worker processes (default, all cores) against the same map in one process
