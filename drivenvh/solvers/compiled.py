@@ -25,6 +25,7 @@ MODULE = "_aot"
 """Name of the extension module inside :mod:`drivenvh.solvers`."""
 
 _F1, _F2, _F3, _F4 = "float64[::1]", "float64[:, ::1]", "float64[:, :, ::1]", "float64[:, :, :, ::1]"
+_F5 = "float64[:, :, :, :, ::1]"
 _I1, _I2 = "int64[::1]", "int64[:, ::1]"
 
 _CASCADE = [
@@ -62,6 +63,13 @@ EXPORTS: dict[str, tuple[str, str, list[str], str | None]] = {
         _F2, _F1, _F2, _F1, _F2, _F1, _F2, _I2,  # outputs
         _F1, _F1, _I1,  # lane work arrays
     ], None),
+    # many exact two-body, one-mesh runs side by side (drivenvh.solvers._pwl_pair_lanes; entry point lanes.py)
+    "rattle_pair_lanes": ("drivenvh.solvers._pwl_pair_lanes", "pair_lanes_kernel", [
+        _F2, _F2, _I2, _F2, _F2, _F2, _F2,  # per-run constants, harmonics, start states
+        _F2, _F2, _F2, _I2, _F2, _I2, _F2, _F1, _F1,  # inertia^-1, drags, meshes, springs (none), bounds
+        _F2, _F1, _F2, _F1, _F2, _F1, _F2, _I2,  # outputs
+        _F1, _I1, _F5, _F4, _F3, _I1, _F1,  # lane rows, regime tables, work arrays
+    ], None),
     # linear tip-in plants (drivenvh.solvers._lti, _cascade_generated; Python entry points in lti.py)
     "lti_expm": ("drivenvh.solvers._lti", "expm_into", [_F2, _F3, _F2], None),
     "lti_chain": ("drivenvh.solvers._lti", "chain_into", [
@@ -90,13 +98,13 @@ Argument types are numba type strings restricted to ``float64``/``int64`` scalar
 arrays of them; a kernel returns nothing, a float64 or an int64 (arrays are passed in, never
 allocated)."""
 
-INTERRUPTIBLE = frozenset({"rattle", "rattle_pair_exact", "rattle_lanes"})
+INTERRUPTIBLE = frozenset({"rattle", "rattle_pair_exact", "rattle_lanes", "rattle_pair_lanes"})
 """Kernels whose one call may run for minutes (the rattle kernel: up to 5e7 steps); each call runs in a
 worker thread so that Ctrl-C and SIGTERM act at once (:mod:`drivenvh.solvers.interruptible`).  The
 others return in well under a second per call; a thread per call would only cost time."""
 
-COMPILE_ESTIMATE_S = {"rattle": 30, "rattle_pair_exact": 10, "rattle_lanes": 30, "lti_chain": 5, "cascade4": 5,
-                      "cascade6": 8}
+COMPILE_ESTIMATE_S = {"rattle": 30, "rattle_pair_exact": 10, "rattle_lanes": 30, "rattle_pair_lanes": 30,
+                      "lti_chain": 5, "cascade4": 5, "cascade6": 8}
 """Rough cold-cache numba compile time of each kernel on a 2-core machine (for the notice). [s]"""
 
 _HERE = Path(__file__).resolve().parent

@@ -27,6 +27,13 @@ N_FLOAT_ROWS, N_INT_ROWS, N_HARMONIC_GROUPS = 50, 23, 13
 """Rows of one lane in the kernel's work arrays (float, integer, per-harmonic groups); the kernel
 module's own constants, repeated here so that this module does not import numba. [-]"""
 
+EXACT_FLOAT_ROWS, EXACT_INT_ROWS, EXACT_MAX_HARMONICS = 54 + 13 * 8 + 6 * 20, 23, 8
+"""The same for the exact lane kernel (:mod:`drivenvh.solvers._pwl_pair_lanes`), and the most excitation
+harmonics it takes. [-]"""
+
+MIN_EXACT_LANE_RUNS = 6
+"""Fewest exact-kernel runs of one shape that go to the exact lane kernel. [-]"""
+
 MIN_LANE_RUNS = 6
 """Fewest runs of one shape that go to the lane kernel: its packed stages cost about the same with
 one busy lane as with :data:`LANES`, so a few runs are faster one by one. [-]"""
@@ -106,6 +113,30 @@ def lane_ready(system: TorsionalSystem, method: str = "auto") -> bool:
     return int(system.excitation_body) in (0, 1) and {p, w} == {0, 1}
 
 
+def exact_lane_ready(system: TorsionalSystem, method: str = "auto") -> bool:
+    """Whether the exact lane kernel (:mod:`drivenvh.solvers._pwl_pair_lanes`) runs ``system``: the
+    runs :func:`simulate` gives to the exact two-body kernel.
+
+    Parameters
+    ----------
+    system : TorsionalSystem
+        The model.
+    method : str, optional
+        The :func:`simulate` method asked for. [-]
+
+    Returns
+    -------
+    bool
+        ``method`` is ``"auto"`` or ``"pair_exact"`` and
+        :func:`drivenvh.solvers.rattle.pair_exact_applies` holds. [-]
+    """
+    if method not in ("auto", "pair_exact"):
+        return False
+    from drivenvh.solvers.rattle import pair_exact_applies
+
+    return system.excitation_omega.size <= EXACT_MAX_HARMONICS and pair_exact_applies(system)
+
+
 def _constants(system: TorsionalSystem) -> np.ndarray:
     """:func:`drivenvh.solvers._rk4_pair.pair_constants` of a :func:`lane_ready` system. [mixed]"""
     inv_j = np.ascontiguousarray(1.0 / system.inertia)
@@ -132,14 +163,16 @@ def simulate_many(runs: Sequence[Run], kernel: Callable[..., object] | None = No
         One per run, each equal bit for bit to ``run.simulate()``.
     """
     results: list[KernelResult | None] = [None] * len(runs)
-    groups: dict[int, list[int]] = {}
+    groups: dict[tuple[bool, int], list[int]] = {}
     for i, run in enumerate(runs):
-        if lane_ready(run.system, run.method):
-            groups.setdefault(int(run.system.excitation_omega.size), []).append(i)
-    for members in groups.values():
-        if len(members) < MIN_LANE_RUNS:
+        exact = exact_lane_ready(run.system, run.method)
+        if exact or lane_ready(run.system, run.method):
+            groups.setdefault((exact, int(run.system.excitation_omega.size)), []).append(i)
+    for (exact, _), members in groups.items():
+        if len(members) < (MIN_EXACT_LANE_RUNS if exact else MIN_LANE_RUNS):
             continue
-        for i, kr in zip(members, _simulate_lanes([runs[i] for i in members], kernel), strict=True):
+        simulate_group = _simulate_exact_lanes if exact else _simulate_lanes
+        for i, kr in zip(members, simulate_group([runs[i] for i in members], kernel), strict=True):
             results[i] = kr
     return [kr if kr is not None else runs[i].simulate() for i, kr in enumerate(results)]
 
@@ -193,6 +226,77 @@ def _simulate_lanes(runs: Sequence[Run], kernel: Callable[..., object] | None) -
         _, c0, p0, o0 = (int(v) for v in offsets[i])
         out.append(kernel_result(run.system, "rk4_event", run.t_end, run.t_record, run.cycle_period, stats[i:i + 1],
                                  cycle_peak[c0:c0 + n_cycles].reshape(n_cycles, 1),
+                                 poincare[p0:p0 + n_cycles + 1], t_out[o0:o0 + n_out], y_out[o0:o0 + n_out],
+                                 f_out[o0:o0 + n_out].reshape(n_out, 1), y_final[i], info[i]))
+    return out
+
+
+def _simulate_exact_lanes(runs: Sequence[Run], kernel: Callable[..., object] | None) -> list[KernelResult]:
+    """Exact-lane-ready runs of one harmonic count through the exact lane kernel."""
+    from drivenvh.solvers.rattle import _pwl_tables
+
+    if kernel is None:
+        from drivenvh.solvers.compiled import kernel as compiled
+
+        kernel = compiled("rattle_pair_lanes")
+    n = len(runs)
+    s0 = runs[0].system
+    nh = int(s0.excitation_omega.size)
+    big = 4 + 2 * nh
+    setups = [run_setup(r.system, r.y0, r.t_end, r.t_record, r.dt, r.output_step, r.cycle_period, r.dt_free,
+                        r.max_steps) for r in runs]
+    cq = np.zeros((n, 14))
+    cf = np.zeros((n, 8))
+    ci = np.zeros((n, 12), dtype=np.int64)
+    c_om, c_amp, c_ph = np.zeros((n, nh)), np.zeros((n, nh)), np.zeros((n, nh))
+    c_y0, c_invj, c_dc, c_dv = np.zeros((n, 3)), np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
+    c_mb, c_mp = np.zeros((n, 2), dtype=np.int64), np.zeros((n, 8))
+    offsets = np.zeros((n, 4), dtype=np.int64)      # bounds, cycle peaks, Poincare rows, outputs
+    total = np.zeros(4, dtype=np.int64)
+    n_lev = 1
+    for i, (run, (y0, dt_free, bounds, rec_idx, n_cycles, n_out, max_steps)) in enumerate(zip(runs, setups,
+                                                                                            strict=True)):
+        s = run.system
+        tables = _pwl_tables(s, float(run.dt), float(dt_free))
+        if tables is None:
+            raise ValueError("`pair_exact` needs a piecewise-linear system")
+        _, lev_dt, lev_free, u, e_tab, *_, dt_free = tables
+        n_lev = max(n_lev, int(e_tab.shape[1]))
+        cq[i] = _constants(s)
+        t_rec = bounds[rec_idx]
+        out_step = float(run.output_step) if n_out and run.output_step else 1.0
+        cf[i] = (float(s.excitation_mean), float(run.dt), float(dt_free), out_step,
+                 float(s.mesh_equivalent_mass[0]), t_rec, bounds[-1], float(u))
+        offsets[i] = total
+        ci[i] = (rec_idx, n_cycles, max_steps, bounds.size - 1, total[0], total[1], total[2], total[3], n_out,
+                 lev_dt, lev_free, int(s.excitation_body))
+        total += (bounds.size, n_cycles, n_cycles + 1, n_out)
+        c_om[i], c_amp[i], c_ph[i] = s.excitation_omega, s.excitation_amplitude, s.excitation_phase
+        c_y0[i] = y0
+        c_invj[i] = 1.0 / s.inertia
+        c_dc[i], c_dv[i] = s.drag_constant, s.drag_viscous
+        c_mb[i] = s.mesh_bodies[0]
+        c_mp[i] = _mesh_params(s)[0]
+    all_bounds = np.concatenate([b for _, _, b, *_ in setups])
+    stats = np.zeros((n, 7))
+    cycle_peak = np.zeros(int(total[1]))
+    poincare = np.full((int(total[2]), 3), np.nan)
+    t_out = np.zeros(int(total[3]))
+    y_out = np.zeros((int(total[3]), 3))
+    f_out = np.zeros(int(total[3]))
+    y_final = np.zeros((n, 3))
+    info = np.zeros((n, 4), dtype=np.int64)
+    kernel(cq, cf, ci, c_om, c_amp, c_ph, c_y0, c_invj, c_dc, c_dv, c_mb, c_mp,
+           np.ascontiguousarray(s0.spring_bodies), np.ascontiguousarray(s0.spring_stage_stiffness),
+           np.ascontiguousarray(s0.spring_damping), all_bounds, stats, cycle_peak, poincare, t_out, y_out, f_out,
+           y_final, info, np.zeros(EXACT_FLOAT_ROWS * LANES), np.zeros(EXACT_INT_ROWS * LANES, dtype=np.int64),
+           np.zeros((LANES, 3, n_lev, 3, big)), np.zeros((LANES, 3, big, big)), np.zeros((3, big, big)),
+           np.zeros(1, dtype=np.int64), np.zeros(12 * max(nh, 1)))
+    out = []
+    for i, (run, (_, _, bounds, rec_idx, n_cycles, n_out, _)) in enumerate(zip(runs, setups, strict=True)):
+        _, c0, p0, o0 = (int(v) for v in offsets[i])
+        out.append(kernel_result(run.system, "pair_exact", run.t_end, run.t_record, run.cycle_period,
+                                 stats[i:i + 1], cycle_peak[c0:c0 + n_cycles].reshape(n_cycles, 1),
                                  poincare[p0:p0 + n_cycles + 1], t_out[o0:o0 + n_out], y_out[o0:o0 + n_out],
                                  f_out[o0:o0 + n_out].reshape(n_out, 1), y_final[i], info[i]))
     return out
@@ -263,7 +367,7 @@ class LaneBatch:
         KernelResult
             Bit for bit ``run.simulate()``.
         """
-        if not lane_ready(run.system, run.method):
+        if not (lane_ready(run.system, run.method) or exact_lane_ready(run.system, run.method)):
             return run.simulate()      # no lane for it: nothing to wait for (the same result)
         slot: list[object] = []
         with self._cond:
