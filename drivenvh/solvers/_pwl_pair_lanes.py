@@ -30,74 +30,12 @@ from numba import njit
 from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit
 from drivenvh.solvers._pwl import _pwl_build
 from drivenvh.solvers._pwl_pair import _advance, _force_derivs, _table_step
-from drivenvh.solvers._pwl_pair_packed import (
-    _A,
-    _AMP,
-    _B,
-    _BOFF,
-    _BUSY,
-    _CASE,
-    _CODE,
-    _COFF,
-    _CYCMAX,
-    _DT,
-    _DTF,
-    _EB,
-    _EXCM,
-    _FA,
-    _FAST,
-    _FB,
-    _FX,
-    _H,
-    _HB,
-    _KOUT,
-    _LEV,
-    _LEVDT,
-    _LEVFR,
-    _MAX_ZERO_EVENTS,
-    _MAXST,
-    _MEQ,
-    _NCYC,
-    _NEV,
-    _NOUT,
-    _NSEG,
-    _NST,
-    _NZERO,
-    _OM,
-    _OOFF,
-    _OSTEP,
-    _PH,
-    _POFF,
-    _Q,
-    _RCF,
-    _RCH,
-    _RCV,
-    _REANCHOR,
-    _RECI,
-    _REG,
-    _RF,
-    _RSF,
-    _RSH,
-    _RSV,
-    _SEG,
-    _SIMPLE,
-    _SINCE,
-    _ST,
-    _STAT,
-    _T,
-    _TLAST,
-    _TREC,
-    _TSEG,
-    _X,
-    _ZC,
-    _ZS,
-    BIGMAX,
-    LANES,
-    N_INT_ROWS,
-    N_ROWS,
-    NHMAX,
-    _fast_pass,
-    _q,
+from drivenvh.solvers._pwl_pair_packed import (  # noqa: I001
+    BIGMAX, LANES, NHMAX, N_INT_ROWS, N_ROWS, _A, _AMP, _B, _BOFF, _BUSY, _CASE, _CODE, _COFF, _CYCMAX, _DT, _DTF,
+    _EB, _EXCM, _FA, _FAST, _FB, _FX, _H, _HB, _KOUT, _LEV, _LEVDT, _LEVFR, _MAXST, _MAX_ZERO_EVENTS, _MEQ, _NCYC,
+    _NEV, _NOUT, _NSEG, _NST, _NZERO, _OM, _OOFF, _OSTEP, _PH, _POFF, _Q, _RCF, _RCH, _RCV, _REANCHOR, _RECI, _REG,
+    _RF, _RSF, _RSH, _RSV, _SEG, _SIMPLE, _SINCE, _ST, _STAT, _T, _TLAST, _TREC, _TSEG, _X, _ZC, _ZS, _fast_pass,
+    _q, restore_phasors,
 )
 from drivenvh.solvers._rk4_pair import rhs_pair
 
@@ -734,6 +672,7 @@ def pair_lanes_kernel(cq, cf, ci, c_om, c_amp, c_ph, c_y0, c_invj, c_dc, c_dv, c
             if s == 2.0:
                 continue
             if s == 0.0:
+                restore_phasors(w, nh, l)
                 _slow_step(w, wi, a_lane, e_lane, nh, l, t_out, y_out, f_out, sw)
             if _begin(w, wi, e_lane, nh, l, bounds, cycle_peak, poincare):
                 continue

@@ -91,8 +91,10 @@ def _rhs_lane(w0, w1, x, texc, r, dc0, dc1, dv0, dv1, ij0, ij1, exc1, p1, rp, rw
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _harmonics(w, nh):
     """Phasor rotation, excitation at the step end and the forcing columns of both transition rows, per
-    lane (``nh`` a constant at each call, so that the loop over the harmonics unrolls inside the packed
-    loop over the lanes)."""
+    lane: the end-of-step phasors go to the rows ``_ZC, _ZS`` (an accepted step needs no copy), the
+    start phasors to ``_ZCE, _ZSE`` (:func:`restore_phasors` puts them back for a rejected step).
+    ``nh`` is a constant at each call, so that the loop over the harmonics unrolls inside the packed
+    loop over the lanes (a selection between two loaded rows would compile to scalar loads)."""
     L = LANES
     for l in range(L):
         te = w[_EXCM * L + l]
@@ -112,8 +114,10 @@ def _harmonics(w, nh):
             c_mid = c0 * ca - s0 * sa
             s_mid = s0 * ca + c0 * sa
             c_end = c_mid * ca - s_mid * sa
-            w[(_HB + _ZCE * NHMAX + k) * L + l] = c_end
-            w[(_HB + _ZSE * NHMAX + k) * L + l] = s_mid * ca + c_mid * sa
+            w[(_HB + _ZCE * NHMAX + k) * L + l] = c0          # the start phasors, kept for a rejected step
+            w[(_HB + _ZSE * NHMAX + k) * L + l] = s0
+            w[(_HB + _ZC * NHMAX + k) * L + l] = c_end
+            w[(_HB + _ZS * NHMAX + k) * L + l] = s_mid * ca + c_mid * sa
             te += w[(_HB + _AMP * NHMAX + k) * L + l] * c_end
             d0 += w[(_EB + 0 * BIGMAX + jc) * L + l] * c0 + w[(_EB + 0 * BIGMAX + js) * L + l] * s0
             d1 += w[(_EB + 1 * BIGMAX + jc) * L + l] * c0 + w[(_EB + 1 * BIGMAX + js) * L + l] * s0
@@ -287,12 +291,12 @@ def _fast_pass(w, wi, nh):
         w[_FB * L + l] = fb1 if ok else fb
         w[_FX * L + l] = fx1 if ok else fx
         w[_SIMPLE * L + l] = 2.0 if nxt else (1.0 if ok else 0.0)
+
+
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def restore_phasors(w, nh, l):
+    """Lane ``l``'s phasors back to the start of the step :func:`_fast_pass` did not accept."""
+    L = LANES
     for k in range(nh):
-        for l in range(L):
-            ok = w[_SIMPLE * L + l] != 0.0
-            c = w[(_HB + _ZC * NHMAX + k) * L + l]
-            ce = w[(_HB + _ZCE * NHMAX + k) * L + l]
-            w[(_HB + _ZC * NHMAX + k) * L + l] = ce if ok else c
-            s = w[(_HB + _ZS * NHMAX + k) * L + l]
-            se = w[(_HB + _ZSE * NHMAX + k) * L + l]
-            w[(_HB + _ZS * NHMAX + k) * L + l] = se if ok else s
+        w[(_HB + _ZC * NHMAX + k) * L + l] = w[(_HB + _ZCE * NHMAX + k) * L + l]
+        w[(_HB + _ZS * NHMAX + k) * L + l] = w[(_HB + _ZSE * NHMAX + k) * L + l]

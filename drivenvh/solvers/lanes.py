@@ -31,8 +31,9 @@ EXACT_FLOAT_ROWS, EXACT_INT_ROWS, EXACT_MAX_HARMONICS = 54 + 13 * 8 + 6 * 20, 23
 """The same for the exact lane kernel (:mod:`drivenvh.solvers._pwl_pair_lanes`), and the most excitation
 harmonics it takes. [-]"""
 
-MIN_EXACT_LANE_RUNS = 6
-"""Fewest exact-kernel runs of one shape that go to the exact lane kernel. [-]"""
+MIN_EXACT_LANE_RUNS = 8
+"""Fewest exact-kernel runs of one shape that go to the exact lane kernel: its packed pass always
+covers all :data:`LANES` lanes, so a few runs are faster one by one. [-]"""
 
 MIN_LANE_RUNS = 6
 """Fewest runs of one shape that go to the lane kernel: its packed stages cost about the same with
