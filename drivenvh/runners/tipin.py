@@ -36,6 +36,7 @@ from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 from drivenvh.runners import tipin_shaping as ts
 from drivenvh.runners.tipin_chain import _active_damping, simulate
+from drivenvh.runners.tipin_heap import keep_freed_heap
 from drivenvh.scenario.model import Scenario
 
 MAX_STEPS = 5_000_000  # 40 MB per float64 state channel; beyond that the step is surely a typo
@@ -83,6 +84,7 @@ def run_tipin(spec: Scenario, *, base_dir: Path, shaper: str | None = None, mode
     """
     from drivenvh.runners.tipin_network import motor_controller
 
+    keep_freed_heap()   # the series of this call stay mapped for the next one (runners/tipin_heap.py)
     spec, motor_notes = motor_controller(spec)
     ctrl = spec.controller
     shaper = ctrl.shaper if shaper is None else shaper
