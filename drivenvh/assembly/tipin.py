@@ -219,7 +219,7 @@ def _build_plant(spec: Scenario, speed: float, key: tuple) -> Plant:
     m = len(J) - 1
     w, z = physical_mode(p, ratio, p.payload)
     assumed = p.payload if spec.controller.assumed_payload is None else spec.controller.assumed_payload
-    wm, zm = physical_mode(p, ratio, assumed)
+    wm, zm = (w, z) if assumed == p.payload else physical_mode(p, ratio, assumed)
     nx = 2 * len(J) - 1
     accel, shaft = [], []
     for r, (A, B) in zip(regimes, systems, strict=True):
