@@ -100,7 +100,8 @@ COMPILE_ESTIMATE_S = {"rattle": 30, "rattle_pair_exact": 10, "rattle_lanes": 30,
 """Rough cold-cache numba compile time of each kernel on a 2-core machine (for the notice). [s]"""
 
 _HERE = Path(__file__).resolve().parent
-_SOLVER_IMPORT = re.compile(r"^[ \t]*from[ \t]+drivenvh\.solvers\.(\w+)[ \t]+import", re.M)
+_SOLVER_IMPORT = re.compile(r"[ \t]*from[ \t]+drivenvh\.solvers\.(\w+)[ \t]+import")
+"""A line importing from a solvers module (matched at the start of each line)."""
 _LOADED: dict[str, Callable[..., object]] = {}
 _BACKEND: dict[str, str] = {}
 
@@ -129,6 +130,31 @@ def parse_type(spec: str) -> tuple[str, int]:
     return dtype, len(parts)
 
 
+def _solver_imports(text: str) -> list[str]:
+    """Names of the solvers modules that ``from drivenvh.solvers.<name> import`` lines of ``text`` import.
+
+    Only the lines that contain ``drivenvh.solvers.`` (found by substring search) are matched: a
+    regular expression tried at every line start of the ~200 kB of kernel source costs ~1 ms per
+    process, and every command checks the compiled kernels' source hash.
+
+    Parameters
+    ----------
+    text : str
+        Python source. [-]
+    """
+    found = []
+    at = text.find("drivenvh.solvers.")
+    while at >= 0:
+        start = text.rfind("\n", 0, at) + 1
+        end = text.find("\n", at)
+        end = len(text) if end < 0 else end
+        match = _SOLVER_IMPORT.match(text, start, end)
+        if match is not None:
+            found.append(match.group(1))
+        at = text.find("drivenvh.solvers.", end)
+    return found
+
+
 def _kernel_sources() -> list[Path]:
     """Files the AOT build depends on: the exported kernels' modules, the solvers modules they import
     (transitively) and the builder itself."""
@@ -139,7 +165,7 @@ def _kernel_sources() -> list[Path]:
         if path in files or not path.exists():
             continue
         files.add(path)
-        todo += [_HERE / f"{name}.py" for name in _SOLVER_IMPORT.findall(path.read_text(encoding="utf-8"))]
+        todo += [_HERE / f"{name}.py" for name in _solver_imports(path.read_text(encoding="utf-8"))]
     return sorted(files)
 
 

@@ -21,6 +21,22 @@ def test_parse_type_accepts_c_contiguous_only():
         compiled.parse_type("float32[::1]")
 
 
+def test_solver_imports_are_the_lines_an_anchored_regex_finds():
+    """The source-hash scan finds exactly what ``re.findall`` with a line-anchored pattern finds."""
+    import re
+    from pathlib import Path
+
+    anchored = re.compile(r"^[ \t]*from[ \t]+drivenvh\.solvers\.(\w+)[ \t]+import", re.M)
+    texts = [p.read_text(encoding="utf-8") for p in Path(compiled.__file__).parent.glob("*.py")]
+    texts += ["from drivenvh.solvers.a import b", "  from drivenvh.solvers.x  import y\nz = 'drivenvh.solvers.q'",
+              "x = 1  # from drivenvh.solvers.q import r", "\tfrom  drivenvh.solvers.c\timport d\n",
+              "drivenvh.solvers.", "from drivenvh.solvers.a\nimport b",
+              "\nfrom drivenvh.solvers._e import f\r\nfrom drivenvh.solvers.g import h"]
+    assert sum(bool(anchored.findall(t)) for t in texts) > 5
+    for text in texts:
+        assert compiled._solver_imports(text) == anchored.findall(text), text
+
+
 def test_every_export_names_an_existing_numba_kernel():
     import importlib
 
