@@ -36,7 +36,7 @@ def main() -> None:
     from drivenvh.assembly.transient import crank_forcing
     from drivenvh.runners.runup import run_runup
     from drivenvh.scenario import load_scenario
-    from drivenvh.solvers import contact_step, simulate, static_state
+    from drivenvh.solvers import method_step, simulate, static_state
     from drivenvh.solvers.transient import simulate_forced
 
     path = ROOT / "scenarios" / "rattle-baseline.yaml"
@@ -47,7 +47,7 @@ def main() -> None:
                                excitation_amplitude=np.zeros(0), excitation_phase=np.zeros(0))
     forcing = crank_forcing(spec, base_dir=path.parent)
     y0 = static_state(system, w0)
-    dt = min(spec.simulation.step, contact_step(system))
+    dt = method_step(system, spec.simulation.step, "rk4_event")
     kw = {"t_end": spec.simulation.duration, "t_record": spec.simulation.settle, "dt": dt, "output_step": None}
     mean_t, crank_t = [], []
     simulate(system, y0, cycle_period=info.excitation_period, **kw)

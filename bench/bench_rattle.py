@@ -56,12 +56,12 @@ def build_system(case: str):
 
 def run_kernel(case: str, system=None, dt=None):
     from drivenvh.metrics import rattle as RM
-    from drivenvh.solvers import contact_step, simulate, static_state
+    from drivenvh.solvers import method_step, simulate, static_state
 
     s = system if system is not None else build_system(case)
     y0 = static_state(s, B.OMEGA0)
     t0 = time.perf_counter()
-    r = simulate(s, y0, t_end=B.T_END, t_record=B.T_SETTLE, dt=dt or contact_step(s), output_step=None,
+    r = simulate(s, y0, t_end=B.T_END, t_record=B.T_SETTLE, dt=dt or method_step(s), output_step=None,
                  cycle_period=1.0 / B.F_FIRE)
     wall = time.perf_counter() - t0
     total = int(RM.impacts(r).sum())
@@ -146,7 +146,7 @@ def _in_process(a) -> dict:
     from drivenvh.solvers import kernel_backend
 
     print("== in-process, 3 s simulated (1 s settle + 2 s window)")
-    from drivenvh.solvers import contact_step, free_flight_step
+    from drivenvh.solvers import free_flight_step, method_step
 
     # kernel and baseline are measured in interleaved rounds so that a load change on the shared
     # machine hits both: each round is `repeats` kernel runs then one baseline run
@@ -173,7 +173,7 @@ def _in_process(a) -> dict:
         med = statistics.median(walls)
         table[case] = {"kernel": med, "kernel_cpu": statistics.median(cpus), "accuracy": accuracy(case, m),
                        "peak": m["peak"]}
-        dt = contact_step(system)
+        dt = method_step(system)
         print(f"{case} drivenvh {r.method} [{kernel_backend()}] dt {dt:.3g} s in contact, "
               f"{free_flight_step(system, dt):.3g} s in free flight ({r.n_steps} steps, {r.n_events} events): "
               f"median {1e3 * med:.2f} ms (min {1e3 * min(walls):.2f}, max {1e3 * max(walls):.2f}, "

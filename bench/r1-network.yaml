@@ -24,4 +24,4 @@ network:
     pair1_drag: {type: drag, body: wheel_pair1,
                  law: {type: constant_viscous, constant_torque: "0.020 N*m", viscous_coefficient: "5.0e-4 N*m*s/rad"}}
     load: {type: load, body: input_shaft, law: viscous, coefficient: "0.4774648293 N*m*s/rad"}
-simulation: {duration: "3 s", settle: "1 s", step: "10 us", output_step: "10 us"}
+simulation: {duration: "3 s", settle: "1 s", output_step: "10 us"}   # step: the method's own

@@ -43,4 +43,4 @@ transmission:
       mesh_stiffness: "1e8 N/m"
       mesh_damping_ratio: 0.05
       drag: {type: constant_viscous, constant_torque: "0.010 N*m", viscous_coefficient: "3.0e-4 N*m*s/rad"}
-simulation: {duration: "3 s", settle: "1 s", step: "10 us", output_step: "10 us"}
+simulation: {duration: "3 s", settle: "1 s", output_step: "10 us"}   # step: the method's own

@@ -142,8 +142,8 @@ def estimate_run(command: str, spec: Scenario, options: dict[str, Any]) -> tuple
         return (total, f"{speeds} speed(s) x {samples:.3g} samples x {channels} signals x 8 B x {COPIES}",
                 "increase simulation.output_step or shorten simulation.duration")
     if command == "tipin":
-        steps = math.floor(sim.duration / sim.step) + 1
-        stored = math.floor(steps / max(1, round(sim.output_step / sim.step))) + 1
+        steps = math.floor(sim.duration / sim.fixed_step) + 1
+        stored = math.floor(steps / max(1, round(sim.output_step / sim.fixed_step))) + 1
         shapers = 7 if options.get("compare") else 1
         runs = (shapers if options.get("compare") else 2) * speeds
         channels = 16

@@ -52,15 +52,17 @@ def _simulate(system: TorsionalSystem, y0: np.ndarray, spec: Scenario, info: Cha
     it. ``dt`` [s] is :func:`_contact_dt` when the caller has it already."""
     sim = spec.simulation
     out_step = sim.output_step if keep_series else None
+    forced = base_dir is not None and spec.engine.coupling == "crank_angle"
     if dt is None:
-        dt = _contact_dt(system, spec)
+        dt = _contact_dt(system, spec, forced=forced)
     end = sim.duration if t_end is None else t_end
     if sim.duration / dt > MAX_CONTACT_STEPS:
         raise ScenarioError(
-            f"simulation: {sim.duration:g} s at the contact step {dt:.3g} s (0.35/omega_mesh of the stiffest mesh) "
+            f"simulation: {sim.duration:g} s at the contact step {dt:.3g} s (a multiple of 1/omega_mesh of the "
+            "stiffest mesh) "
             f"needs {sim.duration / dt:.2g} steps, more than {MAX_CONTACT_STEPS:.0e}: check the wheel inertias and "
             "mesh stiffnesses of transmission.pairs (a typo of 1e-3 in an inertia shortens the step 30x)")
-    if base_dir is not None and spec.engine.coupling == "crank_angle":
+    if forced:
         import dataclasses
 
         from drivenvh.assembly.transient import cached_crank_forcing
@@ -82,12 +84,14 @@ def _simulate(system: TorsionalSystem, y0: np.ndarray, spec: Scenario, info: Cha
                             cycle_period=info.excitation_period))
 
 
-def _contact_dt(system: TorsionalSystem, spec: Scenario) -> float:
-    """The integration step while a mesh is in contact: ``simulation.step``, capped at the kernel's
-    contact step 0.35/omega_mesh (the accuracy bound). [s]"""
-    from drivenvh.solvers import contact_step
+def _contact_dt(system: TorsionalSystem, spec: Scenario, *, forced: bool = False) -> float:
+    """The integration step while a mesh is in contact: the step of the method that runs ``system``
+    (:func:`drivenvh.solvers.method_step`: 0.7/omega_mesh for the exact two-body kernel, else the
+    RK4 step 0.35/omega_mesh, at most 10 us), capped at ``simulation.step`` where it is given. With
+    ``forced`` (the crank-angle engine forcing, always RK4) the RK4 step. [s]"""
+    from drivenvh.solvers import method_step
 
-    return min(spec.simulation.step, contact_step(system))
+    return method_step(system, spec.simulation.step, "rk4_event" if forced else "auto")
 
 
 def _kept(name: str, patterns: Sequence[str] | None) -> bool:
@@ -213,7 +217,7 @@ def _rattle_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi:
         datasets.update(ds)
         metrics.update(mt)
     onset = onset_analysis(system, info, M, C, K)
-    dt = _contact_dt(system, spec)
+    dt = _contact_dt(system, spec, forced=spec.engine.coupling == "crank_angle")
     kr = _simulate(system, y0, spec, info, keep_series=series, base_dir=base_dir, cache=cache, dt=dt)
     prefix = f"speed_{i_s}." if multi else ""
     g = f"speed_{i_s}/"
@@ -223,7 +227,7 @@ def _rattle_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi:
     metrics[prefix + "speed"] = Metric(speed, U.RAD_PER_S, f"engine speed ({rpm:.0f} rpm)")
     metrics[prefix + "time_step"] = Metric(dt, U.SECOND,
                                            "integration step used while a mesh is in contact "
-                                           "(simulation.step, capped at 0.35/omega_mesh)")
+                                           "(the method's own step, capped at simulation.step)")
     if not kr.success:
         part["failed"] = f"{rpm:.0f} rpm: {kr.message}"
         return part

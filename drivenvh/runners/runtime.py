@@ -2,9 +2,9 @@
 
 A typo in an inertia (``1e-9 kg*m^2``) shortens the contact step a thousandfold and turns a
 second's run into hours; so does ``--rpm 800:6000:10000`` or a sweep of 10^6 cases.  Before it
-starts, a run counts its integration steps from physics and arithmetic (duration over the contact
-step ``0.35 / omega_mesh`` of the stiffest mesh, or over ``simulation.step`` for a tip-in),
-multiplies them by the runs it will make (``--rpm`` speeds, check runs, shapers, ``--robustness``
+starts, a run counts its integration steps from physics and arithmetic (duration over the RK4
+contact step ``0.35 / omega_mesh`` of the stiffest mesh, never longer than the exact kernel's, or
+over ``simulation.step``, 10 us where omitted, for a tip-in), multiplies them by the runs it will make (``--rpm`` speeds, check runs, shapers, ``--robustness``
 model errors, sweep cases) and by a measured cost per step, and refuses above the limit with the
 estimate and how to raise it.  The limit is ``--max-time`` (stored in ``$DRIVENVH_MAX_TIME`` so sweep
 workers inherit it), else :data:`DEFAULT_MAX_TIME_S`.
@@ -127,7 +127,7 @@ def set_time_limit(text: str) -> None:
     os.environ[TIME_ENV] = repr(parse_duration(text))
 
 
-def kernel_steps(system: TorsionalSystem, duration: float, step: float) -> tuple[float, float, float]:
+def kernel_steps(system: TorsionalSystem, duration: float, step: float | None) -> tuple[float, float, float]:
     """Steps of one rattle-kernel run: the contact step and the step counts with every mesh in contact
     and with every mesh flying freely.
 
@@ -137,9 +137,11 @@ def kernel_steps(system: TorsionalSystem, duration: float, step: float) -> tuple
         The model.
     duration : float
         Simulated time. [s]
-    step : float
-        ``simulation.step``; the kernel's contact step is the smaller of it and
-        :func:`drivenvh.solvers.contact_step`. [s]
+    step : float or None
+        ``simulation.step`` (None: omitted); the contact step counted is the RK4 one, the smaller
+        of it (or ``RK4_MAX_STEP``) and :func:`drivenvh.solvers.contact_step`. The exact two-body
+        kernel steps up to twice as long (:func:`drivenvh.solvers.method_step`), so its count errs
+        high. [s]
 
     Returns
     -------
@@ -147,9 +149,9 @@ def kernel_steps(system: TorsionalSystem, duration: float, step: float) -> tuple
         Contact step [s], ``duration / contact step`` [-], ``duration / free-flight step`` [-]. A run
         takes between the two counts, plus one step per located contact event and per cycle boundary.
     """
-    from drivenvh.solvers import contact_step, free_flight_step
+    from drivenvh.solvers import free_flight_step, method_step
 
-    dt = min(step, contact_step(system))
+    dt = method_step(system, step, "rk4_event")
     return dt, duration / dt, duration / free_flight_step(system, dt)
 
 
@@ -257,7 +259,7 @@ def estimate_time(command: str, spec: Scenario, options: dict[str, Any], base_di
         return TimeEstimate(total * cost, total, f"{what} x {steps:.3g} steps at the contact step {dt:.3g} s x "
                             f"{cost * 1e9:.0f} ns per step", hint)
     if command == "tipin":
-        steps = math.floor(sim.duration / sim.step) + 1
+        steps = math.floor(sim.duration / sim.fixed_step) + 1
         shapers = 7 if options.get("compare") else 2
         errors = len(options.get("robustness") or ())
         # the event's runs, then one run per shaper for each --robustness model error and each --rpm speed

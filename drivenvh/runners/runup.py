@@ -144,7 +144,7 @@ def run_runup(spec: Scenario, *, base_dir: Path, quantity: str = "input_shaft_ac
         if t_end < t_ramp_end:
             warnings.append(f"simulation.duration {t_end:.3g} s ends before the ramp ({t_ramp_end:.3g} s): the run "
                             "covers part of it")
-    dt = min(spec.simulation.step, contact_step(system))
+    dt = min(spec.simulation.fixed_step, contact_step(system))
     if t_end / dt > MAX_STEPS:
         raise ScenarioError(f"runup: {t_end:.3g} s at the contact step {dt:.3g} s needs {t_end / dt:.2g} steps, "
                             f"more than {MAX_STEPS:.0e}; shorten the profile or raise its rate")

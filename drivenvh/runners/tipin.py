@@ -94,7 +94,7 @@ def run_tipin(spec: Scenario, *, base_dir: Path, shaper: str | None = None, mode
     error = ctrl.model_error if model_error is None else model_error
     if not -0.9 < error < 2.0:
         raise ScenarioError(f"`model_error` must be in (-0.9, 2.0), got {error}")
-    dt, t_end = spec.simulation.step, spec.simulation.duration
+    dt, t_end = spec.simulation.fixed_step, spec.simulation.duration
     n = int(round(t_end / dt)) + 1
     if n > MAX_STEPS:
         raise ScenarioError(f"simulation.duration / simulation.step gives {n} steps, more than {MAX_STEPS}; "

@@ -4,8 +4,8 @@ Public API
 ----------
 :class:`TorsionalSystem`, :class:`KernelResult`, :func:`static_state`, :func:`simulate`
 (compiled event-located RK4, the production path), :func:`simulate_reference` (plain
-``solve_ivp`` with regime events, the test oracle), :func:`contact_step`, :func:`free_flight_step`
-(default step sizes) and :data:`METHODS` (the solver registry).
+``solve_ivp`` with regime events, the test oracle), :func:`contact_step`, :func:`free_flight_step`,
+:func:`method_step` (default step sizes) and :data:`METHODS` (the solver registry).
 
 The names are loaded at first use (PEP 562), so importing a light submodule such as
 :mod:`.firstrun` (which the CLI does for every command) loads no numpy. Importing a name loads
@@ -24,6 +24,7 @@ if TYPE_CHECKING:
         contact_step,
         free_flight_step,
         kernel_backend,
+        method_step,
         simulate,
         simulate_reference,
     )
@@ -38,14 +39,14 @@ if TYPE_CHECKING:
 # public name -> submodule that defines it
 _SOURCES = {
     "METHODS": "rattle", "contact_step": "rattle", "free_flight_step": "rattle", "kernel_backend": "rattle",
-    "simulate": "rattle", "simulate_reference": "rattle",
+    "method_step": "rattle", "simulate": "rattle", "simulate_reference": "rattle",
     "LAW_KELVIN_VOIGT": "system", "LAW_NON_PULLING": "system", "KernelResult": "system",
     "TorsionalSystem": "system", "static_state": "system",
 }
 
 __all__ = [
     "LAW_KELVIN_VOIGT", "LAW_NON_PULLING", "METHODS", "KernelResult", "TorsionalSystem",
-    "contact_step", "free_flight_step", "kernel_backend", "simulate", "simulate_reference", "static_state",
+    "contact_step", "free_flight_step", "kernel_backend", "method_step", "simulate", "simulate_reference", "static_state",
 ]
 
 

@@ -14,9 +14,10 @@ stays in local scalars.  The phasors rotate by fixed half-step rotations and are
 sum of tabulated steps of :func:`drivenvh.solvers._pwl._pwl_advance`.
 
 Contact events are located on the cubic Hermite interpolant of ``x`` through the exact end values
-and slopes, the step is redone exactly to that instant and refined once by a Newton correction on
-the exact state (as :mod:`drivenvh.solvers._rk4` does), so the only error left is that Newton step
-and round-off.  Window metrics:
+and slopes, the step is redone exactly to that instant and refined by Newton corrections on the
+exact state until ``x`` is on the contact boundary to the event tolerance (one, as
+:mod:`drivenvh.solvers._rk4` does, leaves a residual above it at long steps, and the switch is then
+undone by a zero-length event and made again), so the only error left is round-off.  Window metrics:
 
 * peak ``|F|``: exact end values; where the Hermite cubic of ``F`` has an interior extremum that
   may exceed the running maxima, the exact state there and one Newton step on ``F' = 0`` with the
@@ -38,6 +39,7 @@ from drivenvh.solvers._rk4_pair import rhs_pair
 
 _REANCHOR = 256  # steps between exact cos/sin re-evaluations of the excitation phasors
 _MAX_ZERO_EVENTS = 8  # consecutive zero-length regime switches tolerated before giving up
+_NEWTON_ITER = 3  # Newton corrections of an event time at most (quadratic: two reach round-off at 0.7/omega)
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -326,29 +328,31 @@ def pair_exact_kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp
                     last = False
                     lev = -1
                 elif attempt == 1:
-                    # one Newton correction of the event time on the exact state
+                    # Newton corrections of the event time on the exact state, until x is on the
+                    # boundary to the event tolerance (a switch short of it would be undone at once)
                     if r == 0:
                         lv = hb if event_new == 1 else -hb
                     else:
                         lv = hb if r > 0 else -hb
-                    if fx1 == 0.0:
-                        break
-                    dh = -(x1 - lv) / fx1
-                    if not (abs(dh) < 0.1 * h and h + dh > 0.0):
-                        break
-                    dh = min(h + dh, h_full) - h
-                    # exact: on from the attempt's end state by dh (phasors there: zce, zse)
-                    a1, b1, x1 = _advance(a_tab[code], a1, b1, x1, zce, zse, dh, hb, pc, ps)
-                    h = h + dh
-                    t_end = exc_mean
-                    for k in range(nh):
-                        cd = math.cos(exc_om[k] * h)
-                        sd = math.sin(exc_om[k] * h)
-                        c_end = zc[k] * cd - zs[k] * sd
-                        zse[k] = zs[k] * cd + zc[k] * sd
-                        zce[k] = c_end
-                        t_end += exc_amp[k] * c_end
-                    fa1, fb1, fx1 = rhs_pair(a1, b1, x1, t_end, r, q)
+                    for _it in range(_NEWTON_ITER):
+                        if abs(x1 - lv) <= tol or fx1 == 0.0:
+                            break
+                        dh = -(x1 - lv) / fx1
+                        if not (abs(dh) < 0.1 * h and h + dh > 0.0):
+                            break
+                        dh = min(h + dh, h_full) - h
+                        # exact: on from the current end state by dh (phasors there: zce, zse)
+                        a1, b1, x1 = _advance(a_tab[code], a1, b1, x1, zce, zse, dh, hb, pc, ps)
+                        h = h + dh
+                        t_end = exc_mean
+                        for k in range(nh):
+                            cd = math.cos(exc_om[k] * h)
+                            sd = math.sin(exc_om[k] * h)
+                            c_end = zc[k] * cd - zs[k] * sd
+                            zse[k] = zs[k] * cd + zc[k] * sd
+                            zce[k] = c_end
+                            t_end += exc_amp[k] * c_end
+                        fa1, fb1, fx1 = rhs_pair(a1, b1, x1, t_end, r, q)
                     break
                 for k in range(nh):
                     rc[k] = math.cos(0.5 * exc_om[k] * h)

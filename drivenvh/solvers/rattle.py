@@ -26,6 +26,13 @@ FREE_STEP_PER_RAD = 0.1
 """Default free-flight step bound ``0.1 / omega_free`` (omega_free: stiffest mode with meshes open)."""
 FREE_STEP_RATIO = 8.0
 """Default free-flight step at most this multiple of the contact step."""
+RK4_MAX_STEP = 10e-6
+"""Upper bound of the RK4 contact step where the scenario gives no ``simulation.step``. [s]"""
+EXACT_STEP_PER_RAD = 0.7
+"""Contact step of the exact kernels ``dt = 0.7 / omega_mesh`` (~9 steps per in-contact mesh period):
+their states have no truncation error, and halving it changes R1's peak, RMS and impacts by
+< 1e-6 relative (bench/README.md, step study); the ``integral F^2`` rule's error grows as
+``(omega dt)^6``."""
 
 PWL_LEVELS = 16
 """Binary levels below ``dt`` of the exact path: the finest tabulated step is ``dt / 2^16``."""
@@ -82,10 +89,61 @@ def contact_step(system: TorsionalSystem) -> float:
         ``CONTACT_STEP_PER_RAD / max(omega_mesh, omega_free)`` with
         ``omega_mesh = sqrt(k_m / m_eq)`` the two-inertia contact mode of each mesh. [s]
     """
+    return CONTACT_STEP_PER_RAD / _contact_omega(system)
+
+
+def _contact_omega(system: TorsionalSystem) -> float:
+    """``max(omega_mesh, omega_free)`` of :func:`contact_step`. [rad/s]"""
     om = _free_flight_omega(system)
     if system.n_meshes:
         om = max(om, float(np.max(np.sqrt(system.mesh_stiffness / system.mesh_equivalent_mass))))
-    return CONTACT_STEP_PER_RAD / om
+    return om
+
+
+def resolved_method(system: TorsionalSystem, method: str = "auto") -> str:
+    """The solver :func:`simulate` runs for ``method``: ``"auto"`` resolved for ``system``.
+
+    Parameters
+    ----------
+    system : TorsionalSystem
+        The model.
+    method : str, optional
+        The method asked for (see :func:`simulate`). [-]
+
+    Returns
+    -------
+    str
+        ``"pair_exact"`` where ``"auto"`` takes the exact two-body kernel
+        (:func:`pair_exact_applies`), else ``method``. [-]
+    """
+    if method == "auto" and pair_exact_applies(system):
+        return "pair_exact"
+    return method
+
+
+def method_step(system: TorsionalSystem, step: float | None = None, method: str = "auto") -> float:
+    """The contact step a run of ``method`` takes: the method's own step, capped by a given ``step``.
+
+    Parameters
+    ----------
+    system : TorsionalSystem
+        The model.
+    step : float or None, optional
+        ``simulation.step``, an upper bound; None: the method's own step alone. [s]
+    method : str, optional
+        The :func:`simulate` method (``"auto"`` resolved by :func:`resolved_method`). [-]
+
+    Returns
+    -------
+    float
+        The exact two-body kernel: ``EXACT_STEP_PER_RAD / max(omega_mesh, omega_free)`` (as in
+        :func:`contact_step`), at most ``step``; every other method: :func:`contact_step`, at most
+        ``step`` or, without one, :data:`RK4_MAX_STEP`. [s]
+    """
+    if resolved_method(system, method) == "pair_exact":
+        own = EXACT_STEP_PER_RAD / _contact_omega(system)
+        return own if step is None else min(float(step), own)
+    return min(RK4_MAX_STEP if step is None else float(step), contact_step(system))
 
 
 def free_flight_step(system: TorsionalSystem, dt: float) -> float:
@@ -245,8 +303,7 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
     info = np.zeros(4, dtype=np.int64)
     if method not in ("auto", "rk4_event", "pwl_exact", "pair_exact"):
         raise ValueError(f"`method` must be 'auto', 'rk4_event', 'pwl_exact' or 'pair_exact', got {method!r}")
-    if method == "auto" and pair_exact_applies(system):
-        method = "pair_exact"
+    method = resolved_method(system, method)
     if method == "pair_exact":
         if not pair_exact_applies(system):
             raise ValueError("`pair_exact` needs two bodies joined by one kelvin_voigt mesh and nothing else")

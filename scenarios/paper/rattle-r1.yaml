@@ -32,4 +32,4 @@ transmission:
       mesh_damping_ratio: 0.05
       contact_law: kelvin_voigt
       drag: {type: constant_viscous, constant_torque: "0.020 N*m", viscous_coefficient: "5.0e-4 N*m*s/rad"}
-simulation: {duration: "2 s", settle: "1 s", step: "10 us", output_step: "10 us"}
+simulation: {duration: "2 s", settle: "1 s", output_step: "10 us"}   # step: the method's own

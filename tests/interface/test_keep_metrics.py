@@ -16,7 +16,7 @@ import yaml
 from drivenvh.assembly.rattle import build_system, initial_state
 from drivenvh.runners.rattle import TWIN_PERTURBATION, TWIN_PROBE_CYCLES, run_rattle
 from drivenvh.scenario.model import Scenario
-from drivenvh.solvers import contact_step, simulate
+from drivenvh.solvers import method_step, simulate
 from drivenvh.sweeps.plan import load_sweep
 from drivenvh.sweeps.run import runner_options
 
@@ -72,7 +72,7 @@ def test_a_run_ended_early_has_the_full_runs_steps():
     y0 = initial_state(system, info)
     y0[system.mesh_offset] += TWIN_PERTURBATION
     sim, cp = spec.simulation, info.excitation_period
-    dt = min(sim.step, contact_step(system))
+    dt = method_step(system, sim.step)
     whole = simulate(system, y0, t_end=sim.duration, t_record=sim.settle, dt=dt, output_step=None, cycle_period=cp)
     part = simulate(system, y0, t_end=sim.settle + TWIN_PROBE_CYCLES * cp, t_record=sim.settle, dt=dt,
                     output_step=None, cycle_period=cp)

@@ -23,7 +23,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from drivenvh.metrics import rattle as RM
-from drivenvh.solvers import TorsionalSystem, contact_step, simulate, static_state
+from drivenvh.solvers import TorsionalSystem, contact_step, method_step, simulate, static_state
 
 OMEGA0 = 2.0 * math.pi * 1000.0 / 60.0  # MODEL.md §1: 1000 rpm [rad/s]
 T_MEAN = 50.0  # [N*m]
@@ -56,9 +56,10 @@ def rattle_system(pairs):
         excitation_phase=np.array(PHASES))
 
 
-def run(system):
+def run(system, dt=None):
+    """The run at the default method and its own step (or ``dt`` [s])."""
     y0 = static_state(system, OMEGA0)
-    return simulate(system, y0, t_end=3.0, t_record=1.0, dt=contact_step(system), output_step=None,
+    return simulate(system, y0, t_end=3.0, t_record=1.0, dt=dt or method_step(system), output_step=None,
                     cycle_period=FIRING)
 
 
@@ -134,3 +135,21 @@ def test_r1_exact_stepping_matches_reference_to_its_quoted_digits():
     assert r.method == "pwl_exact" and int(RM.impacts(r)[0]) == 871 and int(r.impacts_coast[0]) == 67
     assert_allclose(RM.peak_force(r), [62.1822], rtol=2e-6)
     assert_allclose(r.rms_force, [4.6291], rtol=2e-5)
+
+
+def test_r1_default_step_is_the_exact_kernels_own_and_converged(r1):
+    # the exact two-body kernel's own step 0.7/omega_mesh, omega_mesh = sqrt(k_m / m_eq), m_eq = 1/10.17 kg
+    s = rattle_system(PAIRS[:1])
+    dt = method_step(s)
+    assert_allclose(dt, 0.7 / math.sqrt(K_MESH * 10.17), rtol=1e-14)
+    assert_allclose(method_step(s, 5e-6), 5e-6, rtol=0)                 # a given step caps it
+    assert_allclose(method_step(s, None, "rk4_event"), 1e-5, rtol=0)    # RK4: 0.35/omega_mesh = 11 us > 10 us
+    assert r1.method == "pair_exact"
+    half = run(s, 0.5 * dt)
+    # halving the step moves peak and RMS by < 0.01 % and no impact
+    assert_allclose(RM.peak_force(r1), RM.peak_force(half), rtol=1e-4)
+    assert_allclose(r1.rms_force, half.rms_force, rtol=1e-4)
+    assert int(RM.impacts(r1)[0]) == int(RM.impacts(half)[0]) == 871
+    assert int(r1.impacts_coast[0]) == int(half.impacts_coast[0])
+    # RESULTS.md's exact-stepping reference, to its 6 quoted digits
+    assert_allclose(RM.peak_force(r1), [62.1822], rtol=2e-6)
