@@ -8,7 +8,6 @@ from drivenvh import units as U
 from drivenvh.scenario.base import StrictModel
 from drivenvh.scenario.quantity import Q
 
-
 DEFAULT_STEP = 10e-6
 """Step of the fixed-step paths (tip-in; the RK4 rattle kernel's upper bound) where ``simulation.step``
 is omitted. [s]"""

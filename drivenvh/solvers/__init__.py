@@ -46,7 +46,8 @@ _SOURCES = {
 
 __all__ = [
     "LAW_KELVIN_VOIGT", "LAW_NON_PULLING", "METHODS", "KernelResult", "TorsionalSystem",
-    "contact_step", "free_flight_step", "kernel_backend", "method_step", "simulate", "simulate_reference", "static_state",
+    "contact_step", "free_flight_step", "kernel_backend", "method_step", "simulate", "simulate_reference",
+    "static_state",
 ]
 
 
