@@ -136,11 +136,11 @@ def method_step(system: TorsionalSystem, step: float | None = None, method: str 
     Returns
     -------
     float
-        The exact two-body kernel: ``EXACT_STEP_PER_RAD / max(omega_mesh, omega_free)`` (as in
-        :func:`contact_step`), at most ``step``; every other method: :func:`contact_step`, at most
-        ``step`` or, without one, :data:`RK4_MAX_STEP`. [s]
+        The exact kernels (``pair_exact``, ``star_exact``): ``EXACT_STEP_PER_RAD /
+        max(omega_mesh, omega_free)`` (as in :func:`contact_step`), at most ``step``; every other
+        method: :func:`contact_step`, at most ``step`` or, without one, :data:`RK4_MAX_STEP`. [s]
     """
-    if resolved_method(system, method) == "pair_exact":
+    if resolved_method(system, method) in ("pair_exact", "star_exact"):
         own = EXACT_STEP_PER_RAD / _contact_omega(system)
         return own if step is None else min(float(step), own)
     return min(RK4_MAX_STEP if step is None else float(step), contact_step(system))
@@ -258,10 +258,12 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
         Step budget (default ``20 t_end / dt + 1e5``). [-]
     method : str, optional
         ``"auto"`` (default: ``"pair_exact"`` where :func:`pair_exact_applies`, exact and faster
-        than RK4 there; else ``"rk4_event"``), ``"rk4_event"``, ``"pwl_exact"`` (piecewise-linear systems only: no friction,
-        single-stage springs, Kelvin-Voigt meshes; exact states, for validation) or
-        ``"pair_exact"`` (two bodies and one Kelvin-Voigt mesh, :func:`pair_exact_applies`: the
-        exact states of :mod:`drivenvh.solvers._pwl_pair`, a specialised kernel). [-]
+        than RK4 there; else ``"rk4_event"``), ``"rk4_event"``, ``"pwl_exact"`` (piecewise-linear
+        systems only: no friction, single-stage springs, Kelvin-Voigt meshes; exact states, for
+        validation), ``"pair_exact"`` (two bodies and one Kelvin-Voigt mesh: the exact states of
+        :mod:`drivenvh.solvers._pwl_pair`, a specialised kernel) or ``"star_exact"`` (body 0
+        meshed with 2..4 bodies, :func:`star_exact_applies`: the exact states of
+        :mod:`drivenvh.solvers._pwl_star`; opt-in, about as fast as RK4 there). [-]
 
     Returns
     -------
@@ -283,6 +285,11 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
     re-evaluated exactly with one Newton step on ``F' = 0``, ``integral F^2`` by a rule exact for
     quintics with the exact midpoint (see :mod:`drivenvh.solvers._pwl_pair`).
 
+    ``star_exact``: the same for body 0 meshed with 2..4 bodies (``3^n_meshes`` regimes, tables
+    built for the regimes visited, the rates from the network's meshes; :mod:`drivenvh.solvers._pwl_star`).
+    On R2 it takes 0.57x the steps of RK4 but, its 11 000 events each needing a Taylor-series
+    redo, about the same CPU time, so ``auto`` keeps RK4 there.
+
     ``pwl_exact``: exact state transition of each linear regime, the excitation harmonics and
     the constants carried as augmented states.  ``exp(A u 2^j) - I`` is tabulated per visited
     regime for ``u = dt / 2^PWL_LEVELS``; ``dt`` and ``dt_free`` (rounded down to ``dt 2^q``) are
@@ -301,13 +308,21 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
     f_out = np.zeros((n_out, nm))
     y_final = np.zeros(n)
     info = np.zeros(4, dtype=np.int64)
-    if method not in ("auto", "rk4_event", "pwl_exact", "pair_exact"):
-        raise ValueError(f"`method` must be 'auto', 'rk4_event', 'pwl_exact' or 'pair_exact', got {method!r}")
+    if method not in ("auto", "rk4_event", "pwl_exact", "pair_exact", "star_exact"):
+        raise ValueError("`method` must be 'auto', 'rk4_event', 'pwl_exact', 'pair_exact' or 'star_exact', "
+                         f"got {method!r}")
     method = resolved_method(system, method)
     if method == "pair_exact":
         if not pair_exact_applies(system):
             raise ValueError("`pair_exact` needs two bodies joined by one kelvin_voigt mesh and nothing else")
         return _simulate_pair_exact(system, y0, t_end, t_record, cycle_period, dt, dt_free, n_out, output_step,
+                                    bounds, rec_idx, n_cycles, max_steps, stats, cycle_peak, poincare, t_out, y_out,
+                                    f_out, y_final, info)
+    if method == "star_exact":
+        if not star_exact_applies(system):
+            raise ValueError("`star_exact` needs body 0 joined to 2..4 other bodies by one kelvin_voigt mesh each "
+                             "and nothing else")
+        return _simulate_star_exact(system, y0, t_end, t_record, cycle_period, dt, dt_free, n_out, output_step,
                                     bounds, rec_idx, n_cycles, max_steps, stats, cycle_peak, poincare, t_out, y_out,
                                     f_out, y_final, info)
     _kernel = _kernel_function()
@@ -354,6 +369,64 @@ def pair_exact_applies(system: TorsionalSystem) -> bool:
         return False
     p, w = (int(i) for i in system.mesh_bodies[0])
     return (p, w) in ((0, 1), (1, 0))
+
+
+def star_exact_applies(system: TorsionalSystem) -> bool:
+    """True for the network the exact star kernel steps (``method="star_exact"``).
+
+    Parameters
+    ----------
+    system : TorsionalSystem
+        The model.
+
+    Returns
+    -------
+    bool
+        Body 0 joined to each of 2..4 other bodies by one Kelvin-Voigt mesh, no springs, friction
+        elements, absorbers or differentials (:mod:`drivenvh.solvers._pwl_star`). [-]
+    """
+    nm = system.n_meshes
+    if not 2 <= nm <= 4 or system.n_bodies != nm + 1 or system.n_state != 2 * nm + 1:
+        return False
+    if not system.is_piecewise_linear or system.spring_bodies.shape[0] != 0:
+        return False
+    if not 0 <= int(system.excitation_body) <= nm:
+        return False
+    wheels = set()
+    for p, w in ((int(a), int(b)) for a, b in system.mesh_bodies):
+        if p != 0 and w != 0:
+            return False
+        wheels.add(w if p == 0 else p)
+    return wheels == set(range(1, nm + 1))
+
+
+def _simulate_star_exact(system: TorsionalSystem, y0: np.ndarray, t_end: float, t_record: float,
+                         cycle_period: float | None, dt: float, dt_free: float, n_out: int,
+                         output_step: float | None, bounds: np.ndarray, rec_idx: int, n_cycles: int,
+                         max_steps: int, stats: np.ndarray, cycle_peak: np.ndarray, poincare: np.ndarray,
+                         t_out: np.ndarray, y_out: np.ndarray, f_out: np.ndarray, y_final: np.ndarray,
+                         info: np.ndarray) -> KernelResult:
+    """:func:`simulate` with the exact star kernel (arguments as prepared there, SI units)."""
+    from drivenvh.solvers._pwl_star import STAR_LEVELS
+    from drivenvh.solvers.compiled import kernel
+
+    q = max(0, int(math.floor(math.log2(dt_free / dt) + 1e-9)))
+    n, nh, nm = system.n_state, system.excitation_omega.size, system.n_meshes
+    big = n + 1 + 2 * nh
+    n_reg = 3**nm
+    kernel("rattle_star_exact")(
+        np.ascontiguousarray(1.0 / system.inertia), system.drag_constant, system.drag_viscous,
+        int(system.excitation_body), float(system.excitation_mean), system.excitation_omega,
+        system.excitation_amplitude, system.excitation_phase, system.spring_bodies,
+        np.ascontiguousarray(system.spring_stage_stiffness), system.spring_damping, system.mesh_bodies,
+        _mesh_params(system), y0, bounds, int(rec_idx), int(n_cycles), float(dt), float(dt * 2.0**q),
+        float(output_step) if n_out and output_step else 1.0, int(max_steps),
+        stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info,
+        STAR_LEVELS, STAR_LEVELS + q, float(dt / 2.0**STAR_LEVELS), np.zeros((n_reg, STAR_LEVELS + q + 1, n, big)),
+        np.zeros((n_reg, big, big)), np.zeros(n_reg, dtype=np.int64), np.zeros(12 * n + nm + 14 * max(nh, 1)),
+        np.zeros(nm, dtype=np.int64), np.zeros((3, big, big)))
+    return kernel_result(system, "star_exact", t_end, t_record, cycle_period, stats, cycle_peak, poincare, t_out,
+                         y_out, f_out, y_final, info)
 
 
 def _simulate_pair_exact(system: TorsionalSystem, y0: np.ndarray, t_end: float, t_record: float,
@@ -488,6 +561,7 @@ METHODS: dict[str, Callable[..., KernelResult]] = {
     "rk4_event": partial(simulate, method="rk4_event"),
     "pwl_exact": partial(simulate, method="pwl_exact"),
     "pair_exact": partial(simulate, method="pair_exact"),
+    "star_exact": partial(simulate, method="star_exact"),
     "reference": simulate_reference,
 }
 """Solver registry: name -> function ``(system, y0, *, t_end, t_record, ...) -> KernelResult``."""

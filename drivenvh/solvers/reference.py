@@ -33,11 +33,13 @@ def _rhs_factory(system: TorsionalSystem):
     dif = system.differential_table()
 
     def forces(y, regime):
-        v = rp * y[mp_] - rw * y[mw]
+        e = (slice(None),) + (None,) * (y.ndim - 1)     # mesh parameters along the mesh axis of y[...]
+        v = rp[e] * y[mp_] - rw[e] * y[mw]
         x = y[off:off2]
-        f = np.where(regime == 1, k * (x - hb) + c * v, np.where(regime == -1, k * (x + hb) + c * v, 0.0))
-        f = np.where(non_pulling & (regime == 1), np.maximum(f, 0.0), f)
-        f = np.where(non_pulling & (regime == -1), np.minimum(f, 0.0), f)
+        kk, cc, hh, npl = k[e], c[e], hb[e], non_pulling[e]
+        f = np.where(regime == 1, kk * (x - hh) + cc * v, np.where(regime == -1, kk * (x + hh) + cc * v, 0.0))
+        f = np.where(npl & (regime == 1), np.maximum(f, 0.0), f)
+        f = np.where(npl & (regime == -1), np.minimum(f, 0.0), f)
         return f, v
 
     def rhs(t, y, regime):

@@ -77,7 +77,7 @@ def energy(system, y):
 
 
 def test_registry_names_and_callables():
-    assert set(METHODS) == {"auto", "rk4_event", "pwl_exact", "pair_exact", "reference"}
+    assert set(METHODS) == {"auto", "rk4_event", "pwl_exact", "pair_exact", "star_exact", "reference"}
     assert METHODS["auto"] is simulate and METHODS["reference"] is simulate_reference
     s = r1()
     y0 = static_state(s, OMEGA0)
