@@ -36,11 +36,11 @@ def _same(a, b) -> bool:
     return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
 
 
-# S1 cases 0, 81, 827 and 153 (bench/s1.yaml): periodic; chaotic within the twin's first record
+# S1 cases 0, 81, 829 and 153 (bench/s1.yaml): periodic; chaotic within the twin's first record
 # cycles; chaotic only late (the probe does not decide, the full twin runs); aperiodic
 CASES = [((20.0, 1e-4), "periodic (period 1 firing cycle)", True),
          ((41.5384615385, 2.23606797749979e-4), "chaotic", False),
-         ((256.9230769230769, 1.307660486011831e-4), "chaotic", True),
+         ((256.9230769230769, 1.7099759466766964e-4), "chaotic", True),
          ((63.0769230769, 1.4953487812212205e-4), "aperiodic", True)]
 
 
