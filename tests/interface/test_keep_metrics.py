@@ -16,7 +16,7 @@ import yaml
 from drivenvh.assembly.rattle import build_system, initial_state
 from drivenvh.runners.rattle import TWIN_PERTURBATION, TWIN_PROBE_CYCLES, run_rattle
 from drivenvh.scenario.model import Scenario
-from drivenvh.solvers import contact_step, simulate
+from drivenvh.solvers import method_step, simulate
 from drivenvh.sweeps.plan import load_sweep
 from drivenvh.sweeps.run import runner_options
 
@@ -36,11 +36,11 @@ def _same(a, b) -> bool:
     return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
 
 
-# S1 cases 0, 81, 827 and 153 (bench/s1.yaml): periodic; chaotic within the twin's first record
+# S1 cases 0, 81, 829 and 153 (bench/s1.yaml): periodic; chaotic within the twin's first record
 # cycles; chaotic only late (the probe does not decide, the full twin runs); aperiodic
 CASES = [((20.0, 1e-4), "periodic (period 1 firing cycle)", True),
          ((41.5384615385, 2.23606797749979e-4), "chaotic", False),
-         ((256.9230769230769, 1.307660486011831e-4), "chaotic", True),
+         ((256.9230769230769, 1.7099759466766964e-4), "chaotic", True),
          ((63.0769230769, 1.4953487812212205e-4), "aperiodic", True)]
 
 
@@ -72,7 +72,7 @@ def test_a_run_ended_early_has_the_full_runs_steps():
     y0 = initial_state(system, info)
     y0[system.mesh_offset] += TWIN_PERTURBATION
     sim, cp = spec.simulation, info.excitation_period
-    dt = min(sim.step, contact_step(system))
+    dt = method_step(system, sim.step)
     whole = simulate(system, y0, t_end=sim.duration, t_record=sim.settle, dt=dt, output_step=None, cycle_period=cp)
     part = simulate(system, y0, t_end=sim.settle + TWIN_PROBE_CYCLES * cp, t_record=sim.settle, dt=dt,
                     output_step=None, cycle_period=cp)
