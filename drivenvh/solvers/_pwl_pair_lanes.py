@@ -29,7 +29,7 @@ from numba import njit
 
 from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit
 from drivenvh.solvers._pwl import _pwl_build
-from drivenvh.solvers._pwl_pair import _advance, _force_derivs, _table_step
+from drivenvh.solvers._pwl_pair import _NEWTON_ITER, _advance, _force_derivs, _table_step
 from drivenvh.solvers._pwl_pair_packed import (  # noqa: I001
     BIGMAX, LANES, NHMAX, N_INT_ROWS, N_ROWS, _A, _AMP, _B, _BOFF, _BUSY, _CASE, _CODE, _COFF, _CYCMAX, _DT, _DTF,
     _EB, _EXCM, _FA, _FAST, _FB, _FX, _H, _HB, _KOUT, _LEV, _LEVDT, _LEVFR, _MAXST, _MAX_ZERO_EVENTS, _MEQ, _NCYC,
@@ -411,23 +411,24 @@ def _slow_step(w, wi, a_lane, e_lane, nh, l, t_out, y_out, f_out, sw):
                 lv = hb if event_new == 1 else -hb
             else:
                 lv = hb if r > 0 else -hb
-            if fx1 == 0.0:
-                break
-            dh = -(x1 - lv) / fx1
-            if not (abs(dh) < 0.1 * h and h + dh > 0.0):
-                break
-            dh = min(h + dh, h_full) - h
-            a1, b1, x1 = _advance(a_tab[code], a1, b1, x1, zce, zse, dh, hb, pc, ps)
-            h = h + dh
-            t_end = exc_mean
-            for k in range(nh):
-                cd = math.cos(exc_om[k * L + l] * h)
-                sd = math.sin(exc_om[k * L + l] * h)
-                c_end = zc[k] * cd - zs[k] * sd
-                zse[k] = zs[k] * cd + zc[k] * sd
-                zce[k] = c_end
-                t_end += exc_amp[k * L + l] * c_end
-            fa1, fb1, fx1 = rhs_pair(a1, b1, x1, t_end, r, q)
+            for _it in range(_NEWTON_ITER):
+                if abs(x1 - lv) <= tol or fx1 == 0.0:
+                    break
+                dh = -(x1 - lv) / fx1
+                if not (abs(dh) < 0.1 * h and h + dh > 0.0):
+                    break
+                dh = min(h + dh, h_full) - h
+                a1, b1, x1 = _advance(a_tab[code], a1, b1, x1, zce, zse, dh, hb, pc, ps)
+                h = h + dh
+                t_end = exc_mean
+                for k in range(nh):
+                    cd = math.cos(exc_om[k * L + l] * h)
+                    sd = math.sin(exc_om[k * L + l] * h)
+                    c_end = zc[k] * cd - zs[k] * sd
+                    zse[k] = zs[k] * cd + zc[k] * sd
+                    zce[k] = c_end
+                    t_end += exc_amp[k * L + l] * c_end
+                fa1, fb1, fx1 = rhs_pair(a1, b1, x1, t_end, r, q)
             break
         for k in range(nh):
             rc[k] = math.cos(0.5 * exc_om[k * L + l] * h)
