@@ -62,7 +62,7 @@ def _simulate(system: TorsionalSystem, y0: np.ndarray, spec: Scenario, info: Cha
             "stiffest mesh) "
             f"needs {sim.duration / dt:.2g} steps, more than {MAX_CONTACT_STEPS:.0e}: check the wheel inertias and "
             "mesh stiffnesses of transmission.pairs (a typo of 1e-3 in an inertia shortens the step 30x)")
-    if forced:
+    if forced and base_dir is not None:
         import dataclasses
 
         from drivenvh.assembly.transient import cached_crank_forcing
