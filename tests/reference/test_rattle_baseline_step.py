@@ -19,10 +19,10 @@ TOLERANCE = 1e-4                    # 0.01 % [-]
 
 def test_halving_the_default_step_moves_no_printed_result_of_a_non_chaotic_speed():
     spec = load_scenario(SCENARIO)
-    half = spec.model_copy(update={"simulation": spec.simulation.model_copy(
-        update={"step": 0.5 * spec.simulation.step})})
     speeds = [r * U.RPM_TO_RAD_PER_S for r in RPM]
     coarse = run_rattle(spec, base_dir=SCENARIO.parent, speeds=speeds, series=False, jobs=1).metrics
+    step = coarse["speed_0.time_step"].value          # the default step the runs took [s]
+    half = spec.model_copy(update={"simulation": spec.simulation.model_copy(update={"step": 0.5 * step})})
     fine = run_rattle(half, base_dir=SCENARIO.parent, speeds=speeds, series=False, jobs=1).metrics
     compared = 0
     for i in range(len(RPM)):
