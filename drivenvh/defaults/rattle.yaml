@@ -66,4 +66,4 @@ transmission:
       backlash: "80 um"
       mesh_stiffness: "2e8 N/m"
       drag: {type: oil, bearing_radius: "22 mm", bearing_length: "16 mm", radial_clearance: "30 um"}
-simulation: {duration: "2 s", settle: "1 s", step: "5 us", output_step: "20 us"}
+simulation: {duration: "2 s", settle: "1 s", output_step: "20 us"}   # step: the RK4 default (10 us here)
