@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from drivenvh.solvers.tipin import mode_basis
+from drivenvh.solvers.tipin import mode_projection
 
 
 def modal_residual_amplitude(time, signal, start, end, omega, damping_ratio, drift=True, max_samples=4000,
@@ -107,22 +107,20 @@ def _projection(time, start, end, omega, damping_ratio, drift, max_samples):
         return i0, i1, 1, None
     stride = max(1, -(-(i1 - i0) // max_samples))
     wd = omega * math.sqrt(1.0 - damping_ratio**2)
-    # the basis [1, (s,) env cos, env sin] as contiguous rows, each scaled to a largest |value| of 1, and
-    # their normal matrix (compiled: one pass, no temporaries)
-    rows, scale, M = mode_basis(t, i0, i1, stride, start, complex(-damping_ratio * omega, wd), MODE_BLOCK)
-    if not drift:
-        rows, scale, M = rows[[0, 2, 3]], scale[[0, 2, 3]], M[np.ix_([0, 2, 3], [0, 2, 3])]
-    # least squares x ~ G coef with the columns scaled to 1 (Gs = G / scale): coef = (Gs^T Gs)^-1 Gs^T x / scale,
-    # the normal equations of a basis this well conditioned (cond(Gs) ~ 5, squared ~ 25) lose ~1 digit;
-    # an ill-conditioned window (too short for the mode) takes the pseudo-inverse instead. Only the mode's
-    # two rows are kept. einsum on the contiguous rows: no BLAS threads for these few thousand multiply-adds.
-    eig = np.linalg.eigvalsh(M)   # symmetric, positive semi-definite: its condition is eig[-1] / eig[0]
-    if eig[0] > 0.0 and eig[-1] < 1e8 * eig[0]:
-        proj = np.einsum("ij,jk->ik", np.linalg.inv(M)[-2:], rows) / scale[-2:, None]
-    else:
+    # the basis [1, (s,) env cos, env sin] as contiguous rows, each scaled to a largest |value| of 1, their
+    # normal matrix and, if it is well conditioned, the projection (compiled: one call, no temporaries)
+    rows, scale, _, proj = mode_projection(t, i0, i1, stride, start, complex(-damping_ratio * omega, wd), MODE_BLOCK,
+                                           drift)
+    # least squares x ~ G coef with the columns scaled to 1 (Gs = G / scale): coef = (Gs^T Gs)^-1 Gs^T x / scale;
+    # the normal equations of a basis this well conditioned (cond(Gs) ~ 5, squared ~ 25) lose ~1 digit.
+    # Only the mode's two rows are kept. An ill-conditioned window (too short for the mode: eigenvalue
+    # ratio of Gs^T Gs >= 1e8) takes the pseudo-inverse instead.
+    if proj is None:
+        if not drift:
+            rows, scale = rows[[0, 2, 3]], scale[[0, 2, 3]]
         proj = np.linalg.pinv(rows.T)[-2:] / scale[-2:, None]
     return i0, i1, stride, np.ascontiguousarray(proj)
 
 
 MODE_BLOCK = 64
-"""Samples per exponential of the fit's basis on an even grid (:func:`drivenvh.solvers.tipin.mode_basis`). [-]"""
+"""Samples per exponential of the fit's basis on an even grid (:func:`drivenvh.solvers.tipin.mode_projection`). [-]"""

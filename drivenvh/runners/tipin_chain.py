@@ -94,14 +94,27 @@ def _shaping_filter(name: str, ctrl, w_model: float, z_model: float, dt: float, 
     A, B, C, D = _filter_realisation(name, ctrl, w_model, z_model)
     phi, g0, g1 = lti.discretise_foh(A, B, dt)
     # filter at rest on the initial demand (a static gain has no state)
-    x_ss = -np.linalg.solve(A, B[:, 0]) * initial if A.shape[0] else np.zeros(0)
     nf = A.shape[0]
+    x_ss = _rest_state(A, B[:, 0]) * initial
     if nf > 2:
         return ((phi, g0, g1, np.asarray(C, float), float(D), x_ss),)
     # every shaper filter: unrolled kernels, first order zero-padded
     phi2, g02, g12, C2, x2 = np.zeros((2, 2)), np.zeros((2, 1)), np.zeros((2, 1)), np.zeros(2), np.zeros(2)
     phi2[:nf, :nf], g02[:nf], g12[:nf], C2[:nf], x2[:nf] = phi, g0, g1, C, x_ss
     return phi2, g02, g12, C2, float(D), x2
+
+
+def _rest_state(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """-A^-1 b: the state of x' = A x + b u at rest under a unit input (Cramer's rule up to 2 states)."""
+    n = A.shape[0]
+    if n == 0:
+        return np.zeros(0)
+    if n == 1:
+        return np.array([-b[0] / A[0, 0]])
+    if n == 2:
+        det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+        return np.array([-(A[1, 1] * b[0] - A[0, 1] * b[1]) / det, -(A[0, 0] * b[1] - A[1, 0] * b[0]) / det])
+    return -np.linalg.solve(A, b)
 
 
 def _filtered(u0: np.ndarray, u1: np.ndarray, filt: tuple | None, dt: float) -> tuple[np.ndarray, np.ndarray]:

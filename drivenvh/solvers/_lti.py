@@ -436,3 +436,97 @@ def mode_basis_into(t, i0, i1, stride, start, pole_re, pole_im, block, inner, ro
     out[8], out[9], out[10], out[11] = m01, m11, m12, m13
     out[12], out[13], out[14], out[15] = m02, m12, m22, m23
     out[16], out[17], out[18], out[19] = m03, m13, m23, m33
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def mode_projection_into(t, i0, i1, stride, start, pole_re, pole_im, block, drift, inner, rows, out, work,
+                         proj):  # pragma: no cover - numba
+    """The fit's basis as :func:`mode_basis_into` (``rows``, ``out``) and, if its normal matrix is well
+    conditioned, the two rows of the least-squares projection that give the mode's coefficients.
+
+    The basis is [1, s, Re e^{pole s}, Im e^{pole s}] (``drift`` 1) or [1, Re, Im] (``drift`` 0), each
+    row scaled to a largest |value| of 1, with normal matrix N. If N's eigenvalues (cyclic Jacobi) are
+    positive with a ratio below 1e8, ``proj`` (shape (2, m)) receives the last two rows of
+    N^-1 (Cholesky) times the basis, each divided by its row's scale, and the kernel returns 1; else it
+    returns 0 and ``proj`` is not written. ``work`` (at least 48 values) is scratch.
+    """
+    mode_basis_into(t, i0, i1, stride, start, pole_re, pole_im, block, inner, rows, out)
+    k = 4 if drift != 0 else 3
+    # index of basis row r of the (possibly reduced) fit
+    for a in range(k):
+        ra = a if drift != 0 else (0 if a == 0 else a + 1)
+        for b in range(k):
+            rb = b if drift != 0 else (0 if b == 0 else b + 1)
+            work[a * 4 + b] = out[4 + ra * 4 + rb]        # N (for the eigenvalues, destroyed)
+            work[16 + a * 4 + b] = out[4 + ra * 4 + rb]   # N (for the Cholesky factor)
+    for _sweep in range(30):
+        off = 0.0
+        diag = 0.0
+        for p in range(k):
+            diag += work[p * 4 + p] * work[p * 4 + p]
+            for q in range(p + 1, k):
+                off += work[p * 4 + q] * work[p * 4 + q]
+        if not off > 1e-36 * diag:
+            break
+        for p in range(k - 1):
+            for q in range(p + 1, k):
+                apq = work[p * 4 + q]
+                if apq == 0.0:
+                    continue
+                theta = (work[q * 4 + q] - work[p * 4 + p]) / (2.0 * apq)
+                tt = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                c = 1.0 / math.sqrt(tt * tt + 1.0)
+                s = tt * c
+                for r in range(k):   # columns p, q
+                    arp, arq = work[r * 4 + p], work[r * 4 + q]
+                    work[r * 4 + p], work[r * 4 + q] = c * arp - s * arq, s * arp + c * arq
+                for r in range(k):   # rows p, q
+                    apr, aqr = work[p * 4 + r], work[q * 4 + r]
+                    work[p * 4 + r], work[q * 4 + r] = c * apr - s * aqr, s * apr + c * aqr
+    emin = math.inf
+    emax = -math.inf
+    for p in range(k):
+        emin = min(emin, work[p * 4 + p])
+        emax = max(emax, work[p * 4 + p])
+    if not (emin > 0.0 and emax < 1e8 * emin):
+        return 0
+    # Cholesky N = L L^T in place (lower triangle of work[16:32])
+    for j in range(k):
+        d = work[16 + j * 4 + j]
+        for m in range(j):
+            d -= work[16 + j * 4 + m] * work[16 + j * 4 + m]
+        if not d > 0.0:
+            return 0
+        d = math.sqrt(d)
+        work[16 + j * 4 + j] = d
+        for i in range(j + 1, k):
+            v = work[16 + i * 4 + j]
+            for m in range(j):
+                v -= work[16 + i * 4 + m] * work[16 + j * 4 + m]
+            work[16 + i * 4 + j] = v / d
+    # the last two columns of N^-1 (= its last two rows, N symmetric) into work[32:40] as (2, 4)
+    for e in range(2):
+        col = k - 2 + e
+        for i in range(k):   # forward: L y = e_col
+            v = 1.0 if i == col else 0.0
+            for m in range(i):
+                v -= work[16 + i * 4 + m] * work[32 + e * 4 + m]
+            work[32 + e * 4 + i] = v / work[16 + i * 4 + i]
+        for i in range(k - 1, -1, -1):   # back: L^T x = y
+            v = work[32 + e * 4 + i]
+            for m in range(i + 1, k):
+                v -= work[16 + m * 4 + i] * work[32 + e * 4 + m]
+            work[32 + e * 4 + i] = v / work[16 + i * 4 + i]
+    n = rows.shape[1]
+    for e in range(2):
+        w0, w1, w2 = work[32 + e * 4], work[32 + e * 4 + 1], work[32 + e * 4 + 2]
+        if drift != 0:
+            w3 = work[32 + e * 4 + 3]
+            sc = out[2 + e]
+            for j in range(n):
+                proj[e, j] = (w0 * rows[0, j] + w1 * rows[1, j] + w2 * rows[2, j] + w3 * rows[3, j]) / sc
+        else:
+            sc = out[2 + e]
+            for j in range(n):
+                proj[e, j] = (w0 * rows[0, j] + w1 * rows[2, j] + w2 * rows[3, j]) / sc
+    return 1

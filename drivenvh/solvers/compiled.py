@@ -81,6 +81,9 @@ EXPORTS: dict[str, tuple[str, str, list[str], str | None]] = {
     "first_reaching": ("drivenvh.solvers._lti", "first_reaching", [_F1, "float64", "float64", "float64"], "int64"),
     "mode_basis": ("drivenvh.solvers._lti", "mode_basis_into", [
         _F1, "int64", "int64", "int64", "float64", "float64", "float64", "int64", _F2, _F2, _F1], None),
+    "mode_projection": ("drivenvh.solvers._lti", "mode_projection_into", [
+        _F1, "int64", "int64", "int64", "float64", "float64", "float64", "int64", "int64", _F2, _F2, _F1, _F1, _F2],
+        "int64"),
     "cascade4": ("drivenvh.solvers._cascade_generated", "cascade_outputs4", _CASCADE, None),
     "cascade6": ("drivenvh.solvers._cascade_generated", "cascade_outputs6", _CASCADE, None),
 }

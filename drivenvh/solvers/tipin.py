@@ -1,4 +1,4 @@
-"""Compiled helpers of the tip-in metrics (kernels ``first_reaching`` and ``mode_basis`` of
+"""Compiled helpers of the tip-in metrics (kernels ``first_reaching``, ``mode_basis`` and ``mode_projection`` of
 :mod:`drivenvh.solvers._lti`)."""
 
 from __future__ import annotations
@@ -63,3 +63,36 @@ def mode_basis(time, i0, i1, stride, start, pole, block):
     kernel("mode_basis")(np.ascontiguousarray(time, dtype=np.float64), int(i0), int(i1), int(stride), float(start),
                          float(pole.real), float(pole.imag), int(block), np.empty((2, int(block))), rows, out)
     return rows, out[:4], out[4:].reshape(4, 4)
+
+
+def mode_projection(time, i0, i1, stride, start, pole, block, drift):
+    """The fit's basis (as :func:`mode_basis`) and the rows of its least-squares projection that give the
+    mode's two coefficients (compiled kernel ``mode_projection``, one call).
+
+    Parameters
+    ----------
+    time, i0, i1, stride, start, pole, block
+        As :func:`mode_basis`: sample times [s], window and stride [-], time origin [s], pole [1/s],
+        samples per exponential [-].
+    drift : bool
+        Whether the basis holds the drift row s (else [1, Re, Im]). [-]
+
+    Returns
+    -------
+    rows, scale, normal
+        As :func:`mode_basis` (all four rows, whatever ``drift``). [-], [1, s, 1, 1], [-]
+    proj : ndarray or None
+        (2, m): coefficients of the mode's cosine and sine per unit of sample, i.e. the last two rows
+        of (G^T G)^-1 G^T for the unscaled basis G; None when the normal matrix's eigenvalue ratio
+        is 1e8 or more (or one is not positive): the caller then takes a pseudo-inverse. [1/unit]
+    """
+    if not 0 <= i0 < i1 <= time.size or stride < 1:
+        raise IndexError(f"fit window [{i0}:{i1}:{stride}] is empty or outside the {time.size} samples")
+    m = len(range(int(i0), int(i1), int(stride)))
+    rows = np.empty((4, m))
+    proj = np.empty((2, m))
+    out = np.empty(20)
+    ok = kernel("mode_projection")(np.ascontiguousarray(time, dtype=np.float64), int(i0), int(i1), int(stride),
+                                   float(start), float(pole.real), float(pole.imag), int(block), int(bool(drift)),
+                                   np.empty((2, int(block))), rows, out, np.empty(48), proj)
+    return rows, out[:4], out[4:].reshape(4, 4), (proj if ok else None)

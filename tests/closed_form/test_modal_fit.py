@@ -92,3 +92,28 @@ def test_mode_basis_on_an_even_grid_by_angle_addition_and_on_any_grid_directly()
     t = np.concatenate([np.arange(0.0, 1.0, 1e-4), np.arange(1.0, 2.0, 3e-4)])
     x = 1.5 + 0.02 * (t - 0.4) + mode(t, 0.4, 0.37, 1.1)
     assert modal_residual_amplitude(t, x, 0.4, 2.0, W, Z) == pytest.approx(0.37, rel=1e-9)
+
+
+@pytest.mark.parametrize("drift", [True, False])
+def test_mode_projection_is_the_least_squares_solution_and_declines_an_ill_conditioned_window(drift):
+    from drivenvh.metrics.modal_fit import MODE_BLOCK
+    from drivenvh.solvers.tipin import mode_projection
+
+    pole = complex(-Z * W, W * np.sqrt(1 - Z**2))
+    t = np.arange(6403) * 2.5e-4 + 0.0123
+    i0, i1, stride, start = 40, 6000, 3, t[40]
+    rows, scale, normal, proj = mode_projection(t, i0, i1, stride, start, pole, MODE_BLOCK, drift)
+    s = t[i0:i1:stride] - start
+    env = np.exp(pole.real * s)
+    cols = [np.ones_like(s), s] if drift else [np.ones_like(s)]
+    G = np.column_stack([*cols, env * np.cos(pole.imag * s), env * np.sin(pole.imag * s)])
+    # independent solver: the pseudo-inverse of the unscaled basis (SVD), its mode rows
+    np.testing.assert_allclose(proj, np.linalg.pinv(G)[-2:], rtol=0, atol=1e-10 * np.abs(proj).max())
+    x = G @ np.array([0.3, -0.02, 0.7, 0.11] if drift else [0.3, 0.7, 0.11])
+    np.testing.assert_allclose(proj @ x, [0.7, 0.11], rtol=1e-11)
+    # a window of a few samples across a tiny part of a slow mode: the basis is nearly dependent
+    slow = complex(-0.01, 0.02)
+    _, _, normal_s, none = mode_projection(t, 0, 12, 1, 0.0, slow, MODE_BLOCK, drift)
+    assert none is None
+    eig = np.linalg.eigvalsh(normal_s if drift else normal_s[np.ix_([0, 2, 3], [0, 2, 3])])
+    assert not (eig[0] > 0 and eig[-1] < 1e8 * eig[0])

@@ -121,10 +121,10 @@ class _Recorder:
 
 
 def test_aot_tipin_kernels_equal_jit_kernels(monkeypatch):
-    """The linear-plant kernels (expm, pwl limits, lti loops, cascade, corrections) through both backends."""
+    """The linear-plant kernels (expm, pwl limits, lti loops, cascade, corrections, mode fit) through both backends."""
     _aot_or_skip()
     from drivenvh.solvers import lti, signals, substep
-    from drivenvh.solvers.tipin import first_reaching, mode_basis
+    from drivenvh.solvers.tipin import first_reaching, mode_basis, mode_projection
 
     rng = np.random.default_rng(7)
     A = rng.normal(size=(4, 4)) - 3.0 * np.eye(4)
@@ -150,7 +150,9 @@ def test_aot_tipin_kernels_equal_jit_kernels(monkeypatch):
                      substep.correction_outputs(phi, C, steps, deltas, 80), fast, slow, req,
                      signals.pwl_evaluate(tp, vp, t, "right"), signals.pwl_evaluate(tp, vp, t[::-1], "left"),
                      np.array([first_reaching(u, 0.0, u.max(), 0.9)]),
-                     *mode_basis(np.arange(400) * 1e-3, 10, 390, 2, 0.01, complex(-3.0, 40.0), 16)]
+                     *mode_basis(np.arange(400) * 1e-3, 10, 390, 2, 0.01, complex(-3.0, 40.0), 16),
+                     *mode_projection(np.arange(400) * 1e-3, 10, 390, 2, 0.01, complex(-3.0, 40.0), 16, True),
+                     *mode_projection(np.arange(400) * 1e-3, 10, 390, 1, 0.01, complex(-3.0, 40.0), 16, False)]
     compiled.reset()
     for a, j in zip(out["aot"], out["jit"], strict=True):
         assert_allclose(a, j, rtol=1e-12, atol=1e-12 * max(1.0, float(np.abs(j).max())))
