@@ -252,8 +252,8 @@ def system_arrays(plant: Plant, tau: float, hold: bool, dt: float) -> tuple[np.n
         n = A.shape[0]
         if lagged:
             As, Bs = dl.add_first_order_lag(A, B, tau)
-            ca_s, da_s = np.append(ca, da[0]), np.array([0.0, da[1]])
-            sc_s, sd_s = np.append(sc, sd[0]), np.array([0.0, sd[1]])
+            ca_s, da_s = np.concatenate((ca, da[:1])), np.array([0.0, da[1]])
+            sc_s, sd_s = np.concatenate((sc, sd[:1])), np.array([0.0, sd[1]])
             tq_c, tq_d = np.zeros(n + 1), np.zeros(2)
             tq_c[n] = 1.0
         else:

@@ -225,14 +225,19 @@ def chain_quasi_steady_state(inertias, stiffnesses, engine_torque, road_damping,
     alpha = (T_e - T_r0 - c_r omega) / sum(J); shaft j carries T_j = T_e - alpha sum_{i<=j} J_i
     through its spring alone (no twist rate), so phi_j = T_j / k_j.
     """
-    J = np.asarray(inertias, dtype=float)
-    k = np.asarray(stiffnesses, dtype=float)
-    alpha = (engine_torque - road_torque - road_damping * speed) / J.sum()
-    shaft = engine_torque - alpha * np.cumsum(J)[:-1]
-    twist = shaft / k
-    if twist.size:
-        twist[0] += 0.5 * lash * (1.0 if shaft[0] >= 0.0 else -1.0)
-    return np.concatenate([twist, np.full(J.size, float(speed))])
+    # a few bodies: plain floats, summed in order (as numpy sums fewer than 8 values)
+    J = [float(j) for j in np.ravel(inertias)]
+    k = [float(v) for v in np.ravel(stiffnesses)]
+    total = 0.0
+    for j in J:
+        total += j
+    alpha = (engine_torque - road_torque - road_damping * speed) / total
+    state, held = [], 0.0
+    for j in range(len(J) - 1):
+        held += J[j]
+        shaft = engine_torque - alpha * held
+        state.append(shaft / k[j] + (0.5 * lash * (1.0 if shaft >= 0.0 else -1.0) if j == 0 else 0.0))
+    return np.array(state + [float(speed)] * len(J))
 
 
 def reduced_state_space(resonance_omega, damping_ratio, gain, base_torque):
