@@ -19,6 +19,8 @@ References
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -123,7 +125,7 @@ def two_inertia_mode(engine_inertia, vehicle_inertia, stiffness, damping):
     (100.0, 0.0)
     """
     j_red = engine_inertia * vehicle_inertia / (engine_inertia + vehicle_inertia)
-    return np.sqrt(stiffness / j_red), damping / (2.0 * np.sqrt(stiffness * j_red))
+    return math.sqrt(stiffness / j_red), damping / (2.0 * math.sqrt(stiffness * j_red))
 
 
 def chain_state_space(inertias, stiffnesses, dampings, road_damping, road_torque, lash=0.0, regime=0):
