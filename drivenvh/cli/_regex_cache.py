@@ -24,11 +24,13 @@ from __future__ import annotations
 
 import _sre
 import atexit
+import contextlib
+import marshal
+import os
+import stat
 import sys
 from pathlib import Path
 from typing import Any
-
-from drivenvh.cli import _user_cache
 
 CACHE_VARIABLE = "DRIVENVH_REGEX_CACHE"
 """Environment variable: ``0`` compiles every pattern with Python's compiler and neither reads nor writes the file."""
@@ -54,12 +56,24 @@ def interpreter_key() -> str:
 
 def cache_path() -> Path:
     """The cache file of this interpreter."""
-    return _user_cache.folder() / f"regex-{sys.implementation.cache_tag}-{_sre.MAGIC}.marshal"
+    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(root) / "drivenvh" / f"regex-{sys.implementation.cache_tag}-{_sre.MAGIC}.marshal"
 
 
 def _read(path: Path) -> dict[tuple[Any, int], tuple[Any, ...]]:
     """The entries of the cache file, or none if it is missing, not ours, of another interpreter or unreadable."""
-    return _user_cache.read_marshal(path, interpreter_key())
+    try:
+        with open(path, "rb") as handle:
+            info = os.fstat(handle.fileno())
+            if not stat.S_ISREG(info.st_mode) or (hasattr(os, "getuid") and info.st_uid != os.getuid()):
+                return {}
+            stored = marshal.load(handle)
+    except Exception:           # missing, unreadable or not a file of ours: compile as Python does
+        return {}
+    if not (isinstance(stored, tuple) and len(stored) == 2 and stored[0] == interpreter_key()
+            and isinstance(stored[1], dict)):
+        return {}
+    return stored[1]
 
 
 def _arguments(pattern: Any, flags: int) -> tuple[Any, ...]:
@@ -120,7 +134,7 @@ def install() -> bool:
     Returns True if it did (cache not turned off, hook not yet installed)."""
     from re import _compiler  # type: ignore[attr-defined]
 
-    if _user_cache.disabled(CACHE_VARIABLE) or "original" in _state:
+    if os.environ.get(CACHE_VARIABLE, "1") == "0" or "original" in _state:
         return False
     _state["original"] = _compiler.compile
     _state["entries"] = _read(cache_path())
@@ -134,8 +148,17 @@ def save() -> bool:
     """Write the cache file if this process stored a pattern it lacked. Returns True if it did."""
     if not _state.get("added"):
         return False
-    if not _user_cache.write_marshal(cache_path(), interpreter_key(), dict(_state["entries"])):
-        return False
+    path = cache_path()
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+        with open(tmp, "wb") as handle:
+            marshal.dump((interpreter_key(), dict(_state["entries"])), handle)
+        os.replace(tmp, path)   # atomic: a concurrent reader sees the old file or the whole new one
+    except (OSError, ValueError):
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        return False            # a read-only home only costs speed
     _state["added"] = False
     return True
 
