@@ -15,7 +15,7 @@ import copy
 import importlib
 import sys
 
-from drivenvh.cli import _gc, _regex_cache  # noqa: F401 - the regex cache before the first pattern of typer or yaml
+from drivenvh.cli import _gc
 
 import typer
 
