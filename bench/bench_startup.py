@@ -121,7 +121,9 @@ def instructions(cmd: list[str]) -> int | None:
         return None
     proc = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", *cmd],
                           cwd=tempfile.gettempdir(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                          env={k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"},
+                          # one hash seed: string hashing varies the count by ~2 % from process to process
+                          env={**{k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"},
+                               "PYTHONHASHSEED": "0"},
                           text=True, check=False)
     found = re.search(r"Collected : (\d+)", proc.stderr)
     if proc.returncode == -signal.SIGILL:
