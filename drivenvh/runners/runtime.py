@@ -6,8 +6,9 @@ starts, a run counts its integration steps from physics and arithmetic (duration
 contact step ``0.35 / omega_mesh`` of the stiffest mesh, never longer than the exact kernel's, or
 over ``simulation.step``, 10 us where omitted, for a tip-in), multiplies them by the runs it will
 make (``--rpm`` speeds, check runs, shapers, ``--robustness`` model errors, sweep cases) and by a
-measured cost per step, and refuses above the limit with the estimate and how to raise it.  The limit is ``--max-time`` (stored in ``$DRIVENVH_MAX_TIME`` so sweep
-workers inherit it), else :data:`DEFAULT_MAX_TIME_S`.
+measured cost per step, and refuses above the limit with the estimate and how to raise it.  The
+limit is ``--max-time`` (stored in ``$DRIVENVH_MAX_TIME`` so sweep workers inherit it), else
+:data:`DEFAULT_MAX_TIME_S`.
 
 The step count assumes every mesh in contact for the whole run, the most steps a run takes apart from
 one extra step per located contact event; free flight uses steps up to 8x longer, so the

@@ -114,7 +114,7 @@ def run_runup(spec: Scenario, *, base_dir: Path, quantity: str = "input_shaft_ac
     from drivenvh.analysis.linear import linear_analyses, linearise
     from drivenvh.assembly.rattle import build_system
     from drivenvh.assembly.transient import cached_crank_forcing, drag_linearisation_error, table_harmonics
-    from drivenvh.solvers import contact_step, static_state
+    from drivenvh.solvers import method_step, static_state
     from drivenvh.solvers.transient import simulate_forced
 
     if spec.network is None and not spec.transmission.pairs:
@@ -144,7 +144,7 @@ def run_runup(spec: Scenario, *, base_dir: Path, quantity: str = "input_shaft_ac
         if t_end < t_ramp_end:
             warnings.append(f"simulation.duration {t_end:.3g} s ends before the ramp ({t_ramp_end:.3g} s): the run "
                             "covers part of it")
-    dt = min(spec.simulation.fixed_step, contact_step(system))
+    dt = method_step(system, spec.simulation.step, "rk4_event")
     if t_end / dt > MAX_STEPS:
         raise ScenarioError(f"runup: {t_end:.3g} s at the contact step {dt:.3g} s needs {t_end / dt:.2g} steps, "
                             f"more than {MAX_STEPS:.0e}; shorten the profile or raise its rate")
