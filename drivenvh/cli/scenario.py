@@ -108,7 +108,7 @@ def show(
 ) -> None:
     """Print the resolved scenario (extends and --set applied, defaults filled): value, unit and input."""
     from drivenvh.scenario.loader import load_source, validate_source
-    from drivenvh.scenario.paths import flatten_with_units
+    from drivenvh.scenario.paths import OMITTED_MEANS, flatten_with_units
 
     json_errors("show" if as_json else None)
 
@@ -140,6 +140,8 @@ def show(
         elif unit and isinstance(value, list) and all(isinstance(v, int | float) for v in value):
             parts = [display_value(v, unit, units) for v in value]
             text, label = "[" + ", ".join(t for t, _ in parts) + "]", parts[0][1] if parts else ""
+        elif value is None and path in OMITTED_MEANS:
+            text, label = OMITTED_MEANS[path], ""
         else:
             text, label = (value if isinstance(value, str) else json.dumps(value)), ""
         shown = f"{text} {label}".strip()

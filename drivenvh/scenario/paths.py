@@ -277,6 +277,10 @@ def _given(raw: Any, loc: tuple[str | int, ...]) -> Any:
     return node
 
 
+OMITTED_MEANS = {"simulation.step": "the method's own step"}
+"""Field path -> what leaving that optional field out (null) means, in words, for ``drivenvh show``."""
+
+
 def flatten_with_units(model: BaseModel, raw: Any, loc: tuple[str | int, ...] = ()) -> Iterator[
         tuple[str, Any, str, Any]]:
     """Yield ``(field path, SI value, unit, value as given or '(default)')`` for every leaf field."""

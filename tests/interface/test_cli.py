@@ -125,6 +125,16 @@ def test_show_prints_display_units_and_si_on_request(write):
     assert "0.086 m" in si.stdout and "86 mm" in si.stdout            # SI value; as given
 
 
+def test_show_says_in_words_what_an_omitted_step_means(write):
+    rows = {line.split()[0]: line for line in runner.invoke(
+        cli.app, ["show", str(write("demo.yaml", GOOD)), "--wide"]).stdout.splitlines() if line.strip()}
+    assert "the method's own step" in rows["simulation.step"] and "null" not in rows["simulation.step"]
+    assert "null" in rows["engine.firing_order"]                     # other omitted fields unchanged
+    given = runner.invoke(cli.app, ["show", str(write("demo.yaml", GOOD + "simulation: {step: 5 us}\n")), "--wide"])
+    step = next(line for line in given.stdout.splitlines() if line.startswith("simulation.step"))
+    assert "5 us" in step and "own step" not in step
+
+
 def test_schema_has_units():
     result = runner.invoke(cli.app, ["schema"])
     document = json.loads(result.stdout)
