@@ -278,11 +278,10 @@ class Result:
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the result file (HDF5, as the CLI writes it: ``drivenvh summary/plot/rerun`` read it)."""
-        import yaml
-
         from drivenvh.io.hdf5 import write_result
+        from drivenvh.io.yaml_text import safe_dump_text
 
-        scenario_yaml = yaml.safe_dump(self.scenario.model_dump(mode="json"), sort_keys=False) \
+        scenario_yaml = safe_dump_text(self.scenario.model_dump(mode="json")) \
             if self.scenario is not None else str(self.meta.get("scenario", ""))
         extra = {k: self.meta[k] for k in ("scenario_dir", "runner_options") if k in self.meta}
         return write_result(path, self.run_result, scenario_yaml=scenario_yaml, extra_attrs=extra)

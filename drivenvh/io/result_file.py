@@ -65,11 +65,10 @@ def _json_default(value: Any) -> Any:
 
 def write_result_file(path: Path, result: RunResult, spec: Any, base_dir: Path, runner_options: dict[str, Any]) -> None:
     """Write the HDF5 result with the resolved scenario (SI, defaults filled) embedded."""
-    import yaml
-
     from drivenvh.io.hdf5 import write_result
+    from drivenvh.io.yaml_text import safe_dump_text
 
-    scenario_yaml = yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False)
+    scenario_yaml = safe_dump_text(spec.model_dump(mode="json"))
     write_result(path, result, scenario_yaml=scenario_yaml, extra_attrs={
         "scenario_dir": str(base_dir.absolute()), "runner_options": json.dumps(runner_options)},
         inputs=input_files(spec, base_dir))
