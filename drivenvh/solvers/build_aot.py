@@ -56,6 +56,16 @@ wrote element by element (a mesh force added to its two bodies), which the store
 the CPU cannot serve: R2 (four bodies) took 1.27x the CPU time vectorized, R1 1.04x, with bit-identical
 results (vectorizing elementwise loops reorders no arithmetic).  The JIT fallback keeps numba's default."""
 
+WIDE_VECTORS = frozenset({"rattle_pair_lanes"})
+"""Kernels whose loops LLVM vectorizes at the CPU's full vector width when it has AVX-512 (the host
+CPU's features with ``-prefer-256-bit``, in a subprocess with a fresh numba cache, and the object emitted
+for the same features).  LLVM's tuning for Intel's AVX-512 server cores vectorizes at 256 bits by
+default; the exact lane kernel's packed pass over its 16 lanes (:mod:`drivenvh.solvers._pwl_pair_packed`)
+then takes two 512-bit operations per row instead of four 256-bit ones: 0.81x the CPU time on the
+kernel runs of the whole S1 sweep (JIT, same process kind), with every field of all 1577 runs bit for
+bit the same (elementwise loops vectorized at any width perform the same operations on each element).
+Without AVX-512, or with ``DRIVENVH_AOT_CPU`` set, these kernels are built like the others."""
+
 _C_TYPES = {"float64": "double", "int64": "long long"}
 _TRAP_PREFIXES = ("numba_", "NRT_")
 _UNREACHABLE = {"numba_gil_ensure", "numba_gil_release", "numba_do_raise", "numba_unpickle",
@@ -115,18 +125,33 @@ def _object(ir: str, entry: str, symbol: str, target_machine) -> bytes:
     return target_machine.emit_object(mod)
 
 
-def _target_machine():
+def _cpu() -> tuple[str, str]:
+    """The CPU name and feature string the objects are built for (the host's unless ``DRIVENVH_AOT_CPU``)."""
     import llvmlite.binding as llvm
 
     llvm.initialize_native_target()
     llvm.initialize_native_asmprinter()
     cpu = os.environ.get("DRIVENVH_AOT_CPU", "host")
     if cpu == "host":
-        name, features = llvm.get_host_cpu_name(), llvm.get_host_cpu_features().flatten()
-    else:
-        name, features = cpu, ""
+        return llvm.get_host_cpu_name(), llvm.get_host_cpu_features().flatten()
+    return cpu, ""
+
+
+def _wide_features() -> str | None:
+    """The host's features with full-width vectorization (:data:`WIDE_VECTORS`), or None without AVX-512."""
+    if os.environ.get("DRIVENVH_AOT_CPU", "host") != "host":
+        return None
+    _, features = _cpu()
+    return f"{features},-prefer-256-bit" if "+avx512f" in features.split(",") else None
+
+
+def _target_machine(features: str | None = None):
+    import llvmlite.binding as llvm
+
+    name, host_features = _cpu()
     return llvm.Target.from_default_triple().create_target_machine(
-        cpu=name, features=features, opt=3, reloc="pic", codemodel="default")
+        cpu=name, features=host_features if features is None else features, opt=3, reloc="pic",
+        codemodel="default")
 
 
 def _c_source(entries: list[tuple[str, list[str], list[str], str | None, str]], digest: int,
@@ -241,10 +266,15 @@ def generate(build_dir: Path) -> tuple[Path, list[Path]]:
 
     build_dir.mkdir(parents=True, exist_ok=True)
     tm = _target_machine()
+    wide = _wide_features()
+    tm_wide = _target_machine(wide) if wide is not None else tm
     entries, objects, traps = [], [], set()
     for name, (module, func_name, arg_types, returns) in EXPORTS.items():
         if name in SCALAR_LOOPS:
-            ir, native_name, c_params = _scalar_ir(name, build_dir)
+            ir, native_name, c_params = _subprocess_ir(name, build_dir, {"NUMBA_LOOP_VECTORIZE": "0"})
+        elif name in WIDE_VECTORS and wide is not None:
+            ir, native_name, c_params = _subprocess_ir(name, build_dir, {"NUMBA_CPU_NAME": _cpu()[0],
+                                                                        "NUMBA_CPU_FEATURES": wide})
         else:
             func = getattr(importlib.import_module(module), func_name)
             cf, c_params = _cfunc(name, func, arg_types, returns)
@@ -256,7 +286,7 @@ def generate(build_dir: Path) -> tuple[Path, list[Path]]:
             raise RuntimeError(f"kernel {name} calls numba runtime helpers {sorted(helpers - _UNREACHABLE)}, "
                                "which the extension cannot provide; avoid them in the kernel")
         traps.update(helpers)
-        obj.write_bytes(_object(ir, native_name, symbol, tm))
+        obj.write_bytes(_object(ir, native_name, symbol, tm_wide if name in WIDE_VECTORS else tm))
         objects.append(obj)
         entries.append((name, arg_types, c_params, returns, symbol))
     c_file = build_dir / f"{MODULE}.c"
@@ -273,11 +303,12 @@ def _kernel_ir(name: str) -> tuple[str, str, list[str]]:
     return cf.inspect_llvm(), cf.native_name, c_params
 
 
-def _scalar_ir(name: str, build_dir: Path) -> tuple[str, str, list[str]]:
-    """:func:`_kernel_ir` compiled in a subprocess without loop vectorization (:data:`SCALAR_LOOPS`)."""
+def _subprocess_ir(name: str, build_dir: Path, settings: dict[str, str]) -> tuple[str, str, list[str]]:
+    """:func:`_kernel_ir` compiled in a subprocess with the numba ``settings`` (environment variables) and a
+    fresh numba cache: without loop vectorization (:data:`SCALAR_LOOPS`) or at full width (:data:`WIDE_VECTORS`)."""
     out = build_dir / f"{name}.json"
     with tempfile.TemporaryDirectory(prefix="drivenvh-numba-") as cache:
-        env = {**os.environ, "NUMBA_LOOP_VECTORIZE": "0", "NUMBA_CACHE_DIR": cache,
+        env = {**os.environ, **settings, "NUMBA_CACHE_DIR": cache,
                "PYTHONPATH": os.pathsep.join([str(HERE.parent.parent), os.environ.get("PYTHONPATH", "")])}
         subprocess.run([sys.executable, "-m", "drivenvh.solvers.build_aot", "--ir", name, str(out)], env=env,
                        check=True)
@@ -310,7 +341,7 @@ def _symbols_declared(ir: str) -> list[str]:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) == 4 and sys.argv[1] == "--ir":   # one kernel's IR for _scalar_ir (internal)
+    if len(sys.argv) == 4 and sys.argv[1] == "--ir":   # one kernel's IR for _subprocess_ir (internal)
         Path(sys.argv[3]).write_text(json.dumps(_kernel_ir(sys.argv[2])), encoding="utf-8")
     else:
         print(f"built {build(Path(sys.argv[1]) if len(sys.argv) > 1 else None)}")
