@@ -9,6 +9,7 @@ from dataclasses import replace
 import numpy as np
 
 from drivenvh.analysis.linear import differential_reduction
+from drivenvh.analysis.roots import brentq
 from drivenvh.assembly.rattle import ChainInfo, _drag_parts
 from drivenvh.physics import gearset, torsional
 from drivenvh.physics.laws import LAW_KELVIN_VOIGT
@@ -171,8 +172,6 @@ def _own_drag_needed(system: TorsionalSystem, info: ChainInfo, m: int, total: fl
 
 def _oil_temperature_for(drag: OilDrag, oil_spec: Oil, speed: float, target: float) -> float:
     """Highest oil temperature with drag >= target (nan if even -40 degC is not enough). [K]"""
-    from scipy.optimize import brentq
-
     def excess(temp: float) -> float:
         c0, cv, _ = _drag_parts(drag, oil_spec, speed, temperature=temp)
         return c0 + cv * speed - target
