@@ -9,7 +9,7 @@ analytic rattle on-set check of the paper's section 3.3.
 from __future__ import annotations
 
 import fnmatch
-from collections.abc import Sequence
+from collections.abc import Generator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -162,14 +162,14 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
         several speeds are run), datasets ``speed_<i>/...`` (decimated series, Poincare section),
         ``modes/``, ``transmissibility/``, ``campbell/`` (linearised at the first speed).
     """
-    from drivenvh.runners.speed_pool import map_speeds
+    from drivenvh.runners.speed_pool import map_stages
 
     _require_pairs(spec, "rattle")
     run_speeds = _speeds(spec, speeds)
     multi = len(run_speeds) > 1
     memo = BoundedCache() if cache is None else cache
 
-    def work(i_s: int, speed: float) -> dict[str, Any]:
+    def work(i_s: int, speed: float) -> Generator[None, None, dict[str, Any]]:
         return _rattle_speed(spec, base_dir, i_s, speed, multi, series, memo, keep_metrics)
 
     datasets: dict[str, Dataset] = {}
@@ -179,7 +179,7 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
     success, message = True, ""
     overview: list[list[Any]] = []          # several speeds: one table, a row per speed and pair
     group_attrs: dict[str, dict[str, Any]] = {}
-    for part in map_speeds(work, run_speeds, jobs, threads=True):   # the kernel releases the GIL
+    for part in map_stages(work, run_speeds, jobs, threads=True):   # the kernel releases the GIL
         warnings += [w for w in part["chain_warnings"] if w not in warnings]
         datasets.update(part["datasets"])
         metrics.update(part["metrics"])
@@ -198,9 +198,13 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
 
 
 def _rattle_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi: bool,
-                  series: bool, cache: BoundedCache, keep: Sequence[str] | None = None) -> dict[str, Any]:
+                  series: bool, cache: BoundedCache, keep: Sequence[str] | None = None
+                  ) -> Generator[None, None, dict[str, Any]]:
     """One speed of :func:`run_rattle`: its datasets, metrics, tables and warnings, in the order the
-    run's merge inserts them (the first speed also carries the linear analyses)."""
+    run's merge inserts them (the first speed also carries the linear analyses).
+
+    A generator in two stages (:mod:`drivenvh.runners.speed_pool`): it yields once after the run,
+    before the twin run of a speed that is not periodic; its return value is the result."""
     datasets: dict[str, Dataset] = {}
     metrics: dict[str, Metric] = {}
     tables: list[SummaryTable] = []
@@ -239,6 +243,7 @@ def _rattle_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi:
         label = f"periodic (period {k_fire:g} firing cycle{'' if k_fire == 1 else 's'})"
         divergence, complete = float("nan"), True
     else:
+        yield                     # the twin run: a stage of its own in a map
         divergence, complete = _twin_divergence(system, y0, spec, info, kr, dt, base_dir, cache,
                                                 full=_kept(prefix + "twin_divergence", keep))
         label = "chaotic" if divergence > TWIN_DIVERGED else "aperiodic"

@@ -5,6 +5,12 @@ hands each a share of the speeds (one speed per task, in order, so a slow speed 
 back the others); the results come back in speed order and the caller merges them exactly as a
 serial loop would, so a map is the same to the bit whichever way it ran.
 
+A speed's work may come in stages (:func:`map_stages`): ``work`` returns a generator, each
+``yield`` ends a stage, and its return value is the speed's result. In threads, a stage that
+yields goes to the back of the queue, behind every speed not yet started: a rattle map's twin runs
+and a threshold map's second check runs then fill the end of the map, so that no worker waits idle
+at the tail while another runs a whole speed's two kernel runs one after the other.
+
 Workers are threads of this process when the work spends its time in a compiled kernel that
 releases the GIL (``threads=True``: the rattle kernel): nothing is forked or pickled (a map's
 time series are tens of MB), and the memos (the engine's pressure model) are shared. Otherwise
@@ -18,8 +24,9 @@ process runs other threads).
 
 from __future__ import annotations
 
+import inspect
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Generator, Sequence
 from typing import Any, TypeVar
 
 T = TypeVar("T")
@@ -30,7 +37,18 @@ _WORK: Callable[[int, float], Any] | None = None
 
 def _call(i: int, speed: float) -> Any:
     assert _WORK is not None
-    return _WORK(i, speed)
+    return _finish(_WORK(i, speed))
+
+
+def _finish(value: Any) -> Any:
+    """``value``, or the return value of the generator ``value`` run to its end (all its stages)."""
+    if not inspect.isgenerator(value):
+        return value
+    try:
+        while True:
+            next(value)
+    except StopIteration as done:
+        return done.value
 
 
 def _init() -> None:
@@ -86,6 +104,29 @@ def speed_jobs(n_speeds: int, jobs: int | None = None, threads: bool = False) ->
     return max(1, min(n_speeds, cores if jobs is None else jobs))
 
 
+def map_stages(work: Callable[[int, float], Generator[Any, None, T]], speeds: Sequence[float],
+               jobs: int | None = None, threads: bool = False) -> list[T]:
+    """:func:`map_speeds` of a ``work`` in stages: a generator per speed, whose return value is its result.
+
+    Parameters
+    ----------
+    work : callable
+        ``work(index, speed)`` -> a generator; each ``yield`` ends a stage (module notes).
+    speeds : sequence of float
+        Engine speeds. [rad/s]
+    jobs : int, optional
+        Workers (default: every core). [-]
+    threads : bool, optional
+        Threads of this process instead of forked processes (:func:`map_speeds`). [-]
+
+    Returns
+    -------
+    list
+        One result per speed, in speed order.
+    """
+    return _map(work, speeds, jobs, threads)
+
+
 def map_speeds(work: Callable[[int, float], T], speeds: Sequence[float], jobs: int | None = None,
                threads: bool = False) -> list[T]:
     """``[work(i, speed) for i, speed in enumerate(speeds)]``, the speeds in worker threads or processes.
@@ -108,11 +149,17 @@ def map_speeds(work: Callable[[int, float], T], speeds: Sequence[float], jobs: i
     list
         One result per speed, in speed order.
     """
+    return _map(work, speeds, jobs, threads)
+
+
+def _map(work: Callable[[int, float], Any], speeds: Sequence[float], jobs: int | None,
+         threads: bool) -> list[Any]:
+    """:func:`map_speeds` and :func:`map_stages` (``work`` may return a generator)."""
     global _WORK
     speeds = [float(s) for s in speeds]
     workers = speed_jobs(len(speeds), jobs, threads)
     if workers <= 1:
-        return [work(i, s) for i, s in enumerate(speeds)]
+        return [_finish(work(i, s)) for i, s in enumerate(speeds)]
     if threads:
         return _map_threads(work, speeds, workers)
     import multiprocessing
@@ -148,39 +195,68 @@ THREAD_POLL_S = 0.1
 (Ctrl-C, SIGTERM) runs between two waits and its exception ends the map at once. [s]"""
 
 
-def _map_threads(work: Callable[[int, float], T], speeds: list[float], workers: int) -> list[T]:
-    """:func:`map_speeds` on ``workers`` daemon threads taking the speeds in order.
+def _map_threads(work: Callable[[int, float], Any], speeds: list[float], workers: int) -> list[Any]:
+    """:func:`map_speeds` on ``workers`` daemon threads taking the speeds (and the later stages of
+    staged ones) from one queue in order.
 
-    On an interruption of the calling thread the map ends at once: no further speed starts, and a
+    On an interruption of the calling thread the map ends at once: no further stage starts, and a
     speed thread still in a kernel call computes on until it returns, into a result nobody reads
     (daemon threads: the process does not wait for them when it exits). When a speed fails, no
-    further speed starts; the ones running finish, and the exception of the lowest failed speed
-    index is raised (the same one as in order: every lower speed had started).
+    higher speed starts a further stage; the lower ones finish, and the exception of the lowest
+    failed speed index is raised (the same one as in order).
     """
-    import queue
+    import collections
     import threading
 
-    tasks: queue.SimpleQueue[tuple[int, float]] = queue.SimpleQueue()
-    for task in enumerate(speeds):
-        tasks.put(task)
+    tasks: collections.deque[tuple[int, float, Generator[Any, None, Any] | None]] = collections.deque(
+        (i, speed, None) for i, speed in enumerate(speeds))
     results: list[Any] = [None] * len(speeds)
     failed: dict[int, BaseException] = {}
     finished = threading.Semaphore(0)
     stop = threading.Event()
+    ready = threading.Condition()
+    running = [0]
+
+    def take() -> tuple[int, float, Generator[Any, None, Any] | None] | None:
+        with ready:
+            while not stop.is_set():
+                while tasks and failed and tasks[0][0] > min(failed):
+                    tasks.popleft()                 # a speed above a failed one: not started, not finished
+                    finished.release()
+                if tasks:
+                    running[0] += 1
+                    return tasks.popleft()
+                if running[0] == 0:
+                    return None
+                ready.wait()                        # a running stage may queue a further one
+            return None
 
     def run() -> None:
-        while not stop.is_set():
+        while (task := take()) is not None:
+            i, speed, stages = task
+            later = None
             try:
-                i, speed = tasks.get_nowait()
-            except queue.Empty:
-                return
-            try:
-                results[i] = work(i, speed)
+                if stages is None:
+                    value = work(i, speed)
+                    if not inspect.isgenerator(value):
+                        results[i] = value
+                        continue
+                    stages = value
+                try:
+                    next(stages)
+                    later = (i, speed, stages)
+                except StopIteration as done:
+                    results[i] = done.value
             except BaseException as exc:  # noqa: BLE001 - re-raised in the calling thread
                 failed[i] = exc
-                stop.set()
             finally:
-                finished.release()
+                with ready:
+                    running[0] -= 1
+                    if later is not None:
+                        tasks.append(later)
+                    else:
+                        finished.release()
+                    ready.notify_all()
 
     pool = [threading.Thread(target=run, name=f"drivenvh-speed-{k}", daemon=True) for k in range(workers)]
     for thread in pool:
@@ -190,10 +266,12 @@ def _map_threads(work: Callable[[int, float], T], speeds: list[float], workers: 
         while n_done < len(speeds):
             if finished.acquire(timeout=THREAD_POLL_S):
                 n_done += 1
-            elif stop.is_set() and not any(thread.is_alive() for thread in pool):
-                break                   # a speed failed and the running ones have finished
+            elif not any(thread.is_alive() for thread in pool):
+                break
     except BaseException:
-        stop.set()
+        with ready:
+            stop.set()
+            ready.notify_all()
         raise
     if failed:
         raise failed[min(failed)]

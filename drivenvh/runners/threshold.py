@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Generator
 from pathlib import Path
 from typing import Any
 
@@ -50,13 +51,13 @@ def run_threshold(spec: Scenario, *, base_dir: Path, speeds: list[float] | None 
         only for ``type: oil`` drag), ``pairs.<name>.check_above`` / ``check_below``
         (classification of the check runs); datasets ``map/...`` (speeds x pairs).
     """
-    from drivenvh.runners.speed_pool import map_speeds
+    from drivenvh.runners.speed_pool import map_stages
 
     _require_pairs(spec, "threshold")
     run_speeds = _speeds(spec, speeds)
     multi = len(run_speeds) > 1
 
-    def work(i_s: int, speed: float) -> dict[str, Any]:
+    def work(i_s: int, speed: float) -> Generator[None, None, dict[str, Any]]:
         return _threshold_speed(spec, base_dir, i_s, speed, multi, check)
 
     metrics: dict[str, Metric] = {}
@@ -71,7 +72,7 @@ def run_threshold(spec: Scenario, *, base_dir: Path, speeds: list[float] | None 
     thr_map, temp_map, margin_map, cls_map = [], [], [], []
     names: list[str] = []
     success, message = True, ""
-    for part in map_speeds(work, run_speeds, jobs, threads=True):   # the kernel releases the GIL
+    for part in map_stages(work, run_speeds, jobs, threads=True):   # the kernel releases the GIL
         if part["failed"]:
             success, message = False, part["failed"]
         names = part["names"]
@@ -101,8 +102,11 @@ def run_threshold(spec: Scenario, *, base_dir: Path, speeds: list[float] | None 
 
 
 def _threshold_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi: bool,
-                     check: bool) -> dict[str, Any]:
-    """One speed of :func:`run_threshold`: metrics, warnings, table rows and map rows."""
+                     check: bool) -> Generator[None, None, dict[str, Any]]:
+    """One speed of :func:`run_threshold`: metrics, warnings, table rows and map rows.
+
+    A generator (:mod:`drivenvh.runners.speed_pool`): it yields between its two check runs, each
+    then a stage of its own in a map; its return value is the result."""
     network, _labels = scenario_network(spec)
     drags = wheel_drags(network)
     metrics: dict[str, Metric] = {}
@@ -117,7 +121,9 @@ def _threshold_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, mul
     names = [info.mesh_names[m] for m in loose]
     checks: dict[float, list[str]] = {}
     if check:
-        for fac in CHECK_FACTORS:
+        for k, fac in enumerate(CHECK_FACTORS):
+            if k > 0:
+                yield
             targets: dict[int, float] = {}
             # wheels first, the constant-mesh layshaft (which carries them) last
             for m in sorted(loose, key=lambda m: info.mesh_kind[m] == "constant_mesh"):

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from drivenvh.runners.rattle import run_rattle
-from drivenvh.runners.speed_pool import map_speeds, speed_jobs
+from drivenvh.runners.speed_pool import map_speeds, map_stages, speed_jobs
 from drivenvh.runners.threshold import run_threshold
 from drivenvh.scenario.loader import load_scenario
 from drivenvh.units import RPM_TO_RAD_PER_S
@@ -103,6 +103,35 @@ def check_threaded_map_keeps_order_and_raises():
         map_speeds(failing, [1.0, 2.0, 3.0], jobs=2, threads=True)
 
 
+def check_staged_map_queues_later_stages_behind_new_speeds_and_keeps_order():
+    import threading
+
+    log: list[tuple[int, str]] = []
+    lock = threading.Lock()
+
+    def staged(i: int, speed: float):
+        with lock:
+            log.append((i, "first"))
+        yield
+        with lock:
+            log.append((i, "second"))
+        if i == 4:
+            raise ValueError(f"speed {speed} failed in its second stage")
+        return speed * speed
+
+    speeds = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+    assert map_stages(staged, speeds[:4], jobs=2, threads=True) == [1.0, 4.0, 9.0, 16.0]
+    # the second stages run after every first stage but those started last: no worker idles at the end
+    assert [stage for _, stage in log[:3]] == ["first"] * 3
+    assert sorted(log) == sorted([(i, s) for i in range(4) for s in ("first", "second")])
+    assert map_stages(staged, speeds[:4], jobs=1) == [1.0, 4.0, 9.0, 16.0]       # serial: same
+    log.clear()
+    with pytest.raises(ValueError, match="speed 5.0 failed"):
+        map_stages(staged, speeds, jobs=2, threads=True)
+    assert {(i, "second") for i in range(4)} <= set(log)       # the lower speeds finished, as in order
+    assert map_stages(staged, speeds[:3], jobs=2) == [1.0, 4.0, 9.0]             # worker processes
+
+
 class _Stop(Exception):
     pass
 
@@ -179,6 +208,7 @@ if __name__ == "__main__":
     check_map_speeds_uses_workers_keeps_order_and_raises()
     check_threaded_map_keeps_order_and_raises()
     check_threaded_map_stops_at_once_on_a_signal()
+    check_staged_map_queues_later_stages_behind_new_speeds_and_keeps_order()
     check_rattle_map_in_workers_equals_serial()
     check_threshold_map_in_workers_equals_serial()
     import tempfile

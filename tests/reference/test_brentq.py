@@ -79,8 +79,8 @@ def test_oil_temperature_search_matches_scipy():
 
     from drivenvh import units as U
     from drivenvh.analysis.threshold import THRESHOLD_T_RANGE
-    from drivenvh.assembly.rattle import _drag_parts
     from drivenvh.assembly.network import scenario_network, wheel_drags
+    from drivenvh.assembly.rattle import _drag_parts
     from drivenvh.scenario.loader import load_scenario
     from drivenvh.scenario.transmission import OilDrag
 
