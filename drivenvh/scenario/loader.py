@@ -9,6 +9,7 @@ from __future__ import annotations
 import copy
 import difflib
 import os
+import re
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -95,7 +96,58 @@ class _LineLoader(yaml.SafeLoader):
             self.depth -= 1
 
 
-def _compose(text: str, label: str) -> tuple[yaml.Node | None, _LineLoader]:
+C_COMPOSE_MAX_MARKS = 4000
+"""Most characters that can open a collection (``[{-:?``) a text may hold for libyaml's composer:
+its recursion is C code without Python's depth guard, so a text it composes must be shallow. [-]"""
+
+_C_UNSAFE = re.compile("[^\n\x20-\x7e\xa0-\u2027\u202a-\ud7ff\ue000-\ufefe\uff00-\ufffd]")
+"""Characters for which libyaml's reader or scanner may judge text differently from PyYAML's
+(control characters, tabs, carriage returns, NEL and the Unicode line separators, a byte-order
+mark, characters outside the Basic Multilingual Plane)."""
+
+
+def _compose_c(text: str) -> tuple[yaml.Node | None, Any] | None:
+    """The node tree by libyaml's composer (~50 times faster than PyYAML's), or None where
+    PyYAML's must compose the text: libyaml missing, characters or nesting outside what both
+    judge alike, any error (PyYAML's composer then words the message), nesting beyond
+    :data:`MAX_DEPTH`. Node types, tags, values and line marks are PyYAML's classes and meaning."""
+    loader_class = getattr(yaml, "CSafeLoader", None)
+    if loader_class is None or _C_UNSAFE.search(text) is not None \
+            or sum(text.count(c) for c in "[{-:?") > C_COMPOSE_MAX_MARKS:
+        return None
+    try:
+        loader = loader_class(text)
+        node = loader.get_single_node()
+    except Exception:                     # noqa: BLE001 - any doubt: PyYAML's composer decides and words it
+        return None
+    if node is not None and _depth(node) > MAX_DEPTH:
+        return None
+    return node, loader
+
+
+def _depth(root: yaml.Node) -> int:
+    """Deepest node below ``root`` (itself at depth 1) as PyYAML's composer counts it: in document
+    order, an anchored node's subtree where it is defined, an alias where it stands."""
+    deepest, seen, stack = 0, set(), [(root, 1)]
+    while stack:
+        node, depth = stack.pop()
+        deepest = max(deepest, depth)
+        if id(node) in seen or depth > MAX_DEPTH:
+            continue
+        seen.add(id(node))
+        if isinstance(node, yaml.SequenceNode):
+            stack.extend((item, depth + 1) for item in reversed(node.value))
+        elif isinstance(node, yaml.MappingNode):
+            for key, value in reversed(node.value):
+                stack.append((value, depth + 1))
+                stack.append((key, depth + 1))
+    return deepest
+
+
+def _compose(text: str, label: str) -> tuple[yaml.Node | None, Any]:
+    fast = _compose_c(text)
+    if fast is not None:
+        return fast
     try:
         loader = _LineLoader(text, label)      # the reader checks the characters here already
         return loader.get_single_node(), loader
