@@ -258,7 +258,9 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
         Step budget (default ``20 t_end / dt + 1e5``). [-]
     method : str, optional
         ``"auto"`` (default: ``"pair_exact"`` where :func:`pair_exact_applies`, exact and faster
-        than RK4 there; else ``"rk4_event"``), ``"rk4_event"``, ``"pwl_exact"`` (piecewise-linear
+        than RK4 there; else ``"rk4_event"``, run by a kernel specialised to the network where
+        :func:`star_rk4_applies`, bit for bit the general one), ``"rk4_event"`` (the general
+        kernel), ``"pwl_exact"`` (piecewise-linear
         systems only: no friction, single-stage springs, Kelvin-Voigt meshes; exact states, for
         validation), ``"pair_exact"`` (two bodies and one Kelvin-Voigt mesh: the exact states of
         :mod:`drivenvh.solvers._pwl_pair`, a specialised kernel) or ``"star_exact"`` (body 0
@@ -311,6 +313,10 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
     if method not in ("auto", "rk4_event", "pwl_exact", "pair_exact", "star_exact"):
         raise ValueError("`method` must be 'auto', 'rk4_event', 'pwl_exact', 'pair_exact' or 'star_exact', "
                          f"got {method!r}")
+    if method == "auto" and star_rk4_applies(system):
+        return _simulate_star_rk4(system, y0, t_end, t_record, cycle_period, dt, dt_free, n_out, output_step,
+                                  bounds, rec_idx, n_cycles, max_steps, stats, cycle_peak, poincare, t_out, y_out,
+                                  f_out, y_final, info)
     method = resolved_method(system, method)
     if method == "pair_exact":
         if not pair_exact_applies(system):
@@ -398,6 +404,52 @@ def star_exact_applies(system: TorsionalSystem) -> bool:
             return False
         wheels.add(w if p == 0 else p)
     return wheels == set(range(1, nm + 1))
+
+
+def star_rk4_applies(system: TorsionalSystem) -> bool:
+    """True for the network ``auto`` runs on the specialised RK4 star kernel.
+
+    Parameters
+    ----------
+    system : TorsionalSystem
+        The model.
+
+    Returns
+    -------
+    bool
+        Body 0, excited, joined to each of bodies 1..N (N = 2..4) by mesh ``m = body - 1`` as its
+        driving member, no springs, friction elements, absorbers or differentials
+        (:mod:`drivenvh.solvers._rk4_star_run`; the kernel's run is bit for bit ``rk4_event``'s). [-]
+    """
+    nm = system.n_meshes
+    if not 2 <= nm <= 4 or system.n_bodies != nm + 1 or system.n_state != 2 * nm + 1:
+        return False
+    if system.n_springs or system.n_friction or system.n_absorbers or system.n_differentials:
+        return False
+    if int(system.excitation_body) != 0:
+        return False
+    return all(int(p) == 0 and int(w) == m + 1 for m, (p, w) in enumerate(system.mesh_bodies))
+
+
+def _simulate_star_rk4(system: TorsionalSystem, y0: np.ndarray, t_end: float, t_record: float,
+                       cycle_period: float | None, dt: float, dt_free: float, n_out: int,
+                       output_step: float | None, bounds: np.ndarray, rec_idx: int, n_cycles: int,
+                       max_steps: int, stats: np.ndarray, cycle_peak: np.ndarray, poincare: np.ndarray,
+                       t_out: np.ndarray, y_out: np.ndarray, f_out: np.ndarray, y_final: np.ndarray,
+                       info: np.ndarray) -> KernelResult:
+    """:func:`simulate` with the RK4 star kernel (arguments as prepared there, SI units)."""
+    from drivenvh.solvers.compiled import kernel
+
+    n, nh, nm = system.n_state, system.excitation_omega.size, system.n_meshes
+    kernel("rattle_star_rk4")(
+        np.ascontiguousarray(1.0 / system.inertia), system.drag_constant, system.drag_viscous,
+        float(system.excitation_mean), system.excitation_omega, system.excitation_amplitude,
+        system.excitation_phase, system.mesh_bodies, _mesh_params(system), y0, bounds, int(rec_idx),
+        int(n_cycles), float(dt), float(dt_free), float(output_step) if n_out and output_step else 1.0,
+        int(max_steps), stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info,
+        np.zeros(4 * n + nm + 10 * max(nh, 1)), np.zeros(nm, dtype=np.int64))
+    return kernel_result(system, "rk4_event", t_end, t_record, cycle_period, stats, cycle_peak, poincare, t_out,
+                         y_out, f_out, y_final, info)
 
 
 def _simulate_star_exact(system: TorsionalSystem, y0: np.ndarray, t_end: float, t_record: float,
