@@ -7,8 +7,9 @@ metric and output code of :func:`drivenvh.solvers._rk4._kernel_forced` and nothi
 branches and element loops a star network never takes are gone, so the loop is a fraction of the
 general one's size and its values stay in registers.  Every floating-point operation is the general
 kernel's, in the same order (the RK4 steps are :func:`drivenvh.solvers._rk4_star.rk4_star2` ..
-``4``), so a run is bit for bit the general kernel's run: same steps, same events, same metrics
-(``tests/reference/test_rk4_star_run.py``).
+``4``; R2's, ``rk4_star3``, is inlined here, so that the state stays in registers through the step
+instead of passing through the work arrays at each call), so a run is bit for bit the general kernel's run: same steps, same
+events, same metrics (``tests/reference/test_rk4_star_run.py``).
 """
 
 from __future__ import annotations
@@ -18,10 +19,21 @@ import math
 from numba import njit
 
 from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit
-from drivenvh.solvers._rk4 import _MAX_ZERO_EVENTS, _REANCHOR, STATUS_EVENT_LOOP, STATUS_NONFINITE, STATUS_OK
-from drivenvh.solvers._rk4 import STATUS_STEP_BUDGET, _mesh_force, _set_rotation
-from drivenvh.solvers._rk4_star import rhs_star2, rhs_star3, rhs_star4, rk4_star2, rk4_star3, rk4_star4
-from drivenvh.solvers._rk4_star import star_constants
+from drivenvh.solvers._rk4 import (
+    _MAX_ZERO_EVENTS,
+    _REANCHOR,
+    STATUS_EVENT_LOOP,
+    STATUS_NONFINITE,
+    STATUS_OK,
+    STATUS_STEP_BUDGET,
+    _mesh_force,
+    _set_rotation,
+)
+from drivenvh.solvers._rk4_star import rhs_star2, rhs_star3, rhs_star4, rk4_star2, rk4_star3, rk4_star4, star_constants
+
+# R2's step (three wheels) inlined here: 0.9x the CPU time of the called step on R2 (the general kernel
+# calls it: its big loop ran slower with it inlined); all three inlined took ~3x the compile time
+_step3 = njit(inline="always", _nrt=False, error_model="numpy")(rk4_star3.py_func)
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
@@ -182,7 +194,7 @@ def star_rk4_kernel(inv_j, drag_c, drag_v, exc_mean, exc_om, exc_amp, exc_ph, mb
                     t_mid += exc_amp[k] * c_mid
                     t_end += exc_amp[k] * c_end
                 if nm == 3:
-                    rk4_star3(y, f, h, t_mid, t_end, regime, q, y1, f1)
+                    _step3(y, f, h, t_mid, t_end, regime, q, y1, f1)
                 elif nm == 2:
                     rk4_star2(y, f, h, t_mid, t_end, regime, q, y1, f1)
                 else:

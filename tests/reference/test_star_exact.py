@@ -93,7 +93,8 @@ def test_matches_the_general_exact_path(n_wheels):
 def test_matches_solve_ivp_at_tight_tolerance():
     s = _star(3)
     y0 = static_state(s, OMEGA0)
-    kw = {"t_end": 0.05, "t_record": 0.02, "cycle_period": 1.0 / F_FIRE}
+    # 35 ms (the first ~50 impacts): the oracle's cost grows with the horizon, the checks do not need more
+    kw = {"t_end": 0.035, "t_record": 0.015, "cycle_period": 1.0 / F_FIRE}
     ref = simulate_reference(s, y0, rtol=1e-11, **kw)
     for dt in (_own(s), 0.5 * _own(s)):
         a = simulate(s, y0, dt=dt, method="star_exact", output_step=None, **kw)
