@@ -47,11 +47,19 @@ def tipin_metrics(time, acceleration, jerk, event_time, window_end, direction, d
     k = int(aa.argmax() if direction > 0 else aa.argmin()) if abs(direction) == 1.0 \
         else int((direction * aa).argmax())
     tail = aa[k:]
+    # the peak is the tail's first extreme, so one reduction gives the other end of the peak-to-peak
+    # (the same value as tail.max() or tail.min(), which argmax / argmin located)
+    if direction == 1.0:
+        p2p = aa[k] - tail.min()
+    elif direction == -1.0:
+        p2p = tail.max() - aa[k]
+    else:
+        p2p = tail.max() - tail.min()
     a_end = aa[-1]
     rise = a_end - a0
     first = first_reaching(aa, a0, demanded_accel_change, 0.9) if demanded_accel_change else -1
     return {
-        "p2p_acceleration": float(tail.max() - tail.min()),
+        "p2p_acceleration": float(p2p),
         "first_overshoot": float((aa[k] - a0) / rise - 1.0) if rise != 0 else float("nan"),
         "max_jerk": float(max(jj.max(), -jj.min())),
         "delay_90": float(time[i0 + first] - event_time) if first >= 0 else float("nan"),

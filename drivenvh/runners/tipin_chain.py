@@ -31,20 +31,29 @@ IDENTITY_FILTER = (np.zeros((2, 2)), np.zeros((2, 1)), np.zeros((2, 1)), np.zero
 
 
 def _shape(name: str, t: np.ndarray, tb: np.ndarray, vb: np.ndarray, ctrl, w_model: float,
-           z_model: float, demand_cache: dict | None = None, plants: BoundedCache | None = None
-           ) -> tuple[np.ndarray, np.ndarray, tuple | None]:
+           z_model: float, demand_cache: dict | None = None, plants: BoundedCache | None = None,
+           grid: tuple | None = None) -> tuple[np.ndarray, np.ndarray, tuple | None]:
     """Shaper input at the start and end of every step, and the shaping filter still to apply to it.
 
     The filter (None: the input is the shaped request already) is the discretised realisation
     zero-padded to 2 states, ``(Phi, Gamma0, Gamma1, C, D, x0)``, as the fused kernels take it;
-    :func:`_filtered` applies it. Larger filters are applied here.
+    :func:`_filtered` applies it. Larger filters are applied here. With ``grid`` (the plain-value
+    key of ``t``, ``("time", n, dt)``) the demand samples are memoised in ``plants`` as well, on the
+    breakpoints' values.
     """
     t0, t1 = t[:-1], t[1:]
     key: tuple = ("demand", id(tb), id(vb))
     if demand_cache is not None and key in demand_cache:
         d0, d1 = demand_cache[key][2:]
     else:
-        d0, d1 = signals.pwl_evaluate(tb, vb, t0, "right"), signals.pwl_evaluate(tb, vb, t1, "left")
+        def samples() -> tuple[np.ndarray, np.ndarray]:
+            return signals.pwl_evaluate(tb, vb, t0, "right"), signals.pwl_evaluate(tb, vb, t1, "left")
+
+        if grid is None:
+            d0, d1 = samples()
+        else:
+            d0, d1 = _cached(plants, ("demand", grid, tuple(np.asarray(tb, float).tolist()),
+                                      tuple(np.asarray(vb, float).tolist())), samples)
         if demand_cache is not None:
             demand_cache[key] = (tb, vb, d0, d1)   # tb, vb kept alive: their ids stay unique
     if name in ("none", "feedback"):
@@ -166,7 +175,7 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
     t = cache[("time", n, dt)]
     w_model = plant.model_omega * (1.0 + model_error)
     z_model = plant.model_zeta
-    r0, r1, filt = _shape(shaper, t, tb, vb, ctrl, w_model, z_model, cache, plants)
+    r0, r1, filt = _shape(shaper, t, tb, vb, ctrl, w_model, z_model, cache, plants, ("time", n, dt))
     if realisation == "pulses":
         r0, r1 = _filtered(r0, r1, filt, dt)
         return _simulate_pulses(spec, setup, plant, shaper, r0, r1, w_model, z_model, cache)
@@ -326,7 +335,7 @@ def _filter_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str,
     filter -> (lag ->) plant, state [filter, plant], output rows [D_u C_f, C] (the request enters the
     outputs through D only when there is no lag). Memoised in ``plants`` on the plant, the filter's
     realisation, the output rows and the demand's breaks (callers do not modify the array)."""
-    if not ss.inside_steps(ss.pwl_breaks(tb + delay, vb)[0], dt, n - 1).any():
+    if not ss.breaks_inside_steps(tb + delay, vb, dt, n - 1):
         return None
     Af, Bf, Cf, Df = (np.atleast_2d(np.asarray(a, float)) for a in _filter_realisation(shaper, ctrl, w_model,
                                                                                        z_model))
@@ -370,6 +379,8 @@ def _break_correction(plant: Plant, tau: float, dt: float, n: int, shaper: str, 
         kind = "twostep"    # weighted delayed copies of the demand
     elif shaper == "ramp":
         length = sh.ramp_shaper_duration(w, z_model)
+    if kind == "none" and not ss.breaks_inside_steps(tb, vb, dt, n - 1, delay):
+        return None   # the demand's own breaks (those of shaped_breaks "none"), each on a grid point
     bt, bj, bs = ss.shaped_breaks(tb, vb, kind, delays, amps, length, delay)
     if not ss.inside_steps(bt, dt, n - 1).any():
         return None

@@ -53,8 +53,13 @@ def pwl_breaks(times, values):
         constant before the first and after the last breakpoint.
     """
     # a handful of breakpoints: plain floats (no array operations, whose call costs dominate here)
-    tp = np.asarray(times, dtype=float).ravel().tolist()
-    vp = np.asarray(values, dtype=float).ravel().tolist()
+    out_t, out_j, out_s = _breaks(np.asarray(times, dtype=float).ravel().tolist(),
+                                  np.asarray(values, dtype=float).ravel().tolist())
+    return np.array(out_t), np.array(out_j), np.array(out_s)
+
+
+def _breaks(tp: list[float], vp: list[float]) -> tuple[list[float], list[float], list[float]]:
+    """:func:`pwl_breaks` on plain floats: break times, jumps and slope changes as lists."""
     out_t, out_j, out_s = [], [], []
     p = len(tp)
     a = 0
@@ -71,7 +76,42 @@ def pwl_breaks(times, values):
             out_j.append(jump)
             out_s.append(ds)
         a = b + 1
-    return np.array(out_t), np.array(out_j), np.array(out_s)
+    return out_t, out_j, out_s
+
+
+def breaks_inside_steps(times, values, step, n_steps, delay=0.0):
+    """Whether a break of a piecewise-linear signal, delayed by ``delay``, falls strictly inside a step.
+
+    The same test as ``inside_steps(pwl_breaks(times, values)[0] + delay, step, n_steps).any()``, on
+    plain floats (no arrays).
+
+    Parameters
+    ----------
+    times, values : array_like
+        (p,) breakpoints, as in :func:`pwl_breaks`. [s], [unit of the signal]
+    step : float
+        Grid step h (grid point 0 at time 0). [s]
+    n_steps : int
+        Number of steps. [-]
+    delay : float
+        Added to every break time. [s]
+
+    Returns
+    -------
+    bool
+        True if some break needs a correction (:func:`step_corrections`). [-]
+    """
+    breaks = _breaks(np.asarray(times, dtype=float).ravel().tolist(), np.asarray(values, dtype=float).ravel().tolist())
+    h = float(step)
+    return any(_inside(b + delay, h, n_steps) for b in breaks[0])
+
+
+def _inside(b: float, h: float, n_steps: int, start_time: float = 0.0) -> bool:
+    """One break time strictly inside a step of the grid (:func:`inside_steps` for one value)."""
+    u = (b - start_time) / h
+    k = math.floor(u + ON_GRID)
+    tau = (u - k) * h
+    return 0 <= k < n_steps and ON_GRID * h < tau < (1.0 - ON_GRID) * h
 
 
 def shaped_breaks(times, values, shaper, delays=(0.0,), amplitudes=(1.0,), duration=0.0, transport_delay=0.0):
@@ -105,9 +145,9 @@ def shaped_breaks(times, values, shaper, delays=(0.0,), amplitudes=(1.0,), durat
     changes) is not a break and stays with the first-order hold (error ~ (omega h)^2 / 8).
     """
     t, j, s = pwl_breaks(times, values)
-    if shaper == "none":
-        parts = [(t, j, s)]
-    elif shaper == "twostep":
+    if shaper == "none":   # one part, already in order: the same arrays as the general path below
+        return t + transport_delay, j, s
+    if shaper == "twostep":
         parts = [(t + d, a * j, a * s) for a, d in zip(amplitudes, delays, strict=True)]
     elif shaper == "ramp":
         if not duration > 0.0:
@@ -143,12 +183,7 @@ def inside_steps(break_time, step, n_steps, start_time=0.0):
     h = float(step)
     times = np.atleast_1d(np.asarray(break_time, dtype=float))
     if times.size <= SMALL:   # a pedal profile's few breaks: the same operations on plain floats
-        inside = []
-        for b in times.ravel().tolist():
-            u = (b - start_time) / h
-            k = math.floor(u + ON_GRID)
-            tau = (u - k) * h
-            inside.append(0 <= k < n_steps and ON_GRID * h < tau < (1.0 - ON_GRID) * h)
+        inside = [_inside(b, h, n_steps, start_time) for b in times.ravel().tolist()]
         return np.array(inside, dtype=bool).reshape(times.shape)
     u = (times - start_time) / h
     k = np.floor(u + ON_GRID)

@@ -98,3 +98,17 @@ def test_breaks_inside_steps_are_those_off_the_grid_and_inside_the_run():
     assert steps.tolist() == [50, 99] and deltas.shape == (2, 2)
     steps, deltas = ss.step_corrections(A, B[:, 0], h, n_steps, [0.05], [1.0], [0.0])
     assert steps.size == 0 and deltas.shape == (0, 2)
+
+
+def test_breaks_inside_steps_of_a_demand_and_its_delay():
+    """A demand's jumps and kinks off the grid need a correction; on the grid, unchanged or past the end they do not."""
+    h, n_steps = 1e-3, 100                              # grid 0 .. 0.1 s
+    step_on_grid = ([0.0, 0.05, 0.05, 0.2], [1.0, 1.0, 3.0, 3.0])
+    assert not ss.breaks_inside_steps(*step_on_grid, h, n_steps)
+    assert ss.breaks_inside_steps(*step_on_grid, h, n_steps, delay=0.0005)        # moved to mid-step
+    assert not ss.breaks_inside_steps(*step_on_grid, h, n_steps, delay=0.002)     # two steps later: on the grid
+    assert not ss.breaks_inside_steps(*step_on_grid, h, n_steps, delay=0.0505)    # past the run's end
+    # a ramp's kinks at 0.0205 and 0.0405: slope changes, no jump
+    assert ss.breaks_inside_steps([0.0, 0.0205, 0.0405, 1.0], [0.0, 0.0, 8.0, 8.0], h, n_steps)
+    # a breakpoint off the grid where nothing changes (constant on both sides) is not a break
+    assert not ss.breaks_inside_steps([0.0, 0.0305, 0.05, 0.05, 1.0], [1.0, 1.0, 1.0, 2.0, 2.0], h, n_steps)
