@@ -10,6 +10,12 @@ virtual machine of the benchmarks (``bench/README.md``, tip-in). ``mallopt(M_TOP
 makes glibc keep 4 MiB more than it needs at the top of the heap, when it grows it and when it
 trims it, so those pages stay mapped from one call to the next.
 
+Setting any ``mallopt`` parameter also freezes glibc's otherwise adaptive mmap threshold at the value
+earlier frees in the process happened to leave (128 kB at the least), and a block above it is mapped
+afresh, and faulted in, on every call. The threshold is therefore set as well, to
+:data:`MMAP_THRESHOLD`, so that the series of a call always come from the heap, whatever the process
+did before its first call.
+
 It changes how much memory the process keeps (at most :data:`TOP_PAD` more), never a result. A
 process's first call still faults its pages in. Nothing is changed on a C library without
 ``mallopt`` (not glibc), or when the user set glibc's own ``MALLOC_TOP_PAD_`` or
@@ -27,16 +33,22 @@ M_TOP_PAD = -2
 TOP_PAD = 4 * 1024 * 1024
 """Bytes kept at the top of the heap beyond what is in use. [B]"""
 
+M_MMAP_THRESHOLD = -3
+"""glibc's ``mallopt`` parameter number of the mmap threshold (``<malloc.h>``). [-]"""
+
+MMAP_THRESHOLD = 16 * 1024 * 1024
+"""Blocks up to this size come from the heap, larger ones are mapped on their own. [B]"""
+
 _done: list[bool] = []
 
 
 def keep_freed_heap() -> bool:
-    """Set glibc's top pad to :data:`TOP_PAD` once per process.
+    """Set glibc's top pad to :data:`TOP_PAD` and its mmap threshold to :data:`MMAP_THRESHOLD` once per process.
 
     Returns
     -------
     bool
-        True if ``mallopt`` was called now and accepted the value; False if it was done before,
+        True if ``mallopt`` was called now and accepted both values; False if it was done before,
         the C library has no ``mallopt``, or the environment configures glibc's allocator. [-]
     """
     if _done:
@@ -50,4 +62,4 @@ def keep_freed_heap() -> bool:
         return False
     mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
     mallopt.restype = ctypes.c_int
-    return mallopt(M_TOP_PAD, TOP_PAD) == 1
+    return mallopt(M_TOP_PAD, TOP_PAD) == 1 and mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD) == 1
