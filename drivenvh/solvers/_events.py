@@ -85,9 +85,20 @@ def _element_events(y, y1, f, f1, h, nb, ns, off2, sb, sang, sk, fb, ft):
             e0 = h * (f[a] - f[b])
             e1 = h * (f1[a] - f1[b])
             wtol = 1e-12 * (abs(y[a]) + abs(y[b])) + 1e-22
-            sx = _cubic_exit(dw0, dw1, e0, e1, 0.0, t0 > 0.0, wtol)
-            if sx < best_s:
-                best_s, best_k, best_i, best_l = sx, EVENT_STICK, q, 0.0
+            # the cubic stays within 0.25 max(|e0 - dw|, |e1 - dw|) of its chord: a relative speed
+            # that keeps its side by more than that (and a margin far above the round-off of the
+            # cubic's evaluation) has no reversal in the step, which _cubic_exit would also find
+            ddw = dw1 - dw0
+            bump = 0.25 * max(abs(e0 - ddw), abs(e1 - ddw))
+            margin = 1e-12 * (abs(dw0) + abs(dw1) + abs(e0) + abs(e1))
+            if t0 > 0.0:
+                keeps = min(dw0, dw1) - bump > margin
+            else:
+                keeps = max(dw0, dw1) + bump < -margin
+            if not keeps:
+                sx = _cubic_exit(dw0, dw1, e0, e1, 0.0, t0 > 0.0, wtol)
+                if sx < best_s:
+                    best_s, best_k, best_i, best_l = sx, EVENT_STICK, q, 0.0
         else:
             # sticking: slips when the torque reaches the slip limit
             t1 = y1[off2 + q]
