@@ -8,12 +8,6 @@ threads, one dataset per task in file order, while the calling thread creates th
 stores each dataset's finished chunks with ``write_direct_chunk``. The datasets are declared with
 the same filters (``shuffle`` + ``gzip`` at the same level) and the chunk shape h5py would choose,
 so any HDF5 reader decodes them exactly as before; the values read back are identical.
-
-The deflate is python-isal's (:func:`isal.isal_zlib.compress`, Intel's ISA-L) where it is installed
-(a dependency of the package), else :func:`zlib.compress`: both write standard zlib streams, which
-HDF5's gzip filter reads. At level 1 on the rattle map's 86.4 MB of shuffled chunks, ISA-L takes
-0.44 s of CPU for 39.3 MB where zlib takes 1.27 s for 38.2 MB; the stored bytes differ, the
-decoded chunks do not.
 """
 
 from __future__ import annotations
@@ -22,28 +16,13 @@ import itertools
 import math
 import threading
 import zlib
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 PARALLEL_ABOVE = 4e6
 """Bytes of compressible data from which a result file's chunks are deflated in worker threads
 (below it, starting the threads costs more than it saves). [B]"""
-
-
-def deflater() -> Callable[..., bytes]:
-    """The function deflating a chunk at a level into a zlib stream: ISA-L's where installed, else zlib's.
-
-    Returns
-    -------
-    callable
-        ``compress(data, level)`` -> bytes (``level`` 0..3 for ISA-L, 0..9 for zlib). [-]
-    """
-    try:
-        from isal import isal_zlib
-    except ImportError:
-        return zlib.compress
-    return isal_zlib.compress
 
 
 def chunk_shape(shape: tuple[int, ...], itemsize: int) -> tuple[int, ...]:
@@ -67,8 +46,7 @@ def chunk_shape(shape: tuple[int, ...], itemsize: int) -> tuple[int, ...]:
 
 
 def pack_chunks(data: np.ndarray, chunks: tuple[int, ...], level: int) -> list[tuple[tuple[int, ...], bytes]]:
-    """Every chunk of ``data`` shuffled and deflated as HDF5's filters would (:func:`deflater`; with
-    zlib the very bytes HDF5 stores, with ISA-L other bytes that decode to the same chunk).
+    """Every chunk of ``data`` as HDF5's shuffle + deflate filters would store it.
 
     Parameters
     ----------
@@ -104,8 +82,7 @@ def pack_chunks(data: np.ndarray, chunks: tuple[int, ...], level: int) -> list[t
         # HDF5's shuffle filter: byte 0 of every element of the chunk, then byte 1, ...
         rows = np.ascontiguousarray(rows.view(np.uint8).reshape(n_chunks, per_chunk, size).transpose(0, 2, 1))
     corners = itertools.product(*(range(0, g * c, c) for g, c in zip(grid, chunks, strict=True)))
-    compress = deflater()
-    return [(corner, compress(rows[k], level)) for k, corner in enumerate(corners)]
+    return [(corner, zlib.compress(rows[k], level)) for k, corner in enumerate(corners)]
 
 
 class ChunkPacker:

@@ -98,18 +98,11 @@ def _series_result():
         metrics={"peak": Metric(1.0, "N")})
 
 
-@pytest.mark.parametrize("deflate", ["zlib", "default"])
-def test_chunks_deflated_in_threads_are_the_bytes_hdf5_writes(tmp_path, monkeypatch, deflate):
-    """The worker-thread path (drivenvh.io.chunks) stores every chunk as HDF5's own shuffle + deflate
-    filters do: same chunk shapes and filters, same values read back, and the same raw chunk bytes
-    with zlib's deflate (with ISA-L's, the default where installed: chunks that inflate to the same bytes)."""
-    import zlib
-
-    import drivenvh.io.chunks as chunks
+def test_chunks_deflated_in_threads_are_the_bytes_hdf5_writes(tmp_path, monkeypatch):
+    """The worker-thread path (drivenvh.io.chunks) stores every chunk exactly as HDF5's own shuffle +
+    deflate filters do: same chunk shapes and filters, same raw chunk bytes, same values read back."""
     import drivenvh.io.hdf5 as hdf5
 
-    if deflate == "zlib":
-        monkeypatch.setattr(chunks, "deflater", lambda: zlib.compress)
     original = _series_result()
     monkeypatch.setattr(hdf5, "PARALLEL_ABOVE", 0.0)
     packer = hdf5._packer(original)
@@ -127,13 +120,7 @@ def test_chunks_deflated_in_threads_are_the_bytes_hdf5_writes(tmp_path, monkeypa
             if a.chunks is not None:
                 grid = [range(0, n, c) for n, c in zip(a.shape, a.chunks, strict=True)]
                 for corner in np.array(np.meshgrid(*grid, indexing="ij")).reshape(a.ndim, -1).T:
-                    (mask_a, raw_a), (mask_b, raw_b) = (a.id.read_direct_chunk(tuple(corner)),
-                                                        b.id.read_direct_chunk(tuple(corner)))
-                    assert mask_a == mask_b, name
-                    if deflate == "zlib":
-                        assert raw_a == raw_b, name
-                    else:
-                        assert zlib.decompress(raw_a) == zlib.decompress(raw_b), name
+                    assert a.id.read_direct_chunk(tuple(corner)) == b.id.read_direct_chunk(tuple(corner)), name
     back, _ = read_result(fast)
     assert list(back.datasets["speed_0/cube"].attrs["dims"]) == ["a", "b", "c"]
 
