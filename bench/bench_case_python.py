@@ -47,10 +47,15 @@ def main() -> None:
                 _mesh_params(run.system).tobytes(), run.output_step)
 
     memo: dict[tuple, object] = {}
-    real_many, real_one = lanes._simulate_lanes, lanes.Run.simulate
+    real_many, real_exact, real_one = lanes._simulate_lanes, lanes._simulate_exact_lanes, lanes.Run.simulate
 
     def record_many(runs, kernel):
         out = real_many(runs, kernel)
+        memo.update((key(r), k) for r, k in zip(runs, out, strict=True))
+        return out
+
+    def record_exact(runs, kernel):
+        out = real_exact(runs, kernel)
         memo.update((key(r), k) for r, k in zip(runs, out, strict=True))
         return out
 
@@ -58,11 +63,11 @@ def main() -> None:
         memo[key(run)] = out = real_one(run)
         return out
 
-    lanes._simulate_lanes, lanes.Run.simulate = record_many, record_one
+    lanes._simulate_lanes, lanes._simulate_exact_lanes, lanes.Run.simulate = record_many, record_exact, record_one
     t0 = time.process_time()
     first = [run_batch({**base, "cases": b}) for b in batches]
     with_kernel = time.process_time() - t0
-    lanes._simulate_lanes = lambda runs, kernel: [memo[key(r)] for r in runs]
+    lanes._simulate_lanes = lanes._simulate_exact_lanes = lambda runs, kernel: [memo[key(r)] for r in runs]
     lanes.Run.simulate = lambda run: memo[key(run)]
     n = stop - start
     print(f"{n} cases of S1, batches of {args.batch}: {with_kernel / n * 1e3:.2f} ms CPU per case with the kernel")
