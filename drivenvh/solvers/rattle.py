@@ -265,7 +265,7 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
         validation), ``"pair_exact"`` (two bodies and one Kelvin-Voigt mesh: the exact states of
         :mod:`drivenvh.solvers._pwl_pair`, a specialised kernel) or ``"star_exact"`` (body 0
         meshed with 2..4 bodies, :func:`star_exact_applies`: the exact states of
-        :mod:`drivenvh.solvers._pwl_star`; opt-in, about as fast as RK4 there). [-]
+        :mod:`drivenvh.solvers._pwl_star`; opt-in, slower than RK4 there). [-]
 
     Returns
     -------
@@ -290,7 +290,7 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
     ``star_exact``: the same for body 0 meshed with 2..4 bodies (``3^n_meshes`` regimes, tables
     built for the regimes visited, the rates from the network's meshes; :mod:`drivenvh.solvers._pwl_star`).
     On R2 it takes 0.57x the steps of RK4 but, its 11 000 events each needing a Taylor-series
-    redo, about the same CPU time, so ``auto`` keeps RK4 there.
+    redo, more CPU time than RK4's star kernel, so ``auto`` keeps RK4 there.
 
     ``pwl_exact``: exact state transition of each linear regime, the excitation harmonics and
     the constants carried as augmented states.  ``exp(A u 2^j) - I`` is tabulated per visited
