@@ -24,6 +24,10 @@ from drivenvh.io.dims import DIM_MARK, VIEW_MARK, attach_scales, plan_dimensions
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 
 COMPRESS_ABOVE = 1024   # elements; small arrays stay uncompressed (cheaper to read)
+# bytes of compressible arrays (over COMPRESS_ABOVE elements) from which a result file's arrays are
+# deflated; below, all are stored as they are. R1's six 200001-sample series (5.6 MB): written in
+# 18 instead of 80 ms of CPU, the file 5.64 instead of 2.15 MB; a map's tens of MB stay compressed
+COMPRESS_FILES_ABOVE = 16e6
 # gzip level of the series (with shuffle). Level 1 instead of 4: writing R1's six 200001-sample
 # series takes 51 instead of 63 ms of CPU (68 instead of 78 ms for noisy data), files 3 % larger
 GZIP_LEVEL = 1
@@ -80,9 +84,11 @@ def _prepackable(data: np.ndarray) -> bool:
             and data.ndim >= 1)
 
 
-def write_dataset(group: h5py.Group, name: str, dataset: Dataset, packer: ChunkPacker | None = None) -> None:
+def write_dataset(group: h5py.Group, name: str, dataset: Dataset, packer: ChunkPacker | None = None, *,
+                  compress: bool = True) -> None:
     """Write one Dataset with its ``units`` and ``description`` attributes; with its chunks from
-    ``packer`` (already shuffled and deflated, under the key ``name``) when it has them."""
+    ``packer`` (already shuffled and deflated, under the key ``name``) when it has them; without
+    deflate when ``compress`` is false."""
     if packer is not None and name in packer:
         shape, dtype, chunks = packer.layout(name)
         ds = group.create_dataset(name, shape=shape, dtype=dtype, chunks=chunks, compression="gzip",
@@ -92,7 +98,7 @@ def write_dataset(group: h5py.Group, name: str, dataset: Dataset, packer: ChunkP
     else:
         data = _stored(dataset)
         kwargs: dict[str, Any] = {}
-        if _compressed(data):
+        if compress and _compressed(data):
             kwargs = {"compression": "gzip", "compression_opts": GZIP_LEVEL, "shuffle": True}
         ds = group.create_dataset(name, data=data, **kwargs)
     ds.attrs["units"] = dataset.units
@@ -168,6 +174,17 @@ INPUTS_GROUP = "inputs"
 """Group holding the data files a run read: one string dataset per file, attrs ``file`` and ``sha256``."""
 
 
+def compresses(result: RunResult) -> bool:
+    """Whether :func:`write_result` deflates the arrays of ``result``: their compressible ones hold
+    :data:`COMPRESS_FILES_ABOVE` bytes or more."""
+    total = 0
+    for dataset in result.datasets.values():
+        data = np.asarray(dataset.data)
+        if _compressed(data):
+            total += data.size * (8 if data.dtype.kind == "f" and data.dtype != np.float32 else data.itemsize)
+    return total >= COMPRESS_FILES_ABOVE
+
+
 def _packer(result: RunResult) -> ChunkPacker | None:
     """Worker threads that filter the chunks of the large datasets of ``result`` ahead of the
     writer (:mod:`drivenvh.io.chunks`), or None when the file is small or one core is available."""
@@ -208,10 +225,11 @@ def write_result(path: str | os.PathLike[str], result: RunResult, *, scenario_ya
         handle.attrs["message"] = result.message
         handle.attrs["warnings"] = json.dumps(result.warnings)
         group = handle.create_group(result.command)
-        packer = _packer(result)
+        compress = compresses(result)
+        packer = _packer(result) if compress else None
         try:
             for name, dataset in result.datasets.items():
-                write_dataset(group, name, dataset, packer)
+                write_dataset(group, name, dataset, packer, compress=compress)
         finally:
             if packer is not None:
                 packer.close()

@@ -41,7 +41,10 @@ def test_round_trip_field_by_field(tmp_path):
     assert meta["created"].endswith("Z") and meta["drivenvh_version"]
 
 
-def test_layout_has_units_on_every_dataset_and_compression(tmp_path):
+def test_layout_has_units_on_every_dataset_and_compression(tmp_path, monkeypatch):
+    import drivenvh.io.hdf5 as hdf5
+
+    monkeypatch.setattr(hdf5, "COMPRESS_FILES_ABOVE", 0.0)
     path = write_result(tmp_path / "r.h5", sample_result(), scenario_yaml="x: 1\n")
     with h5py.File(path) as f:
         assert f["rattle/time"].compression == "gzip"
@@ -50,6 +53,23 @@ def test_layout_has_units_on_every_dataset_and_compression(tmp_path):
         f["rattle"].visititems(lambda n, o: seen.append(n) if isinstance(o, h5py.Dataset) else None)
         for name in seen:
             assert "units" in f["rattle"][name].attrs and "description" in f["rattle"][name].attrs, name
+
+
+def test_arrays_are_deflated_only_from_the_file_threshold_on(tmp_path, monkeypatch):
+    import drivenvh.io.hdf5 as hdf5
+
+    original = sample_result()
+    compressible = 5000 * 8 + 5000 * 4            # time (float64) and force (float32); the names are strings
+    for threshold, expected in ((compressible + 1, None), (compressible, "gzip")):
+        monkeypatch.setattr(hdf5, "COMPRESS_FILES_ABOVE", float(threshold))
+        path = write_result(tmp_path / f"r{threshold}.h5", original, scenario_yaml="")
+        with h5py.File(path) as f:
+            assert f["rattle/time"].compression == expected and f["rattle/pairs/3rd/force"].compression == expected
+        back, _ = read_result(path)
+        for name, ds in original.datasets.items():
+            assert_array_equal(back.datasets[name].data, ds.data, err_msg=name)
+            if np.asarray(ds.data).dtype.kind == "f":
+                assert back.datasets[name].data.dtype == np.asarray(ds.data).dtype, name
 
 
 class Boom(Exception):
@@ -61,7 +81,7 @@ def test_failure_in_the_middle_leaves_no_file(tmp_path, monkeypatch):
 
     calls = []
 
-    def failing(group, name, dataset, packer=None):
+    def failing(group, name, dataset, packer=None, **options):
         calls.append(name)
         if len(calls) == 2:
             raise Boom("disk full")
@@ -105,6 +125,7 @@ def test_chunks_deflated_in_threads_are_the_bytes_hdf5_writes(tmp_path, monkeypa
 
     original = _series_result()
     monkeypatch.setattr(hdf5, "PARALLEL_ABOVE", 0.0)
+    monkeypatch.setattr(hdf5, "COMPRESS_FILES_ABOVE", 0.0)
     packer = hdf5._packer(original)
     assert packer is not None and "speed_0/omega" in packer and "speed_0/flags" not in packer
     packer.close()
@@ -133,6 +154,7 @@ def test_a_failing_chunk_job_fails_the_write_and_leaves_no_file(tmp_path, monkey
         raise Boom("no memory")
 
     monkeypatch.setattr(hdf5, "PARALLEL_ABOVE", 0.0)
+    monkeypatch.setattr(hdf5, "COMPRESS_FILES_ABOVE", 0.0)
     monkeypatch.setattr(chunks, "pack_chunks", boom)
     with pytest.raises(Boom):
         write_result(tmp_path / "r.h5", _series_result(), scenario_yaml="")
