@@ -1,4 +1,5 @@
-"""Roots and exits of the cubic Hermite interpolants the rattle kernel locates its events on."""
+"""Roots, exits and output weights of the cubic Hermite interpolants the rattle kernels locate their
+events on and write their decimated output with."""
 
 from __future__ import annotations
 
@@ -12,6 +13,21 @@ _BISECT_ITER = 60  # bisection iterations on the Hermite cubic (2^-60 of the ste
 @njit(cache=True, _nrt=False, error_model="numpy")
 def _cubic_eval(c0, c1, c2, c3, s):
     return c0 + s * (c1 + s * (c2 + s * c3))
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _hermite_weights(s):
+    """Cubic Hermite basis weights (h00, h10, h01, h11) at the step fraction ``s``, clamped to [0, 1]:
+    a value is ``h00 y0 + h10 h f0 + h01 y1 + h11 h f1`` over a step of length ``h``."""
+    if s < 0.0:
+        s = 0.0
+    if s > 1.0:
+        s = 1.0
+    h00 = (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s)
+    h10 = s * (1.0 - s) * (1.0 - s)
+    h01 = s * s * (3.0 - 2.0 * s)
+    h11 = s * s * (s - 1.0)
+    return h00, h10, h01, h11
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")

@@ -33,7 +33,7 @@ import math
 
 from numba import njit
 
-from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit
+from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit, _hermite_weights
 from drivenvh.solvers._pwl import _pwl_build
 from drivenvh.solvers._rk4_pair import rhs_pair
 
@@ -435,15 +435,7 @@ def pair_exact_kernel(inv_j, drag_c, drag_v, exc_body, exc_mean, exc_om, exc_amp
                     t_o = min(t_rec + k_out * out_step, t_last)
                     if t_o > t + h * (1.0 + 1e-9):
                         break
-                    s = (t_o - t) / h
-                    if s < 0.0:
-                        s = 0.0
-                    if s > 1.0:
-                        s = 1.0
-                    h00 = (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s)
-                    h10 = s * (1.0 - s) * (1.0 - s)
-                    h01 = s * s * (3.0 - 2.0 * s)
-                    h11 = s * s * (s - 1.0)
+                    h00, h10, h01, h11 = _hermite_weights((t_o - t) / h)
                     t_out[k_out] = t_o
                     ao = h00 * a + h10 * h * fa + h01 * a1 + h11 * h * fa1
                     bo = h00 * b + h10 * h * fb + h01 * b1 + h11 * h * fb1

@@ -27,7 +27,7 @@ import math
 
 from numba import njit
 
-from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit
+from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit, _hermite_weights
 from drivenvh.solvers._pwl import _pwl_build
 from drivenvh.solvers._pwl_pair import _NEWTON_ITER, _advance, _force_derivs, _table_step
 from drivenvh.solvers._pwl_pair_packed import (  # noqa: I001
@@ -515,15 +515,7 @@ def _slow_step(w, wi, a_lane, e_lane, nh, l, t_out, y_out, f_out, sw):
             t_o = min(t_rec + k_out * out_step, t_last)
             if t_o > t + h * (1.0 + 1e-9):
                 break
-            s = (t_o - t) / h
-            if s < 0.0:
-                s = 0.0
-            if s > 1.0:
-                s = 1.0
-            h00 = (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s)
-            h10 = s * (1.0 - s) * (1.0 - s)
-            h01 = s * s * (3.0 - 2.0 * s)
-            h11 = s * s * (s - 1.0)
+            h00, h10, h01, h11 = _hermite_weights((t_o - t) / h)
             t_out[oo + k_out] = t_o
             ao = h00 * a + h10 * h * fa + h01 * a1 + h11 * h * fa1
             bo = h00 * b + h10 * h * fb + h01 * b1 + h11 * h * fb1

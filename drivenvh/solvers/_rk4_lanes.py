@@ -29,7 +29,7 @@ import math
 
 from numba import njit
 
-from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit
+from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit, _hermite_weights
 from drivenvh.solvers._lanes_packed import (  # noqa: F401 - the layout, re-exported for lanes.py
     LANES, _Y0, _Y1, _Y2, _F0, _F1, _F2, _Z0, _Z1, _Z2, _G0, _G1, _G2, _H, _TM, _TE, _RF, _Q, _T, _TSEG,
     _HFULL, _EVS, _DT, _DTF, _EXCM, _OSTEP, _MEQ, _TREC, _TLAST, _CYCMAX, _ST, _SIMPLE, N_FLOAT_ROWS, _CASE,
@@ -446,15 +446,7 @@ def _metrics(w, wi, l, t_out, y_out, f_out):
         t_o = min(t_rec + k_out * out_step, t_last)
         if t_o > t + h * (1.0 + 1e-9):
             break
-        s = (t_o - t) / h
-        if s < 0.0:
-            s = 0.0
-        if s > 1.0:
-            s = 1.0
-        h00 = (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s)
-        h10 = s * (1.0 - s) * (1.0 - s)
-        h01 = s * s * (3.0 - 2.0 * s)
-        h11 = s * s * (s - 1.0)
+        h00, h10, h01, h11 = _hermite_weights((t_o - t) / h)
         t_out[o + k_out] = t_o
         for i in range(3):
             y_out[o + k_out, i] = (h00 * w[(_Y0 + i) * L + l] + h10 * h * w[(_F0 + i) * L + l]

@@ -18,7 +18,7 @@ import math
 
 from numba import njit
 
-from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit
+from drivenvh.solvers._cubic import _critical_points, _cubic_eval, _first_exit, _hermite_weights
 from drivenvh.solvers._rk4 import (
     _MAX_ZERO_EVENTS,
     _REANCHOR,
@@ -382,15 +382,7 @@ def star_rk4_kernel(inv_j, drag_c, drag_v, exc_mean, exc_om, exc_amp, exc_ph, mb
                     t_o = min(t_rec + k_out * out_step, t_last)
                     if t_o > t + h * (1.0 + 1e-9):
                         break
-                    s = (t_o - t) / h
-                    if s < 0.0:
-                        s = 0.0
-                    if s > 1.0:
-                        s = 1.0
-                    h00 = (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s)
-                    h10 = s * (1.0 - s) * (1.0 - s)
-                    h01 = s * s * (3.0 - 2.0 * s)
-                    h11 = s * s * (s - 1.0)
+                    h00, h10, h01, h11 = _hermite_weights((t_o - t) / h)
                     t_out[k_out] = t_o
                     for i in range(n):
                         y_out[k_out, i] = h00 * y[i] + h10 * h * f[i] + h01 * y1[i] + h11 * h * f1[i]
