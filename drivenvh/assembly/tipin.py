@@ -235,43 +235,22 @@ def _build_plant(spec: Scenario, speed: float, key: tuple) -> Plant:
                  wm, zm, tuple(accel), tuple(shaft), m, speed, measure, J[0], r_over_i / sum(J), 0.5 * lash, key)
 
 
-def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    # einsum, not @: no BLAS call for these few-element products
-    return np.einsum("ij,j...->i...", a, b) if a.ndim == 2 else np.einsum("j,j...->...", a, b)
-
-
 def system_arrays(plant: Plant, tau: float, hold: bool, dt: float) -> tuple[np.ndarray, ...]:
     """Stacked per-regime Phi, Gamma0, Gamma1 and output C, D for the kernel.
 
     Outputs: acceleration [m/s^2], jerk [m/s^3], driveshaft torque [N*m], engine speed [rad/s],
     engine torque acting on the driveline [N*m].
     """
-    lagged = not hold and tau > 0.0
-    Phi, G0, G1, C, D = [], [], [], [], []
-    for A, B, (ca, da), (sc, sd) in zip(plant.A, plant.B, plant.accel, plant.shaft, strict=True):
-        n = A.shape[0]
-        if lagged:
-            As, Bs = dl.add_first_order_lag(A, B, tau)
-            ca_s, da_s = np.concatenate((ca, da[:1])), np.array([0.0, da[1]])
-            sc_s, sd_s = np.concatenate((sc, sd[:1])), np.array([0.0, sd[1]])
-            tq_c, tq_d = np.zeros(n + 1), np.zeros(2)
-            tq_c[n] = 1.0
-        else:
-            As, Bs, ca_s, da_s, sc_s, sd_s = A, B, ca, da, sc, sd
-            tq_c, tq_d = np.zeros(n), np.array([1.0, 0.0])
-        ns = As.shape[0]
-        sp_c = np.zeros(ns)
-        if plant.speed_index >= 0:
-            sp_c[plant.speed_index] = 1.0
-        sp_d = np.array([0.0, 0.0 if plant.speed_index >= 0 else plant.speed])
-        # jerk = d/dt (ca x + da u) = ca (A x + B u) (da[0] = 0: torque does not act on the vehicle directly)
-        C.append(np.array([ca_s, _mm(ca_s, As), sc_s, sp_c, tq_c]))
-        D.append(np.array([da_s, _mm(ca_s, Bs), sd_s, sp_d, tq_d]))
-        phi, g0, g1 = lti.discretise_foh(As, Bs, dt)
-        Phi.append(phi)
-        G0.append(g0)
-        G1.append(g1)
-    return np.array(Phi), np.array(G0), np.array(G1), np.array(C), np.array(D)
+    return _system_arrays(plant, tau, hold, dt)[0]
+
+
+def _system_arrays(plant: Plant, tau: float, hold: bool, dt: float) -> tuple:
+    """:func:`system_arrays` and regime 0 zero-padded to one of UNROLLED_STATES (None if larger), in one
+    compiled call (:func:`drivenvh.solvers.lti.plant_system`; the lag is appended unless ``hold``)."""
+    return lti.plant_system(np.array(plant.A), np.array(plant.B), np.array([c for c, _ in plant.accel]),
+                            np.array([d for _, d in plant.accel]), np.array([c for c, _ in plant.shaft]),
+                            np.array([d for _, d in plant.shaft]), tau if not hold and tau > 0.0 else 0.0, dt,
+                            plant.speed_index, plant.speed, UNROLLED_STATES)
 
 
 # --------------------------------------------------------------------------------------------
@@ -372,28 +351,13 @@ def time_grid(n: int, dt: float) -> np.ndarray:
     ndarray, shape (n,)
         ``i * dt``. [s]
     """
-    t = np.arange(n, dtype=np.float64)   # exact integers
-    t *= dt
-    return t
-
-
-def _padded(arrays: tuple) -> tuple | None:
-    """Regime-0 Phi, Gamma0, Gamma1, C zero-padded to 4 or 6 states (None if larger)."""
-    Phi, G0, G1, C, _ = arrays
-    nx = Phi.shape[1]
-    n6 = next((u for u in UNROLLED_STATES if nx <= u), None)
-    if n6 is None:
-        return None
-    P6, G06, G16, C6 = np.zeros((n6, n6)), np.zeros((n6, 2)), np.zeros((n6, 2)), np.zeros((C.shape[1], n6))
-    P6[:nx, :nx], G06[:nx], G16[:nx], C6[:, :nx] = Phi[0], G0[0], G1[0], C[0]
-    return P6, G06, G16, C6
+    return lti.time_grid(n, dt)   # one compiled pass: exact integers times dt
 
 
 def _system(plant: Plant, tau: float, hold: bool, dt: float, cache: BoundedCache | None = None) -> tuple:
     """system_arrays and their padded regime 0, memoised on the plant's plain values."""
     def build():
-        arrays = system_arrays(plant, tau, hold, dt)
-        return arrays, _padded(arrays)
+        return _system_arrays(plant, tau, hold, dt)
 
     return _cached(cache, ("system", plant.key, float(tau), hold, float(dt)), build) if plant.key else build()
 

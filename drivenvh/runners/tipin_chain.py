@@ -101,15 +101,18 @@ def _filter_realisation(name: str, ctrl, w_model: float, z_model: float) -> tupl
 def _shaping_filter(name: str, ctrl, w_model: float, z_model: float, dt: float, initial: float) -> tuple:
     """Discretised shaping filter at rest on ``initial``, zero-padded to 2 states (or in a 1-tuple if larger)."""
     A, B, C, D = _filter_realisation(name, ctrl, w_model, z_model)
-    phi, g0, g1 = lti.discretise_foh(A, B, dt)
     # filter at rest on the initial demand (a static gain has no state)
     nf = A.shape[0]
     x_ss = _rest_state(A, B[:, 0]) * initial
     if nf > 2:
-        return ((phi, g0, g1, np.asarray(C, float), float(D), x_ss),)
+        return ((*lti.discretise_foh(A, B, dt), np.asarray(C, float), float(D), x_ss),)
     # every shaper filter: unrolled kernels, first order zero-padded
-    phi2, g02, g12, C2, x2 = np.zeros((2, 2)), np.zeros((2, 1)), np.zeros((2, 1)), np.zeros(2), np.zeros(2)
-    phi2[:nf, :nf], g02[:nf], g12[:nf], C2[:nf], x2[:nf] = phi, g0, g1, C, x_ss
+    if nf:
+        phi2, g02, g12 = lti.discretise_foh_padded(A, B, dt, 2)
+    else:
+        phi2, g02, g12 = np.zeros((2, 2)), np.zeros((2, 1)), np.zeros((2, 1))
+    C2, x2 = np.zeros(2), np.zeros(2)
+    C2[:nf], x2[:nf] = C, x_ss
     return phi2, g02, g12, C2, float(D), x2
 
 

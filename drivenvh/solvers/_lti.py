@@ -77,6 +77,134 @@ def expm_into(M, work, out):  # pragma: no cover - numba
                 out[i, j] = tmp[i, j]
 
 
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _foh_block(A, B, n, m, step, M, work, E, Phi, Gamma0, Gamma1):  # pragma: no cover - numba
+    """First-order-hold discretisation of ``(A[:n, :n], B[:n, :m])`` over ``step`` into the top-left blocks of
+    ``Phi``, ``Gamma0``, ``Gamma1`` (their other entries are left as they are).
+
+    The same matrix and arithmetic as :func:`drivenvh.solvers.lti.discretise_foh`: ``M = [[A, B, 0], [0, 0, I],
+    [0, 0, 0]] step`` (shape (n + 2m) square, in ``M``), its exponential :func:`expm_into` (``work``, ``E``)."""
+    q = n + 2 * m
+    for i in range(q):
+        for j in range(q):
+            M[i, j] = 0.0
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = A[i, j] * step
+        for j in range(m):
+            M[i, n + j] = B[i, j] * step
+    for i in range(m):
+        M[n + i, n + m + i] = 1.0 * step
+    expm_into(M[:q, :q], work[:, :q, :q], E[:q, :q])
+    for i in range(n):
+        for j in range(n):
+            Phi[i, j] = E[i, j]
+        for j in range(m):
+            Gamma0[i, j] = E[i, n + j]
+            Gamma1[i, j] = E[i, n + m + j]
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def foh_into(A, B, step, M, work, E, Phi, Gamma0, Gamma1):  # pragma: no cover - numba
+    """:func:`drivenvh.solvers.lti.discretise_foh` of ``(A, B)`` (shapes (n, n), (n, m)) into ``Phi``, ``Gamma0``,
+    ``Gamma1`` of at least n rows (shapes (p, p), (p, m), (p, m), p >= n), zero-padded beyond; ``M``, ``E``
+    (shape (n + 2m) square) and ``work`` (3 of them) are scratch."""
+    n, m = B.shape
+    Phi[:, :] = 0.0
+    Gamma0[:, :] = 0.0
+    Gamma1[:, :] = 0.0
+    _foh_block(A, B, n, m, step, M, work, E, Phi, Gamma0, Gamma1)
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def system_into(A, B, accel_c, accel_d, shaft_c, shaft_d, lag_time, step, speed_index, speed, M, work, E, As, Bs,
+                Phi, Gamma0, Gamma1, C, D, padded_Phi, padded_Gamma0, padded_Gamma1, padded_C):  # pragma: no cover
+    """The kernel arrays of a tip-in plant (:func:`drivenvh.assembly.tipin.system_arrays`) for every lash regime r.
+
+    ``A[r]``, ``B[r]`` (shapes (R, n, n), (R, n, 2)) and the acceleration and shaft-torque rows ``accel_c[r]``,
+    ``accel_d[r]``, ``shaft_c[r]``, ``shaft_d[r]`` (shapes (R, n), (R, 2)) are the plant's; with ``lag_time``
+    > 0 the engine torque lag is appended as state n (:func:`drivenvh.physics.driveline.add_first_order_lag`).
+    Written: ``Phi``, ``Gamma0``, ``Gamma1`` (shapes (R, s, s), (R, s, 2), (R, s, 2), s the states) as
+    :func:`_foh_block`, and the outputs ``C``, ``D`` (shapes (R, 5, s), (R, 5, 2)): acceleration, jerk
+    (``c (A x + B u)``, summed in index order), shaft torque, engine speed (state ``speed_index``, or the
+    constant ``speed`` when it is negative) and the engine torque acting on the driveline. If
+    ``padded_Phi`` has at least s rows, regime 0 zero-padded into it and ``padded_Gamma0``,
+    ``padded_Gamma1``, ``padded_C``. ``As``, ``Bs`` (shapes (s, s), (s, 2)), ``M``, ``E`` ((s + 4) square)
+    and ``work`` (3 of them) are scratch.
+    """
+    R, n = A.shape[0], A.shape[1]
+    lagged = lag_time > 0.0
+    s = n + 1 if lagged else n
+    for r in range(R):
+        As[:, :] = 0.0
+        Bs[:, :] = 0.0
+        for i in range(n):
+            for j in range(n):
+                As[i, j] = A[r, i, j]
+        if lagged:
+            for i in range(n):
+                As[i, n] = B[r, i, 0]
+                Bs[i, 1] = B[r, i, 1]
+            As[n, n] = -1.0 / lag_time
+            Bs[n, 0] = 1.0 / lag_time
+        else:
+            for i in range(n):
+                Bs[i, 0] = B[r, i, 0]
+                Bs[i, 1] = B[r, i, 1]
+        C[r, :, :] = 0.0
+        D[r, :, :] = 0.0
+        for j in range(n):
+            C[r, 0, j] = accel_c[r, j]
+            C[r, 2, j] = shaft_c[r, j]
+        if lagged:
+            C[r, 0, n] = accel_d[r, 0]
+            C[r, 2, n] = shaft_d[r, 0]
+            C[r, 4, n] = 1.0
+        else:
+            D[r, 0, 0] = accel_d[r, 0]
+            D[r, 2, 0] = shaft_d[r, 0]
+            D[r, 4, 0] = 1.0
+        D[r, 0, 1] = accel_d[r, 1]
+        D[r, 2, 1] = shaft_d[r, 1]
+        for k in range(s):   # jerk = d/dt (c x + d u) = c (A x + B u): accel_d[0] = 0 (no direct torque term)
+            v = 0.0
+            for j in range(s):
+                v += C[r, 0, j] * As[j, k]
+            C[r, 1, k] = v
+        for k in range(2):
+            v = 0.0
+            for j in range(s):
+                v += C[r, 0, j] * Bs[j, k]
+            D[r, 1, k] = v
+        if speed_index >= 0:
+            C[r, 3, speed_index] = 1.0
+        else:
+            D[r, 3, 1] = speed
+        _foh_block(As, Bs, s, 2, step, M, work, E, Phi[r], Gamma0[r], Gamma1[r])
+    p = padded_Phi.shape[0]
+    if p >= s:
+        padded_Phi[:, :] = 0.0
+        padded_Gamma0[:, :] = 0.0
+        padded_Gamma1[:, :] = 0.0
+        padded_C[:, :] = 0.0
+        for i in range(s):
+            for j in range(s):
+                padded_Phi[i, j] = Phi[0, i, j]
+            for j in range(2):
+                padded_Gamma0[i, j] = Gamma0[0, i, j]
+                padded_Gamma1[i, j] = Gamma1[0, i, j]
+        for i in range(5):
+            for j in range(s):
+                padded_C[i, j] = C[0, i, j]
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def time_grid_into(step, out):  # pragma: no cover - numba
+    """``out[i] = i * step``: the values of ``numpy.arange(n, dtype=float) * step`` (exact integers times step)."""
+    for i in range(out.size):
+        out[i] = float(i) * step
+
+
 @njit(cache=True, _nrt=False, error_model="numpy")
 def chain_into(request_start, request_end, step, feedback_gain, measure_row, delay_steps,
                torque_min, torque_max, hold, lag_phi, lag_g0, lag_g1, firing_angle,
@@ -315,10 +443,10 @@ def pwl_limits_into(tp, vp, t, right, out):  # pragma: no cover - numba
     """Right (``right`` = 1) or left limits of a piecewise-linear signal at ``t`` into ``out``
     (:func:`drivenvh.solvers.signals.pwl_evaluate`)."""
     p = tp.size
-    ordered = True
+    descents = 0   # a count, not a boolean and: this loop vectorizes (2x faster over a time grid)
     for i in range(1, t.size):
-        ordered &= t[i] >= t[i - 1]
-    if ordered:
+        descents += t[i] < t[i - 1]
+    if descents == 0:
         # one segment at a time: sample i is on segment j if tp[j] <= t[i] < tp[j+1] (right limit)
         # or tp[j] < t[i] <= tp[j+1] (left limit); segment -1 is before tp[0], p-1 after tp[-1]
         i = 0
@@ -331,19 +459,14 @@ def pwl_limits_into(tp, vp, t, right, out):  # pragma: no cover - numba
                 end = _first_index(t, tp[j + 1], 1)
             if end <= i:
                 continue
-            if j < 0:
-                for q in range(i, end):
-                    out[q] = vp[0]
-            elif j >= p - 1:
-                for q in range(i, end):
-                    out[q] = vp[p - 1]
-            elif vp[j + 1] == vp[j]:
-                for q in range(i, end):
-                    out[q] = vp[j]   # flat segment (most of a pedal profile)
+            if j < 0 or j >= p - 1 or vp[j + 1] == vp[j]:
+                # before the first, after the last breakpoint or a flat segment (most of a pedal profile)
+                out[i:end] = vp[0] if j < 0 else (vp[p - 1] if j >= p - 1 else vp[j])
             else:
-                dt = tp[j + 1] - tp[j]   # > 0: a jump holds no sample
+                v0, t0, rise = vp[j], tp[j], vp[j + 1] - vp[j]   # locals: no reload after each store
+                dt = tp[j + 1] - t0   # > 0: a jump holds no sample
                 for q in range(i, end):
-                    out[q] = vp[j] + (t[q] - tp[j]) / dt * (vp[j + 1] - vp[j])
+                    out[q] = v0 + (t[q] - t0) / dt * rise
             i = end
         return
     j = -1   # last breakpoint with tp[j] <= ti (right limit) or tp[j] < ti (left limit)

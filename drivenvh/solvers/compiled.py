@@ -88,6 +88,13 @@ EXPORTS: dict[str, tuple[str, str, list[str], str | None]] = {
     ], None),
     # linear tip-in plants (drivenvh.solvers._lti, _cascade_generated; Python entry points in lti.py)
     "lti_expm": ("drivenvh.solvers._lti", "expm_into", [_F2, _F3, _F2], None),
+    "lti_foh": ("drivenvh.solvers._lti", "foh_into", [_F2, _F2, "float64", _F2, _F3, _F2, _F2, _F2, _F2], None),
+    "lti_system": ("drivenvh.solvers._lti", "system_into", [
+        _F3, _F3, _F2, _F2, _F2, _F2, "float64", "float64", "int64", "float64",  # plant, lag, step, speed
+        _F2, _F3, _F2, _F2, _F2,  # work
+        _F3, _F3, _F3, _F3, _F3, _F2, _F2, _F2, _F2,  # outputs per regime; padded regime 0
+    ], None),
+    "time_grid": ("drivenvh.solvers._lti", "time_grid_into", ["float64", _F1], None),
     "lti_chain": ("drivenvh.solvers._lti", "chain_into", [
         _F1, _F1, "float64", "float64", _F1, "int64", "float64", "float64", "int64",  # request, feedback, limits
         "float64", "float64", "float64", "float64", _F1, "float64", "int64", "float64",  # lag, firing, lash
@@ -125,7 +132,8 @@ others return in well under a second per call; a thread per call would only cost
 
 COMPILE_ESTIMATE_S = {"rattle": 30, "rattle_pair_exact": 10, "rattle_star_exact": 10, "rattle_star_rk4": 15,
                       "rattle_lanes": 30,
-                      "rattle_pair_lanes": 30, "lti_chain": 5, "cascade4": 5, "cascade6": 8}
+                      "rattle_pair_lanes": 30, "lti_chain": 5, "cascade4": 5, "cascade6": 8,
+                      "lti_system": 3, "lti_foh": 2, "time_grid": 1}
 """Rough cold-cache numba compile time of each kernel on a 2-core machine (for the notice). [s]"""
 
 _HERE = Path(__file__).resolve().parent

@@ -51,6 +51,100 @@ def discretise_foh(A, B, step):
     return E[:n, :n].copy(), E[:n, n:n + m].copy(), E[:n, n + m:].copy()
 
 
+def discretise_foh_padded(A, B, step, size):
+    """:func:`discretise_foh` zero-padded to ``size`` states, in one compiled call (``lti_foh``).
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+        System matrix, n >= 1. [1/s]
+    B : ndarray, shape (n, m)
+        Input matrix. [state unit / (input unit * s)]
+    step : float
+        Time step h. [s]
+    size : int
+        States of the padded arrays, at least n. [-]
+
+    Returns
+    -------
+    Phi, Gamma0, Gamma1 : ndarray, shapes (size, size), (size, m), (size, m)
+        Those of :func:`discretise_foh` in the top-left blocks, zeros elsewhere. [-]
+    """
+    A, B = _f(A), _f(B)
+    n, m = B.shape
+    if not 1 <= n <= size or A.shape != (n, n):
+        raise ValueError(f"`A` must be (n, n) and `B` (n, m) with 1 <= n <= size = {size}, got {A.shape}, {B.shape}")
+    q = n + 2 * m
+    Phi, G0, G1 = np.empty((size, size)), np.empty((size, m)), np.empty((size, m))
+    kernel("lti_foh")(A, B, float(step), np.empty((q, q)), np.empty((3, q, q)), np.empty((q, q)), Phi, G0, G1)
+    return Phi, G0, G1
+
+
+def plant_system(A, B, accel_c, accel_d, shaft_c, shaft_d, lag_time, step, speed_index, speed, padded_sizes):
+    """Discretised tip-in plant and its outputs per lash regime, in one compiled call (``lti_system``).
+
+    Parameters
+    ----------
+    A, B : ndarray, shapes (R, n, n), (R, n, 2)
+        Plant per regime, input [T_engine, 1]. [1/s], [mixed]
+    accel_c, accel_d : ndarray, shapes (R, n), (R, 2)
+        Vehicle acceleration a = c x + d [T, 1] per regime. [m/s^2 per state unit], [m/s^2 per input unit]
+    shaft_c, shaft_d : ndarray, shapes (R, n), (R, 2)
+        Driveshaft torque rows, as ``accel``. [N*m per state unit], [N*m per input unit]
+    lag_time : float
+        Engine torque lag appended as the last state (input 0 becomes the request); 0 = none. [s]
+    step : float
+        Time step h. [s]
+    speed_index : int
+        State of the engine speed; negative: the constant ``speed``. [-]
+    speed : float
+        Engine speed when ``speed_index`` is negative. [rad/s]
+    padded_sizes : tuple of int
+        Sizes the padded regime 0 may take (the smallest that holds the states). [-]
+
+    Returns
+    -------
+    arrays : tuple of ndarray
+        ``Phi, Gamma0, Gamma1, C, D`` of shapes (R, s, s), (R, s, 2), (R, s, 2), (R, 5, s), (R, 5, 2), s the
+        states; outputs acceleration [m/s^2], jerk [m/s^3], driveshaft torque [N*m], engine speed [rad/s] and
+        the engine torque acting on the driveline [N*m].
+    padded : tuple of ndarray or None
+        Regime 0's ``Phi, Gamma0, Gamma1, C`` zero-padded to p of ``padded_sizes`` states; None if none holds s.
+    """
+    A, B = _f(A), _f(B)
+    R, n = A.shape[0], A.shape[1]
+    s = n + 1 if lag_time > 0.0 else n
+    Phi, G0, G1 = np.empty((R, s, s)), np.empty((R, s, 2)), np.empty((R, s, 2))
+    C, D = np.empty((R, 5, s)), np.empty((R, 5, 2))
+    p = next((u for u in padded_sizes if s <= u), 0)
+    P6, G06, G16, C6 = np.empty((p, p)), np.empty((p, 2)), np.empty((p, 2)), np.empty((5, p))
+    q = s + 4
+    kernel("lti_system")(A, B, _f(accel_c), _f(accel_d), _f(shaft_c), _f(shaft_d), float(lag_time), float(step),
+                         int(speed_index), float(speed), np.empty((q, q)), np.empty((3, q, q)), np.empty((q, q)),
+                         np.empty((s, s)), np.empty((s, 2)), Phi, G0, G1, C, D, P6, G06, G16, C6)
+    return (Phi, G0, G1, C, D), ((P6, G06, G16, C6) if p else None)
+
+
+def time_grid(n, step):
+    """The grid ``numpy.arange(n, dtype=float) * step`` in one compiled pass (``time_grid``).
+
+    Parameters
+    ----------
+    n : int
+        Grid points. [-]
+    step : float
+        Step. [s]
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``i * step``, the same values. [s]
+    """
+    t = np.empty(int(n))
+    kernel("time_grid")(float(step), t)
+    return t
+
+
 def _f(a):
     """``a`` as a C-contiguous float64 array (no copy when it is one already)."""
     return np.ascontiguousarray(a, dtype=np.float64)

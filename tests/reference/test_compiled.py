@@ -175,7 +175,8 @@ class _Recorder:
 
 
 def test_aot_tipin_kernels_equal_jit_kernels(monkeypatch):
-    """The linear-plant kernels (expm, pwl limits, lti loops, cascade, corrections, mode fit) through both backends."""
+    """The linear-plant kernels (expm, pwl limits, lti loops, cascade, corrections, mode fit, plant arrays, time
+    grid) through both backends."""
     _aot_or_skip()
     from drivenvh.solvers import lti, signals, substep
     from drivenvh.solvers.tipin import first_reaching, mode_basis, mode_projection
@@ -206,7 +207,10 @@ def test_aot_tipin_kernels_equal_jit_kernels(monkeypatch):
                      np.array([first_reaching(u, 0.0, u.max(), 0.9)]),
                      *mode_basis(np.arange(400) * 1e-3, 10, 390, 2, 0.01, complex(-3.0, 40.0), 16),
                      *mode_projection(np.arange(400) * 1e-3, 10, 390, 2, 0.01, complex(-3.0, 40.0), 16, True),
-                     *mode_projection(np.arange(400) * 1e-3, 10, 390, 1, 0.01, complex(-3.0, 40.0), 16, False)]
+                     *mode_projection(np.arange(400) * 1e-3, 10, 390, 1, 0.01, complex(-3.0, 40.0), 16, False),
+                     *lti.discretise_foh_padded(A[:2, :2], B[:2, :1], 1e-2, 3), lti.time_grid(50, 1e-3),
+                     *lti.plant_system(np.stack([A, A.T]), np.stack([B, -B]), C[:2, :4], D[:2], C[2:4, :4], D[2:4], 0.05,
+                                       1e-2, 1, 3.0, (4, 6))[0]]
     compiled.reset()
     for a, j in zip(out["aot"], out["jit"], strict=True):
         assert_allclose(a, j, rtol=1e-12, atol=1e-12 * max(1.0, float(np.abs(j).max())))
