@@ -31,19 +31,33 @@ def _describe_properties(schema: dict[str, Any], cls: type) -> None:
 
 
 class StrictModel(BaseModel):
-    """Unknown keys fail, values are validated (defaults too) and frozen after validation."""
+    """Unknown keys fail, values are validated (defaults too) and frozen after validation.
+
+    A model's validator and serializer are built when it first validates or serializes
+    (``defer_build``): a command validates a scenario and the few section defaults it fills in,
+    and the models only nested in others never need their own (~35 of the ~45 for a run).
+    """
 
     # allow_inf_nan=False: 1e400, .inf and .nan are refused in every numeric field
     model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True, allow_inf_nan=False,
-                              json_schema_extra=_describe_properties)
+                              json_schema_extra=_describe_properties, defer_build=True)
 
-    def __init_subclass__(cls, **kwargs: Any) -> None:
-        """Give a scenario model its core schema from the on-disk cache (:mod:`.schema_cache`),
-        before pydantic would generate it from the fields; pydantic reuses it as it is."""
-        super().__init_subclass__(**kwargs)
-        schema = schema_cache.cached_schema(cls)
-        if schema is not None:
-            cls.__pydantic_core_schema__ = schema
+    @classmethod
+    def model_rebuild(cls, **kwargs: Any) -> bool | None:
+        """Build the model's validator and serializer (pydantic calls this at a deferred model's first
+        use), from its core schema kept on disk (:mod:`.schema_cache`) if there is one: pydantic
+        reuses a core schema found in the class's own ``__pydantic_core_schema__`` as it is.
+
+        Parameters
+        ----------
+        **kwargs : Any
+            Passed on to :meth:`pydantic.BaseModel.model_rebuild`. [-]
+        """
+        if not cls.__pydantic_complete__ and not kwargs.get("force"):
+            schema = schema_cache.cached_schema(cls)
+            if schema is not None:
+                cls.__pydantic_core_schema__ = schema
+        return super().model_rebuild(**kwargs)
 
 
 def default_of(model: type[M]) -> Callable[[], M]:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import functools
 import os
 import re
 import typing
@@ -100,10 +101,33 @@ C_COMPOSE_MAX_MARKS = 4000
 """Most characters that can open a collection (``[{-:?``) a text may hold for libyaml's composer:
 its recursion is C code without Python's depth guard, so a text it composes must be shallow. [-]"""
 
-_C_UNSAFE = re.compile("[^\n\x20-\x7e\xa0-\u2027\u202a-\ud7ff\ue000-\ufefe\uff00-\ufffd]")
+C_UNSAFE = "[^\n\x20-\x7e\xa0-\u2027\u202a-\ud7ff\ue000-\ufefe\uff00-\ufffd]"
 """Characters for which libyaml's reader or scanner may judge text differently from PyYAML's
 (control characters, tabs, carriage returns, NEL and the Unicode line separators, a byte-order
-mark, characters outside the Basic Multilingual Plane)."""
+mark, characters outside the Basic Multilingual Plane), as a regular expression."""
+
+_C_UNSAFE_ASCII = re.compile("[^\n\x20-\x7e]")
+"""The characters of :data:`C_UNSAFE` below U+0080: for ASCII text the same judgement, from a
+pattern that compiles ~50 times faster than the whole class (~4 ms at every start)."""
+
+
+@functools.lru_cache(maxsize=1)   # a constant compiled on first use (no arguments, one value), not a memo of results
+def _c_unsafe_pattern() -> re.Pattern[str]:
+    """:data:`C_UNSAFE` compiled (only a text with non-ASCII characters needs it)."""
+    return re.compile(C_UNSAFE)
+
+
+def c_unsafe(text: str) -> bool:
+    """Whether ``text`` holds a character of :data:`C_UNSAFE`.
+
+    Parameters
+    ----------
+    text : str
+        The scenario text. [-]
+    """
+    if text.isascii():
+        return _C_UNSAFE_ASCII.search(text) is not None
+    return _c_unsafe_pattern().search(text) is not None
 
 
 def _compose_c(text: str) -> tuple[yaml.Node | None, Any] | None:
@@ -112,7 +136,7 @@ def _compose_c(text: str) -> tuple[yaml.Node | None, Any] | None:
     judge alike, any error (PyYAML's composer then words the message), nesting beyond
     :data:`MAX_DEPTH`. Node types, tags, values and line marks are PyYAML's classes and meaning."""
     loader_class = getattr(yaml, "CSafeLoader", None)
-    if loader_class is None or _C_UNSAFE.search(text) is not None \
+    if loader_class is None or c_unsafe(text) \
             or sum(text.count(c) for c in "[{-:?") > C_COMPOSE_MAX_MARKS:
         return None
     try:

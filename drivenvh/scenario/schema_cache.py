@@ -5,8 +5,8 @@ Defining the ~45 scenario models makes pydantic generate each one's core schema 
 drivenvh.scenario`` costs, at every start of the program. The schema is plain data (dicts, lists,
 strings, numbers) plus references to classes and functions, so it pickles. This module keeps the
 schema of every model in one per-user file, ``$XDG_CACHE_HOME/drivenvh/core-schemas-<key>.pickle``,
-and hands a model its schema when the class is created (:func:`cached_schema`, called from
-:meth:`drivenvh.scenario.base.StrictModel.__init_subclass__`). Pydantic reuses a core schema found
+and hands a model its schema when pydantic builds it, at its first use (:func:`cached_schema`,
+called from :meth:`drivenvh.scenario.base.StrictModel.model_rebuild`). Pydantic reuses a core schema found
 in the class's own ``__pydantic_core_schema__`` as it does for a nested model that is already
 built: it still cleans the schema and builds the validator and serializer from it, so the models
 validate, serialize, report errors and give their JSON Schema exactly as when built from scratch.
@@ -182,10 +182,13 @@ class _Unpickler(pickle.Unpickler):
 def cached_schema(cls: type) -> dict[str, Any] | None:
     """The core schema kept for the model ``cls``, or None (not cached, cache off or unusable).
 
+    An entry that does not load removes the file, so that the next process writes a good one.
+
     Parameters
     ----------
     cls : type
-        A scenario model class, just created (its fields not yet collected). [-]
+        A scenario model class about to be built (its fields collected, its validator not yet
+        built). [-]
     """
     if not cls.__module__.startswith(MODULE_PREFIX) or not enabled():
         return None
@@ -196,6 +199,9 @@ def cached_schema(cls: type) -> dict[str, Any] | None:
             schema = _Unpickler(data, cls).load()
         except Exception:       # a cache that does not fit this process: build from the fields
             schema = None
+        if not isinstance(schema, dict):
+            with contextlib.suppress(OSError):
+                cache_path().unlink()
     if not isinstance(schema, dict):
         _state["missed"] = True
         return None
@@ -203,20 +209,23 @@ def cached_schema(cls: type) -> dict[str, Any] | None:
 
 
 def save(models: list[type]) -> bool:
-    """Write the core schemas of ``models`` to the cache file if a model of this process was built
-    without one. Returns True if the file was written.
+    """Build every model and write their core schemas to the cache file, unless the file holds
+    all of them already. Returns True if the file was written.
 
     Parameters
     ----------
     models : list of type
-        Every completed scenario model class. [-]
+        Every scenario model class, defined (built or not). [-]
     """
-    if not enabled() or not _state.get("missed"):
+    models = [cls for cls in models if cls.__module__.startswith(MODULE_PREFIX)]
+    if not enabled() or (not _state.get("missed") and all(_name(cls) in _entries() for cls in models)):
         return False
+    for cls in models:
+        cls.model_rebuild()     # type: ignore[attr-defined]
     entries: dict[str, bytes] = {}
     for cls in models:
         schema = vars(cls).get("__pydantic_core_schema__")
-        if not cls.__module__.startswith(MODULE_PREFIX) or not isinstance(schema, dict):
+        if not isinstance(schema, dict):
             continue
         buffer = io.BytesIO()
         try:

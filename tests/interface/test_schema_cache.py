@@ -22,6 +22,8 @@ from drivenvh.scenario.loader import scenario_from_data
 from drivenvh.errors import ScenarioError
 
 models = schema_cache.all_models(StrictModel)
+for cls in models:             # a model is built at its first use (defer_build): build each one now
+    cls.model_rebuild()
 refs = {schema_cache.model_ref(cls): schema_cache._name(cls) for cls in models}
 
 

@@ -71,3 +71,16 @@ def test_mutated_files_read_alike():
 ])
 def test_edge_cases_read_alike(text):
     _same(text)
+
+
+def test_the_ascii_check_of_unsafe_characters_is_the_whole_class():
+    # the whole character class written out independently of loader.C_UNSAFE's pattern text
+    safe = {0x0A, *range(0x20, 0x7F), *range(0xA0, 0x2028), *range(0x202A, 0xD800), *range(0xE000, 0xFEFF),
+            *range(0xFF00, 0xFFFE)}
+    for code in range(0x110000):
+        assert loader.c_unsafe(chr(code)) is (code not in safe), hex(code)
+    rng = random.Random(7)
+    for _ in range(300):
+        text = "".join(rng.choice(("a", " ", "\n", "\t", "\x7f", "\u00b5", "\ufeff", "\U0001f600", "z: 1\n"))
+                       for _ in range(rng.randint(0, 12)))
+        assert loader.c_unsafe(text) is any(ord(ch) not in safe for ch in text), repr(text)
