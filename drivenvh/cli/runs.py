@@ -57,11 +57,16 @@ NETWORK_REPLACES = ("isolation", "transmission")
 
 def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, output: Path | None,
                    as_json: bool, csv: Path | None, quiet: bool,
-                   call: Callable[[Any, Path], RunResult], runner_options: dict[str, Any] | None = None,
-                   force: bool = False, units: str = "display", wide: bool = False) -> None:
-    """Everything a runner command shares: load, check outputs, run, write atomically, print, exit code."""
+                   call: Callable[..., RunResult], runner_options: dict[str, Any] | None = None,
+                   force: bool = False, units: str = "display", wide: bool = False, prepack: bool = False) -> None:
+    """Everything a runner command shares: load, check outputs, run, write atomically, print, exit code.
+
+    With ``prepack`` the runner is called as ``call(spec, base_dir, on_series)``: it hands its
+    series datasets to ``on_series`` as they are computed, and their chunks are deflated for the
+    result file while it runs on (:class:`drivenvh.io.hdf5.SeriesPacker`)."""
     quiet = quiet or as_json
     spec = None
+    early: Any = None
     loaded: Any = None            # the scenario source once read: run-time refusals get its file:line
     with _interrupt_guard() as interrupted:
         try:
@@ -78,7 +83,13 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
             start_deadline(command, estimate)          # and the limit enforced while the kernel runs
             try:
                 with numerical_warnings() as numerical, compile_notice(command):
-                    result = call(spec, source.base_dir)
+                    if prepack:
+                        from drivenvh.io.hdf5 import SeriesPacker
+
+                        early = SeriesPacker()
+                        result = call(spec, source.base_dir, early.offer)
+                    else:
+                        result = call(spec, source.base_dir)
             finally:
                 stop_deadline()
             if numerical:
@@ -93,7 +104,7 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
                 result = dataclasses.replace(result, warnings=[*missing, *result.warnings])
             if interrupted():
                 raise interrupted()  # type: ignore[misc]
-            write_result_file(out_path, result, spec, source.base_dir, runner_options or {})
+            write_result_file(out_path, result, spec, source.base_dir, runner_options or {}, early=early)
             if interrupted():           # the signal landed where Python could only ignore it
                 out_path.unlink(missing_ok=True)
                 raise interrupted()  # type: ignore[misc]
@@ -120,6 +131,9 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
             if interrupted() or interrupt_in_chain(exc):
                 raise _stopped(command, interrupted() or interrupt_in_chain(exc)) from None
             raise
+        finally:
+            if early is not None:
+                early.close()
     csv_files = write_tables_csv(csv, result.tables, units) if csv is not None else []
     if as_json:
         typer.echo(json.dumps(summary_json(result, source.label, out_path), default=_json_default))
@@ -226,8 +240,9 @@ def rattle(scenario: ScenarioArg = None, rpm: RpmOpt = None, output: OutputOpt =
     json_errors("rattle" if as_json else None)
     options = {"speeds": _speeds_or_exit(rpm)}
     run_and_report("rattle", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir: RUNNERS["rattle"](spec, base_dir=base_dir, jobs=jobs, **options), options,
-                   force=force, units=units, wide=wide)
+                   lambda spec, base_dir, on_series: RUNNERS["rattle"](spec, base_dir=base_dir, jobs=jobs,
+                                                                       on_series=on_series, **options),
+                   options, force=force, units=units, wide=wide, prepack=True)
 
 
 @app.command()

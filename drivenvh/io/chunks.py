@@ -8,6 +8,9 @@ threads, one dataset per task in file order, while the calling thread creates th
 stores each dataset's finished chunks with ``write_direct_chunk``. The datasets are declared with
 the same filters (``shuffle`` + ``gzip`` at the same level) and the chunk shape h5py would choose,
 so any HDF5 reader decodes them exactly as before; the values read back are identical.
+
+A :class:`ChunkPacker` may also take arrays while a run is still going (``more=True``; see
+:class:`drivenvh.io.hdf5.SeriesPacker`), and packs an array equal to one given before only once.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import math
 import threading
 import zlib
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -86,7 +90,13 @@ def pack_chunks(data: np.ndarray, chunks: tuple[int, ...], level: int) -> list[t
 
 
 class ChunkPacker:
-    """:func:`pack_chunks` of several arrays in daemon worker threads, taken in the given order.
+    """:func:`pack_chunks` of several arrays in daemon worker threads, taken in the order given.
+
+    Arrays may be given at construction and, with ``more=True``, later with :meth:`add` (from any
+    thread) until :meth:`close`; the workers then wait for further arrays instead of ending when
+    the queue runs dry. An array whose bytes, shape, dtype and chunk shape equal those of an array
+    given before (a map's time axes: the same output times at every speed) is not packed again:
+    it gets the same chunks, which are the bytes packing it would give.
 
     Parameters
     ----------
@@ -96,18 +106,26 @@ class ChunkPacker:
         Deflate level. [-]
     workers : int
         Worker threads. [-]
+    more : bool, optional
+        Accept further arrays with :meth:`add` (default False). [-]
     """
 
-    def __init__(self, arrays: Sequence[tuple[str, np.ndarray, tuple[int, ...]]], level: int, workers: int) -> None:
-        self._todo = list(arrays)
+    def __init__(self, arrays: Sequence[tuple[str, np.ndarray, tuple[int, ...]]], level: int, workers: int,
+                 more: bool = False) -> None:
+        self._todo: list[tuple[str, np.ndarray, tuple[int, ...]]] = []
         self._level = level
         self._next = 0
-        self._lock = threading.Lock()
-        self._index = {key: i for i, (key, _, _) in enumerate(self._todo)}
-        self._done: dict[str, threading.Event] = {key: threading.Event() for key, _, _ in self._todo}
+        self._ready = threading.Condition()
+        self._layout: dict[str, tuple[tuple[int, ...], np.dtype, tuple[int, ...]]] = {}
+        self._done: dict[str, threading.Event] = {}
         self._packed: dict[str, list[tuple[tuple[int, ...], bytes]]] = {}
         self._failed: dict[str, BaseException] = {}
+        self._source: dict[str, str] = {}          # key -> key of the array whose chunks it takes
+        self._takers: dict[str, int] = {}          # key packed -> takes still to come
+        self._last: dict[tuple[Any, ...], tuple[str, np.ndarray]] = {}   # layout -> latest array packed
+        self._more = more
         self._stop = False
+        self.add(arrays)
         self._threads = [threading.Thread(target=self._work, name=f"drivenvh-deflate-{i}", daemon=True)
                          for i in range(max(1, workers))]
         for thread in self._threads:
@@ -116,12 +134,40 @@ class ChunkPacker:
     def __contains__(self, key: object) -> bool:
         return key in self._done
 
+    def add(self, arrays: Sequence[tuple[str, np.ndarray, tuple[int, ...]]]) -> None:
+        """Queue further arrays (keys not given before; ``more=True``, or at construction).
+
+        Parameters
+        ----------
+        arrays : sequence of (str, ndarray, tuple of int)
+            As the constructor's. [-]
+        """
+        with self._ready:
+            for key, data, chunks in arrays:
+                self._layout[key] = (data.shape, data.dtype, chunks)
+                layout = (data.shape, data.dtype.str, chunks)
+                same = self._last.get(layout)
+                if same is not None and _same_bytes(same[1], data):
+                    self._source[key] = same[0]
+                    self._done[key] = self._done[same[0]]
+                    self._takers[same[0]] += 1
+                    continue
+                self._last[layout] = (key, data)
+                self._source[key] = key
+                self._done[key] = threading.Event()
+                self._takers[key] = 1
+                self._todo.append((key, data, chunks))
+            self._ready.notify_all()
+
     def _work(self) -> None:
         while True:
-            with self._lock:
+            with self._ready:
+                while not self._stop and self._next >= len(self._todo) and self._more:
+                    self._ready.wait()
                 if self._stop or self._next >= len(self._todo):
                     return
                 key, data, chunks = self._todo[self._next]
+                self._todo[self._next] = (key, _EMPTY, chunks)    # the array is not kept once packed
                 self._next += 1
             try:
                 self._packed[key] = pack_chunks(data, chunks, self._level)
@@ -136,37 +182,50 @@ class ChunkPacker:
         Parameters
         ----------
         key : str
-            Key given to the constructor. [-]
+            Key given to the constructor or to :meth:`add`. [-]
 
         Returns
         -------
         tuple
             ``(shape, dtype, chunks)``. [-]
         """
-        _, data, chunks = self._todo[self._index[key]]
-        return data.shape, data.dtype, chunks
+        return self._layout[key]
 
     def take(self, key: str) -> list[tuple[tuple[int, ...], bytes]]:
-        """The packed chunks of ``key``, once a worker has them (removed from the packer).
+        """The packed chunks of ``key``, once a worker has them (each key taken once).
 
         Parameters
         ----------
         key : str
-            Key given to the constructor. [-]
+            Key given to the constructor or to :meth:`add`. [-]
 
         Returns
         -------
         list of (tuple of int, bytes)
             As :func:`pack_chunks`.
         """
+        source = self._source[key]
         self._done[key].wait()
-        if key in self._failed:
-            raise self._failed.pop(key)
-        return self._packed.pop(key)
+        with self._ready:
+            if source in self._failed:
+                raise self._failed[source]
+            self._takers[source] -= 1
+            if self._takers[source] == 0:
+                return self._packed.pop(source)
+            return self._packed[source]
 
     def close(self) -> None:
         """Start no further array and wait for the ones being packed."""
-        with self._lock:
+        with self._ready:
             self._stop = True
+            self._ready.notify_all()
         for thread in self._threads:
             thread.join()
+
+
+_EMPTY = np.zeros(0)
+
+
+def _same_bytes(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two C-contiguous arrays of one shape and dtype hold the same bytes (-0.0 is not 0.0)."""
+    return bool(np.array_equal(a.reshape(-1).view(np.uint8), b.reshape(-1).view(np.uint8)))

@@ -10,6 +10,7 @@ import contextlib
 import hashlib
 import json
 import os
+import threading
 from collections.abc import Iterator
 from datetime import UTC, datetime
 from pathlib import Path
@@ -174,42 +175,131 @@ INPUTS_GROUP = "inputs"
 """Group holding the data files a run read: one string dataset per file, attrs ``file`` and ``sha256``."""
 
 
+def _compressed_bytes(data: np.ndarray) -> int:
+    """Bytes :func:`compresses` counts for one array as given (floats other than float32 at 8). [B]"""
+    if not _compressed(data):
+        return 0
+    return data.size * (8 if data.dtype.kind == "f" and data.dtype != np.float32 else data.itemsize)
+
+
 def compresses(result: RunResult) -> bool:
     """Whether :func:`write_result` deflates the arrays of ``result``: their compressible ones hold
     :data:`COMPRESS_FILES_ABOVE` bytes or more."""
-    total = 0
-    for dataset in result.datasets.values():
-        data = np.asarray(dataset.data)
-        if _compressed(data):
-            total += data.size * (8 if data.dtype.kind == "f" and data.dtype != np.float32 else data.itemsize)
+    total = sum(_compressed_bytes(np.asarray(d.data)) for d in result.datasets.values())
     return total >= COMPRESS_FILES_ABOVE
 
 
-def _packer(result: RunResult) -> ChunkPacker | None:
-    """Worker threads that filter the chunks of the large datasets of ``result`` ahead of the
-    writer (:mod:`drivenvh.io.chunks`), or None when the file is small or one core is available."""
-    stored = {name: _stored(d) for name, d in result.datasets.items()}
-    todo = [(name, np.ascontiguousarray(a), chunk_shape(a.shape, a.dtype.itemsize)) for name, a in stored.items()
-            if _prepackable(a)]
-    if sum(a.nbytes for _, a, _ in todo) < PARALLEL_ABOVE:
-        return None
+def _cores() -> int:
     try:
-        cores = len(os.sched_getaffinity(0))
+        return len(os.sched_getaffinity(0))
     except AttributeError:
-        cores = os.cpu_count() or 1
-    if cores < 2:
+        return os.cpu_count() or 1
+
+
+def _packable(datasets: dict[str, Dataset]) -> list[tuple[str, np.ndarray, tuple[int, ...]]]:
+    """Key, stored array and chunk shape of every dataset whose chunks :mod:`drivenvh.io.chunks` filters."""
+    stored = {name: _stored(d) for name, d in datasets.items()}
+    return [(name, np.ascontiguousarray(a), chunk_shape(a.shape, a.dtype.itemsize)) for name, a in stored.items()
+            if _prepackable(a)]
+
+
+def _packer(result: RunResult, early: SeriesPacker | None = None) -> ChunkPacker | None:
+    """Worker threads that filter the chunks of the large datasets of ``result`` ahead of the
+    writer (:mod:`drivenvh.io.chunks`), or None when the file is small or one core is available.
+    Datasets ``early`` has packed already are left to it."""
+    todo = _packable({name: d for name, d in result.datasets.items()
+                      if early is None or not early.has(name, d)})
+    if sum(a.nbytes for _, a, _ in todo) < PARALLEL_ABOVE or _cores() < 2:
         return None
-    return ChunkPacker(todo, GZIP_LEVEL, cores)
+    return ChunkPacker(todo, GZIP_LEVEL, _cores())
+
+
+class SeriesPacker:
+    """Filters the chunks of a run's large datasets while the run is still going (a map's speeds
+    hand theirs over as each finishes), so that the file's deflate overlaps the simulation.
+
+    A runner calls :meth:`offer` from any thread with the datasets it will return;
+    :func:`write_result` then stores the chunks of every dataset of the result that is one of the
+    offered objects (``is``), if the file is deflated at all, and deflates the rest itself. The
+    stored bytes are those :func:`write_result` writes without it. Nothing is deflated until the
+    offered compressible arrays reach :data:`COMPRESS_FILES_ABOVE` bytes (below, the file may stay
+    uncompressed), nor with fewer than two cores. :meth:`close` ends the worker threads.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._offered: dict[str, Dataset | None] = {}
+        self._waiting: list[tuple[str, np.ndarray, tuple[int, ...]]] = []
+        self._bytes = 0
+        self._packer: ChunkPacker | None = None
+        self._closed = _cores() < 2
+
+    def offer(self, datasets: dict[str, Dataset]) -> None:
+        """Start filtering the chunks of ``datasets`` (path in the command group -> Dataset).
+
+        Parameters
+        ----------
+        datasets : dict of str to Dataset
+            Datasets the run will return, the same objects. [-]
+        """
+        if self._closed:
+            return
+        with self._lock:
+            again = [name for name in datasets if name in self._offered]
+        for name in again:                  # a path offered twice: neither object is used
+            self._offered[name] = None
+        datasets = {name: d for name, d in datasets.items() if name not in again}
+        todo = _packable(datasets)
+        with self._lock:
+            if self._closed:
+                return
+            self._offered.update(datasets)
+            self._bytes += sum(_compressed_bytes(np.asarray(d.data)) for d in datasets.values())
+            if self._packer is not None:
+                self._packer.add(todo)
+                return
+            self._waiting += todo
+            if self._bytes >= COMPRESS_FILES_ABOVE:
+                self._packer = ChunkPacker(self._waiting, GZIP_LEVEL, _cores(), more=True)
+                self._waiting = []
+
+    def has(self, name: str, dataset: Dataset) -> bool:
+        """Whether the chunks of ``dataset``, stored under ``name``, are being filtered here.
+
+        Parameters
+        ----------
+        name : str
+            Path in the command group. [-]
+        dataset : Dataset
+            The dataset of the result being written. [-]
+        """
+        return self._packer is not None and self._offered.get(name) is dataset and name in self._packer
+
+    @property
+    def packer(self) -> ChunkPacker | None:
+        """The worker threads, once deflating started. [-]"""
+        return self._packer
+
+    def close(self) -> None:
+        """Accept nothing more, start no further array and wait for the ones being packed."""
+        with self._lock:
+            self._closed = True
+            packer, self._packer = self._packer, None
+            self._waiting = []
+        if packer is not None:
+            packer.close()
 
 
 def write_result(path: str | os.PathLike[str], result: RunResult, *, scenario_yaml: str,
                  schema_version: int = 1, extra_attrs: dict[str, Any] | None = None,
-                 inputs: dict[str, str] | None = None) -> Path:
+                 inputs: dict[str, str] | None = None, early: SeriesPacker | None = None) -> Path:
     """Write ``result`` atomically to ``path``; returns the path.
 
     ``extra_attrs`` become root attributes too (the CLI stores ``scenario_dir`` and ``runner_options``
     there so that ``drivenvh rerun`` can reproduce the run). ``inputs`` maps a data file reference
     (as the scenario names it) to its content, stored under ``/inputs`` with its SHA-256.
+    ``early`` holds the chunks the run's datasets had filtered while it ran (:class:`SeriesPacker`);
+    the caller closes it.
     """
     path = Path(path)
     with atomic_h5(path) as handle:
@@ -226,10 +316,15 @@ def write_result(path: str | os.PathLike[str], result: RunResult, *, scenario_ya
         handle.attrs["warnings"] = json.dumps(result.warnings)
         group = handle.create_group(result.command)
         compress = compresses(result)
-        packer = _packer(result) if compress else None
+        if early is not None and (not compress or early.packer is None):
+            early = None
+        packer = _packer(result, early) if compress else None
         try:
             for name, dataset in result.datasets.items():
-                write_dataset(group, name, dataset, packer, compress=compress)
+                if early is not None and early.has(name, dataset):
+                    write_dataset(group, name, dataset, early.packer, compress=compress)
+                else:
+                    write_dataset(group, name, dataset, packer, compress=compress)
         finally:
             if packer is not None:
                 packer.close()

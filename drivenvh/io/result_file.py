@@ -63,15 +63,17 @@ def _json_default(value: Any) -> Any:
     raise TypeError(type(value).__name__)
 
 
-def write_result_file(path: Path, result: RunResult, spec: Any, base_dir: Path, runner_options: dict[str, Any]) -> None:
-    """Write the HDF5 result with the resolved scenario (SI, defaults filled) embedded."""
+def write_result_file(path: Path, result: RunResult, spec: Any, base_dir: Path, runner_options: dict[str, Any],
+                      early: Any = None) -> None:
+    """Write the HDF5 result with the resolved scenario (SI, defaults filled) embedded; ``early``: the
+    :class:`drivenvh.io.hdf5.SeriesPacker` that deflated the run's series while it ran, if any."""
     from drivenvh.io.hdf5 import write_result
     from drivenvh.io.yaml_text import safe_dump_text
 
     scenario_yaml = safe_dump_text(spec.model_dump(mode="json"))
     write_result(path, result, scenario_yaml=scenario_yaml, extra_attrs={
         "scenario_dir": str(base_dir.absolute()), "runner_options": json.dumps(runner_options)},
-        inputs=input_files(spec, base_dir))
+        inputs=input_files(spec, base_dir), early=early)
 
 
 def input_files(spec: Any, base_dir: Path) -> dict[str, str]:

@@ -9,7 +9,7 @@ analytic rattle on-set check of the paper's section 3.3.
 from __future__ import annotations
 
 import fnmatch
-from collections.abc import Generator, Sequence
+from collections.abc import Callable, Generator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -128,7 +128,8 @@ def _require_pairs(spec: Scenario, command: str) -> None:
 
 def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = None, series: bool = True,
                jobs: int | None = None, cache: BoundedCache | None = None,
-               keep_metrics: Sequence[str] | None = None) -> RunResult:
+               keep_metrics: Sequence[str] | None = None,
+               on_series: Callable[[dict[str, Dataset]], None] | None = None) -> RunResult:
     """Gear rattle at one or several engine speeds.
 
     Parameters
@@ -154,6 +155,11 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
         missing: the linear analyses (with ``series=False``), and, without ``twin_divergence``,
         the twin run past the first TWIN_PROBE_CYCLES record cycles once they decide
         ``chaotic``. The kept metrics are the same either way. [-]
+    on_series : callable, optional
+        Called with each speed's series datasets (path -> Dataset, the objects the result will
+        hold) as soon as its main run ends, from the thread that ran it: the CLI deflates them
+        for the result file while the other speeds run (:class:`drivenvh.io.hdf5.SeriesPacker`).
+        Default None. [-]
 
     Returns
     -------
@@ -170,7 +176,7 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
     memo = BoundedCache() if cache is None else cache
 
     def work(i_s: int, speed: float) -> Generator[None, None, dict[str, Any]]:
-        return _rattle_speed(spec, base_dir, i_s, speed, multi, series, memo, keep_metrics)
+        return _rattle_speed(spec, base_dir, i_s, speed, multi, series, memo, keep_metrics, on_series)
 
     datasets: dict[str, Dataset] = {}
     metrics: dict[str, Metric] = {}
@@ -198,7 +204,8 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
 
 
 def _rattle_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi: bool,
-                  series: bool, cache: BoundedCache, keep: Sequence[str] | None = None
+                  series: bool, cache: BoundedCache, keep: Sequence[str] | None = None,
+                  on_series: Callable[[dict[str, Dataset]], None] | None = None
                   ) -> Generator[None, None, dict[str, Any]]:
     """One speed of :func:`run_rattle`: its datasets, metrics, tables and warnings, in the order the
     run's merge inserts them (the first speed also carries the linear analyses).
@@ -235,6 +242,9 @@ def _rattle_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi:
     if not kr.success:
         part["failed"] = f"{rpm:.0f} rpm: {kr.message}"
         return part
+    stored = _series_datasets(g, kr, info) if series else {}
+    if on_series is not None and stored:
+        on_series(stored)
     scale = _state_scale(system, info)
     period, resid = periodicity(kr.poincare, scale)
     cycles_per_exc = info.excitation_period / info.firing_period
@@ -272,20 +282,7 @@ def _rattle_speed(spec: Scenario, base_dir: Path, i_s: int, speed: float, multi:
                             f"{mt[p + 'classification'].value}. The linearised threshold does not hold for "
                             "this chain (friction or a stage kink near the operating twist): trust the "
                             "simulation")
-        if not series:
-            continue
-        pg = f"{g}pairs/{name}/"
-        datasets[pg + "x"] = Dataset(kr.mesh_x[:, m].astype(np.float32), U.METRE,
-                                     "mesh displacement r_p theta_p - r_w theta_w (decimated)")
-        datasets[pg + "v"] = Dataset(kr.mesh_v[:, m].astype(np.float32), "m/s",
-                                     "relative mesh velocity (decimated)")
-        datasets[pg + "force"] = Dataset(kr.mesh_force[:, m].astype(np.float32), U.NEWTON,
-                                         "mesh force (decimated)")
-        datasets[pg + "cycle_peak_force"] = Dataset(kr.cycle_peak_force[:, m], U.NEWTON,
-                                                    "peak |F| per excitation cycle",
-                                                    attrs={"dims": ["cycle"]})
-    if series:
-        _store_series(datasets, g, kr, info)
+    datasets.update(stored)
     if multi:
         part["overview"] = [[rpm, row[0], _short_label(label), *row[1:]] for row in rows]
     else:
@@ -332,12 +329,24 @@ def _short_label(label: str) -> str:
     return label
 
 
-def _store_series(datasets: dict[str, Dataset], g: str, kr: Any, info: ChainInfo) -> None:
-    """Body speeds, output times and the Poincare section of one speed's run."""
-    datasets[g + "time"] = Dataset(kr.time, U.SECOND, "output times of the series")
+def _series_datasets(g: str, kr: KernelResult, info: ChainInfo) -> dict[str, Dataset]:
+    """The series of one speed's run stored under ``g``: per pair the decimated mesh displacement,
+    relative velocity and force and the per-cycle peak force, then the body speeds, output times
+    and the Poincare section (in the order the result lists them)."""
+    out: dict[str, Dataset] = {}
+    for m, name in enumerate(info.mesh_names):
+        pg = f"{g}pairs/{name}/"
+        out[pg + "x"] = Dataset(kr.mesh_x[:, m].astype(np.float32), U.METRE,
+                                "mesh displacement r_p theta_p - r_w theta_w (decimated)")
+        out[pg + "v"] = Dataset(kr.mesh_v[:, m].astype(np.float32), "m/s", "relative mesh velocity (decimated)")
+        out[pg + "force"] = Dataset(kr.mesh_force[:, m].astype(np.float32), U.NEWTON, "mesh force (decimated)")
+        out[pg + "cycle_peak_force"] = Dataset(kr.cycle_peak_force[:, m], U.NEWTON, "peak |F| per excitation cycle",
+                                               attrs={"dims": ["cycle"]})
+    out[g + "time"] = Dataset(kr.time, U.SECOND, "output times of the series")
     omega = kr.omega if info.body_scale is None else kr.omega * info.body_scale   # physical speeds
-    datasets[g + "omega"] = Dataset(omega.astype(np.float32), U.RAD_PER_S,
-                                    "body speeds (columns: bodies)", attrs={"bodies": info.body_names})
-    datasets[g + "poincare"] = Dataset(kr.poincare, "SI", "state at excitation-cycle boundaries "
-                                       "[omega | twists | mesh x | friction torques]",
-                                       attrs={"dims": ["cycle_boundary", "state"]})
+    out[g + "omega"] = Dataset(omega.astype(np.float32), U.RAD_PER_S,
+                               "body speeds (columns: bodies)", attrs={"bodies": info.body_names})
+    out[g + "poincare"] = Dataset(kr.poincare, "SI", "state at excitation-cycle boundaries "
+                                  "[omega | twists | mesh x | friction torques]",
+                                  attrs={"dims": ["cycle_boundary", "state"]})
+    return out

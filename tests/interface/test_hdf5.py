@@ -130,7 +130,7 @@ def test_chunks_deflated_in_threads_are_the_bytes_hdf5_writes(tmp_path, monkeypa
     assert packer is not None and "speed_0/omega" in packer and "speed_0/flags" not in packer
     packer.close()
     fast = write_result(tmp_path / "fast.h5", original, scenario_yaml="")
-    monkeypatch.setattr(hdf5, "_packer", lambda result: None)
+    monkeypatch.setattr(hdf5, "_packer", lambda result, early=None: None)
     plain = write_result(tmp_path / "plain.h5", original, scenario_yaml="")
     with h5py.File(fast) as f, h5py.File(plain) as g:
         for name, ds in original.datasets.items():
@@ -179,3 +179,113 @@ def test_scalar_attrs_are_stored_as_h5py_stores_them(tmp_path):
             assert a.get_id(name).get_type() == b.get_id(name).get_type() and a.get_id(name).shape == b.get_id(name).shape
             assert_array_equal(a[name], b[name], err_msg=name)
         assert b["x"] == 2.5 and b["utf"] == "°C" and b["n"] == 871
+
+
+def _chunks_equal(a: h5py.Dataset, b: h5py.Dataset, name: str) -> None:
+    assert (a.shape, a.dtype, a.chunks, a.compression, a.compression_opts, a.shuffle) == \
+           (b.shape, b.dtype, b.chunks, b.compression, b.compression_opts, b.shuffle), name
+    assert_array_equal(a[()], b[()], err_msg=name)
+    if a.chunks is not None:
+        grid = [range(0, n, c) for n, c in zip(a.shape, a.chunks, strict=True)]
+        for corner in np.array(np.meshgrid(*grid, indexing="ij")).reshape(a.ndim, -1).T:
+            assert a.id.read_direct_chunk(tuple(corner)) == b.id.read_direct_chunk(tuple(corner)), name
+
+
+def test_series_deflated_while_the_run_goes_are_the_bytes_hdf5_writes(tmp_path, monkeypatch):
+    """Chunks filtered from offered datasets (SeriesPacker) are stored byte for byte as HDF5's own
+    filters store them; an array equal to one offered before is packed once; an array that differs
+    from it only by the sign of a zero, and a result dataset that is not the offered object, are
+    packed from their own bytes."""
+    import drivenvh.io.chunks as chunks
+    import drivenvh.io.hdf5 as hdf5
+
+    packed = []
+    real = chunks.pack_chunks
+    monkeypatch.setattr(chunks, "pack_chunks", lambda data, shape, level: packed.append(data.shape) or
+                        real(data, shape, level))
+    monkeypatch.setattr(hdf5, "COMPRESS_FILES_ABOVE", 1e6)
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 1.0, 50001)
+    t_signed = t.copy()
+    t_signed[0] = -0.0                                    # == 0.0, other bytes
+    parts = [{f"speed_{i}/time": Dataset(times.copy(), "s", "Times."),
+              f"speed_{i}/force": Dataset(rng.standard_normal(50001).astype(np.float32), "N", "Force.")}
+             for i, times in enumerate([t, t, t_signed])]
+    early = hdf5.SeriesPacker()
+    early.offer(parts[0])
+    assert early.packer is None and packed == []          # 0.6 MB: the file might stay uncompressed
+    early.offer(parts[1])
+    early.offer(parts[2])
+    datasets = {k: d for part in parts for k, d in part.items()}
+    datasets["speed_2/force"] = Dataset(np.asarray(datasets["speed_2/force"].data) + 1, "N", "Force.")  # not offered
+    result = RunResult(command="rattle", datasets=datasets, metrics={"peak": Metric(1.0, "N")})
+    try:
+        fast = write_result(tmp_path / "fast.h5", result, scenario_yaml="", early=early)
+    finally:
+        early.close()
+    # the times twice (t, t_signed), the three offered forces; the replacing force is below
+    # PARALLEL_ABOVE, so HDF5's own filters write it
+    assert sorted(packed) == [(50001,)] * 5
+    monkeypatch.setattr(hdf5, "_packer", lambda result, early=None: None)
+    plain = write_result(tmp_path / "plain.h5", result, scenario_yaml="")
+    with h5py.File(fast) as f, h5py.File(plain) as g:
+        for name, ds in datasets.items():
+            _chunks_equal(f["rattle"][name], g["rattle"][name], name)
+            assert_array_equal(f["rattle"][name][()], np.asarray(ds.data), err_msg=name)
+        assert np.signbit(f["rattle/speed_2/time"][0]) and not np.signbit(f["rattle/speed_1/time"][0])
+
+
+def test_series_offered_for_a_file_that_stays_uncompressed_are_stored_plain(tmp_path, monkeypatch):
+    import drivenvh.io.hdf5 as hdf5
+
+    monkeypatch.setattr(hdf5, "COMPRESS_FILES_ABOVE", 1e6)
+    part = {"speed_0/x": Dataset(np.arange(300000, dtype=np.float32), "m", "X.")}
+    early = hdf5.SeriesPacker()
+    early.offer(part)
+    assert early.packer is not None
+    result = RunResult(command="rattle", datasets={"speed_0/x": Dataset(np.arange(3000, dtype=np.float32), "m", "X.")},
+                       metrics={})
+    try:
+        path = write_result(tmp_path / "r.h5", result, scenario_yaml="", early=early)
+    finally:
+        early.close()
+    with h5py.File(path) as f:
+        assert f["rattle/speed_0/x"].compression is None and f["rattle/speed_0/x"].shape == (3000,)
+
+
+def test_rattle_map_file_from_series_deflated_during_the_run(tmp_path, monkeypatch):
+    """The CLI's map hands each speed's series to the packer as the speed's main run ends; the file
+    holds the run's values, in chunks byte for byte those of HDF5's own filters."""
+    from typer.testing import CliRunner
+
+    import drivenvh.io.hdf5 as hdf5
+    from drivenvh.cli import app
+
+    import drivenvh.io.chunks as chunks
+
+    offered, packed = [], []
+    real_pack = chunks.pack_chunks
+    monkeypatch.setattr(chunks, "pack_chunks", lambda data, shape, level: packed.append(data.shape) or
+                        real_pack(data, shape, level))
+    monkeypatch.setattr(hdf5, "_packer", lambda result, early=None: None)     # the writer packs nothing itself
+    real_offer = hdf5.SeriesPacker.offer
+    monkeypatch.setattr(hdf5.SeriesPacker, "offer", lambda self, d: offered.append(sorted(d)) or real_offer(self, d))
+    monkeypatch.setattr(hdf5, "COMPRESS_FILES_ABOVE", 5e5)     # a speed's series: 0.33 MB
+    monkeypatch.setattr(hdf5, "PARALLEL_ABOVE", 0.0)
+    out = tmp_path / "map.h5"
+    short = ("simulation.duration=0.25 s", "simulation.settle=0.15 s", "simulation.output_step=20 us")
+    args = ["rattle", "scenarios/rattle-baseline.yaml", "--rpm", "1500:3000:3", "-j", "2", "-q", "-o", str(out),
+            *[a for s in short for a in ("--set", s)]]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert len(offered) == 3 and all(any(k.endswith("/omega") for k in keys) for keys in offered)
+    # per speed 3 pairs x (x, v, force) and omega (the short Poincare section stays uncompressed);
+    # the time axis, the same at every speed, packed once
+    assert sorted(packed) == sorted([(5001,)] * (3 * 9 + 1) + [(5001, 5)] * 3)
+    back, _ = read_result(out)
+    plain = write_result(tmp_path / "plain.h5", back, scenario_yaml="")
+    with h5py.File(out) as f, h5py.File(plain) as g:
+        names = [n for n in back.datasets if n.startswith("speed_")]
+        assert all(f["rattle"][n].compression == "gzip" for n in names if n.endswith("/omega"))
+        for name in names:
+            _chunks_equal(f["rattle"][name], g["rattle"][name], name)
