@@ -541,10 +541,16 @@ def mode_basis_into(t, i0, i1, stride, start, pole_re, pole_im, block, inner, ro
             s1 = max(s1, abs(s))
             s2 = max(s2, abs(c))
             s3 = max(s3, abs(d))
+    # the scaling first, one row per loop: these divisions vectorize, which the sums below cannot
+    for j in range(n):
+        rows[1, j] = rows[1, j] / s1
+    for j in range(n):
+        rows[2, j] = rows[2, j] / s2
+    for j in range(n):
+        rows[3, j] = rows[3, j] / s3
     m01 = m02 = m03 = m11 = m12 = m13 = m22 = m23 = m33 = 0.0
     for j in range(n):
-        r1, r2, r3 = rows[1, j] / s1, rows[2, j] / s2, rows[3, j] / s3
-        rows[1, j], rows[2, j], rows[3, j] = r1, r2, r3
+        r1, r2, r3 = rows[1, j], rows[2, j], rows[3, j]
         m01 += r1
         m02 += r2
         m03 += r3
