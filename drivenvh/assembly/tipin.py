@@ -83,6 +83,11 @@ def _chain(p: PhysicalPlant, ratio: float, payload: float) -> tuple[list, list, 
 def physical_mode(p: PhysicalPlant, ratio: float, payload: float) -> tuple[float, float]:
     """Shuffle mode (lowest oscillatory mode, road damping left out) [rad/s], [-]."""
     J, k, c, _, _, _ = _chain(p, ratio, payload)
+    return _chain_mode(J, k, c)
+
+
+def _chain_mode(J: list, k: list, c: list) -> tuple[float, float]:
+    """:func:`physical_mode` of the chain ``_chain`` returned (inertias, stiffnesses, dampings)."""
     if len(J) == 2:
         w, z = dl.two_inertia_mode(J[0], J[1], k[0], c[0])
         if z < 1.0:
@@ -217,7 +222,7 @@ def _build_plant(spec: Scenario, speed: float, key: tuple) -> Plant:
     systems = [dl.chain_state_space(J, k, c, c_r, t_r0, lash, r) for r in regimes]
     x0 = dl.chain_quasi_steady_state(J, k, base, c_r, t_r0, speed, lash)
     m = len(J) - 1
-    w, z = physical_mode(p, ratio, p.payload)
+    w, z = _chain_mode(J, k, c)   # physical_mode(p, ratio, p.payload) of the chain built above
     assumed = p.payload if spec.controller.assumed_payload is None else spec.controller.assumed_payload
     wm, zm = (w, z) if assumed == p.payload else physical_mode(p, ratio, assumed)
     nx = 2 * len(J) - 1

@@ -228,8 +228,8 @@ def chain_quasi_steady_state(inertias, stiffnesses, engine_torque, road_damping,
     through its spring alone (no twist rate), so phi_j = T_j / k_j.
     """
     # a few bodies: plain floats, summed in order (as numpy sums fewer than 8 values)
-    J = [float(j) for j in np.ravel(inertias)]
-    k = [float(v) for v in np.ravel(stiffnesses)]
+    J = np.asarray(inertias, dtype=float).ravel().tolist()
+    k = np.asarray(stiffnesses, dtype=float).ravel().tolist()
     total = 0.0
     for j in J:
         total += j
