@@ -39,10 +39,11 @@ test: $(STAMP_DEV) typecheck
 typecheck: $(STAMP_DEV)
 	$(BIN)/python -m mypy
 
-## make generate: rewrite generated code (drivenvh/solvers/_cascade_generated.py, _rk4_star.py) from its generators
+## make generate: rewrite generated code (drivenvh/solvers/_cascade_generated.py, _rk4_star.py, _rk4_chain.py) from its generators
 generate: $(STAMP_DEV)
 	$(BIN)/python tools/gen_cascade_kernels.py
 	$(BIN)/python tools/gen_star_kernels.py
+	$(BIN)/python tools/gen_chain_kernels.py
 
 test-fast: $(STAMP_DEV)
 	$(BIN)/python -m pytest -q -m "not slow"

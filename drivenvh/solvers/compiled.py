@@ -73,6 +73,15 @@ EXPORTS: dict[str, tuple[str, str, list[str], str | None]] = {
         _F2, _F2, _F2, _F1, _F2, _F2, _F1, _I1,  # outputs
         _F1, _I1,  # work arrays
     ], None),
+    # event-located RK4 of an isolator chain driving a hub with 2..4 wheels, bit for bit "rattle"
+    # (drivenvh.solvers._rk4_chain_run)
+    "rattle_chain_rk4": ("drivenvh.solvers._rk4_chain_run", "chain_rk4_kernel", [
+        _F1, _F1, _F1, "float64", _F1, _F1, _F1,  # inertia^-1, drag, excitation
+        _I2, _F2, _F2, _F1, _I2, _F1, _F1, _I2, _F2,  # springs, friction, meshes
+        _F1, _F1, "int64", "int64", "float64", "float64", "float64", "int64",  # y0, bounds, steps
+        _F2, _F2, _F2, _F1, _F2, _F2, _F1, _I1,  # outputs
+        _F1, _I1,  # work arrays
+    ], None),
     # many two-body, one-mesh rattle runs side by side (drivenvh.solvers._rk4_lanes; entry point lanes.py)
     "rattle_lanes": ("drivenvh.solvers._rk4_lanes", "lanes_kernel", [
         _F2, _F2, _I2, _F2, _F2, _F2, _F2, _F1,  # per-run constants, harmonics, start states, bounds
@@ -117,14 +126,14 @@ Argument types are numba type strings restricted to ``float64``/``int64`` scalar
 arrays of them; a kernel returns nothing, a float64 or an int64 (arrays are passed in, never
 allocated)."""
 
-INTERRUPTIBLE = frozenset({"rattle", "rattle_pair_exact", "rattle_star_exact", "rattle_star_rk4", "rattle_lanes",
-                           "rattle_pair_lanes"})
+INTERRUPTIBLE = frozenset({"rattle", "rattle_pair_exact", "rattle_star_exact", "rattle_star_rk4", "rattle_chain_rk4",
+                           "rattle_lanes", "rattle_pair_lanes"})
 """Kernels whose one call may run for minutes (the rattle kernel: up to 5e7 steps); each call runs in a
 worker thread so that Ctrl-C and SIGTERM act at once (:mod:`drivenvh.solvers.interruptible`).  The
 others return in well under a second per call; a thread per call would only cost time."""
 
 COMPILE_ESTIMATE_S = {"rattle": 30, "rattle_pair_exact": 10, "rattle_star_exact": 10, "rattle_star_rk4": 15,
-                      "rattle_lanes": 30,
+                      "rattle_chain_rk4": 20, "rattle_lanes": 30,
                       "rattle_pair_lanes": 30, "lti_chain": 5, "cascade4": 5, "cascade6": 8}
 """Rough cold-cache numba compile time of each kernel on a 2-core machine (for the notice). [s]"""
 

@@ -259,7 +259,8 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
     method : str, optional
         ``"auto"`` (default: ``"pair_exact"`` where :func:`pair_exact_applies`, exact and faster
         than RK4 there; else ``"rk4_event"``, run by a kernel specialised to the network where
-        :func:`star_rk4_applies`, bit for bit the general one), ``"rk4_event"`` (the general
+        :func:`star_rk4_applies` or :func:`chain_rk4_applies`, bit for bit the general one),
+        ``"rk4_event"`` (the general
         kernel), ``"pwl_exact"`` (piecewise-linear
         systems only: no friction, single-stage springs, Kelvin-Voigt meshes; exact states, for
         validation), ``"pair_exact"`` (two bodies and one Kelvin-Voigt mesh: the exact states of
@@ -317,6 +318,10 @@ def simulate(system: TorsionalSystem, y0: np.ndarray, *, t_end: float, t_record:
         return _simulate_star_rk4(system, y0, t_end, t_record, cycle_period, dt, dt_free, n_out, output_step,
                                   bounds, rec_idx, n_cycles, max_steps, stats, cycle_peak, poincare, t_out, y_out,
                                   f_out, y_final, info)
+    if method == "auto" and chain_rk4_applies(system):
+        return _simulate_chain_rk4(system, y0, t_end, t_record, cycle_period, dt, dt_free, n_out, output_step,
+                                   bounds, rec_idx, n_cycles, max_steps, stats, cycle_peak, poincare, t_out, y_out,
+                                   f_out, y_final, info)
     method = resolved_method(system, method)
     if method == "pair_exact":
         if not pair_exact_applies(system):
@@ -445,6 +450,59 @@ def _simulate_star_rk4(system: TorsionalSystem, y0: np.ndarray, t_end: float, t_
         np.ascontiguousarray(1.0 / system.inertia), system.drag_constant, system.drag_viscous,
         float(system.excitation_mean), system.excitation_omega, system.excitation_amplitude,
         system.excitation_phase, system.mesh_bodies, _mesh_params(system), y0, bounds, int(rec_idx),
+        int(n_cycles), float(dt), float(dt_free), float(output_step) if n_out and output_step else 1.0,
+        int(max_steps), stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info,
+        np.zeros(4 * n + nm + 10 * max(nh, 1)), np.zeros(nm, dtype=np.int64))
+    return kernel_result(system, "rk4_event", t_end, t_record, cycle_period, stats, cycle_peak, poincare, t_out,
+                         y_out, f_out, y_final, info)
+
+
+def chain_rk4_applies(system: TorsionalSystem) -> bool:
+    """True for the network ``auto`` runs on the specialised RK4 chain kernel.
+
+    Parameters
+    ----------
+    system : TorsionalSystem
+        The model.
+
+    Returns
+    -------
+    bool
+        Body 0, excited, joined to body 1 (the hub) by one spring (any number of stages) and one
+        friction element, the hub joined to each of bodies 2..N+1 (N = 2..4) by mesh ``m = body - 2``
+        as its driving member, no absorbers or differentials (:mod:`drivenvh.solvers._rk4_chain_run`;
+        the kernel's run is bit for bit ``rk4_event``'s). [-]
+    """
+    nm = system.n_meshes
+    if not 2 <= nm <= 4 or system.n_bodies != nm + 2 or system.n_state != 2 * nm + 4:
+        return False
+    if system.n_springs != 1 or system.n_friction != 1 or system.n_absorbers or system.n_differentials:
+        return False
+    if int(system.excitation_body) != 0:
+        return False
+    if tuple(int(b) for b in system.spring_bodies[0]) != (0, 1):
+        return False
+    if tuple(int(b) for b in system.friction_bodies[0]) != (0, 1):
+        return False
+    return all(int(p) == 1 and int(w) == m + 2 for m, (p, w) in enumerate(system.mesh_bodies))
+
+
+def _simulate_chain_rk4(system: TorsionalSystem, y0: np.ndarray, t_end: float, t_record: float,
+                        cycle_period: float | None, dt: float, dt_free: float, n_out: int,
+                        output_step: float | None, bounds: np.ndarray, rec_idx: int, n_cycles: int,
+                        max_steps: int, stats: np.ndarray, cycle_peak: np.ndarray, poincare: np.ndarray,
+                        t_out: np.ndarray, y_out: np.ndarray, f_out: np.ndarray, y_final: np.ndarray,
+                        info: np.ndarray) -> KernelResult:
+    """:func:`simulate` with the RK4 chain kernel (arguments as prepared there, SI units)."""
+    from drivenvh.solvers.compiled import kernel
+
+    n, nh, nm = system.n_state, system.excitation_omega.size, system.n_meshes
+    kernel("rattle_chain_rk4")(
+        np.ascontiguousarray(1.0 / system.inertia), system.drag_constant, system.drag_viscous,
+        float(system.excitation_mean), system.excitation_omega, system.excitation_amplitude,
+        system.excitation_phase, system.spring_bodies, system.spring_stage_angle, system.spring_stage_stiffness,
+        system.spring_damping, system.friction_bodies, system.friction_stiffness, system.friction_torque,
+        system.mesh_bodies, _mesh_params(system), y0, bounds, int(rec_idx),
         int(n_cycles), float(dt), float(dt_free), float(output_step) if n_out and output_step else 1.0,
         int(max_steps), stats, cycle_peak, poincare, t_out, y_out, f_out, y_final, info,
         np.zeros(4 * n + nm + 10 * max(nh, 1)), np.zeros(nm, dtype=np.int64))
