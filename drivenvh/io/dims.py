@@ -184,6 +184,7 @@ def attach_scales(group: Any, plan: DimensionPlan) -> None:
         ds.attrs["description"] = "a dimension without coordinate values (netCDF-4 convention)"
         ds.attrs[DIM_MARK] = np.bool_(True)
         ds.make_scale(f"{NOT_A_VARIABLE}{n:10d}")
+    scales: dict[str, Any] = {}             # dimension path -> its dataset id, looked up once
     for path in plan.coordinates:
         group[path].make_scale(posixpath.basename(path))
     for path, dims in plan.dims.items():
@@ -191,7 +192,10 @@ def attach_scales(group: Any, plan: DimensionPlan) -> None:
             continue
         ds = group[path]
         for axis, dim in enumerate(dims):
-            ds.dims[axis].attach_scale(group[dim])
+            scale = scales.get(dim)
+            if scale is None:
+                scale = scales[dim] = group[dim].id
+            h5py.h5ds.attach_scale(ds.id, scale, axis)      # what ds.dims[axis].attach_scale does
 
 
 # --------------------------------------------------------------------------------------------

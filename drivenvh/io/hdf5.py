@@ -86,14 +86,16 @@ def _prepackable(data: np.ndarray) -> bool:
 
 
 def write_dataset(group: h5py.Group, name: str, dataset: Dataset, packer: ChunkPacker | None = None, *,
-                  compress: bool = True) -> None:
+                  compress: bool = True, layouts: _Layouts | None = None) -> None:
     """Write one Dataset with its ``units`` and ``description`` attributes; with its chunks from
     ``packer`` (already shuffled and deflated, under the key ``name``) when it has them; without
-    deflate when ``compress`` is false."""
+    deflate when ``compress`` is false. ``layouts`` (one per file) creates a packed dataset with
+    the creation properties of an earlier one of the same shape, dtype and chunks."""
     if packer is not None and name in packer:
         shape, dtype, chunks = packer.layout(name)
-        ds = group.create_dataset(name, shape=shape, dtype=dtype, chunks=chunks, compression="gzip",
-                                  compression_opts=GZIP_LEVEL, shuffle=True)
+        if layouts is None:
+            layouts = _Layouts(group)
+        ds = layouts.create(name, shape, dtype, chunks)
         for offset, chunk in packer.take(name):
             ds.id.write_direct_chunk(offset, chunk)
     else:
@@ -102,14 +104,41 @@ def write_dataset(group: h5py.Group, name: str, dataset: Dataset, packer: ChunkP
         if compress and _compressed(data):
             kwargs = {"compression": "gzip", "compression_opts": GZIP_LEVEL, "shuffle": True}
         ds = group.create_dataset(name, data=data, **kwargs)
-    ds.attrs["units"] = dataset.units
-    ds.attrs["description"] = dataset.description
-    for key, value in dataset.attrs.items():
-        ds.attrs[key] = _to_attr(value)
+    set_scalar_attrs(ds, [("units", dataset.units), ("description", dataset.description),
+                          *((key, _to_attr(value)) for key, value in dataset.attrs.items())])
+
+
+class _Layouts:
+    """Creates a result file's deflated datasets (``gzip`` + ``shuffle``, chunks given) in ``group``:
+    the first of each (shape, dtype, chunks) by h5py, the others by ``H5Dcreate`` with that one's
+    datatype, dataspace and creation property list, into parent groups looked up once (h5py
+    builds the same property list and looks the parent group up anew for every dataset)."""
+
+    def __init__(self, group: h5py.Group) -> None:
+        self._group = group
+        self._parents: dict[str, h5py.Group] = {"": group}
+        self._made: dict[tuple[Any, ...], tuple[Any, Any, Any]] = {}
+
+    def create(self, name: str, shape: tuple[int, ...], dtype: np.dtype, chunks: tuple[int, ...]) -> h5py.Dataset:
+        """The new, empty dataset at the path ``name`` in the group."""
+        key = (shape, dtype.str, chunks)
+        made = self._made.get(key)
+        if made is None:
+            ds = self._group.create_dataset(name, shape=shape, dtype=dtype, chunks=chunks, compression="gzip",
+                                            compression_opts=GZIP_LEVEL, shuffle=True)
+            self._made[key] = (ds.id.get_type(), ds.id.get_space(), ds.id.get_create_plist())
+            return ds
+        parent_path, _, leaf = name.rpartition("/")
+        parent = self._parents.get(parent_path)
+        if parent is None:
+            parent = self._parents[parent_path] = self._group.require_group(parent_path)
+        tid, space, dcpl = made
+        return h5py.Dataset(h5py.h5d.create(parent.id, leaf.encode("utf-8"), tid, space, dcpl=dcpl))
 
 
 SCALAR_ATTR_TYPES = (float, int, str, np.bool_)
 """Attribute values :func:`set_scalar_attrs` writes with its cached HDF5 types (others: h5py's ``attrs``)."""
+_SCALAR_TYPES: dict[type, tuple[Any, Any]] = {}
 
 
 def set_scalar_attrs(obj: h5py.Group | h5py.Dataset, items: list[tuple[str, Any]]) -> None:
@@ -125,7 +154,7 @@ def set_scalar_attrs(obj: h5py.Group | h5py.Dataset, items: list[tuple[str, Any]
     from h5py._hl.base import array_for_new_object
 
     space = h5s.create_simple(())
-    types: dict[type, tuple[Any, Any]] = {}
+    types = _SCALAR_TYPES
     oid = obj.id
     for name, value in items:
         kind = type(value)
@@ -315,16 +344,15 @@ def write_result(path: str | os.PathLike[str], result: RunResult, *, scenario_ya
         handle.attrs["message"] = result.message
         handle.attrs["warnings"] = json.dumps(result.warnings)
         group = handle.create_group(result.command)
+        layouts = _Layouts(group)
         compress = compresses(result)
         if early is not None and (not compress or early.packer is None):
             early = None
         packer = _packer(result, early) if compress else None
         try:
             for name, dataset in result.datasets.items():
-                if early is not None and early.has(name, dataset):
-                    write_dataset(group, name, dataset, early.packer, compress=compress)
-                else:
-                    write_dataset(group, name, dataset, packer, compress=compress)
+                chosen = early.packer if early is not None and early.has(name, dataset) else packer
+                write_dataset(group, name, dataset, chosen, compress=compress, layouts=layouts)
         finally:
             if packer is not None:
                 packer.close()

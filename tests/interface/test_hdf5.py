@@ -185,6 +185,12 @@ def _chunks_equal(a: h5py.Dataset, b: h5py.Dataset, name: str) -> None:
     assert (a.shape, a.dtype, a.chunks, a.compression, a.compression_opts, a.shuffle) == \
            (b.shape, b.dtype, b.chunks, b.compression, b.compression_opts, b.shuffle), name
     assert_array_equal(a[()], b[()], err_msg=name)
+    assert a.id.get_create_plist().equal(b.id.get_create_plist()) and a.id.get_type() == b.id.get_type(), name
+    assert sorted(a.attrs) == sorted(b.attrs), name
+    for key in a.attrs:
+        if key not in ("DIMENSION_LIST", "REFERENCE_LIST"):
+            assert a.attrs.get_id(key).get_type() == b.attrs.get_id(key).get_type(), (name, key)
+            assert_array_equal(a.attrs[key], b.attrs[key], err_msg=f"{name}: {key}")
     if a.chunks is not None:
         grid = [range(0, n, c) for n, c in zip(a.shape, a.chunks, strict=True)]
         for corner in np.array(np.meshgrid(*grid, indexing="ij")).reshape(a.ndim, -1).T:
@@ -209,7 +215,8 @@ def test_series_deflated_while_the_run_goes_are_the_bytes_hdf5_writes(tmp_path, 
     t_signed = t.copy()
     t_signed[0] = -0.0                                    # == 0.0, other bytes
     parts = [{f"speed_{i}/time": Dataset(times.copy(), "s", "Times."),
-              f"speed_{i}/force": Dataset(rng.standard_normal(50001).astype(np.float32), "N", "Force.")}
+              f"speed_{i}/force": Dataset(rng.standard_normal(50001).astype(np.float32), "N", "Force.",
+                                          {"bodies": ["a", "b"], "decimation": 4, "kept": True})}
              for i, times in enumerate([t, t, t_signed])]
     early = hdf5.SeriesPacker()
     early.offer(parts[0])
