@@ -25,7 +25,9 @@ _LOCK = threading.Lock()
 
 
 def _wrap(module, name: str, part: str | None = None) -> None:
-    fn = getattr(module, name)
+    fn = getattr(module, name, None)
+    if fn is None:                  # a part another version of the code does not have
+        return
     label = part or name
 
     def timed(*args, **kwargs):
@@ -77,7 +79,7 @@ def main(argv: list[str]) -> None:
 
     t_import = time.perf_counter() - T0
     for name in ("build_system", "linearise", "onset_analysis", "linear_analyses", "_simulate", "_pair_metrics",
-                 "_series_datasets"):
+                 "_series_datasets", "_store_series"):
         _wrap(rattle, name)
     _wrap_generator(rattle, "_rattle_speed", "speed stage (all)")
     _wrap(chunks, "pack_chunks", "deflate task")
@@ -94,8 +96,12 @@ def main(argv: list[str]) -> None:
             pass
         end = time.perf_counter()
         size = Path(out).stat().st_size if Path(out).exists() else 0
+    last_kernel = max((e for _, part, _, e, _ in EVENTS if part == "_simulate"), default=end - T0)
+    first_kernel = min((s for _, part, s, _, _ in EVENTS if part == "_simulate"), default=0.0)
     print(f"imports {t_import:.3f} s; command {end - start:.3f} s wall; process CPU {time.process_time() - CPU0:.3f} s;"
           f" total wall {end - T0:.3f} s; file {size / 1e6:.2f} MB")
+    print(f"before the first kernel run {first_kernel:.3f} s; after the last one (the serial tail) "
+          f"{end - T0 - last_kernel:.3f} s")
     parts: dict[str, list[float]] = defaultdict(lambda: [0, 0.0, 0.0])
     threads: dict[str, list[float]] = defaultdict(lambda: [1e9, 0.0, 0.0])
     for thread, part, s, e, cpu in EVENTS:
@@ -123,7 +129,7 @@ def main(argv: list[str]) -> None:
     rows: dict[str, list[str]] = {}
     code = {"_simulate": "K", "deflate task": "z", "write_dataset": "w", "build_system": "b", "linearise": "l",
             "onset_analysis": "o", "linear_analyses": "a", "_pair_metrics": "m", "_series_datasets": "s",
-            "attach_scales": "d", "write_summary": "S"}
+            "attach_scales": "d", "write_summary": "S", "_store_series": "s"}
     for thread, part, s, e, _ in sorted(EVENTS, key=lambda ev: ev[3] - ev[2], reverse=True):
         c = code.get(part)
         if c is None:

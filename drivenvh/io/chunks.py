@@ -29,6 +29,12 @@ PARALLEL_ABOVE = 4e6
 (below it, starting the threads costs more than it saves). [B]"""
 
 
+DEFLATE_PAYS_BELOW = 0.7
+"""Stored / raw bytes of a dataset's first chunk, shuffled and deflated, above which the dataset is
+stored without filters: deflate would save too little for its CPU time. (A map's relative mesh
+velocities, noise-like, deflate to 0.78: 0.29 s of CPU to save 3.5 of 44 MB.) [-]"""
+
+
 def chunk_shape(shape: tuple[int, ...], itemsize: int) -> tuple[int, ...]:
     """The chunk shape h5py picks for a compressed dataset of this shape (``chunks=None``).
 
@@ -49,8 +55,10 @@ def chunk_shape(shape: tuple[int, ...], itemsize: int) -> tuple[int, ...]:
     return tuple(int(c) for c in guess_chunk(shape, None, itemsize))
 
 
-def pack_chunks(data: np.ndarray, chunks: tuple[int, ...], level: int) -> list[tuple[tuple[int, ...], bytes]]:
-    """Every chunk of ``data`` as HDF5's shuffle + deflate filters would store it.
+def pack_chunks(data: np.ndarray, chunks: tuple[int, ...], level: int, pays_below: float | None = None
+                ) -> list[tuple[tuple[int, ...], bytes]] | None:
+    """Every chunk of ``data`` as HDF5's shuffle + deflate filters would store it; None when the
+    first chunk deflates to more than ``pays_below`` of its bytes.
 
     Parameters
     ----------
@@ -60,10 +68,13 @@ def pack_chunks(data: np.ndarray, chunks: tuple[int, ...], level: int) -> list[t
         Chunk shape (:func:`chunk_shape`). [-]
     level : int
         Deflate level. [-]
+    pays_below : float, optional
+        Largest stored / raw size of the first chunk for which the chunks are returned (default
+        None: always). [-]
 
     Returns
     -------
-    list of (tuple of int, bytes)
+    list of (tuple of int, bytes) or None
         Per chunk, in row-major chunk order: its offset (element index of its first corner) and
         its filtered bytes. Edge chunks are zero-padded to the full chunk shape, as HDF5 stores
         them.
@@ -85,8 +96,29 @@ def pack_chunks(data: np.ndarray, chunks: tuple[int, ...], level: int) -> list[t
     if size > 1:
         # HDF5's shuffle filter: byte 0 of every element of the chunk, then byte 1, ...
         rows = np.ascontiguousarray(rows.view(np.uint8).reshape(n_chunks, per_chunk, size).transpose(0, 2, 1))
-    corners = itertools.product(*(range(0, g * c, c) for g, c in zip(grid, chunks, strict=True)))
-    return [(corner, zlib.compress(rows[k], level)) for k, corner in enumerate(corners)]
+    corners = list(itertools.product(*(range(0, g * c, c) for g, c in zip(grid, chunks, strict=True))))
+    first = zlib.compress(rows[0], level)
+    if pays_below is not None and len(first) > pays_below * rows[0].nbytes:
+        return None
+    return [(corners[0], first), *((corner, zlib.compress(rows[k], level)) for k, corner in enumerate(corners)
+                                   if k > 0)]
+
+
+def deflate_pays(data: np.ndarray, chunks: tuple[int, ...], level: int) -> bool:
+    """Whether the first chunk of ``data``, shuffled and deflated, keeps at most
+    :data:`DEFLATE_PAYS_BELOW` of its bytes (the rule :class:`ChunkPacker` applies).
+
+    Parameters
+    ----------
+    data : ndarray
+        Array of a fixed-size numeric dtype in native byte order. [any]
+    chunks : tuple of int
+        Chunk shape (:func:`chunk_shape`). [-]
+    level : int
+        Deflate level. [-]
+    """
+    first = np.ascontiguousarray(data[tuple(slice(0, c) for c in chunks)])
+    return pack_chunks(first, chunks, level, DEFLATE_PAYS_BELOW) is not None
 
 
 class ChunkPacker:
@@ -118,7 +150,7 @@ class ChunkPacker:
         self._ready = threading.Condition()
         self._layout: dict[str, tuple[tuple[int, ...], np.dtype, tuple[int, ...]]] = {}
         self._done: dict[str, threading.Event] = {}
-        self._packed: dict[str, list[tuple[tuple[int, ...], bytes]]] = {}
+        self._packed: dict[str, list[tuple[tuple[int, ...], bytes]] | None] = {}
         self._failed: dict[str, BaseException] = {}
         self._source: dict[str, str] = {}          # key -> key of the array whose chunks it takes
         self._takers: dict[str, int] = {}          # key packed -> takes still to come
@@ -170,7 +202,7 @@ class ChunkPacker:
                 self._todo[self._next] = (key, _EMPTY, chunks)    # the array is not kept once packed
                 self._next += 1
             try:
-                self._packed[key] = pack_chunks(data, chunks, self._level)
+                self._packed[key] = pack_chunks(data, chunks, self._level, DEFLATE_PAYS_BELOW)
             except BaseException as exc:  # noqa: BLE001 - re-raised by take() in the writing thread
                 self._failed[key] = exc
             finally:
@@ -191,8 +223,9 @@ class ChunkPacker:
         """
         return self._layout[key]
 
-    def take(self, key: str) -> list[tuple[tuple[int, ...], bytes]]:
-        """The packed chunks of ``key``, once a worker has them (each key taken once).
+    def take(self, key: str) -> list[tuple[tuple[int, ...], bytes]] | None:
+        """The packed chunks of ``key``, once a worker has them (each key taken once); None where
+        deflate does not pay (:data:`DEFLATE_PAYS_BELOW`): the array is to be stored unfiltered.
 
         Parameters
         ----------
@@ -201,7 +234,7 @@ class ChunkPacker:
 
         Returns
         -------
-        list of (tuple of int, bytes)
+        list of (tuple of int, bytes) or None
             As :func:`pack_chunks`.
         """
         source = self._source[key]

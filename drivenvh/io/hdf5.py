@@ -20,7 +20,7 @@ import h5py
 import numpy as np
 
 from drivenvh import __version__
-from drivenvh.io.chunks import PARALLEL_ABOVE, ChunkPacker, chunk_shape
+from drivenvh.io.chunks import PARALLEL_ABOVE, ChunkPacker, chunk_shape, deflate_pays
 from drivenvh.io.dims import DIM_MARK, VIEW_MARK, attach_scales, plan_dimensions
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 
@@ -89,19 +89,24 @@ def write_dataset(group: h5py.Group, name: str, dataset: Dataset, packer: ChunkP
                   compress: bool = True, layouts: _Layouts | None = None) -> None:
     """Write one Dataset with its ``units`` and ``description`` attributes; with its chunks from
     ``packer`` (already shuffled and deflated, under the key ``name``) when it has them; without
-    deflate when ``compress`` is false. ``layouts`` (one per file) creates a packed dataset with
+    deflate when ``compress`` is false or deflate does not pay (:data:`drivenvh.io.chunks.DEFLATE_PAYS_BELOW`). ``layouts`` (one per file) creates a packed dataset with
     the creation properties of an earlier one of the same shape, dtype and chunks."""
-    if packer is not None and name in packer:
+    offered = packer is not None and name in packer
+    packed = packer.take(name) if packer is not None and offered else None
+    if packer is not None and packed is not None:
         shape, dtype, chunks = packer.layout(name)
         if layouts is None:
             layouts = _Layouts(group)
         ds = layouts.create(name, shape, dtype, chunks)
-        for offset, chunk in packer.take(name):
+        for offset, chunk in packed:
             ds.id.write_direct_chunk(offset, chunk)
     else:
         data = _stored(dataset)
         kwargs: dict[str, Any] = {}
-        if compress and _compressed(data):
+        # an array the packer had: deflate does not pay (chunks.DEFLATE_PAYS_BELOW); the same rule
+        # for the arrays HDF5 filters itself
+        if compress and _compressed(data) and not offered and (
+                not _prepackable(data) or deflate_pays(data, chunk_shape(data.shape, data.dtype.itemsize), GZIP_LEVEL)):
             kwargs = {"compression": "gzip", "compression_opts": GZIP_LEVEL, "shuffle": True}
         ds = group.create_dataset(name, data=data, **kwargs)
     set_scalar_attrs(ds, [("units", dataset.units), ("description", dataset.description),

@@ -150,7 +150,7 @@ def test_a_failing_chunk_job_fails_the_write_and_leaves_no_file(tmp_path, monkey
     import drivenvh.io.chunks as chunks
     import drivenvh.io.hdf5 as hdf5
 
-    def boom(data, shape, level):
+    def boom(data, shape, level, pays_below=None):
         raise Boom("no memory")
 
     monkeypatch.setattr(hdf5, "PARALLEL_ABOVE", 0.0)
@@ -207,15 +207,16 @@ def test_series_deflated_while_the_run_goes_are_the_bytes_hdf5_writes(tmp_path, 
 
     packed = []
     real = chunks.pack_chunks
-    monkeypatch.setattr(chunks, "pack_chunks", lambda data, shape, level: packed.append(data.shape) or
-                        real(data, shape, level))
+    monkeypatch.setattr(chunks, "pack_chunks", lambda data, shape, level, *rest: packed.append(data.shape) or
+                        real(data, shape, level, *rest))
     monkeypatch.setattr(hdf5, "COMPRESS_FILES_ABOVE", 1e6)
     rng = np.random.default_rng(3)
     t = np.linspace(0.0, 1.0, 50001)
     t_signed = t.copy()
     t_signed[0] = -0.0                                    # == 0.0, other bytes
     parts = [{f"speed_{i}/time": Dataset(times.copy(), "s", "Times."),
-              f"speed_{i}/force": Dataset(rng.standard_normal(50001).astype(np.float32), "N", "Force.",
+              f"speed_{i}/force": Dataset(np.floor(np.linspace(0.0, 300.0, 50001) * rng.uniform(1, 2)).astype(np.float32),
+                                          "N", "Force.",
                                           {"bodies": ["a", "b"], "decimation": 4, "kept": True})}
              for i, times in enumerate([t, t, t_signed])]
     early = hdf5.SeriesPacker()
@@ -231,8 +232,8 @@ def test_series_deflated_while_the_run_goes_are_the_bytes_hdf5_writes(tmp_path, 
     finally:
         early.close()
     # the times twice (t, t_signed), the three offered forces; the replacing force is below
-    # PARALLEL_ABOVE, so HDF5's own filters write it
-    assert sorted(packed) == [(50001,)] * 5
+    # PARALLEL_ABOVE, so HDF5's own filters write it, after a trial of its first chunk
+    assert sorted(packed) == [(3126,)] + [(50001,)] * 5
     monkeypatch.setattr(hdf5, "_packer", lambda result, early=None: None)
     plain = write_result(tmp_path / "plain.h5", result, scenario_yaml="")
     with h5py.File(fast) as f, h5py.File(plain) as g:
@@ -272,8 +273,8 @@ def test_rattle_map_file_from_series_deflated_during_the_run(tmp_path, monkeypat
 
     offered, packed = [], []
     real_pack = chunks.pack_chunks
-    monkeypatch.setattr(chunks, "pack_chunks", lambda data, shape, level: packed.append(data.shape) or
-                        real_pack(data, shape, level))
+    monkeypatch.setattr(chunks, "pack_chunks", lambda data, shape, level, *rest: packed.append(data.shape) or
+                        real_pack(data, shape, level, *rest))
     monkeypatch.setattr(hdf5, "_packer", lambda result, early=None: None)     # the writer packs nothing itself
     real_offer = hdf5.SeriesPacker.offer
     monkeypatch.setattr(hdf5.SeriesPacker, "offer", lambda self, d: offered.append(sorted(d)) or real_offer(self, d))
@@ -296,3 +297,34 @@ def test_rattle_map_file_from_series_deflated_during_the_run(tmp_path, monkeypat
         assert all(f["rattle"][n].compression == "gzip" for n in names if n.endswith("/omega"))
         for name in names:
             _chunks_equal(f["rattle"][name], g["rattle"][name], name)
+
+
+@pytest.mark.parametrize("threads", [True, False])
+def test_a_series_deflate_does_not_pay_for_is_stored_unfiltered(tmp_path, monkeypatch, threads):
+    """A noise-like series (its first chunk deflates to more than DEFLATE_PAYS_BELOW of its bytes)
+    is stored without filters, a smooth one deflated, on either path (chunks packed in threads, or
+    HDF5's own filters); the values read back are the same either way."""
+    import zlib
+
+    import drivenvh.io.chunks as chunks
+    import drivenvh.io.hdf5 as hdf5
+
+    monkeypatch.setattr(hdf5, "COMPRESS_FILES_ABOVE", 0.0)
+    monkeypatch.setattr(hdf5, "PARALLEL_ABOVE", 0.0 if threads else 1e12)
+    rng = np.random.default_rng(11)
+    noise = rng.standard_normal(40000).astype(np.float32)
+    smooth = np.linspace(0.0, 20.0, 40000)
+    # the ratios, from the shuffled bytes of the first chunk (byte 0 of every element, then byte 1 ...)
+    for data, pays in ((noise, False), (smooth, True)):
+        n = chunks.chunk_shape(data.shape, data.itemsize)[0]
+        first = data[:n].view(np.uint8).reshape(n, data.itemsize).T.tobytes()
+        assert (len(zlib.compress(first, hdf5.GZIP_LEVEL)) < chunks.DEFLATE_PAYS_BELOW * len(first)) == pays
+    result = RunResult(command="rattle", datasets={"noise": Dataset(noise, "m/s", "Noise."),
+                                                   "smooth": Dataset(smooth, "m", "Smooth.")}, metrics={})
+    path = write_result(tmp_path / "r.h5", result, scenario_yaml="")
+    with h5py.File(path) as f:
+        assert f["rattle/noise"].compression is None and not f["rattle/noise"].shuffle
+        assert f["rattle/smooth"].compression == "gzip" and f["rattle/smooth"].shuffle
+    back, _ = read_result(path)
+    assert_array_equal(back.datasets["noise"].data, noise)
+    assert_array_equal(back.datasets["smooth"].data, smooth)
