@@ -42,6 +42,8 @@ from drivenvh.solvers._rk4_chain import (
 
 # the three-wheel step inlined here, as the star kernel does for R2's (the others are called)
 _step3 = njit(inline="always", _nrt=False, error_model="numpy")(rk4_chain3.py_func)
+# the element-event search inlined too: called, it took 12 % of the kernel's time on the idle rattle map
+_events = njit(inline="always", _nrt=False, error_model="numpy")(_element_events.py_func)
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
@@ -282,7 +284,7 @@ def chain_rk4_kernel(inv_j, drag_c, drag_v, exc_mean, exc_om, exc_amp, exc_ph, s
                                     event_s, event_m, event_kind = sx, m, 1
                                     event_new = 2 * side if (r == 1 or r == -1) else side
                     # --- element events: spring-stage kinks, friction stick/slip
-                    es, ek, ei, el = _element_events(y, y1, f, f1, h, nb, ns, off2, sb, sang, sk, fb, ft)
+                    es, ek, ei, el = _events(y, y1, f, f1, h, nb, ns, off2, sb, sang, sk, fb, ft)
                     if ek > 0 and es < event_s:
                         event_s, event_m, event_kind, event_lev = es, ei, ek, el
                     if event_m < 0 or event_s >= 1.0:
