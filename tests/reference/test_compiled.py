@@ -111,36 +111,28 @@ def test_aot_star_exact_kernel_equals_jit_kernel(monkeypatch):
     assert np.array_equal(RM.impacts(out["aot"]), RM.impacts(out["jit"])) and RM.impacts(out["aot"]).sum() > 0
 
 
-def test_aot_star_rk4_kernel_equals_jit_kernel(monkeypatch):
+def _star3():
     from test_star_exact import _star
 
-    _aot_or_skip()
-    s = _star(3)
-    y0 = static_state(s, OMEGA0)
-    out = {}
-    for name in ("aot", "jit"):
-        monkeypatch.setenv("DRIVENVH_KERNEL", name)
-        compiled.reset()
-        assert compiled.backend("rattle_star_rk4") == name
-        out[name] = simulate(s, y0, t_end=0.06, t_record=0.03, dt=contact_step(s), output_step=1e-4,
-                             cycle_period=FIRING)
-    compiled.reset()
-    assert_allclose(out["aot"].final_state, out["jit"].final_state, rtol=1e-13)
-    assert_allclose(out["aot"].mesh_force, out["jit"].mesh_force, rtol=0, atol=1e-9)
-    assert np.array_equal(RM.impacts(out["aot"]), RM.impacts(out["jit"])) and RM.impacts(out["aot"]).sum() > 0
+    return _star(3)
 
 
-def test_aot_chain_rk4_kernel_equals_jit_kernel(monkeypatch):
+def _chain3():
     from test_rk4_chain_run import _chain
 
+    return _chain(3)
+
+
+@pytest.mark.parametrize(("export", "network"), [("rattle_star_rk4", _star3), ("rattle_chain_rk4", _chain3)])
+def test_aot_specialised_rk4_kernel_equals_jit_kernel(monkeypatch, export, network):
     _aot_or_skip()
-    s = _chain(3)
+    s = network()
     y0 = static_state(s, OMEGA0)
     out = {}
     for name in ("aot", "jit"):
         monkeypatch.setenv("DRIVENVH_KERNEL", name)
         compiled.reset()
-        assert compiled.backend("rattle_chain_rk4") == name
+        assert compiled.backend(export) == name
         out[name] = simulate(s, y0, t_end=0.06, t_record=0.03, dt=contact_step(s), output_step=1e-4,
                              cycle_period=FIRING)
     compiled.reset()
