@@ -9,6 +9,7 @@ analytic rattle on-set check of the paper's section 3.3.
 from __future__ import annotations
 
 import fnmatch
+import functools
 from collections.abc import Callable, Generator, Sequence
 from pathlib import Path
 from typing import Any
@@ -96,14 +97,26 @@ def _contact_dt(system: TorsionalSystem, spec: Scenario, *, forced: bool = False
 
 def _kept(name: str, patterns: Sequence[str] | None) -> bool:
     """Whether the metric ``name`` matches one of the shell-style ``patterns`` (None: every name)."""
-    return patterns is None or any(fnmatch.fnmatchcase(name, p) for p in patterns)
+    return patterns is None or _matches(name, tuple(patterns))
+
+
+@functools.lru_cache(maxsize=4096)
+def _matches(name: str, patterns: tuple[str, ...]) -> bool:
+    """:func:`_kept` of a tuple of patterns, kept per process (a sweep's cases ask the same names)."""
+    return any(fnmatch.fnmatchcase(name, p) for p in patterns)
 
 
 def _linear_metrics_kept(system: TorsionalSystem, patterns: Sequence[str] | None) -> bool:
     """Whether a pattern may match a metric of the linear analyses (``modes.<i>.frequency``, at most
     one mode per body and absorber; ``isolation.transmissibility_at_firing``)."""
-    names = [f"modes.{i}.frequency" for i in range(1, system.n_bodies + system.n_absorbers + 1)]
-    return any(_kept(n, patterns) for n in [*names, "isolation.transmissibility_at_firing"])
+    return patterns is None or _linear_names_match(system.n_bodies + system.n_absorbers, tuple(patterns))
+
+
+@functools.lru_cache(maxsize=256)
+def _linear_names_match(n_modes: int, patterns: tuple[str, ...]) -> bool:
+    """:func:`_linear_metrics_kept` for ``n_modes`` modes, kept per process."""
+    names = [f"modes.{i}.frequency" for i in range(1, n_modes + 1)]
+    return any(_matches(n, patterns) for n in [*names, "isolation.transmissibility_at_firing"])
 
 
 def _speeds(spec: Scenario, speeds: list[float] | None) -> list[float]:

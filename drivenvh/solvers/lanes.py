@@ -368,7 +368,7 @@ class LaneBatch:
         KernelResult
             Bit for bit ``run.simulate()``.
         """
-        if not (lane_ready(run.system, run.method) or exact_lane_ready(run.system, run.method)):
+        if not (exact_lane_ready(run.system, run.method) or lane_ready(run.system, run.method)):
             return run.simulate()      # no lane for it: nothing to wait for (the same result)
         slot: list[object] = []
         with self._cond:

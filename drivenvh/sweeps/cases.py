@@ -51,6 +51,49 @@ def case_data(base: dict[str, Any], locs: tuple[Loc, ...], values: tuple[Any, ..
     return data
 
 
+def validated_base(base: dict[str, Any]) -> Any:
+    """The base scenario validated once, for :func:`with_base_models`; None if it does not validate
+    (then every case is validated whole, as its own errors need)."""
+    from drivenvh.scenario.model import Scenario
+
+    try:
+        return Scenario.model_validate(base)
+    except Exception:  # noqa: BLE001 - any problem of the base shows in each case's own validation
+        return None
+
+
+def with_base_models(data: Any, base: Any, model: Any) -> Any:
+    """``data`` (a case's scenario data) with every branch that is ``base``'s own object (a branch no
+    parameter touches: :func:`case_data` copies only the paths it sets) replaced by the sub-model
+    ``model`` (the validated ``base``) holds there.
+
+    Pydantic takes a model instance in a model field as it is (``revalidate_instances`` is left at
+    ``"never"``), and the scenario models are frozen and validate a branch from that branch alone
+    (after-validators only; the only before-validator is that of the unit-carrying leaves, which
+    are never replaced): so the case validates to the same scenario, with the same errors, while
+    only its changed paths are validated again.
+    """
+    from pydantic import BaseModel
+
+    if data is base:
+        return model if isinstance(model, BaseModel) or _models_only(model) else data
+    if isinstance(data, dict) and isinstance(base, dict) and isinstance(model, BaseModel):
+        fields = type(model).model_fields
+        return {k: with_base_models(v, base.get(k), getattr(model, k)) if k in fields and k in base else v
+                for k, v in data.items()}
+    if (isinstance(data, list) and isinstance(base, list) and isinstance(model, list | tuple)
+            and len(data) == len(base) == len(model)):
+        return [with_base_models(v, b, m) for v, b, m in zip(data, base, model, strict=True)]
+    return data
+
+
+def _models_only(value: Any) -> bool:
+    """A non-empty list or tuple of model instances (the validated value of a list-of-models field)."""
+    from pydantic import BaseModel
+
+    return isinstance(value, list | tuple) and bool(value) and all(isinstance(v, BaseModel) for v in value)
+
+
 VALIDATION_PROGRESS_EVERY = 1000
 """Cases between two calls of the validation progress callback. [-]"""
 
@@ -72,13 +115,14 @@ def validate_cases(plan: SweepPlan, progress: Callable[[int, int, int], None] | 
         label, _, line = p.where.rpartition(":")
         lines[p.loc] = (label, int(line)) if line.isdigit() else (p.where, 0)
     found: dict[tuple[Any, ...], list[Any]] = {}
+    base_model = validated_base(plan.base_data)
     for index in range(plan.n_cases):
         if progress is not None and index % VALIDATION_PROGRESS_EVERY == 0:
             progress(index, plan.n_cases, len(found))
         values = plan.case_values(index)
         data = case_data(plan.base_data, locs, values)
         try:
-            Scenario.model_validate(data)
+            Scenario.model_validate(data if base_model is None else with_base_models(data, plan.base_data, base_model))
         except ValidationError as exc:
             source = ScenarioSource(path=None, data=data, lines=lines)
             for error in exc.errors():
@@ -124,15 +168,18 @@ def _keep(name: str, patterns: tuple[str, ...] | None) -> bool:
 
 def run_case(runner: Runner, base: dict[str, Any], locs: tuple[Loc, ...], values: tuple[Any, ...],
              base_dir: Path, options: dict[str, Any], patterns: tuple[str, ...] | None,
-             store_full: bool, cpu_clock: Callable[[], float] = time.process_time) -> dict[str, Any]:
+             store_full: bool, cpu_clock: Callable[[], float] = time.process_time,
+             base_model: Any = None) -> dict[str, Any]:
     """Run one case; every failure becomes a record with ``success=False`` and the message.
-    ``cpu_clock`` measures the case's CPU time [s] (a thread's own clock when cases run in threads)."""
+    ``cpu_clock`` measures the case's CPU time [s] (a thread's own clock when cases run in threads);
+    ``base_model`` is :func:`validated_base` of ``base`` (None: the case is validated whole)."""
     from drivenvh.scenario.model import Scenario
 
     start, start_cpu = time.perf_counter(), cpu_clock()
     record: dict[str, Any] = {"success": False, "message": "", "metrics": {}, "warnings": []}
     try:
-        spec = Scenario.model_validate(case_data(base, locs, values))
+        data = case_data(base, locs, values)
+        spec = Scenario.model_validate(data if base_model is None else with_base_models(data, base, base_model))
         result = runner(spec, base_dir=base_dir, **options)
         record["success"] = bool(result.success)
         record["message"] = str(result.message)
@@ -155,7 +202,9 @@ def run_case(runner: Runner, base: dict[str, Any], locs: tuple[Loc, ...], values
     return record
 
 
+@functools.lru_cache(maxsize=64)
 def _accepts(runner: Runner, keyword: str) -> bool:
+    """Whether ``runner`` takes a parameter ``keyword`` (kept per process, asked once per batch)."""
     try:
         return keyword in inspect.signature(runner).parameters
     except (TypeError, ValueError):
@@ -168,12 +217,13 @@ def run_batch(payload: dict[str, Any]) -> list[dict[str, Any]]:
     options = dict(payload["options"])
     if CACHE_OPTION not in options and _accepts(runner, CACHE_OPTION):
         options[CACHE_OPTION] = BoundedCache()     # the batch's memo of plant-level arrays, dropped with it
+    base_model = validated_base(payload["base"]) if len(payload["cases"]) > 1 else None
     if payload["runner"] in LANE_RUNNERS and len(payload["cases"]) > 1:
-        return _run_batch_lanes(runner, payload, options)
+        return _run_batch_lanes(runner, payload, options, base_model)
     out = []
     for index, values in payload["cases"]:
         record = run_case(runner, payload["base"], payload["locs"], tuple(values), Path(payload["base_dir"]),
-                          options, payload["metrics"], payload["store_full"])
+                          options, payload["metrics"], payload["store_full"], base_model=base_model)
         record["case"] = index
         out.append(record)
     return out
@@ -194,7 +244,8 @@ LANE_MIN_BATCH = 16
 schedule's last, small batches would otherwise leave the lanes mostly empty. [-]"""
 
 
-def _run_batch_lanes(runner: Runner, payload: dict[str, Any], options: dict[str, Any]) -> list[dict[str, Any]]:
+def _run_batch_lanes(runner: Runner, payload: dict[str, Any], options: dict[str, Any],
+                     base_model: Any = None) -> list[dict[str, Any]]:
     """:func:`run_batch` with every case in its own thread of one LaneBatch (records in case order)."""
     import threading
 
@@ -206,7 +257,8 @@ def _run_batch_lanes(runner: Runner, payload: dict[str, Any], options: dict[str,
 
     def one(k: int, index: int, values: Any) -> None:
         record = run_case(runner, payload["base"], payload["locs"], tuple(values), Path(payload["base_dir"]),
-                          options, payload["metrics"], payload["store_full"], cpu_clock=time.thread_time)
+                          options, payload["metrics"], payload["store_full"], cpu_clock=time.thread_time,
+                          base_model=base_model)
         record["case"] = index
         out[k] = record
 
