@@ -62,8 +62,9 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
     """Everything a runner command shares: load, check outputs, run, write atomically, print, exit code.
 
     With ``prepack`` the runner is called as ``call(spec, base_dir, on_series)``: it hands its
-    series datasets to ``on_series`` as they are computed, and their chunks are deflated for the
-    result file while it runs on (:class:`drivenvh.io.hdf5.SeriesPacker`)."""
+    series datasets to ``on_series`` as they are computed, and their chunks are deflated and
+    stored in the result file (under its temporary name) while it runs on
+    (:class:`drivenvh.io.hdf5.SeriesPacker`)."""
     quiet = quiet or as_json
     spec = None
     early: Any = None
@@ -86,7 +87,7 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
                     if prepack:
                         from drivenvh.io.hdf5 import SeriesPacker
 
-                        early = SeriesPacker()
+                        early = SeriesPacker(out_path, command)
                         result = call(spec, source.base_dir, early.offer)
                     else:
                         result = call(spec, source.base_dir)
@@ -119,6 +120,8 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
                 raise _stopped(command, interrupted() or interrupt_in_chain(exc)) from None
             if spec is None:
                 raise
+            if early is not None:       # the file the run's series went to: not this result's
+                early.close()
             from drivenvh.results import RunResult
 
             result = RunResult(command=command, datasets={}, metrics={}, success=False,

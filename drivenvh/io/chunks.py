@@ -184,6 +184,8 @@ class ChunkPacker:
                     self._done[key] = self._done[same[0]]
                     self._takers[same[0]] += 1
                     continue
+                if same is not None and self._takers[same[0]] == 0:
+                    self._packed.pop(same[0], None)      # taken by all, and no later array takes it
                 self._last[layout] = (key, data)
                 self._source[key] = key
                 self._done[key] = threading.Event()
@@ -243,17 +245,30 @@ class ChunkPacker:
             if source in self._failed:
                 raise self._failed[source]
             self._takers[source] -= 1
-            if self._takers[source] == 0:
+            if self._takers[source] == 0 and not self._may_match(source):
                 return self._packed.pop(source)
             return self._packed[source]
 
+    def _may_match(self, key: str) -> bool:
+        """Whether an array given later may take the chunks of ``key`` (it is the latest array of
+        its layout and further arrays are accepted); the caller holds the lock."""
+        shape, dtype, chunks = self._layout[key]
+        latest = self._last.get((shape, dtype.str, chunks))
+        return self._more and not self._stop and latest is not None and latest[0] == key
+
     def close(self) -> None:
-        """Start no further array and wait for the ones being packed."""
+        """Start no further array and wait for the ones being packed; a :meth:`take` of an array
+        not packed then raises RuntimeError instead of waiting."""
         with self._ready:
             self._stop = True
             self._ready.notify_all()
         for thread in self._threads:
             thread.join()
+        with self._ready:
+            for key, done in self._done.items():
+                if not done.is_set() and self._source[key] == key:
+                    self._failed[key] = RuntimeError("chunk packing stopped before this array")
+                    done.set()
 
 
 _EMPTY = np.zeros(0)
