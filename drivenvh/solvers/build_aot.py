@@ -42,6 +42,7 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
+import time
 from pathlib import Path
 
 from drivenvh.solvers.compiled import EXPORTS, MODULE, parse_type, source_hash
@@ -249,49 +250,116 @@ def _c_source(entries: list[tuple[str, list[str], list[str], str | None, str]], 
     return "\n".join(out)
 
 
-def generate(build_dir: Path) -> tuple[Path, list[Path]]:
+def generate(build_dir: Path, jobs: int | None = None) -> tuple[Path, list[Path]]:
     """Compile every kernel of :data:`EXPORTS` to objects and write the C file; return their paths.
+
+    The kernels built in subprocesses (:data:`SCALAR_LOOPS`, :data:`WIDE_VECTORS`) do not depend on the
+    others and compile while this process compiles the rest (:func:`_compile_concurrently`); every
+    object is the same, byte for byte, whatever ``jobs`` is.
 
     Parameters
     ----------
     build_dir : Path
         Scratch folder for the generated C file and the object files.
+    jobs : int, optional
+        Compiler processes running at once, this one included (default: ``DRIVENVH_AOT_JOBS``, else
+        the number of usable cores; 1 compiles one kernel after the other). [-]
 
     Returns
     -------
     tuple
         Path of the C file, list of object-file paths.
     """
-    import importlib
-
     build_dir.mkdir(parents=True, exist_ok=True)
     tm = _target_machine()
     wide = _wide_features()
     tm_wide = _target_machine(wide) if wide is not None else tm
-    entries, objects, traps = [], [], set()
-    for name, (module, func_name, arg_types, returns) in EXPORTS.items():
+    settings: dict[str, dict[str, str]] = {}
+    for name in EXPORTS:
         if name in SCALAR_LOOPS:
-            ir, native_name, c_params = _subprocess_ir(name, build_dir, {"NUMBA_LOOP_VECTORIZE": "0"})
+            settings[name] = {"NUMBA_LOOP_VECTORIZE": "0"}
         elif name in WIDE_VECTORS and wide is not None:
-            ir, native_name, c_params = _subprocess_ir(name, build_dir, {"NUMBA_CPU_NAME": _cpu()[0],
-                                                                        "NUMBA_CPU_FEATURES": wide})
-        else:
-            func = getattr(importlib.import_module(module), func_name)
-            cf, c_params = _cfunc(name, func, arg_types, returns)
-            ir, native_name = cf.inspect_llvm(), cf.native_name
-        symbol = f"drivenvh_aot_{name}"
-        obj = build_dir / f"{name}.o"
+            settings[name] = {"NUMBA_CPU_NAME": _cpu()[0], "NUMBA_CPU_FEATURES": wide}
+    c_params_of: dict[str, list[str]] = {}
+    traps: set[str] = set()
+
+    def emit(name: str, ir: str, native_name: str, c_params: list[str]) -> None:
         helpers = {s for s in _symbols_declared(ir) if s.startswith(_TRAP_PREFIXES)}
         if helpers - _UNREACHABLE:
             raise RuntimeError(f"kernel {name} calls numba runtime helpers {sorted(helpers - _UNREACHABLE)}, "
                                "which the extension cannot provide; avoid them in the kernel")
         traps.update(helpers)
-        obj.write_bytes(_object(ir, native_name, symbol, tm_wide if name in WIDE_VECTORS else tm))
-        objects.append(obj)
-        entries.append((name, arg_types, c_params, returns, symbol))
+        obj = _object(ir, native_name, f"drivenvh_aot_{name}", tm_wide if name in WIDE_VECTORS else tm)
+        (build_dir / f"{name}.o").write_bytes(obj)
+        c_params_of[name] = c_params
+
+    _compile_concurrently([name for name in EXPORTS if name not in settings], settings, emit, build_dir,
+                          _jobs() if jobs is None else jobs)
+    entries = [(name, arg_types, c_params_of[name], returns, f"drivenvh_aot_{name}")
+               for name, (_, _, arg_types, returns) in EXPORTS.items()]
     c_file = build_dir / f"{MODULE}.c"
     c_file.write_text(_c_source(entries, source_hash(), sorted(traps)))
-    return c_file, objects
+    return c_file, [build_dir / f"{name}.o" for name in EXPORTS]
+
+
+def _jobs() -> int:
+    """Compiler processes the build runs at once: ``DRIVENVH_AOT_JOBS``, else the usable cores. [-]"""
+    value = os.environ.get("DRIVENVH_AOT_JOBS", "").strip()
+    if value:
+        return max(1, int(value))
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def _compile_concurrently(local: list[str], settings: dict[str, dict[str, str]], emit, build_dir: Path,
+                          jobs: int) -> None:
+    """Compile the kernels of ``local`` one after the other in this process while those of ``settings``
+    compile in subprocesses (:func:`_start_ir`), at most ``jobs`` processes at once, and ``emit`` each.
+
+    This process compiles its kernels in the same order whatever ``jobs`` is, and every subprocess kernel
+    gets a fresh process and numba cache, so no kernel's IR, and so no object, depends on ``jobs`` or on
+    which process finishes first.  A failed subprocess raises ``CalledProcessError``; the others are
+    stopped first.
+
+    Parameters
+    ----------
+    local : list of str
+        Kernels compiled in this process, in this order. [-]
+    settings : dict
+        Kernel name -> numba environment variables of its subprocess. [-]
+    emit : callable
+        Called with (name, IR, entry-point name, C parameters) as each kernel's IR is ready. [-]
+    build_dir : Path
+        Scratch folder of the subprocesses' IR files.
+    jobs : int
+        Processes compiling at once, this one included; 1 runs everything one after the other. [-]
+    """
+    queue, running = list(settings), []
+
+    def start(slots: int) -> None:
+        while queue and len(running) < slots:
+            name = queue.pop(0)
+            running.append(_start_ir(name, build_dir, settings[name]))
+
+    def reap() -> None:
+        for job in [job for job in running if job[1].poll() is not None]:
+            running.remove(job)
+            emit(job[0], *_finish_ir(job))
+
+    try:
+        for name in local:
+            start(jobs - 1)
+            emit(name, *_kernel_ir(name))
+            reap()
+        while queue or running:
+            start(jobs)
+            while all(job[1].poll() is None for job in running):
+                time.sleep(0.05)
+            reap()
+    finally:
+        for job in running:
+            job[1].kill()
+            job[1].wait()
+            job[2].cleanup()
 
 
 def _kernel_ir(name: str) -> tuple[str, str, list[str]]:
@@ -303,15 +371,26 @@ def _kernel_ir(name: str) -> tuple[str, str, list[str]]:
     return cf.inspect_llvm(), cf.native_name, c_params
 
 
-def _subprocess_ir(name: str, build_dir: Path, settings: dict[str, str]) -> tuple[str, str, list[str]]:
-    """:func:`_kernel_ir` compiled in a subprocess with the numba ``settings`` (environment variables) and a
-    fresh numba cache: without loop vectorization (:data:`SCALAR_LOOPS`) or at full width (:data:`WIDE_VECTORS`)."""
+def _start_ir(name: str, build_dir: Path, settings: dict[str, str]) -> tuple:
+    """Start :func:`_kernel_ir` of kernel ``name`` in a subprocess with the numba ``settings`` (environment
+    variables) and a fresh numba cache: without loop vectorization (:data:`SCALAR_LOOPS`) or at full width
+    (:data:`WIDE_VECTORS`).  Returns (name, process, cache folder, IR file, command) for :func:`_finish_ir`."""
     out = build_dir / f"{name}.json"
-    with tempfile.TemporaryDirectory(prefix="drivenvh-numba-") as cache:
-        env = {**os.environ, **settings, "NUMBA_CACHE_DIR": cache,
-               "PYTHONPATH": os.pathsep.join([str(HERE.parent.parent), os.environ.get("PYTHONPATH", "")])}
-        subprocess.run([sys.executable, "-m", "drivenvh.solvers.build_aot", "--ir", name, str(out)], env=env,
-                       check=True)
+    cache = tempfile.TemporaryDirectory(prefix="drivenvh-numba-")
+    env = {**os.environ, **settings, "NUMBA_CACHE_DIR": cache.name,
+           "PYTHONPATH": os.pathsep.join([str(HERE.parent.parent), os.environ.get("PYTHONPATH", "")])}
+    cmd = [sys.executable, "-m", "drivenvh.solvers.build_aot", "--ir", name, str(out)]
+    return name, subprocess.Popen(cmd, env=env), cache, out, cmd
+
+
+def _finish_ir(job: tuple) -> tuple[str, str, list[str]]:
+    """Wait for a subprocess of :func:`_start_ir`; its kernel's IR, entry-point name and C parameters."""
+    _, process, cache, out, cmd = job
+    try:
+        if process.wait() != 0:
+            raise subprocess.CalledProcessError(process.returncode, cmd)
+    finally:
+        cache.cleanup()
     ir, native_name, c_params = json.loads(out.read_text(encoding="utf-8"))
     return ir, native_name, c_params
 
