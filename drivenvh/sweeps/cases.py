@@ -73,25 +73,33 @@ def with_base_models(data: Any, base: Any, model: Any) -> Any:
     are never replaced): so the case validates to the same scenario, with the same errors, while
     only its changed paths are validated again.
     """
-    from pydantic import BaseModel
-
+    model_class = _base_model_class()
     if data is base:
-        return model if isinstance(model, BaseModel) or _models_only(model) else data
-    if isinstance(data, dict) and isinstance(base, dict) and isinstance(model, BaseModel):
-        fields = type(model).model_fields
-        return {k: with_base_models(v, base.get(k), getattr(model, k)) if k in fields and k in base else v
-                for k, v in data.items()}
-    if (isinstance(data, list) and isinstance(base, list) and isinstance(model, list | tuple)
+        return model if isinstance(model, model_class) or _models_only(model, model_class) else data
+    if type(data) is dict and type(base) is dict and isinstance(model, model_class):
+        fields = getattr(type(model), "model_fields", {})
+        out = dict(data)
+        for k, v in data.items():
+            if (type(v) is dict or type(v) is list) and k in fields and k in base:   # leaves: validated as given
+                out[k] = with_base_models(v, base[k], getattr(model, k))
+        return out
+    if (type(data) is list and type(base) is list and isinstance(model, list | tuple)
             and len(data) == len(base) == len(model)):
         return [with_base_models(v, b, m) for v, b, m in zip(data, base, model, strict=True)]
     return data
 
 
-def _models_only(value: Any) -> bool:
+def _models_only(value: Any, model_class: type) -> bool:
     """A non-empty list or tuple of model instances (the validated value of a list-of-models field)."""
+    return isinstance(value, list | tuple) and bool(value) and all(isinstance(v, model_class) for v in value)
+
+
+@functools.lru_cache(maxsize=1)
+def _base_model_class() -> type:
+    """pydantic's ``BaseModel`` (imported at first use: the scenario models need pydantic anyway)."""
     from pydantic import BaseModel
 
-    return isinstance(value, list | tuple) and bool(value) and all(isinstance(v, BaseModel) for v in value)
+    return BaseModel
 
 
 VALIDATION_PROGRESS_EVERY = 1000
