@@ -210,9 +210,21 @@ def run_case(runner: Runner, base: dict[str, Any], locs: tuple[Loc, ...], values
     return record
 
 
-@functools.lru_cache(maxsize=64)
 def _accepts(runner: Runner, keyword: str) -> bool:
-    """Whether ``runner`` takes a parameter ``keyword`` (kept per process, asked once per batch)."""
+    """Whether ``runner`` takes a parameter ``keyword`` (kept per process for a hashable runner,
+    asked once per batch)."""
+    try:
+        return _accepts_cached(runner, keyword)
+    except TypeError:          # an unhashable callable: asked every time
+        return _signature_has(runner, keyword)
+
+
+@functools.lru_cache(maxsize=64)
+def _accepts_cached(runner: Runner, keyword: str) -> bool:
+    return _signature_has(runner, keyword)
+
+
+def _signature_has(runner: Runner, keyword: str) -> bool:
     try:
         return keyword in inspect.signature(runner).parameters
     except (TypeError, ValueError):
