@@ -14,27 +14,74 @@ from __future__ import annotations  # noqa: I001 - _gc before typer: the collect
 import copy
 import importlib
 import sys
+from typing import Any
 
 from drivenvh.cli import _gc
 
 import typer
 
 from drivenvh.cli import _blas, _pydantic_plugins  # noqa: F401, I001 - first: before numpy or a model is loaded
-from drivenvh.cli._app import app
+from drivenvh.cli import _app
 from drivenvh.cli._common import default_scenario_path, echo_err
-from drivenvh.cli.plotting import plot
-from drivenvh.cli.scenario import scenario_json_schema
-from drivenvh.cli.sweeps import sweep
 from drivenvh.runners import RUNNERS
 
-# importing a command module registers its commands on `app`; this order is the order of `--help`
-for _module in ("scenario", "runs", "shaping"):
-    importlib.import_module(f"drivenvh.cli.{_module}")
-app.command()(sweep)
-app.command()(plot)
 _gc.resume()               # everything is imported: frozen out of the collector's way, which runs again
 
 __all__ = ["RUNNERS", "app", "app_for", "default_scenario_path", "main", "scenario_json_schema"]
+
+COMMAND_MODULES = {
+    **dict.fromkeys(("validate", "show", "schema", "summary", "rerun", "export"), "scenario"),
+    **dict.fromkeys(("engine", "rattle", "threshold", "modes", "tipin", "runup"), "runs"),
+    **dict.fromkeys(("design", "fit"), "shaping"),
+    "sweep": "sweeps",
+    "plot": "plotting",
+}
+"""Command name -> the module of :mod:`drivenvh.cli` that defines it, in the order of ``--help``
+(``tests/interface/test_startup.py`` checks it against the commands each module registers)."""
+
+_REGISTERED: list[str] = []
+"""The command modules imported so far, in the order they registered on :data:`drivenvh.cli._app.app`."""
+
+
+def _register(module: str) -> None:
+    """Import the command module ``module`` (which registers its commands on the app), once."""
+    if module in _REGISTERED:
+        return
+    paused = _gc.pause()
+    loaded = importlib.import_module(f"drivenvh.cli.{module}")
+    if module in ("sweeps", "plotting"):        # plain functions, registered here
+        _app.app.command()(loaded.sweep if module == "sweeps" else loaded.plot)
+    _REGISTERED.append(module)
+    if paused:
+        _gc.resume()
+
+
+def _whole_app() -> typer.Typer:
+    """:data:`drivenvh.cli._app.app` with every command registered, in the order of ``--help``.
+
+    A process that ran one command first registered its module alone; the list of commands is then
+    put in the order of :data:`COMMAND_MODULES` again."""
+    for module in dict.fromkeys(COMMAND_MODULES.values()):
+        _register(module)
+    order = {name: i for i, name in enumerate(COMMAND_MODULES)}
+    _app.app.registered_commands.sort(key=lambda info: order.get(_command_name(info) or "", len(order)))
+    return _app.app
+
+
+def __getattr__(name: str) -> Any:
+    """``app`` (every command registered), ``scenario_json_schema`` and the command modules:
+    importing :mod:`drivenvh.cli` registers no command yet, the entry point only the one it runs."""
+    if name == "app":
+        return _whole_app()
+    if name == "scenario_json_schema":
+        _whole_app()
+        from drivenvh.cli.scenario import scenario_json_schema
+
+        return scenario_json_schema
+    if name in COMMAND_MODULES.values():
+        _whole_app()
+        return importlib.import_module(f"drivenvh.cli.{name}")
+    raise AttributeError(f"module 'drivenvh.cli' has no attribute {name!r}")
 
 
 # options of the app's callback that take a value (``--allow-path DIR``): skipped when looking
@@ -69,17 +116,19 @@ def app_for(args: list[str]) -> typer.Typer:
         if skip:
             skip = False
         elif arg == "--":
-            return app
+            return _whole_app()
         elif arg.startswith("-"):
             skip = arg in _VALUE_OPTIONS
         else:
-            chosen = [info for info in app.registered_commands if _command_name(info) == arg]
+            if arg in COMMAND_MODULES:
+                _register(COMMAND_MODULES[arg])
+            chosen = [info for info in _app.app.registered_commands if _command_name(info) == arg]
             if len(chosen) != 1:
-                return app
-            narrowed = copy.copy(app)
+                return _whole_app()
+            narrowed = copy.copy(_app.app)
             narrowed.registered_commands = chosen
             return narrowed
-    return app
+    return _whole_app()
 
 
 def main() -> None:

@@ -41,7 +41,7 @@ QuietOpt = Annotated[bool, typer.Option("-q", "--quiet", help="Print nothing but
 
 
 def _check_units(value: str) -> str:
-    from drivenvh.display.values import SYSTEMS
+    from drivenvh.display import SYSTEMS          # not .values: a quiet run prints no table
 
     if value not in SYSTEMS:
         raise typer.BadParameter(f"expected one of {', '.join(SYSTEMS)}, got '{value}'")

@@ -4,3 +4,6 @@ terminal tables that fit the width (:mod:`.tables`).
 Imports nothing of drivenvh but :mod:`drivenvh.units`, and no numpy: ``drivenvh show`` and
 ``validate`` use it too.
 """
+
+SYSTEMS = ("display", "si")
+"""The unit systems of printed tables and CSV files (the CLI's ``--units``): display units or SI."""

@@ -27,8 +27,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from drivenvh import units as U
+from drivenvh.display import SYSTEMS
 
-SYSTEMS = ("display", "si")
 SIGNIFICANT_DIGITS = 5        # digits of a table cell
 CSV_SIGNIFICANT_DIGITS = 12   # digits of a CSV cell: removes float noise, keeps every meaningful digit
 ZERO_RELATIVE = 1e-9          # a value this small relative to the largest of its unit in a table shows as 0

@@ -226,3 +226,29 @@ def test_the_python_api_leaves_the_collector_alone():
     code = "import gc, drivenvh\nfrom drivenvh.scenario import load_scenario\nprint(gc.isenabled(), gc.get_freeze_count())"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["True", "0"]
+
+
+def test_the_command_table_names_the_module_of_every_command_in_help_order():
+    """``drivenvh.cli.COMMAND_MODULES`` (the entry point imports only the module of the command it
+    runs) lists every registered command, with the module that defines it, in ``--help`` order."""
+    found = [(_name(info), info.callback.__module__) for info in cli.app.registered_commands]
+    assert found == [(name, f"drivenvh.cli.{module}") for name, module in cli.COMMAND_MODULES.items()]
+
+
+@pytest.mark.parametrize("command", ["rattle", "validate", "sweep", "plot"])
+def test_a_command_line_imports_only_the_command_module_it_runs(command):
+    """The entry point registers the named command's module alone; ``drivenvh.cli.app`` still holds
+    every command, in ``--help`` order, once asked for."""
+    import json
+
+    code = ("import json, sys\nimport drivenvh.cli as cli\n"
+            f"narrowed = cli.app_for([{command!r}, 'x.yaml'])\n"
+            "print(json.dumps([sorted({m for m in cli.COMMAND_MODULES.values() if 'drivenvh.cli.' + m in sys.modules}),"
+            " [i.name or i.callback.__name__ for i in narrowed.registered_commands],"
+            " [i.name or i.callback.__name__ for i in cli.app.registered_commands]]))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    imported, narrowed, whole = json.loads(out)
+    module = cli.COMMAND_MODULES[command]
+    assert imported == [module], imported
+    assert narrowed == [command]
+    assert [name.replace("_", "-") for name in whole] == list(cli.COMMAND_MODULES)
