@@ -8,7 +8,6 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Iterator
-from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -105,6 +104,8 @@ def parse_number_list(text: str, option: str) -> list[float]:
 
 def default_scenario_path(command: str) -> Path:
     """The packaged default scenario of a runner command."""
+    from importlib import resources             # here: a run of a given file needs none of it (tempfile, ...)
+
     return Path(str(resources.files("drivenvh") / "defaults" / f"{command}.yaml"))
 
 

@@ -21,7 +21,6 @@ imported by a solver).
 from __future__ import annotations
 
 import contextlib
-import importlib.abc
 import importlib.machinery
 import sys
 import time
@@ -95,8 +94,11 @@ def _register() -> None:
     event.register("numba:compile", Listener())
 
 
-class _NumbaImportHook(importlib.abc.MetaPathFinder):
-    """Registers the listener right after ``import numba`` (so the CLI never imports numba itself)."""
+class _NumbaImportHook:
+    """Registers the listener right after ``import numba`` (so the CLI never imports numba itself).
+
+    A meta path finder by protocol (``find_spec``), not by deriving from ``importlib.abc.MetaPathFinder``:
+    ``importlib.abc`` imports ``importlib.resources`` and ``tempfile``, which a run does not use."""
 
     def find_spec(self, name: str, path: Any, target: Any = None) -> Any:
         if name != "numba":

@@ -18,8 +18,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 # what no plain run command needs: plotting, cluster, process pools, masked arrays, terminal UI,
 # package metadata (pydantic's plugin search, which the CLI skips: drivenvh/cli/_pydantic_plugins.py)
+# and the packaged-resource machinery (with tempfile), which only a run of a built-in default scenario uses
 NEVER = ("matplotlib", "dask", "distributed", "multiprocessing", "concurrent.futures", "numpy.ma", "rich",
-         "pandas", "xarray", "importlib.metadata")
+         "pandas", "xarray", "importlib.metadata", "importlib.resources", "tempfile")
 COMMANDS = {
     # no pressure trace in the scenario: its reader is not imported
     "rattle": ("bench/r1.yaml", ("scipy", "drivenvh.io.pressure_trace"), ()),
