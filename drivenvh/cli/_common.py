@@ -8,7 +8,6 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Iterator
-from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -41,7 +40,7 @@ QuietOpt = Annotated[bool, typer.Option("-q", "--quiet", help="Print nothing but
 
 
 def _check_units(value: str) -> str:
-    from drivenvh.display.values import SYSTEMS
+    from drivenvh.display import SYSTEMS          # not .values: a quiet run prints no table
 
     if value not in SYSTEMS:
         raise typer.BadParameter(f"expected one of {', '.join(SYSTEMS)}, got '{value}'")
@@ -105,6 +104,8 @@ def parse_number_list(text: str, option: str) -> list[float]:
 
 def default_scenario_path(command: str) -> Path:
     """The packaged default scenario of a runner command."""
+    from importlib import resources             # here: a run of a given file needs none of it (tempfile, ...)
+
     return Path(str(resources.files("drivenvh") / "defaults" / f"{command}.yaml"))
 
 
