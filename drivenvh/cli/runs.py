@@ -61,10 +61,10 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
                    force: bool = False, units: str = "display", wide: bool = False, prepack: bool = False) -> None:
     """Everything a runner command shares: load, check outputs, run, write atomically, print, exit code.
 
-    With ``prepack`` the runner is called as ``call(spec, base_dir, on_series)``: it hands its
-    series datasets to ``on_series`` as they are computed, and their chunks are deflated and
-    stored in the result file (under its temporary name) while it runs on
-    (:class:`drivenvh.io.hdf5.SeriesPacker`)."""
+    With ``prepack`` the runner is called as ``call(spec, base_dir, early)``, ``early`` a
+    :class:`drivenvh.io.early_file.SeriesPacker`: the runner hands it its series datasets and
+    metrics as they are computed, and they are deflated and stored in the result file (under its
+    temporary name) while it runs on."""
     quiet = quiet or as_json
     spec = None
     early: Any = None
@@ -85,10 +85,10 @@ def run_and_report(command: str, scenario: Path | None, sets: list[str] | None, 
             try:
                 with numerical_warnings() as numerical, compile_notice(command):
                     if prepack:
-                        from drivenvh.io.hdf5 import SeriesPacker
+                        from drivenvh.io.early_file import SeriesPacker
 
                         early = SeriesPacker(out_path, command)
-                        result = call(spec, source.base_dir, early.offer)
+                        result = call(spec, source.base_dir, early)
                     else:
                         result = call(spec, source.base_dir)
             finally:
@@ -243,8 +243,9 @@ def rattle(scenario: ScenarioArg = None, rpm: RpmOpt = None, output: OutputOpt =
     json_errors("rattle" if as_json else None)
     options = {"speeds": _speeds_or_exit(rpm)}
     run_and_report("rattle", scenario, sets, output, as_json, csv, quiet,
-                   lambda spec, base_dir, on_series: RUNNERS["rattle"](spec, base_dir=base_dir, jobs=jobs,
-                                                                       on_series=on_series, **options),
+                   lambda spec, base_dir, early: RUNNERS["rattle"](spec, base_dir=base_dir, jobs=jobs,
+                                                                   on_series=early.offer,
+                                                                   on_metrics=early.offer_metrics, **options),
                    options, force=force, units=units, wide=wide, prepack=True)
 
 

@@ -10,7 +10,7 @@ the same filters (``shuffle`` + ``gzip`` at the same level) and the chunk shape 
 so any HDF5 reader decodes them exactly as before; the values read back are identical.
 
 A :class:`ChunkPacker` may also take arrays while a run is still going (``more=True``; see
-:class:`drivenvh.io.hdf5.SeriesPacker`), and packs an array equal to one given before only once.
+:class:`drivenvh.io.early_file.SeriesPacker`), and packs an array equal to one given before only once.
 """
 
 from __future__ import annotations
@@ -33,6 +33,16 @@ DEFLATE_PAYS_BELOW = 0.7
 """Stored / raw bytes of a dataset's first chunk, shuffled and deflated, above which the dataset is
 stored without filters: deflate would save too little for its CPU time. (A map's relative mesh
 velocities, noise-like, deflate to 0.78: 0.29 s of CPU to save 3.5 of 44 MB.) [-]"""
+
+
+def cores() -> int:
+    """Cores this process may use. [-]"""
+    import os
+
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
 
 
 def chunk_shape(shape: tuple[int, ...], itemsize: int) -> tuple[int, ...]:

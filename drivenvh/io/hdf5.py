@@ -20,7 +20,7 @@ import h5py
 import numpy as np
 
 from drivenvh import __version__
-from drivenvh.io.chunks import PARALLEL_ABOVE, ChunkPacker, chunk_shape, deflate_pays
+from drivenvh.io.chunks import PARALLEL_ABOVE, ChunkPacker, chunk_shape, cores, deflate_pays
 from drivenvh.io.dims import DIM_MARK, VIEW_MARK, attach_scales, plan_dimensions
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 
@@ -183,16 +183,30 @@ def set_scalar_attrs(obj: h5py.Group | h5py.Dataset, items: list[tuple[str, Any]
             attr.close()
 
 
-def write_summary(handle: h5py.File, result: RunResult) -> None:
-    """``/summary``: one attribute per metric plus ``<name>.unit``; tables as JSON for reprinting."""
-    summary = handle.create_group("summary")
+def summary_items(metrics: dict[str, Metric]) -> list[tuple[str, Any]]:
+    """The ``/summary`` attributes of ``metrics``: per metric its value, ``<name>.unit`` and, if it
+    has one, ``<name>.description``.
+
+    Parameters
+    ----------
+    metrics : dict of str to Metric
+        Metrics by name. [-]
+    """
     items: list[tuple[str, Any]] = []
-    for name, metric in result.metrics.items():
+    for name, metric in metrics.items():
         items.append((name, _to_attr(metric.value)))
         items.append((f"{name}.unit", metric.unit))
         if metric.description:
             items.append((f"{name}.description", metric.description))
-    set_scalar_attrs(summary, items)
+    return items
+
+
+def write_summary(handle: h5py.File, result: RunResult, stored: dict[str, Metric] | None = None) -> None:
+    """``/summary``: one attribute per metric plus ``<name>.unit``; tables as JSON for reprinting.
+    The metrics in ``stored`` are there already (the group too)."""
+    summary = handle.require_group("summary") if stored else handle.create_group("summary")
+    set_scalar_attrs(summary, summary_items({name: m for name, m in result.metrics.items()
+                                             if not stored or name not in stored}))
     summary.attrs["tables_json"] = json.dumps(
         [{"title": t.title, "columns": t.columns, "rows": t.rows} for t in result.tables], default=_json_default)
 
@@ -228,10 +242,7 @@ def compresses(result: RunResult) -> bool:
 
 
 def _cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:
-        return os.cpu_count() or 1
+    return cores()
 
 
 def _packable(datasets: dict[str, Dataset]) -> list[tuple[str, np.ndarray, tuple[int, ...]]]:
@@ -241,7 +252,7 @@ def _packable(datasets: dict[str, Dataset]) -> list[tuple[str, np.ndarray, tuple
             if _prepackable(a)]
 
 
-def _packer(result: RunResult, early: SeriesPacker | None = None) -> ChunkPacker | None:
+def _packer(result: RunResult, early: Any = None) -> ChunkPacker | None:
     """Worker threads that filter the chunks of the large datasets of ``result`` ahead of the
     writer (:mod:`drivenvh.io.chunks`), or None when the file is small or one core is available.
     Datasets ``early`` has packed already are left to it."""
@@ -252,262 +263,15 @@ def _packer(result: RunResult, early: SeriesPacker | None = None) -> ChunkPacker
     return ChunkPacker(todo, GZIP_LEVEL, _cores())
 
 
-class SeriesPacker:
-    """Filters the chunks of a run's large datasets while the run is still going (a map's speeds
-    hand theirs over as each finishes), so that the file's deflate overlaps the simulation; given
-    the result file's ``path``, it also stores them in the file (under its temporary name) as
-    their chunks are ready.
-
-    A runner calls :meth:`offer` from any thread with the datasets it will return;
-    :func:`write_result` then takes the file, or stores the chunks, of every dataset of the result
-    that is one of the offered objects (``is``), if the file is deflated at all, and writes the
-    rest itself. The stored bytes are those :func:`write_result` writes without it. Nothing is
-    deflated or written until the offered compressible arrays reach :data:`COMPRESS_FILES_ABOVE`
-    bytes (below, the file may stay uncompressed), nor with fewer than two cores. :meth:`close`
-    ends the worker threads and removes a file :func:`write_result` did not take.
-
-    Parameters
-    ----------
-    path : path, optional
-        The result file (default None: chunks only, nothing written before :func:`write_result`). [-]
-    command : str, optional
-        Command group the datasets are stored in (with ``path``). [-]
-    """
-
-    def __init__(self, path: str | os.PathLike[str] | None = None, command: str = "") -> None:
-        self._lock = threading.Lock()
-        self._offered: dict[str, Dataset | None] = {}
-        self._waiting: list[tuple[str, np.ndarray, tuple[int, ...]]] = []
-        self._bytes = 0
-        self._packer: ChunkPacker | None = None
-        self._closed = _cores() < 2
-        self._file = _EarlyFile(Path(path), command) if path is not None and command else None
-        self._queue: list[tuple[str, Dataset]] = []        # offered datasets the file is to store, in order
-        self._spent = False
-
-    def offer(self, datasets: dict[str, Dataset]) -> None:
-        """Start filtering the chunks of ``datasets`` (path in the command group -> Dataset).
-
-        Parameters
-        ----------
-        datasets : dict of str to Dataset
-            Datasets the run will return, the same objects. [-]
-        """
-        if self._closed:
-            return
-        with self._lock:
-            again = [name for name in datasets if name in self._offered]
-        for name in again:                  # a path offered twice: neither object is used
-            self._offered[name] = None
-        datasets = {name: d for name, d in datasets.items() if name not in again}
-        todo = _packable(datasets)
-        with self._lock:
-            if self._closed:
-                return
-            self._offered.update(datasets)
-            self._bytes += sum(_compressed_bytes(np.asarray(d.data)) for d in datasets.values())
-            self._queue += datasets.items()
-            if self._packer is not None:
-                self._packer.add(todo)
-            else:
-                self._waiting += todo
-                if self._bytes < COMPRESS_FILES_ABOVE:
-                    return
-                self._packer = ChunkPacker(self._waiting, GZIP_LEVEL, _cores(), more=True)
-                self._waiting = []
-            queue, self._queue = self._queue, []
-            if self._file is not None:
-                self._file.store(queue, self._packer, lambda name, d: self._offered.get(name) is d)
-
-    def has(self, name: str, dataset: Dataset) -> bool:
-        """Whether the chunks of ``dataset``, stored under ``name``, are being filtered here.
-
-        Parameters
-        ----------
-        name : str
-            Path in the command group. [-]
-        dataset : Dataset
-            The dataset of the result being written. [-]
-        """
-        return self._packer is not None and self._offered.get(name) is dataset and name in self._packer
-
-    @property
-    def packer(self) -> ChunkPacker | None:
-        """The worker threads, once deflating started. [-]"""
-        return self._packer
-
-    def take_file(self, path: str | os.PathLike[str], result: RunResult) -> _EarlyFile | None:
-        """The open file holding the datasets of ``result`` stored so far (the caller finishes it),
-        or None: no file, another path, or one :func:`write_result` cannot use (removed).
-
-        Parameters
-        ----------
-        path : path
-            Result file being written. [-]
-        result : RunResult
-            The result being written. [-]
-        """
-        with self._lock:
-            early, self._file = self._file, None
-        if early is None:
-            return None
-        if Path(path) != early.path or not early.settle(result):
-            early.discard()
-            self._spent = early.started
-            return None
-        return early
-
-    @property
-    def spent(self) -> bool:
-        """Whether a file :meth:`take_file` could not hand on took chunks of the packer: they are
-        then to be packed again. [-]"""
-        return self._spent
-
-    def close(self) -> None:
-        """Accept nothing more, start no further array, wait for the ones being packed and remove
-        the file :meth:`take_file` did not hand on."""
-        with self._lock:
-            self._closed = True
-            packer, self._packer = self._packer, None
-            self._waiting = []
-            early, self._file = self._file, None
-        if early is not None:
-            early.stop()
-        if packer is not None:
-            packer.close()
-        if early is not None:
-            early.discard()
-
-
-class _EarlyFile:
-    """A result file under its temporary name (:func:`atomic_h5`), whose datasets one writer
-    thread stores while the run goes: each with its chunks from a :class:`ChunkPacker`, in the
-    order they were given, as :func:`write_dataset` stores them in :func:`write_result`."""
-
-    def __init__(self, path: Path, command: str) -> None:
-        self.path = path
-        self._command = command
-        self._tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-        self._ready = threading.Condition()
-        self._todo: list[tuple[str, Dataset, ChunkPacker, Any]] = []
-        self._stop = False
-        self._drain = False
-        self._failed: BaseException | None = None
-        self.handle: h5py.File | None = None
-        self.group: h5py.Group | None = None
-        self.layouts: _Layouts | None = None
-        self.written: dict[str, Dataset] = {}
-        self._thread: threading.Thread | None = None
-
-    def store(self, datasets: list[tuple[str, Dataset]], packer: ChunkPacker, current: Any) -> None:
-        """Queue ``datasets`` for the writer thread (started at the first call); ``current(name,
-        dataset)`` says at its turn whether the dataset is still the one offered under ``name``."""
-        with self._ready:
-            self._todo += [(name, d, packer, current) for name, d in datasets]
-            self._ready.notify_all()
-            if self._thread is None:
-                self._thread = threading.Thread(target=self._work, name="drivenvh-file", daemon=True)
-                self._thread.start()
-
-    def _work(self) -> None:
-        try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.handle = h5py.File(self._tmp, "w", libver=LIBVER)
-            self.group = self.handle.create_group(self._command)
-            self.layouts = _Layouts(self.group)
-            while True:
-                with self._ready:
-                    while not self._todo and not self._stop and not self._drain:
-                        self._ready.wait()
-                    if self._stop or not self._todo:
-                        return
-                    name, dataset, packer, current = self._todo.pop(0)
-                if not current(name, dataset):
-                    continue
-                write_dataset(self.group, name, dataset, packer if name in packer else None, compress=True,
-                              layouts=self.layouts)
-                self.written[name] = dataset
-        except BaseException as exc:  # noqa: BLE001 - the file is then rewritten or the error re-raised
-            self._failed = exc
-
-    @property
-    def started(self) -> bool:
-        """Whether the writer thread ran (it may have taken chunks from the packer). [-]"""
-        return self._thread is not None
-
-    def stop(self) -> None:
-        """Store no further dataset (the one being stored completes)."""
-        with self._ready:
-            self._stop = True
-            self._ready.notify_all()
-
-    def _drain_queue(self) -> None:
-        """Wait until the writer has stored every dataset queued, then end it."""
-        with self._ready:
-            self._drain = True
-            self._ready.notify_all()
-        if self._thread is not None:
-            self._thread.join()
-
-    def settle(self, result: RunResult) -> bool:
-        """Store the queued datasets and unlink any that is not the object ``result`` holds under
-        its name; False when the file cannot be used (a failure, an uncompressed result)."""
-        self._drain_queue()
-        if self._failed is not None or self.group is None or not compresses(result):
-            return False
-        wrong = [name for name, d in self.written.items() if result.datasets.get(name) is not d]
-        for name in wrong:
-            del self.written[name]
-            _unlink(self.group, name)
-        if wrong and self.layouts is not None:
-            self.layouts.forget_parents()
-        return True
-
-    @contextlib.contextmanager
-    def finish(self) -> Iterator[h5py.File]:
-        """The open file; on success closed and renamed onto the result's path, else removed."""
-        assert self.handle is not None
-        try:
-            with self.handle:
-                yield self.handle
-            os.replace(self._tmp, self.path)
-        finally:
-            self.handle = None
-            if self._tmp.exists():
-                self._tmp.unlink()
-
-    def discard(self) -> None:
-        """End the writer and remove the temporary file."""
-        self.stop()
-        if self._thread is not None:
-            self._thread.join()
-        if self.handle is not None:
-            with contextlib.suppress(Exception):
-                self.handle.close()
-            self.handle = None
-        if self._tmp.exists():
-            self._tmp.unlink()
-
-
-def _unlink(group: h5py.Group, name: str) -> None:
-    """Remove the dataset ``name`` and the groups it leaves empty (they are created again by
-    whatever is stored in them later)."""
-    del group[name]
-    parent = name.rpartition("/")[0]
-    while parent and len(group[parent]) == 0 and not len(group[parent].attrs):
-        del group[parent]
-        parent = parent.rpartition("/")[0]
-
-
 def write_result(path: str | os.PathLike[str], result: RunResult, *, scenario_yaml: str,
                  schema_version: int = 1, extra_attrs: dict[str, Any] | None = None,
-                 inputs: dict[str, str] | None = None, early: SeriesPacker | None = None) -> Path:
+                 inputs: dict[str, str] | None = None, early: Any = None) -> Path:
     """Write ``result`` atomically to ``path``; returns the path.
 
     ``extra_attrs`` become root attributes too (the CLI stores ``scenario_dir`` and ``runner_options``
     there so that ``drivenvh rerun`` can reproduce the run). ``inputs`` maps a data file reference
     (as the scenario names it) to its content, stored under ``/inputs`` with its SHA-256.
-    ``early`` holds the chunks the run's datasets had filtered while it ran (:class:`SeriesPacker`),
+    ``early`` holds the chunks the run's datasets had filtered while it ran (:class:`drivenvh.io.early_file.SeriesPacker`),
     and, given the path, the file with those of them it stored already; the caller closes it.
     """
     path = Path(path)
@@ -550,7 +314,7 @@ def write_result(path: str | os.PathLike[str], result: RunResult, *, scenario_ya
                 target.attrs[key] = _to_attr(value)
         attach_scales(group, plan_dimensions({name: (np.shape(d.data), d.attrs) for name, d in result.datasets.items()
                                               if not np.asarray(d.data).dtype.names}))
-        write_summary(handle, result)
+        write_summary(handle, result, open_file.metrics if open_file is not None else None)
         if inputs:
             stored = handle.create_group(INPUTS_GROUP)
             for i, (reference, text) in enumerate(inputs.items()):

@@ -66,7 +66,7 @@ def _json_default(value: Any) -> Any:
 def write_result_file(path: Path, result: RunResult, spec: Any, base_dir: Path, runner_options: dict[str, Any],
                       early: Any = None) -> None:
     """Write the HDF5 result with the resolved scenario (SI, defaults filled) embedded; ``early``: the
-    :class:`drivenvh.io.hdf5.SeriesPacker` that deflated the run's series while it ran, if any."""
+    :class:`drivenvh.io.early_file.SeriesPacker` that deflated the run's series while it ran, if any."""
     from drivenvh.io.hdf5 import write_result
     from drivenvh.io.yaml_text import safe_dump_text
 

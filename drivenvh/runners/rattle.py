@@ -129,7 +129,8 @@ def _require_pairs(spec: Scenario, command: str) -> None:
 def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = None, series: bool = True,
                jobs: int | None = None, cache: BoundedCache | None = None,
                keep_metrics: Sequence[str] | None = None,
-               on_series: Callable[[dict[str, Dataset]], None] | None = None) -> RunResult:
+               on_series: Callable[[dict[str, Dataset]], None] | None = None,
+               on_metrics: Callable[[dict[str, Metric]], None] | None = None) -> RunResult:
     """Gear rattle at one or several engine speeds.
 
     Parameters
@@ -158,8 +159,12 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
     on_series : callable, optional
         Called with each speed's series datasets (path -> Dataset, the objects the result will
         hold) as soon as its main run ends, from the thread that ran it: the CLI deflates them
-        for the result file while the other speeds run (:class:`drivenvh.io.hdf5.SeriesPacker`).
+        for the result file while the other speeds run (:class:`drivenvh.io.early_file.SeriesPacker`).
         Default None. [-]
+    on_metrics : callable, optional
+        Called with each speed's metrics (name -> Metric, the objects the result will hold) as
+        soon as the speed is done, from the thread that ran it: the CLI stores them in the result
+        file's ``/summary`` while the other speeds run. Default None. [-]
 
     Returns
     -------
@@ -176,7 +181,10 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
     memo = BoundedCache() if cache is None else cache
 
     def work(i_s: int, speed: float) -> Generator[None, None, dict[str, Any]]:
-        return _rattle_speed(spec, base_dir, i_s, speed, multi, series, memo, keep_metrics, on_series)
+        part = yield from _rattle_speed(spec, base_dir, i_s, speed, multi, series, memo, keep_metrics, on_series)
+        if on_metrics is not None:
+            on_metrics(part["metrics"])
+        return part
 
     datasets: dict[str, Dataset] = {}
     metrics: dict[str, Metric] = {}

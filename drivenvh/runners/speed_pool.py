@@ -87,16 +87,21 @@ def speed_jobs(n_speeds: int, jobs: int | None = None, threads: bool = False) ->
     """
     if n_speeds <= 1 or (jobs is not None and jobs <= 1):
         return 1
-    # imported here: a one-speed run never pays multiprocessing's import (~20 ms of start-up)
-    import multiprocessing
+    import sys
     import threading
 
-    if multiprocessing.parent_process() is not None:          # a sweep (or other pool) worker
+    # multiprocessing is imported only for processes (~20 ms of a map's start-up): a process
+    # that has not imported it is no pool worker (a forked or spawned one has it)
+    pool_module = sys.modules.get("multiprocessing")
+    if pool_module is not None and pool_module.parent_process() is not None:   # a sweep (or other pool) worker
         return 1
     if threading.current_thread() is not threading.main_thread():   # a sweep's thread, say
         return 1
-    if not threads and ("fork" not in multiprocessing.get_all_start_methods() or threading.active_count() > 1):
-        return 1
+    if not threads:
+        import multiprocessing
+
+        if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() > 1:
+            return 1
     try:
         cores = len(os.sched_getaffinity(0))
     except AttributeError:

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
+import drivenvh.io.early_file as early_file
 from drivenvh.io.hdf5 import read_result, scenario_sha256, write_result
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 
@@ -219,7 +220,7 @@ def test_series_deflated_while_the_run_goes_are_the_bytes_hdf5_writes(tmp_path, 
                                           "N", "Force.",
                                           {"bodies": ["a", "b"], "decimation": 4, "kept": True})}
              for i, times in enumerate([t, t, t_signed])]
-    early = hdf5.SeriesPacker()
+    early = early_file.SeriesPacker()
     early.offer(parts[0])
     assert early.packer is None and packed == []          # 0.6 MB: the file might stay uncompressed
     early.offer(parts[1])
@@ -248,7 +249,7 @@ def test_series_offered_for_a_file_that_stays_uncompressed_are_stored_plain(tmp_
 
     monkeypatch.setattr(hdf5, "COMPRESS_FILES_ABOVE", 1e6)
     part = {"speed_0/x": Dataset(np.arange(300000, dtype=np.float32), "m", "X.")}
-    early = hdf5.SeriesPacker()
+    early = early_file.SeriesPacker()
     early.offer(part)
     assert early.packer is not None
     result = RunResult(command="rattle", datasets={"speed_0/x": Dataset(np.arange(3000, dtype=np.float32), "m", "X.")},
@@ -276,8 +277,8 @@ def test_rattle_map_file_from_series_deflated_during_the_run(tmp_path, monkeypat
     monkeypatch.setattr(chunks, "pack_chunks", lambda data, shape, level, *rest: packed.append(data.shape) or
                         real_pack(data, shape, level, *rest))
     monkeypatch.setattr(hdf5, "_packer", lambda result, early=None: None)     # the writer packs nothing itself
-    real_offer = hdf5.SeriesPacker.offer
-    monkeypatch.setattr(hdf5.SeriesPacker, "offer", lambda self, d: offered.append(sorted(d)) or real_offer(self, d))
+    real_offer = early_file.SeriesPacker.offer
+    monkeypatch.setattr(early_file.SeriesPacker, "offer", lambda self, d: offered.append(sorted(d)) or real_offer(self, d))
     monkeypatch.setattr(hdf5, "COMPRESS_FILES_ABOVE", 5e5)     # a speed's series: 0.33 MB
     monkeypatch.setattr(hdf5, "PARALLEL_ABOVE", 0.0)
     out = tmp_path / "map.h5"

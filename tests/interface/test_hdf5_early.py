@@ -9,6 +9,7 @@ import pytest
 from numpy.testing import assert_array_equal
 
 import drivenvh.io.chunks as chunks
+import drivenvh.io.early_file as early_file
 import drivenvh.io.hdf5 as hdf5
 from drivenvh.io.hdf5 import write_result
 from drivenvh.results import Dataset, Metric, RunResult
@@ -34,6 +35,14 @@ def _same_dataset(a: h5py.Dataset, b: h5py.Dataset, name: str) -> None:
             assert a.id.read_direct_chunk(tuple(corner)) == b.id.read_direct_chunk(tuple(corner)), name
 
 
+def _same_attrs(a: h5py.Group, b: h5py.Group, skip: tuple[str, ...] = ()) -> None:
+    assert sorted(a.attrs) == sorted(b.attrs)
+    for key in a.attrs:
+        if key not in skip:
+            assert a.attrs.get_id(key).get_type() == b.attrs.get_id(key).get_type(), key
+            assert_array_equal(a.attrs[key], b.attrs[key], err_msg=key)
+
+
 def _parts(n: int) -> list[dict[str, Dataset]]:
     rng = np.random.default_rng(5)
     t = np.linspace(0.0, 1.0, 50001)
@@ -53,16 +62,24 @@ def test_datasets_stored_during_the_run_give_the_file_write_result_writes(tmp_pa
     real_write = hdf5.write_dataset
     monkeypatch.setattr(hdf5, "write_dataset", lambda group, name, *a, **k: writers.append(
         (threading.current_thread().name, name)) or real_write(group, name, *a, **k))
+    summaries = []
+    real_attrs = hdf5.set_scalar_attrs
+    monkeypatch.setattr(hdf5, "set_scalar_attrs", lambda obj, items: summaries.append(
+        (threading.current_thread().name, obj.name, [n for n, _ in items])) or real_attrs(obj, items))
     parts = _parts(4)
+    metrics = {f"speed_{i}.peak": Metric(float(i), "N", "Peak.") for i in range(3)}
     target = tmp_path / "fast.h5"
-    early = hdf5.SeriesPacker(target, "rattle")
-    for part in parts:
+    early = early_file.SeriesPacker(target, "rattle")
+    early.offer_metrics({"speed_0.peak": metrics["speed_0.peak"]})   # before the file opens: stored once it does
+    for i, part in enumerate(parts):
         early.offer(part)
+        if i in (1, 2):
+            early.offer_metrics({f"speed_{i}.peak": metrics[f"speed_{i}.peak"]})
     datasets = {k: d for part in parts[:3] for k, d in part.items()}         # speed_3: offered, not in the result
     datasets["speed_1/pairs/a/force"] = Dataset(np.asarray(datasets["speed_1/pairs/a/force"].data) + 1, "N", "Force.",
                                                 {"decimation": 4})
     datasets["modes/frequency"] = Dataset(np.arange(5.0), "Hz", "Not offered.")
-    result = RunResult(command="rattle", datasets=datasets, metrics={"peak": Metric(1.0, "N")},
+    result = RunResult(command="rattle", datasets=datasets, metrics={**metrics, "peak": Metric(1.0, "N")},
                        group_attrs={"speed_0": {"rpm": 1500.0}})
     try:
         fast = write_result(target, result, scenario_yaml="s\n", early=early)
@@ -71,6 +88,9 @@ def test_datasets_stored_during_the_run_give_the_file_write_result_writes(tmp_pa
     early_names = {name for thread, name in writers if thread == "drivenvh-file"}
     assert "speed_0/pairs/a/force" in early_names and "speed_3/time" in early_names
     assert "modes/frequency" not in early_names
+    early_attrs = {n for thread, obj, names in summaries if thread == "drivenvh-file" and obj == "/summary"
+                   for n in names}
+    assert early_attrs == {f"speed_{i}.{a}" for i in range(3) for a in ("peak", "peak.unit", "peak.description")}
     monkeypatch.setattr(hdf5, "_packer", lambda result, early=None: None)
     plain = write_result(tmp_path / "plain.h5", result, scenario_yaml="s\n")
     with h5py.File(fast) as f, h5py.File(plain) as g:
@@ -82,6 +102,8 @@ def test_datasets_stored_during_the_run_give_the_file_write_result_writes(tmp_pa
             _same_dataset(f["rattle"][name], g["rattle"][name], name)
             assert_array_equal(f["rattle"][name][()], np.asarray(ds.data), err_msg=name)
         assert f["rattle/speed_0"].attrs["rpm"] == 1500.0 and f.attrs["scenario"] == "s\n"
+        _same_attrs(f["summary"], g["summary"])
+        _same_attrs(f, g, skip=("created",))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fast.h5", "plain.h5"]
 
 
@@ -89,7 +111,7 @@ def test_a_file_the_result_cannot_use_is_rewritten(tmp_path, monkeypatch):
     """A result that stays uncompressed (its arrays are not the offered ones) gets a file of its own."""
     monkeypatch.setattr(hdf5, "COMPRESS_FILES_ABOVE", 1e6)
     target = tmp_path / "r.h5"
-    early = hdf5.SeriesPacker(target, "rattle")
+    early = early_file.SeriesPacker(target, "rattle")
     for part in _parts(3):
         early.offer(part)
     result = RunResult(command="rattle", datasets={"speed_0/time": Dataset(np.arange(3000.0), "s", "T.")}, metrics={})
@@ -103,9 +125,33 @@ def test_a_file_the_result_cannot_use_is_rewritten(tmp_path, monkeypatch):
     assert [p.name for p in tmp_path.iterdir()] == ["r.h5"]
 
 
+def test_a_file_with_a_metric_the_result_does_not_hold_is_rewritten(tmp_path, monkeypatch):
+    monkeypatch.setattr(hdf5, "COMPRESS_FILES_ABOVE", 1e6)
+    target = tmp_path / "r.h5"
+    parts = _parts(3)
+    early = early_file.SeriesPacker(target, "rattle")
+    for part in parts:
+        early.offer(part)
+    early.offer_metrics({"peak": Metric(1.0, "N", "First.")})
+    datasets = {k: d for part in parts for k, d in part.items()}
+    result = RunResult(command="rattle", datasets=datasets, metrics={"peak": Metric(2.0, "N", "Second.")})
+    try:
+        write_result(target, result, scenario_yaml="", early=early)
+    finally:
+        early.close()
+    monkeypatch.setattr(hdf5, "_packer", lambda result, early=None: None)
+    plain = write_result(tmp_path / "plain.h5", result, scenario_yaml="")
+    with h5py.File(target) as f, h5py.File(plain) as g:
+        _same_attrs(f["summary"], g["summary"])
+        assert f["summary"].attrs["peak"] == 2.0
+        for name in datasets:
+            _same_dataset(f["rattle"][name], g["rattle"][name], name)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plain.h5", "r.h5"]
+
+
 def test_an_early_file_nobody_takes_is_removed(tmp_path, monkeypatch):
     monkeypatch.setattr(hdf5, "COMPRESS_FILES_ABOVE", 1e6)
-    early = hdf5.SeriesPacker(tmp_path / "r.h5", "rattle")
+    early = early_file.SeriesPacker(tmp_path / "r.h5", "rattle")
     for part in _parts(3):
         early.offer(part)
     assert early.packer is not None
@@ -146,9 +192,9 @@ def test_a_map_that_ends_without_its_result_leaves_no_partial_file(tmp_path, mon
     monkeypatch.setattr(hdf5, "PARALLEL_ABOVE", 0.0)
     out = tmp_path / "map.h5"
     stored = []
-    real_store = hdf5._EarlyFile.store
-    monkeypatch.setattr(hdf5._EarlyFile, "store", lambda self, datasets, *a: stored.extend(n for n, _ in datasets)
-                        or real_store(self, datasets, *a))
+    real_store = early_file._EarlyFile.store
+    monkeypatch.setattr(early_file._EarlyFile, "store", lambda self, items, *a: stored.extend(
+        item[0] for kind, item in items if kind == "dataset") or real_store(self, items, *a))
     real = cli.RUNNERS["rattle"]
 
     def ending_run(spec, **kwargs):
