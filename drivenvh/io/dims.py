@@ -115,6 +115,44 @@ def plan_dimensions(shapes: dict[str, tuple[tuple[int, ...], dict[str, Any]]]) -
     return plan
 
 
+def restrict(plan: DimensionPlan, group: str) -> DimensionPlan:
+    """The part of ``plan`` inside ``group`` (its paths below ``group/``), in the same order.
+
+    Parameters
+    ----------
+    plan : DimensionPlan
+        A plan of :func:`plan_dimensions`.
+    group : str
+        Group path relative to the command group. [-]
+    """
+    def inside(path: str) -> bool:
+        return path.startswith(group + "/")
+
+    return DimensionPlan(dims={p: d for p, d in plan.dims.items() if inside(p)},
+                         coordinates=[p for p in plan.coordinates if inside(p)],
+                         labels={p: v for p, v in plan.labels.items() if inside(p)},
+                         plain={p: n for p, n in plan.plain.items() if inside(p)})
+
+
+def outside(plan: DimensionPlan, groups: set[str]) -> DimensionPlan:
+    """``plan`` without its parts inside ``groups`` (:func:`restrict`), in the same order.
+
+    Parameters
+    ----------
+    plan : DimensionPlan
+        A plan of :func:`plan_dimensions`.
+    groups : set of str
+        Group paths relative to the command group. [-]
+    """
+    def kept(path: str) -> bool:
+        return not any(path.startswith(g + "/") for g in groups)
+
+    return DimensionPlan(dims={p: d for p, d in plan.dims.items() if kept(p)},
+                         coordinates=[p for p in plan.coordinates if kept(p)],
+                         labels={p: v for p, v in plan.labels.items() if kept(p)},
+                         plain={p: n for p, n in plan.plain.items() if kept(p)})
+
+
 def _explicit(plan: DimensionPlan, shapes: dict[str, Any], group: str, name: str, n: int) -> str:
     """A runner-given dimension name: an existing coordinate of that name and length, or a new one."""
     for g in _ancestors(group):

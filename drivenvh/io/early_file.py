@@ -29,6 +29,7 @@ from drivenvh.results import Dataset, Metric, RunResult
 if TYPE_CHECKING:
     import h5py
 
+    from drivenvh.io.dims import DimensionPlan
     from drivenvh.io.hdf5 import _Layouts
 
 
@@ -100,18 +101,23 @@ class SeriesPacker:
                 self._waiting = []
             self._flush()
 
-    def offer_metrics(self, metrics: dict[str, Metric]) -> None:
-        """Store ``metrics`` in the file's ``/summary`` once it is open.
+    def offer_metrics(self, metrics: dict[str, Metric], group: str | None = None) -> None:
+        """Store ``metrics`` in the file's ``/summary`` once it is open; with ``group``, whose
+        datasets have all been offered, also attach that group's dimension scales.
 
         Parameters
         ----------
         metrics : dict of str to Metric
             Metrics the run will return, the same objects. [-]
+        group : str, optional
+            Group (path in the command group) the run will return no further dataset in. [-]
         """
         with self._lock:
             if self._closed or self._file is None:
                 return
             self._queue.append(("metrics", dict(metrics)))
+            if group is not None:
+                self._queue.append(("group", group))
             if self._packer is not None:
                 self._flush()
 
@@ -138,7 +144,7 @@ class SeriesPacker:
         """The worker threads, once deflating started. [-]"""
         return self._packer
 
-    def take_file(self, path: str | os.PathLike[str], result: RunResult) -> _EarlyFile | None:
+    def take_file(self, path: str | os.PathLike[str], result: RunResult, plan: DimensionPlan) -> _EarlyFile | None:
         """The open file holding what of ``result`` was stored so far (the caller finishes it), or
         None: no file, another path, or one the result cannot use (then removed).
 
@@ -148,12 +154,14 @@ class SeriesPacker:
             Result file being written. [-]
         result : RunResult
             The result being written. [-]
+        plan : DimensionPlan
+            The result's dimensions (:func:`drivenvh.io.dims.plan_dimensions`). [-]
         """
         with self._lock:
             early, self._file = self._file, None
         if early is None:
             return None
-        if Path(path) != early.path or not early.settle(result):
+        if Path(path) != early.path or not early.settle(result, plan):
             early.discard()
             self._spent = early.started
             return None
@@ -201,6 +209,7 @@ class _EarlyFile:
         self.layouts: _Layouts | None = None
         self.written: dict[str, Dataset] = {}
         self.metrics: dict[str, Metric] = {}
+        self.scaled: dict[str, DimensionPlan] = {}        # group -> the dimensions attached in it
         self._thread: threading.Thread | None = None
 
     def store(self, items: list[tuple[str, Any]], packer: ChunkPacker, current: Callable[[str, Dataset], bool]) -> None:
@@ -234,6 +243,9 @@ class _EarlyFile:
                     hdf5.set_scalar_attrs(summary, hdf5.summary_items(item))
                     self.metrics.update(item)
                     continue
+                if kind == "group":
+                    self._attach(item)
+                    continue
                 name, dataset = item
                 if not current(name, dataset):
                     continue
@@ -242,6 +254,18 @@ class _EarlyFile:
                 self.written[name] = dataset
         except BaseException as exc:  # noqa: BLE001 - the file is then rewritten or the error re-raised
             self._failed = exc
+
+    def _attach(self, group: str) -> None:
+        """Attach the dimension scales of the datasets stored in ``group`` (all it will hold)."""
+        from drivenvh.io.dims import attach_scales, plan_dimensions
+
+        assert self.group is not None
+        mine = {name: d for name, d in self.written.items() if name.startswith(group + "/")}
+        if not mine or any(np.asarray(d.data).dtype.names for d in mine.values()):
+            return
+        plan = plan_dimensions({name: (np.shape(d.data), d.attrs) for name, d in mine.items()})
+        attach_scales(self.group, plan)
+        self.scaled[group] = plan
 
     @property
     def started(self) -> bool:
@@ -254,10 +278,13 @@ class _EarlyFile:
             self._stop = True
             self._ready.notify_all()
 
-    def settle(self, result: RunResult) -> bool:
+    def settle(self, result: RunResult, plan: DimensionPlan) -> bool:
         """Store what is queued and unlink any dataset that is not the object ``result`` holds under
         its name; False when the file cannot be used (a failure, an uncompressed result, a stored
-        metric that is not the result's)."""
+        metric that is not the result's, a group whose dimension scales are attached that does not
+        hold exactly the result's datasets there, or not along ``plan``'s dimensions)."""
+        from drivenvh.io.dims import restrict
+
         from drivenvh.io import hdf5
 
         with self._ready:
@@ -269,6 +296,12 @@ class _EarlyFile:
             return False
         if any(result.metrics.get(name) is not metric for name, metric in self.metrics.items()):
             return False
+        for group, attached in self.scaled.items():
+            inside = [name for name in result.datasets if name.startswith(group + "/")]
+            if (sorted(inside) != sorted(n for n in self.written if n.startswith(group + "/"))
+                    or any(result.datasets[n] is not self.written[n] for n in inside)
+                    or restrict(plan, group) != attached):
+                return False
         wrong = [name for name, d in self.written.items() if result.datasets.get(name) is not d]
         for name in wrong:
             del self.written[name]

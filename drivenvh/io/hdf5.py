@@ -21,7 +21,7 @@ import numpy as np
 
 from drivenvh import __version__
 from drivenvh.io.chunks import PARALLEL_ABOVE, ChunkPacker, chunk_shape, cores, deflate_pays
-from drivenvh.io.dims import DIM_MARK, VIEW_MARK, attach_scales, plan_dimensions
+from drivenvh.io.dims import DIM_MARK, VIEW_MARK, attach_scales, outside, plan_dimensions
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 
 COMPRESS_ABOVE = 1024   # elements; small arrays stay uncompressed (cheaper to read)
@@ -203,8 +203,8 @@ def summary_items(metrics: dict[str, Metric]) -> list[tuple[str, Any]]:
 
 def write_summary(handle: h5py.File, result: RunResult, stored: dict[str, Metric] | None = None) -> None:
     """``/summary``: one attribute per metric plus ``<name>.unit``; tables as JSON for reprinting.
-    The metrics in ``stored`` are there already (the group too)."""
-    summary = handle.require_group("summary") if stored else handle.create_group("summary")
+    The metrics in ``stored`` are there already."""
+    summary = handle["summary"] if "summary" in handle else handle.create_group("summary")
     set_scalar_attrs(summary, summary_items({name: m for name, m in result.metrics.items()
                                              if not stored or name not in stored}))
     summary.attrs["tables_json"] = json.dumps(
@@ -275,7 +275,9 @@ def write_result(path: str | os.PathLike[str], result: RunResult, *, scenario_ya
     and, given the path, the file with those of them it stored already; the caller closes it.
     """
     path = Path(path)
-    open_file = early.take_file(path, result) if early is not None else None
+    plan = plan_dimensions({name: (np.shape(d.data), d.attrs) for name, d in result.datasets.items()
+                            if not np.asarray(d.data).dtype.names})
+    open_file = early.take_file(path, result, plan) if early is not None else None
     if early is not None and open_file is None and early.spent:
         early = None                       # the chunks a discarded file took are packed again
     with atomic_h5(path) if open_file is None else open_file.finish() as handle:
@@ -312,8 +314,7 @@ def write_result(path: str | os.PathLike[str], result: RunResult, *, scenario_ya
             target = group.require_group(group_path) if group_path else group
             for key, value in attrs.items():
                 target.attrs[key] = _to_attr(value)
-        attach_scales(group, plan_dimensions({name: (np.shape(d.data), d.attrs) for name, d in result.datasets.items()
-                                              if not np.asarray(d.data).dtype.names}))
+        attach_scales(group, outside(plan, set(open_file.scaled)) if open_file is not None else plan)
         write_summary(handle, result, open_file.metrics if open_file is not None else None)
         if inputs:
             stored = handle.create_group(INPUTS_GROUP)

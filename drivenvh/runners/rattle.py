@@ -130,7 +130,7 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
                jobs: int | None = None, cache: BoundedCache | None = None,
                keep_metrics: Sequence[str] | None = None,
                on_series: Callable[[dict[str, Dataset]], None] | None = None,
-               on_metrics: Callable[[dict[str, Metric]], None] | None = None) -> RunResult:
+               on_metrics: Callable[[dict[str, Metric], str], None] | None = None) -> RunResult:
     """Gear rattle at one or several engine speeds.
 
     Parameters
@@ -162,9 +162,11 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
         for the result file while the other speeds run (:class:`drivenvh.io.early_file.SeriesPacker`).
         Default None. [-]
     on_metrics : callable, optional
-        Called with each speed's metrics (name -> Metric, the objects the result will hold) as
-        soon as the speed is done, from the thread that ran it: the CLI stores them in the result
-        file's ``/summary`` while the other speeds run. Default None. [-]
+        Called with each speed's metrics (name -> Metric, the objects the result will hold) and
+        the group of its datasets (``speed_<i>``, whose datasets all went to ``on_series``) as
+        soon as the speed is done, from the thread that ran it: the CLI stores the metrics in the
+        result file's ``/summary`` and attaches the group's dimension scales while the other
+        speeds run. Default None. [-]
 
     Returns
     -------
@@ -183,7 +185,7 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
     def work(i_s: int, speed: float) -> Generator[None, None, dict[str, Any]]:
         part = yield from _rattle_speed(spec, base_dir, i_s, speed, multi, series, memo, keep_metrics, on_series)
         if on_metrics is not None:
-            on_metrics(part["metrics"])
+            on_metrics(part["metrics"], f"speed_{i_s}")
         return part
 
     datasets: dict[str, Dataset] = {}

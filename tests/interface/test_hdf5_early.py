@@ -9,6 +9,7 @@ import pytest
 from numpy.testing import assert_array_equal
 
 import drivenvh.io.chunks as chunks
+import drivenvh.io.dims as dims
 import drivenvh.io.early_file as early_file
 import drivenvh.io.hdf5 as hdf5
 from drivenvh.io.hdf5 import write_result
@@ -43,6 +44,15 @@ def _same_attrs(a: h5py.Group, b: h5py.Group, skip: tuple[str, ...] = ()) -> Non
             assert_array_equal(a.attrs[key], b.attrs[key], err_msg=key)
 
 
+def _scales(ds: h5py.Dataset) -> list[list[str]]:
+    return [[scale.name for scale in dim.values()] for dim in ds.dims]
+
+
+def _references(f: h5py.File, scale: h5py.Dataset) -> list[tuple[str, int]]:
+    """The datasets (and axes) a dimension scale is attached to, in the order stored."""
+    return [(f[ref].name, int(axis)) for ref, axis in scale.attrs["REFERENCE_LIST"]]
+
+
 def _parts(n: int) -> list[dict[str, Dataset]]:
     rng = np.random.default_rng(5)
     t = np.linspace(0.0, 1.0, 50001)
@@ -71,10 +81,14 @@ def test_datasets_stored_during_the_run_give_the_file_write_result_writes(tmp_pa
     target = tmp_path / "fast.h5"
     early = early_file.SeriesPacker(target, "rattle")
     early.offer_metrics({"speed_0.peak": metrics["speed_0.peak"]})   # before the file opens: stored once it does
+    scaled = []
+    real_scales = dims.attach_scales
+    monkeypatch.setattr(dims, "attach_scales", lambda group, plan: scaled.append(
+        (threading.current_thread().name, sorted(plan.dims))) or real_scales(group, plan))
     for i, part in enumerate(parts):
         early.offer(part)
-        if i in (1, 2):
-            early.offer_metrics({f"speed_{i}.peak": metrics[f"speed_{i}.peak"]})
+        if i in (1, 2):       # speed_2's datasets are all the result's: its dimension scales are attached early
+            early.offer_metrics({f"speed_{i}.peak": metrics[f"speed_{i}.peak"]}, "speed_2" if i == 2 else None)
     datasets = {k: d for part in parts[:3] for k, d in part.items()}         # speed_3: offered, not in the result
     datasets["speed_1/pairs/a/force"] = Dataset(np.asarray(datasets["speed_1/pairs/a/force"].data) + 1, "N", "Force.",
                                                 {"decimation": 4})
@@ -88,6 +102,8 @@ def test_datasets_stored_during_the_run_give_the_file_write_result_writes(tmp_pa
     early_names = {name for thread, name in writers if thread == "drivenvh-file"}
     assert "speed_0/pairs/a/force" in early_names and "speed_3/time" in early_names
     assert "modes/frequency" not in early_names
+    assert [names for thread, names in scaled if thread == "drivenvh-file"] == [
+        sorted(n for n in datasets if n.startswith("speed_2/"))]
     early_attrs = {n for thread, obj, names in summaries if thread == "drivenvh-file" and obj == "/summary"
                    for n in names}
     assert early_attrs == {f"speed_{i}.{a}" for i in range(3) for a in ("peak", "peak.unit", "peak.description")}
@@ -101,6 +117,10 @@ def test_datasets_stored_during_the_run_give_the_file_write_result_writes(tmp_pa
         for name, ds in datasets.items():
             _same_dataset(f["rattle"][name], g["rattle"][name], name)
             assert_array_equal(f["rattle"][name][()], np.asarray(ds.data), err_msg=name)
+            assert _scales(f["rattle"][name]) == _scales(g["rattle"][name]), name
+        assert [_references(f, f["rattle"][n]) for n in ("speed_2/time", "speed_0/time")] == \
+               [_references(g, g["rattle"][n]) for n in ("speed_2/time", "speed_0/time")]
+        assert _references(f, f["rattle/speed_2/time"]) == [("/rattle/speed_2/pairs/a/force", 0)]
         assert f["rattle/speed_0"].attrs["rpm"] == 1500.0 and f.attrs["scenario"] == "s\n"
         _same_attrs(f["summary"], g["summary"])
         _same_attrs(f, g, skip=("created",))
@@ -147,6 +167,33 @@ def test_a_file_with_a_metric_the_result_does_not_hold_is_rewritten(tmp_path, mo
         for name in datasets:
             _same_dataset(f["rattle"][name], g["rattle"][name], name)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plain.h5", "r.h5"]
+
+
+def test_a_file_whose_scaled_group_the_result_changed_is_rewritten(tmp_path, monkeypatch):
+    """A group whose dimension scales were attached early, then one of its datasets replaced: the
+    file is written anew, with the scales of the result's datasets."""
+    monkeypatch.setattr(hdf5, "COMPRESS_FILES_ABOVE", 1e6)
+    target = tmp_path / "r.h5"
+    parts = _parts(3)
+    early = early_file.SeriesPacker(target, "rattle")
+    for part in parts:
+        early.offer(part)
+    early.offer_metrics({}, "speed_1")
+    datasets = {k: d for part in parts for k, d in part.items()}
+    datasets["speed_1/time"] = Dataset(np.linspace(0.0, 2.0, 50001), "s", "Times.")
+    result = RunResult(command="rattle", datasets=datasets, metrics={})
+    try:
+        write_result(target, result, scenario_yaml="", early=early)
+    finally:
+        early.close()
+    monkeypatch.setattr(hdf5, "_packer", lambda result, early=None: None)
+    plain = write_result(tmp_path / "plain.h5", result, scenario_yaml="")
+    with h5py.File(target) as f, h5py.File(plain) as g:
+        for name in datasets:
+            _same_dataset(f["rattle"][name], g["rattle"][name], name)
+            assert _scales(f["rattle"][name]) == _scales(g["rattle"][name]), name
+        assert f["rattle/speed_1/time"][-1] == 2.0
+        assert _references(f, f["rattle/speed_1/time"]) == [("/rattle/speed_1/pairs/a/force", 0)]
 
 
 def test_an_early_file_nobody_takes_is_removed(tmp_path, monkeypatch):
