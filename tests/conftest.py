@@ -1,5 +1,6 @@
 """Shared fixtures. The tiers: closed_form/, reference/, golden/, interface/ (docs/architecture.md)."""
 
+import os
 import sys
 from pathlib import Path
 
@@ -20,3 +21,20 @@ def write(tmp_path):
         return path
 
     return _write
+
+
+@pytest.fixture(autouse=True)
+def _environment_restored():
+    """Give every test the environment the session started with.
+
+    A command run in this process stores some options in the environment for its workers
+    (``--max-memory``, ``--max-time``, ``--allow-path``); without this, a later test's subprocess in
+    the same process (or pytest-xdist worker) would inherit, say, a 100 MB memory limit.
+    """
+    saved = dict(os.environ)
+    yield
+    for name in [name for name in os.environ if name not in saved]:
+        del os.environ[name]
+    for name, value in saved.items():
+        if os.environ.get(name) != value:
+            os.environ[name] = value
