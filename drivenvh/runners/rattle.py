@@ -142,7 +142,8 @@ def _require_pairs(spec: Scenario, command: str) -> None:
 def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = None, series: bool = True,
                jobs: int | None = None, cache: BoundedCache | None = None,
                keep_metrics: Sequence[str] | None = None,
-               on_series: Callable[[dict[str, Dataset]], None] | None = None) -> RunResult:
+               on_series: Callable[[dict[str, Dataset]], None] | None = None,
+               on_metrics: Callable[[dict[str, Metric], str], None] | None = None) -> RunResult:
     """Gear rattle at one or several engine speeds.
 
     Parameters
@@ -171,8 +172,14 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
     on_series : callable, optional
         Called with each speed's series datasets (path -> Dataset, the objects the result will
         hold) as soon as its main run ends, from the thread that ran it: the CLI deflates them
-        for the result file while the other speeds run (:class:`drivenvh.io.hdf5.SeriesPacker`).
+        for the result file while the other speeds run (:class:`drivenvh.io.early_file.SeriesPacker`).
         Default None. [-]
+    on_metrics : callable, optional
+        Called with each speed's metrics (name -> Metric, the objects the result will hold) and
+        the group of its datasets (``speed_<i>``, whose datasets all went to ``on_series``) as
+        soon as the speed is done, from the thread that ran it: the CLI stores the metrics in the
+        result file's ``/summary`` and attaches the group's dimension scales while the other
+        speeds run. Default None. [-]
 
     Returns
     -------
@@ -189,7 +196,10 @@ def run_rattle(spec: Scenario, *, base_dir: Path, speeds: list[float] | None = N
     memo = BoundedCache() if cache is None else cache
 
     def work(i_s: int, speed: float) -> Generator[None, None, dict[str, Any]]:
-        return _rattle_speed(spec, base_dir, i_s, speed, multi, series, memo, keep_metrics, on_series)
+        part = yield from _rattle_speed(spec, base_dir, i_s, speed, multi, series, memo, keep_metrics, on_series)
+        if on_metrics is not None:
+            on_metrics(part["metrics"], f"speed_{i_s}")
+        return part
 
     datasets: dict[str, Dataset] = {}
     metrics: dict[str, Metric] = {}
