@@ -140,9 +140,11 @@ def _unit_prefix(c0, c1, c2, c3):
         want_hi = hi if pos else m
         bad = (lo1 != want_lo) | (hi1 != want_hi)
         first = min(first, k if bad else _BISECT_ITER)   # branch-free: the loop vectorizes
-    # the bracket by ldexp, not by the tables: indexed by `first` here, they stop the loop vectorizing
-    j = np.floor(math.ldexp(s, first))
-    return first, math.ldexp(j, -first), math.ldexp(j + 1.0, -first)
+    # 2^first from an integer shift, not from the tables: indexed by `first` here, they stop the loop
+    # vectorizing (and math.ldexp is a numba runtime helper the AOT extension does not provide)
+    p = float(1 << first)
+    j = np.floor(s * p)
+    return first, j / p, (j + 1.0) / p
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
