@@ -154,10 +154,147 @@ def kernel(n):
     return "\n".join(L) + "\n"
 
 
-HEADER = '''"""Unrolled cascade kernels (4 and 6 plant states): shaping filter -> clip -> delay -> plant.
+def pair_kernel(n):
+    """The two-run cascade kernel of ``n`` plant states (vector rows: n = 4)."""
+    r = range(n)
+    L = []
+    a = L.append
+    ab = ("a", "b")
+    a("@njit(cache=True, fastmath={'contract'}, _nrt=False, error_model=\"numpy\")   # contract: fused multiply-add")
+    a(f"def cascade_pair{n}(Phi, Gamma0, Gamma1, C, D, x0, step, every, lower, upper, delay_steps, u_before,")
+    for x in ab:
+        a(f"                 u_start_{x}, u_end_{x}, filter_Phi_{x}, filter_Gamma0_{x}, filter_Gamma1_{x}, filter_C_{x},")
+        a(f"                 filter_D_{x}, filter_x0_{x}, corr_steps_{x}, corr_deltas_{x}, fast_{x}, slow_{x}, requested_{x},")
+        a(f"                 buf_{x}, extremes_{x}" + ("," if x == "a" else "):  # pragma: no cover - numba"))
+    a(f'    """Two runs of :func:`cascade_outputs{n}` through one plant, stepped side by side in one loop.')
+    a("")
+    a("    Parameters")
+    a("    ----------")
+    a("    Phi, Gamma0, Gamma1, C, D, x0, step, every, lower, upper, delay_steps, u_before")
+    a(f"        Shared by both runs, as those of :func:`cascade_outputs{n}`: the plant [-], outputs [-], initial")
+    a("        state [mixed], step [s], decimation [-], clipping limits [N*m], delay [-] and the plant input")
+    a("        before it [N*m].")
+    for x in ab:
+        a(f"    u_start_{x}, u_end_{x}, filter_Phi_{x}, filter_Gamma0_{x}, filter_Gamma1_{x}, filter_C_{x}, filter_D_{x}, filter_x0_{x}")
+        a(f"        Run {x}'s demand [N*m] and shaping filter [-], as those of :func:`cascade_outputs{n}`.")
+        a(f"    corr_steps_{x}, corr_deltas_{x}, fast_{x}, slow_{x}, requested_{x}, buf_{x}, extremes_{x}")
+        a(f"        Run {x}'s state corrections [-], [state units], outputs [mixed], request [N*m], delay line")
+        a("        [N*m] and request range [N*m] (written), as those of that kernel.")
+    a("")
+    a("    Notes")
+    a("    -----")
+    a("    Each run's arithmetic is that of the one-run kernel, operation for operation: the plant update")
+    a("    and outputs 0 and 1 are written as columns (``Phi[:, j] * z_j`` summed in the order j = 0, 1, ...)")
+    a("    of fused multiply-adds on vectors (:mod:`drivenvh.solvers._simd`), which round each row as the")
+    a("    contracted row sums of the one-run kernel do, so both runs' outputs are bit for bit those of two")
+    a("    one-run calls. The recursion of one run is a chain of dependent multiply-adds; two independent")
+    a("    chains in one loop fill the time each step waits for its own.")
+    a('    """')
+    a("    m = u_start_a.size")
+    col = lambda name, j: "(" + ", ".join(f"{name}[{i}, {j}]" for i in r) + ")"
+    for j in r:
+        a(f"    P{j} = {col('Phi', j)}")
+    a(f"    Bv = {col('Gamma0', 0)}")
+    a(f"    Cv = {col('Gamma0', 1)}")
+    a("    Sv = (" + ", ".join(f"Gamma1[{i}, 0] / step" for i in r) + ")")
+    for j in r:
+        a(f"    O{j} = (C[0, {j}], C[1, {j}])")
+    a("    Dv, Ev = (D[0, 0], D[1, 0]), (D[0, 1], D[1, 1])")
+    for i in range(2, 5):
+        a("    " + ", ".join(f"o{i}{j}" for j in r) + f", d{i}, e{i} = "
+          + ", ".join(f"C[{i}, {j}]" for j in r) + f", D[{i}, 0], D[{i}, 1]")
+    a("    Za = (" + ", ".join(f"x0[{i}]" for i in r) + ")")
+    a("    Zb = Za")
+    for x in ab:
+        a(f"    q00{x}, q01{x}, q10{x}, q11{x} = (filter_Phi_{x}[0, 0], filter_Phi_{x}[0, 1], filter_Phi_{x}[1, 0],")
+        a(f"                          filter_Phi_{x}[1, 1])")
+        a(f"    f0{x}, f1{x} = filter_Gamma0_{x}[0, 0], filter_Gamma0_{x}[1, 0]")
+        a(f"    g0{x}, g1{x} = filter_Gamma1_{x}[0, 0] / step, filter_Gamma1_{x}[1, 0] / step")
+        a(f"    h0{x}, h1{x}, hd{x} = filter_C_{x}[0], filter_C_{x}[1], filter_D_{x}")
+        a(f"    w0{x}, w1{x} = filter_x0_{x}[0], filter_x0_{x}[1]")
+        a(f"    filtered_{x} = not (hd{x} == 1.0 and h0{x} == 0.0 and h1{x} == 0.0)   # else the identity filter")
+        a(f"    u{x} = ue{x} = r{x} = u_before")
+        a(f"    nq{x} = corr_steps_{x}.size")
+        a(f"    q{x} = 0")
+        a(f"    low{x}, high{x} = math.inf, -math.inf")
+    a("    nbuf = delay_steps + 1")
+    a("    for i in range(nbuf):")
+    for x in ab:
+        a(f"        buf_{x}[0, i] = u_before")
+        a(f"        buf_{x}[1, i] = u_before")
+    a("    slot = 0")
+    a("    count = 0")
+    a("    row = 0")
+    a("    for k in range(m + 1):")
+    a("        if k < m:")
+    for x in ab:
+        a(f"            v{x}, ve{x} = u_start_{x}[k], u_end_{x}[k]")
+        a(f"            if filtered_{x}:")
+        a(f"                y = hd{x} * v{x} + h0{x} * w0{x} + h1{x} * w1{x}")
+        a(f"                dv = ve{x} - v{x}")
+        a(f"                w0{x}, w1{x} = (q00{x} * w0{x} + q01{x} * w1{x} + f0{x} * v{x} + g0{x} * dv,")
+        a(f"                            q10{x} * w0{x} + q11{x} * w1{x} + f1{x} * v{x} + g1{x} * dv)")
+        a(f"                v{x}, ve{x} = y, hd{x} * ve{x} + h0{x} * w0{x} + h1{x} * w1{x}")
+        a(f"            low{x}, high{x} = min(low{x}, v{x}, ve{x}), max(high{x}, v{x}, ve{x})")
+        a(f"            r{x}, re{x} = min(max(v{x}, lower), upper), min(max(ve{x}, lower), upper)")
+    a("            if delay_steps > 0:")
+    for x in ab:
+        a(f"                buf_{x}[0, slot], buf_{x}[1, slot] = r{x}, re{x}")
+    a("                slot = slot + 1 if slot + 1 < nbuf else 0   # next slot: written delay_steps steps ago")
+    for x in ab:
+        a(f"                u{x}, ue{x} = buf_{x}[0, slot], buf_{x}[1, slot]")
+    a("            else:")
+    for x in ab:
+        a(f"                u{x}, ue{x} = r{x}, re{x}")
+    for x in ab:
+        a("        " + ", ".join(f"z{i}{x}" for i in r) + f" = Z{x}")
+    for x in ab:
+        F = f"F{x}"
+        a(f"        {F} = vfma2(Dv, (u{x}, u{x}), Ev)")
+        for j in r:
+            a(f"        {F} = vfma2(O{j}, (z{j}{x}, z{j}{x}), {F})")
+        a(f"        fast_{x}[0, k] = {F}[0]")
+        a(f"        fast_{x}[1, k] = {F}[1]")
+    a("        if count == 0:")
+    for x in ab:
+        for i in range(2, 5):
+            terms = " + ".join(f"o{i}{j} * z{j}{x}" for j in r)
+            a(f"            slow_{x}[{i - 2}, row] = d{i} * u{x} + e{i} + {terms}")
+        a(f"            requested_{x}[row] = r{x}")
+    a("            row += 1")
+    a("        count += 1")
+    a("        if count == every:")
+    a("            count = 0")
+    a("        if k == m:")
+    a("            break")
+    for x in ab:
+        T = f"T{x}"
+        a(f"        ds = ue{x} - u{x}")
+        a(f"        {T} = vfma{n}(Bv, (" + ", ".join([f"u{x}"] * n) + "), Cv)")
+        a(f"        {T} = vfma{n}(Sv, (" + ", ".join(["ds"] * n) + f"), {T})")
+        for j in r:
+            target = f"Z{x}" if j == n - 1 else T
+            a(f"        {target} = vfma{n}(P{j}, (" + ", ".join([f"z{j}{x}"] * n) + f"), {T})")
+    for x in ab:
+        a(f"        while q{x} < nq{x} and corr_steps_{x}[q{x}] == k:   # sub-step input breaks (linear: superposed)")
+        a("            " + ", ".join(f"z{i}{x}" for i in r) + f" = Z{x}")
+        a(f"            Z{x} = (")
+        for i in r:
+            a(f"                z{i}{x} + corr_deltas_{x}[q{x}, {i}],")
+        a("            )")
+        a(f"            q{x} += 1")
+    for x in ab:
+        a(f"    extremes_{x}[0] = low{x}")
+        a(f"    extremes_{x}[1] = high{x}")
+    return "\n".join(L) + "\n"
+
+
+HEADER = '''"""Unrolled cascade kernels (4 and 6 plant states): shaping filter -> clip -> delay -> plant; and the
+two-run kernel of 4 states (two runs through one plant in one loop).
 
 Out-parameters only (compiled ahead of time, :data:`drivenvh.solvers.compiled.EXPORTS`); the
-Python entry point that allocates them is :func:`drivenvh.solvers.lti.cascade_outputs`.
+Python entry points that allocate them are :func:`drivenvh.solvers.lti.cascade_outputs` and
+:func:`drivenvh.solvers.lti.cascade_pair`.
 
 GENERATED by tools/gen_cascade_kernels.py (`make generate`). Do not edit by hand: change the
 generator and regenerate; tests/interface/test_generated.py fails when this file and the
@@ -170,6 +307,8 @@ import math
 
 from numba import njit
 
+from drivenvh.solvers._simd import vfma2, vfma4
+
 
 '''
 TARGET = Path(__file__).resolve().parent.parent / "drivenvh" / "solvers" / "_cascade_generated.py"
@@ -177,7 +316,7 @@ TARGET = Path(__file__).resolve().parent.parent / "drivenvh" / "solvers" / "_cas
 
 def render() -> str:
     """The complete text of drivenvh/solvers/_cascade_generated.py."""
-    return HEADER + kernel(4) + "\n\n" + kernel(6)
+    return HEADER + kernel(4) + "\n\n" + kernel(6) + "\n\n" + pair_kernel(4)
 
 
 if __name__ == "__main__":

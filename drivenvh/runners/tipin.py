@@ -35,7 +35,7 @@ from drivenvh.physics import shaping as sh
 from drivenvh.physics.shapers import SHAPER_NAMES as SHAPERS
 from drivenvh.results import Dataset, Metric, RunResult, SummaryTable
 from drivenvh.runners import tipin_shaping as ts
-from drivenvh.runners.tipin_chain import _active_damping, simulate
+from drivenvh.runners.tipin_chain import Diverged, _active_damping, simulate, simulate_runs
 from drivenvh.runners.tipin_heap import keep_freed_heap
 from drivenvh.scenario.model import Scenario
 
@@ -187,20 +187,27 @@ def run_tipin(spec: Scenario, *, base_dir: Path, shaper: str | None = None, mode
 
     if ctrl.realisation == "pulses":
         run_cache["pulse_table"] = pulse_table(spec, base_dir)
+    names = configured_shapers(ctrl) if compare else (["none"] if shaper == "none" else ["none", shaper])
+    notes = []   # warnings of the comparison, given once the unshaped run has succeeded
+    if ctrl.realisation == "pulses" and compare:
+        names.remove("feedback")
+        notes.append("realisation pulses plans the firings in advance: shaper feedback left out of the comparison")
+    elif compare and ctrl.realisation == "motor" and ctrl.active_damping is not None and "feedback" in names:
+        names.remove("feedback")
+        notes.append("controller.active_damping already feeds the speed back: shaper feedback left out of the "
+                     "comparison")
+    order = ["none", *(name for name in names if name != "none")]
     try:
-        none_run = run_one("none", error)
-        names = configured_shapers(ctrl) if compare else (["none"] if shaper == "none" else ["none", shaper])
-        if ctrl.realisation == "pulses" and compare:
-            names.remove("feedback")
-            warnings.append("realisation pulses plans the firings in advance: shaper feedback left out of the "
-                            "comparison")
-        elif compare and ctrl.realisation == "motor" and ctrl.active_damping is not None and "feedback" in names:
-            names.remove("feedback")
-            warnings.append("controller.active_damping already feeds the speed back: shaper feedback left out "
-                            "of the comparison")
-        runs = {name: (none_run if name == "none" else run_one(name, error)) for name in names}
-    except _Failed as exc:
+        # the unshaped run first, then the shapers (runs through one small plant two at a time in one pass)
+        done = simulate_runs(spec, setup, plant, order, error, ctrl.realisation, tb, vb, run_cache, plants)
+    except Diverged as exc:
+        if exc.shaper != "none":
+            warnings.extend(notes)
         return RunResult("tipin", datasets, metrics, tables, success=False, message=str(exc), warnings=warnings)
+    warnings.extend(notes)
+    none_run = done[0]
+    runs = dict(zip(order, done, strict=True))
+    runs = {name: runs[name] for name in names}
 
     rows = []
     for name, run in runs.items():

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -144,9 +145,109 @@ def simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_erro
     ``cache`` holds what this invocation shares between its runs (time grid, demand samples, pulse
     table); ``plants`` the caller's memo of plant-level arrays (filters, discretisations).
     """
-    run = _simulate(spec, setup, plant, shaper, model_error, realisation, tb, vb, cache, plants)
+    step = _prepare(spec, setup, plant, shaper, model_error, realisation, tb, vb, cache, plants)
+    run = step if isinstance(step, Run) else step.finish(*_cascade_one(step))
+    return _impulse_window(spec, plant, shaper, model_error, run)
+
+
+def simulate_runs(spec: Scenario, setup: Setup, plant: Plant, shapers: list[str], model_error: float,
+                  realisation: str, tb: np.ndarray, vb: np.ndarray, cache: dict,
+                  plants: BoundedCache | None = None) -> list[Run]:
+    """:func:`simulate` of each of ``shapers`` in turn, the same runs bit for bit; runs through the same
+    4-state plant go two at a time through the two-run cascade kernel (:func:`drivenvh.solvers.lti.cascade_pair`).
+
+    Errors are raised as :func:`simulate` of the shapers one after another raises them: a run that
+    diverges raises :class:`Diverged` (naming its shaper) before a later shaper's error.
+    """
+    runs: list[Run] = []
+    pending: _Cascade | None = None
+
+    def flush() -> None:
+        nonlocal pending
+        if pending is not None:
+            step, pending = pending, None
+            runs.append(_labelled(step.shaper, _finish_one, spec, plant, model_error, step))
+
+    for shaper in shapers:
+        try:
+            step = _labelled(shaper, _prepare, spec, setup, plant, shaper, model_error, realisation, tb, vb, cache,
+                             plants)
+        except Exception:
+            flush()
+            raise
+        if pending is not None and isinstance(step, _Cascade) and _same_plant(pending.plant, step.plant):
+            first, pending = pending, None
+            P, G0, G1, C, D, x0, dt, every, lo, hi, delay, before = first.plant
+            (fa, sa, qa), (fb, sb, qb) = lti.cascade_pair(P, G0, G1, C, D, x0, dt, every, lo, hi, delay, before,
+                                                          [first.run, step.run])
+            runs.append(_labelled(first.shaper, lambda: _impulse_window(spec, plant, first.shaper, model_error,
+                                                                        first.finish(fa, sa, qa))))
+            runs.append(_labelled(shaper, lambda: _impulse_window(spec, plant, shaper, model_error,
+                                                                  step.finish(fb, sb, qb))))
+            continue
+        flush()
+        if isinstance(step, Run):
+            runs.append(_impulse_window(spec, plant, shaper, model_error, step))
+        elif step.plant[0].shape[0] == 4:
+            pending = step
+        else:
+            runs.append(_labelled(shaper, _finish_one, spec, plant, model_error, step))
+    flush()
+    return runs
+
+
+class Diverged(Exception):
+    """A run of :func:`simulate_runs` that diverged (a FloatingPointError), with its shaper's name."""
+
+    def __init__(self, shaper: str, error: FloatingPointError) -> None:
+        super().__init__(f"shaper {shaper}: {error}")
+        self.shaper = shaper
+        self.error = error
+
+
+def _labelled(shaper: str, fn, *args):
+    """``fn(*args)``, a FloatingPointError raised as :class:`Diverged` of ``shaper``."""
+    try:
+        return fn(*args)
+    except FloatingPointError as exc:
+        raise Diverged(shaper, exc) from None
+
+
+@dataclasses.dataclass(frozen=True)
+class _Cascade:
+    """A run prepared for the fused cascade kernel: the plant's arguments (``Phi, Gamma0, Gamma1, C, D,
+    x0, step, every, lower, upper, delay_steps, u_before``), the run's (``u_start, u_end``, the six filter
+    arrays, corrections, request range) and what turns the kernel's outputs into the :class:`Run`."""
+
+    shaper: str
+    plant: tuple
+    run: tuple
+    finish: Callable[[np.ndarray, np.ndarray, np.ndarray], Run]
+
+
+def _finish_one(spec: Scenario, plant: Plant, model_error: float, step: _Cascade) -> Run:
+    """The run of one prepared cascade through the one-run kernel."""
+    return _impulse_window(spec, plant, step.shaper, model_error, step.finish(*_cascade_one(step)))
+
+
+def _cascade_one(step: _Cascade) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The one-run cascade kernel's outputs ``(fast, slow, requested)`` of a prepared run."""
+    P, G0, G1, C, D, x0, dt, every, lo, hi, delay, before = step.plant
+    u0, u1, fP, fG0, fG1, fC, fD, fx0, corrections, request_range = step.run
+    return lti.cascade_outputs(P, G0, G1, C, D, x0, u0, u1, dt, every, fP, fG0, fG1, fC, fD, fx0, lo, hi, delay, before,
+                               corrections=corrections, request_range=request_range)
+
+
+def _same_plant(a: tuple, b: tuple) -> bool:
+    """Whether two prepared cascades share the plant arguments (the same values)."""
+    return all(x is y or (np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y)
+               for x, y in zip(a, b, strict=True))
+
+
+def _impulse_window(spec: Scenario, plant: Plant, shaper: str, model_error: float, run: Run) -> Run:
+    """``run`` with its model period at least the impulse shaper's length (the residual window opens after
+    its last impulse; ZVDD: 1.5 damped periods)."""
     if shaper in ts.IMPULSE_SHAPERS:
-        # the residual window opens after the shaper's last impulse (ZVDD: 1.5 damped periods)
         ctrl = spec.controller
         w = plant.model_omega * (1.0 + model_error) * (1.0 + ctrl.shaper_detuning)
         length = float(ts.impulse_sequence(shaper, ctrl, w, plant.model_zeta)[1][-1])
@@ -169,8 +270,10 @@ def _active_damping(spec: Scenario, plant: Plant, w_model: float):
     return augmented, measure, ts.feedback_gain(spec.controller, plant, sum(J) - J[0], w_model)
 
 
-def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_error: float, realisation: str,
-              tb: np.ndarray, vb: np.ndarray, cache: dict, plants: BoundedCache | None) -> Run:
+def _prepare(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_error: float, realisation: str,
+             tb: np.ndarray, vb: np.ndarray, cache: dict, plants: BoundedCache | None) -> Run | _Cascade:
+    """The run of :func:`simulate` before its shaper's model period, or, where the fused cascade kernel
+    takes it, that run prepared for the kernel (:class:`_Cascade`)."""
     ctrl = spec.controller
     dt, n = setup.dt, setup.n
     if ("time", n, dt) not in cache:
@@ -249,15 +352,17 @@ def _simulate(spec: Scenario, setup: Setup, plant: Plant, shaper: str, model_err
         # the break corrections enter the plant state inside the kernel
         fP, fG0, fG1, fC, fD, fx0 = filt or IDENTITY_FILTER
         requested_range = np.empty(2)
-        fast, slow, requested = lti.cascade_outputs(P6, G06, G16, C6, D[0], x6, r0, r1, dt, setup.every, fP, fG0,
-                                                    fG1, fC, fD, fx0, lo, hi, delay, plant.base_torque,
-                                                    corrections=correction, request_range=requested_range)
-        if exact and not (requested_range[0] >= lo and requested_range[1] <= hi):
-            return _exact_events(spec, setup, plant, shaper, tau, False, tb, vb, ctrl, w_model, z_model, act,
-                                 _filtered(*shaped, dt)[0])
-        if out_correction is not None:   # rows of the outputs: contiguous adds
-            fast, slow = fast + out_correction[:2], slow + out_correction[2:, ::setup.every]
-        return _run(plant, setup, fast.T, slow.T, requested, w_model, z_model, hold)
+
+        def finish(fast: np.ndarray, slow: np.ndarray, requested: np.ndarray) -> Run:
+            if exact and not (requested_range[0] >= lo and requested_range[1] <= hi):
+                return _exact_events(spec, setup, plant, shaper, tau, False, tb, vb, ctrl, w_model, z_model, act,
+                                     _filtered(*shaped, dt)[0])
+            if out_correction is not None:   # rows of the outputs: contiguous adds
+                fast, slow = fast + out_correction[:2], slow + out_correction[2:, ::setup.every]
+            return _run(plant, setup, fast.T, slow.T, requested, w_model, z_model, hold)
+
+        return _Cascade(shaper, (P6, G06, G16, C6, D[0], x6, dt, setup.every, lo, hi, delay, plant.base_torque),
+                        (r0, r1, fP, fG0, fG1, fC, fD, fx0, correction, requested_range), finish)
     r0, r1 = _filtered(r0, r1, filt, dt)
     if gain == 0.0 and not hold and Phi.shape[0] == 1:
         # open loop, no firing hold, no lash: the input is known in advance (lean kernel, any size)

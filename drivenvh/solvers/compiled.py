@@ -36,6 +36,18 @@ _CASCADE = [
 ]
 """Argument types of the cascade kernels (4 and 6 states)."""
 
+_CASCADE_RUN = [
+    _F1, _F1, _F2, _F2, _F2, _F1, "float64", _F1,  # demand, filter
+    _I1, _F2,  # sub-step break corrections of the plant state
+    _F2, _F2, _F1, _F2, _F1,  # outputs fast, slow, requested; delay line; request range
+]
+_CASCADE_PAIR = [
+    _F2, _F2, _F2, _F2, _F2, _F1, "float64", "int64",  # plant, step, decimation
+    "float64", "float64", "int64", "float64",  # clip, delay
+    *_CASCADE_RUN, *_CASCADE_RUN,  # the two runs
+]
+"""Argument types of the two-run cascade kernel (4 states)."""
+
 EXPORTS: dict[str, tuple[str, str, list[str], str | None]] = {
     "rattle": ("drivenvh.solvers._rk4", "_kernel_forced", [
         _F1, _F1, _F1, "int64", "float64", _F1, _F1, _F1,  # inertia^-1, drag, excitation
@@ -126,6 +138,7 @@ EXPORTS: dict[str, tuple[str, str, list[str], str | None]] = {
         "int64"),
     "cascade4": ("drivenvh.solvers._cascade_generated", "cascade_outputs4", _CASCADE, None),
     "cascade6": ("drivenvh.solvers._cascade_generated", "cascade_outputs6", _CASCADE, None),
+    "cascade_pair4": ("drivenvh.solvers._cascade_generated", "cascade_pair4", _CASCADE_PAIR, None),
 }
 """Kernel name -> (module, function, argument types, return type or None).
 
@@ -141,7 +154,7 @@ others return in well under a second per call; a thread per call would only cost
 
 COMPILE_ESTIMATE_S = {"rattle": 30, "rattle_pair_exact": 10, "rattle_star_exact": 10, "rattle_star_rk4": 15,
                       "rattle_chain_rk4": 20, "rattle_lanes": 30,
-                      "rattle_pair_lanes": 30, "lti_chain": 5, "cascade4": 5, "cascade6": 8,
+                      "rattle_pair_lanes": 30, "lti_chain": 5, "cascade4": 5, "cascade6": 8, "cascade_pair4": 6,
                       "lti_system": 3, "lti_foh": 2, "time_grid": 1}
 """Rough cold-cache numba compile time of each kernel on a 2-core machine (for the notice). [s]"""
 

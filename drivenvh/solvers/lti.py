@@ -418,3 +418,48 @@ def cascade_outputs(Phi, Gamma0, Gamma1, C, D, x0, u_start, u_end, step, every, 
                           float(u_before), steps, deltas, fast, slow, requested,
                           np.empty((2, delay_steps + 1)), extremes)
     return fast, slow, requested
+
+
+def cascade_pair(Phi, Gamma0, Gamma1, C, D, x0, step, every, lower, upper, delay_steps, u_before, runs):
+    """Two runs of :func:`cascade_outputs` through one plant of 4 (zero-padded) states, in one pass.
+
+    Parameters
+    ----------
+    Phi, Gamma0, Gamma1, C, D, x0, step, every, lower, upper, delay_steps, u_before
+        Shared by both runs, as those of :func:`cascade_outputs`: the plant [-], outputs [-], initial
+        state [mixed], step [s], decimation [-], clipping limits [N*m], delay [-] and the plant input
+        before it [N*m].
+    runs : sequence of 2 tuples
+        Per run ``(u_start, u_end, filter_Phi, filter_Gamma0, filter_Gamma1, filter_C, filter_D, filter_x0,
+        corrections, request_range)``, as those arguments of :func:`cascade_outputs`. [mixed]
+
+    Returns
+    -------
+    list of tuple
+        Per run ``(fast, slow, requested)``, bit for bit those of :func:`cascade_outputs` (kernel
+        ``cascade_pair4`` of :mod:`drivenvh.solvers._cascade_generated`). [mixed]
+    """
+    Phi = _f(Phi)
+    p = Phi.shape[0]
+    if p != 4 or len(runs) != 2:
+        raise ValueError(f"the two-run cascade kernel takes 2 runs of 4 states, got {len(runs)} of {p}")
+    every, delay_steps = int(every), int(delay_steps)
+    args, outs = [], []
+    for u_start, u_end, fP, fG0, fG1, fC, fD, fx0, corrections, request_range in runs:
+        u_start = _f(u_start)
+        m = u_start.size
+        steps = np.zeros(0, dtype=np.int64) if corrections is None else np.ascontiguousarray(corrections[0], np.int64)
+        deltas = np.zeros((steps.size, p))
+        if steps.size:
+            raw = np.asarray(corrections[1], dtype=np.float64)
+            deltas[:, :raw.shape[1]] = raw
+        fast, slow, requested = np.empty((2, m + 1)), np.empty((3, m // every + 1)), np.empty(m // every + 1)
+        args += [u_start, _f(u_end), _f(fP), _f(fG0), _f(fG1), _f(fC), float(fD), _f(fx0), steps, deltas, fast,
+                 slow, requested, np.empty((2, delay_steps + 1)),
+                 np.empty(2) if request_range is None else request_range]
+        outs.append((fast, slow, requested))
+    if args[0].size != args[15].size:
+        raise ValueError(f"both runs need the same number of steps, got {args[0].size} and {args[15].size}")
+    kernel("cascade_pair4")(Phi, _f(Gamma0), _f(Gamma1), _f(C), _f(D), _f(x0), float(step), every, float(lower),
+                            float(upper), delay_steps, float(u_before), *args)
+    return outs
