@@ -333,7 +333,8 @@ def _compile_concurrently(local: list[str], settings: dict[str, dict[str, str]],
     jobs : int
         Processes compiling at once, this one included; 1 runs everything one after the other. [-]
     """
-    queue, running = list(settings), []
+    queue: list[str] = list(settings)
+    running: list[tuple] = []
 
     def start(slots: int) -> None:
         while queue and len(running) < slots:
