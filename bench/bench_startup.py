@@ -57,8 +57,11 @@ COMMANDS = {
 }
 """Label -> drivenvh arguments (each writes its result file into a scratch folder)."""
 
-DEPENDENCIES = "import numpy, pydantic, yaml, h5py, typer, typer._adapters"
-"""The third-party imports every command needs (the floor below which drivenvh cannot start)."""
+DEPENDENCIES = ("import os; os.environ.setdefault('OPENBLAS_NUM_THREADS', '1'); "
+                "import numpy, pydantic, yaml, h5py, typer, typer._adapters")
+"""The third-party imports every command needs (the floor below which drivenvh cannot start), with
+OpenBLAS on one thread as the CLI starts it (cli/_blas.py): otherwise numpy's thread pool adds CPU
+the commands do not spend, and "CPU minus imports" can come out negative."""
 
 
 def run_child(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float, float, str]:
