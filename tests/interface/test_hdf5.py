@@ -3,6 +3,7 @@
 import h5py
 import numpy as np
 import pytest
+from hdf5check import assert_same_dataset
 from numpy.testing import assert_array_equal
 
 import drivenvh.io.early_file as early_file
@@ -182,22 +183,6 @@ def test_scalar_attrs_are_stored_as_h5py_stores_them(tmp_path):
         assert b["x"] == 2.5 and b["utf"] == "°C" and b["n"] == 871
 
 
-def _chunks_equal(a: h5py.Dataset, b: h5py.Dataset, name: str) -> None:
-    assert (a.shape, a.dtype, a.chunks, a.compression, a.compression_opts, a.shuffle) == \
-           (b.shape, b.dtype, b.chunks, b.compression, b.compression_opts, b.shuffle), name
-    assert_array_equal(a[()], b[()], err_msg=name)
-    assert a.id.get_create_plist().equal(b.id.get_create_plist()) and a.id.get_type() == b.id.get_type(), name
-    assert sorted(a.attrs) == sorted(b.attrs), name
-    for key in a.attrs:
-        if key not in ("DIMENSION_LIST", "REFERENCE_LIST"):
-            assert a.attrs.get_id(key).get_type() == b.attrs.get_id(key).get_type(), (name, key)
-            assert_array_equal(a.attrs[key], b.attrs[key], err_msg=f"{name}: {key}")
-    if a.chunks is not None:
-        grid = [range(0, n, c) for n, c in zip(a.shape, a.chunks, strict=True)]
-        for corner in np.array(np.meshgrid(*grid, indexing="ij")).reshape(a.ndim, -1).T:
-            assert a.id.read_direct_chunk(tuple(corner)) == b.id.read_direct_chunk(tuple(corner)), name
-
-
 def test_series_deflated_while_the_run_goes_are_the_bytes_hdf5_writes(tmp_path, monkeypatch):
     """Chunks filtered from offered datasets (SeriesPacker) are stored byte for byte as HDF5's own
     filters store them; an array equal to one offered before is packed once; an array that differs
@@ -239,7 +224,7 @@ def test_series_deflated_while_the_run_goes_are_the_bytes_hdf5_writes(tmp_path, 
     plain = write_result(tmp_path / "plain.h5", result, scenario_yaml="")
     with h5py.File(fast) as f, h5py.File(plain) as g:
         for name, ds in datasets.items():
-            _chunks_equal(f["rattle"][name], g["rattle"][name], name)
+            assert_same_dataset(f["rattle"][name], g["rattle"][name], name)
             assert_array_equal(f["rattle"][name][()], np.asarray(ds.data), err_msg=name)
         assert np.signbit(f["rattle/speed_2/time"][0]) and not np.signbit(f["rattle/speed_1/time"][0])
 
@@ -297,7 +282,7 @@ def test_rattle_map_file_from_series_deflated_during_the_run(tmp_path, monkeypat
         names = [n for n in back.datasets if n.startswith("speed_")]
         assert all(f["rattle"][n].compression == "gzip" for n in names if n.endswith("/omega"))
         for name in names:
-            _chunks_equal(f["rattle"][name], g["rattle"][name], name)
+            assert_same_dataset(f["rattle"][name], g["rattle"][name], name)
 
 
 @pytest.mark.parametrize("threads", [True, False])

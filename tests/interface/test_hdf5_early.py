@@ -6,6 +6,7 @@ import threading
 import h5py
 import numpy as np
 import pytest
+from hdf5check import assert_same_dataset
 from numpy.testing import assert_array_equal
 
 import drivenvh.io.chunks as chunks
@@ -18,22 +19,6 @@ from drivenvh.results import Dataset, Metric, RunResult
 SHORT_MAP = ["rattle", "scenarios/rattle-baseline.yaml", "--rpm", "1500:3000:3", "-j", "2", "-q",
              *[a for s in ("simulation.duration=0.25 s", "simulation.settle=0.15 s", "simulation.output_step=20 us")
                for a in ("--set", s)]]
-
-
-def _same_dataset(a: h5py.Dataset, b: h5py.Dataset, name: str) -> None:
-    assert (a.shape, a.dtype, a.chunks, a.compression, a.compression_opts, a.shuffle) == \
-           (b.shape, b.dtype, b.chunks, b.compression, b.compression_opts, b.shuffle), name
-    assert a.id.get_create_plist().equal(b.id.get_create_plist()) and a.id.get_type() == b.id.get_type(), name
-    assert_array_equal(a[()], b[()], err_msg=name)
-    assert sorted(a.attrs) == sorted(b.attrs), name
-    for key in a.attrs:
-        if key not in ("DIMENSION_LIST", "REFERENCE_LIST"):
-            assert a.attrs.get_id(key).get_type() == b.attrs.get_id(key).get_type(), (name, key)
-            assert_array_equal(a.attrs[key], b.attrs[key], err_msg=f"{name}: {key}")
-    if a.chunks is not None:
-        grid = [range(0, n, c) for n, c in zip(a.shape, a.chunks, strict=True)]
-        for corner in np.array(np.meshgrid(*grid, indexing="ij")).reshape(a.ndim, -1).T:
-            assert a.id.read_direct_chunk(tuple(corner)) == b.id.read_direct_chunk(tuple(corner)), name
 
 
 def _same_attrs(a: h5py.Group, b: h5py.Group, skip: tuple[str, ...] = ()) -> None:
@@ -115,7 +100,7 @@ def test_datasets_stored_during_the_run_give_the_file_write_result_writes(tmp_pa
         g.visit(names_g.append)
         assert sorted(names_f) == sorted(names_g) and "rattle/speed_3" not in names_f
         for name, ds in datasets.items():
-            _same_dataset(f["rattle"][name], g["rattle"][name], name)
+            assert_same_dataset(f["rattle"][name], g["rattle"][name], name)
             assert_array_equal(f["rattle"][name][()], np.asarray(ds.data), err_msg=name)
             assert _scales(f["rattle"][name]) == _scales(g["rattle"][name]), name
         assert [_references(f, f["rattle"][n]) for n in ("speed_2/time", "speed_0/time")] == \
@@ -165,7 +150,7 @@ def test_a_file_with_a_metric_the_result_does_not_hold_is_rewritten(tmp_path, mo
         _same_attrs(f["summary"], g["summary"])
         assert f["summary"].attrs["peak"] == 2.0
         for name in datasets:
-            _same_dataset(f["rattle"][name], g["rattle"][name], name)
+            assert_same_dataset(f["rattle"][name], g["rattle"][name], name)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plain.h5", "r.h5"]
 
 
@@ -190,7 +175,7 @@ def test_a_file_whose_scaled_group_the_result_changed_is_rewritten(tmp_path, mon
     plain = write_result(tmp_path / "plain.h5", result, scenario_yaml="")
     with h5py.File(target) as f, h5py.File(plain) as g:
         for name in datasets:
-            _same_dataset(f["rattle"][name], g["rattle"][name], name)
+            assert_same_dataset(f["rattle"][name], g["rattle"][name], name)
             assert _scales(f["rattle"][name]) == _scales(g["rattle"][name]), name
         assert f["rattle/speed_1/time"][-1] == 2.0
         assert _references(f, f["rattle/speed_1/time"]) == [("/rattle/speed_1/pairs/a/force", 0)]
